@@ -1,0 +1,24 @@
+"""artrack — articulated human-motion tracking with Gaussian-like spatial priors.
+
+An implementation of Hauberg, Sommer & Pedersen, "Gaussian-like Spatial Priors
+for Articulated Tracking" (ECCV 2010).
+"""
+
+from ._version import __version__
+from .io import BVHError, Motion, read_bvh, write_bvh
+from .kinematics import (
+    end_effector_jacobian,
+    end_effector_positions,
+    end_effector_spread,
+    forward_kinematics,
+    forward_kinematics_and_jacobian,
+    jacobian,
+    spatial_covariance,
+)
+from .skeleton import Skeleton
+
+__all__ = [
+    "__version__", "BVHError", "Motion", "Skeleton", "read_bvh", "write_bvh",
+    "forward_kinematics", "forward_kinematics_and_jacobian", "jacobian",
+    "end_effector_positions", "end_effector_jacobian", "spatial_covariance", "end_effector_spread",
+]
