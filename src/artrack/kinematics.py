@@ -94,11 +94,12 @@ def _reference(skeleton: Skeleton, theta: np.ndarray, want_jacobian: bool):
         if targets.size == 0:
             continue
         axis = world_axis[:, n]
+        column = jac[..., n]  # (N, J, 3) view
         if skeleton.dof_kind[n] == ROTATION:
             delta = pos[:, targets] - pos[:, skeleton.dof_joint[n], None]
-            jac[:, targets, :, n] = np.cross(axis[:, None, :], delta)
+            column[:, targets] = np.cross(axis[:, None, :], delta)
         else:
-            jac[:, targets, :, n] = axis[:, None, :]
+            column[:, targets] = axis[:, None, :]
     return pos, rot, jac.reshape(N, 3 * J, D)
 
 
