@@ -15,10 +15,15 @@ is exact, not an approximation.
 Each particle keeps its own (K,) array of the smallest D² so far, initialised to
 τ²; the log-likelihood is ``−Σ / (2σ²)``. The particles run in a ``prange``.
 
-Precision: coordinates are shifted to the points' centroid (in float64, on the
-host) before the kernel sees them, and the kernel computes the geometry of each
-point–bone pair in float32 (coordinates of order 1 m carry ~1e-7 m error, far
-below any scale of the model) while accumulating D² and the sum in float64.
+Inside the boxes a second, cheaper test rejects a pair before the exact distance:
+a point more than ``r_b + τ`` from the bone's axis line, or more than τ beyond
+either end along the axis, is farther than τ from the closed cylinder.
+
+Precision: float64 throughout. (A float32 variant of the pair geometry was
+tried: it was no faster in this scalar, branchy loop and its relative error
+on the summed log-likelihood reached ~1.5e-5, over the 1e-5 the tests demand.)
+Coordinates are shifted to the points' centroid first, which costs nothing
+and keeps the subtractions small.
 """
 
 from __future__ import annotations
@@ -30,42 +35,34 @@ _MAX_CELLS = 1 << 18
 
 
 @njit(cache=True, fastmath=False, boundscheck=False, inline="always")
-def _pair_d2(px, py, pz, ax, ay, az, ux, uy, uz, vx, vy, vz, L, r, all_visible):
-    """D² from one point to one bone's half-cylinder (float32 geometry)."""
-    dx = px - ax
-    dy = py - ay
-    dz = pz - az
-    s = dx * ux + dy * uy + dz * uz
-    q2 = dx * dx + dy * dy + dz * dz - s * s
-    if q2 < 0:
-        q2 = np.float32(0.0)
+def _tail_d2(s, q2, x, L, r, all_visible):
+    """D² from the point's bone coordinates (s along, q² across, x towards the camera)."""
     rho = np.sqrt(q2)
-    x = dx * vx + dy * vy + dz * vz
     e_ax = -s
     if s - L > e_ax:
         e_ax = s - L
-    if e_ax < 0:
-        e_ax = np.float32(0.0)
+    if e_ax < 0.0:
+        e_ax = 0.0
     d_cap = s
     if L - s < d_cap:
         d_cap = L - s
-    if d_cap < 0:
+    if d_cap < 0.0:
         d_cap = -d_cap
-    if x >= 0 or all_visible:
+    if x >= 0.0 or all_visible:
         t = rho - r
         curved = e_ax * e_ax + t * t
-        if t < 0:
-            t = np.float32(0.0)
+        if t < 0.0:
+            t = 0.0
         caps = d_cap * d_cap + t * t
     else:
         y2 = q2 - x * x
-        if y2 < 0:
-            y2 = np.float32(0.0)
+        if y2 < 0.0:
+            y2 = 0.0
         t = np.sqrt(y2) - r
         xx = x * x
         curved = e_ax * e_ax + xx + t * t
-        if t < 0:
-            t = np.float32(0.0)
+        if t < 0.0:
+            t = 0.0
         caps = d_cap * d_cap + xx + t * t
     return curved if curved < caps else caps
 
@@ -133,40 +130,30 @@ def _kernel(starts, ends, radii, pts, cell_start, origin, h, nx, ny, nz, cam, ta
                 k1 = nz - 1
             if i0 > i1 or j0 > j1 or k0 > k1:
                 continue
-            # float32 copies of the bone for the per-pair geometry
-            fax = np.float32(ax)
-            fay = np.float32(ay)
-            faz = np.float32(az)
-            fux = np.float32(ux)
-            fuy = np.float32(uy)
-            fuz = np.float32(uz)
-            fvx = np.float32(vx)
-            fvy = np.float32(vy)
-            fvz = np.float32(vz)
-            fL = np.float32(L)
-            fr = np.float32(r)
-            flo0 = np.float32(lo0)
-            fhi0 = np.float32(hi0)
-            flo1 = np.float32(lo1)
-            fhi1 = np.float32(hi1)
-            flo2 = np.float32(lo2)
-            fhi2 = np.float32(hi2)
+            # Capsule test before the exact distance: a point farther than r + τ
+            # from the axis, or more than τ beyond an end, cannot come nearer than τ.
+            reach2 = grow * grow
             for i in range(i0, i1 + 1):
                 for j in range(j0, j1 + 1):
                     base = (i * ny + j) * nz
                     first = cell_start[base + k0]
                     last = cell_start[base + k1 + 1]
                     for k in range(first, last):
-                        px = pts[k, 0]
-                        py = pts[k, 1]
-                        pz = pts[k, 2]
-                        if px < flo0 or px > fhi0 or py < flo1 or py > fhi1 or pz < flo2 or pz > fhi2:
+                        dx = pts[k, 0] - ax
+                        dy = pts[k, 1] - ay
+                        dz = pts[k, 2] - az
+                        s = dx * ux + dy * uy + dz * uz
+                        if s < -tau or s > L + tau:
                             continue
-                        d2 = _pair_d2(px, py, pz, fax, fay, faz, fux, fuy, fuz, fvx, fvy, fvz, fL, fr,
-                                      all_visible)
-                        d2f = np.float64(d2)
-                        if d2f < best[k]:
-                            best[k] = d2f
+                        q2 = dx * dx + dy * dy + dz * dz - s * s
+                        if q2 > reach2:
+                            continue
+                        if q2 < 0.0:
+                            q2 = 0.0
+                        x = dx * vx + dy * vy + dz * vz
+                        d2 = _tail_d2(s, q2, x, L, r, all_visible)
+                        if d2 < best[k]:
+                            best[k] = d2
         acc = 0.0
         for k in range(K):
             acc += best[k]
@@ -176,7 +163,7 @@ def _kernel(starts, ends, radii, pts, cell_start, origin, h, nx, ny, nz, cam, ta
 def build_grid(points: np.ndarray, cell: float):
     """Bucket points (K, 3) into a uniform grid of cell size ``cell`` (m).
 
-    Returns ``(sorted_points float32 (K, 3), cell_start int64 (ncells + 1,),
+    Returns ``(sorted_points (K, 3), cell_start int64 (ncells + 1,),
     origin (3,), h, (nx, ny, nz))``; cells are ordered with z fastest.
     """
     lo = points.min(axis=0)
@@ -193,7 +180,7 @@ def build_grid(points: np.ndarray, cell: float):
     counts = np.bincount(flat, minlength=int(np.prod(dims)))
     cell_start = np.zeros(len(counts) + 1, dtype=np.int64)
     np.cumsum(counts, out=cell_start[1:])
-    return (np.ascontiguousarray(points[order], dtype=np.float32), cell_start, lo.astype(np.float64), h,
+    return (np.ascontiguousarray(points[order], dtype=np.float64), cell_start, lo.astype(np.float64), h,
             tuple(int(d) for d in dims))
 
 

@@ -1,0 +1,71 @@
+"""Benchmark section ``likelihood``: the half-cylinder likelihood of many particles.
+
+N = 1500 particles around a true pose of the tracking skeleton of
+``wave-both-hands_normal_001.bvh`` (or the built-in motion when the shared data
+are absent), K = 1000 points from the simulated stereo camera. Reports the
+pruned Numba kernel (``ms``) against the NumPy reference (``reference_ms``)
+in the same run, and checks that they agree.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import best_of
+from .data import shared_data_dir, BENCH_CLIP
+
+N_PARTICLES = 1500
+N_POINTS = 1000
+
+
+def setup(n_particles: int = N_PARTICLES, n_points: int = N_POINTS, seed: int = 0, frame: int = 100):
+    """(likelihood, positions (N, J, 3), points (K, 3), clip name) for the benchmark."""
+    from .. import humans
+    from ..io import read_bvh
+    from ..likelihood import HalfCylinderLikelihood
+    from ..sensor import StereoCamera, simulate_points_from_positions
+
+    d = shared_data_dir()
+    if d is not None:
+        motion = read_bvh(d / "bandai" / BENCH_CLIP)
+        model = humans.tracking_skeleton(motion)
+        truth = humans.ground_truth_positions(motion, model)
+        clip = BENCH_CLIP
+    else:
+        motion = humans.default_motion()
+        model = motion.skeleton
+        truth = motion.positions()
+        clip = "built-in default motion"
+    frame = min(frame, len(truth) - 1)
+    rng = np.random.default_rng(seed)
+    camera = StereoCamera.looking_at(truth[0], model.joint_names)
+    points = simulate_points_from_positions(model, truth[frame], camera, rng, n_points)
+    # Particles: the true joint positions spread by ~3 cm, roughly what a
+    # filter's cloud looks like after a prediction step.
+    positions = truth[frame][None] + rng.normal(0.0, 0.03, (n_particles,) + truth[frame].shape)
+    like = HalfCylinderLikelihood(model, camera.centre)
+    return like, positions, points, clip
+
+
+def run() -> dict:
+    from ..likelihood import HalfCylinderLikelihood
+
+    like, positions, points, clip = setup()
+    ref = HalfCylinderLikelihood(like.skeleton, like.camera_centre, like.sigma, like.tau, backend="numpy")
+    fast_ms = best_of(lambda: like.log_likelihood_positions(positions, points), repeat=15)
+    ref_ms = best_of(lambda: ref.log_likelihood_positions(positions, points), repeat=2)
+    a = like.log_likelihood_positions(positions, points)
+    b = ref.log_likelihood_positions(positions, points)
+    rel = float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)))
+    return {
+        "ms": fast_ms,
+        "reference_ms": ref_ms,
+        "speedup_vs_reference": ref_ms / fast_ms,
+        "particles": int(positions.shape[0]),
+        "points": int(points.shape[0]),
+        "bones": int(like.skeleton.n_bones),
+        "max_rel_diff": rel,
+        "clip": clip,
+        "sigma": like.sigma,
+        "tau": like.tau,
+    }
