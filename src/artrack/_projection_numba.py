@@ -1,0 +1,377 @@
+"""Compiled projection onto the skeleton's pose manifold (Numba, parallel over particles).
+
+Same algorithms, step for step, as the NumPy references in
+:mod:`artrack.projection` (tests compare them). Each particle's whole solve —
+forward kinematics, the end-effector Jacobian, JᵀJ, the bounded step, the
+acceptance test — runs inside one ``prange`` iteration, so nothing but the
+final pose leaves the core's cache. The Jacobian is never stored densely: an
+end-effector depends only on the DoFs above it in the tree (a wrist on 13 of
+28), so JᵀJ and Jᵀr are accumulated from each end-effector's short list of
+columns (``ee_ptr``/``ee_dofs``), about a sixth of the dense cost.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from ._kinematics_numba import _rotate_right
+
+
+@njit(cache=True, boundscheck=False)
+def _fk_one(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis):
+    """Positions (J, 3), frames (J, 3, 3) and world DoF axes (D, 3) of one pose."""
+    J = parents.shape[0]
+    for j in range(J):
+        par = parents[j]
+        tx = offsets[j, 0]
+        ty = offsets[j, 1]
+        tz = offsets[j, 2]
+        for n in range(starts[j], stops[j]):
+            if kind[n] == 1:
+                v = th[n]
+                tx += v * axis[n, 0]
+                ty += v * axis[n, 1]
+                tz += v * axis[n, 2]
+        if par < 0:
+            for a in range(3):
+                for b in range(3):
+                    R[j, a, b] = 1.0 if a == b else 0.0
+            pos[j, 0] = tx
+            pos[j, 1] = ty
+            pos[j, 2] = tz
+        else:
+            for a in range(3):
+                pos[j, a] = pos[par, a] + R[par, a, 0] * tx + R[par, a, 1] * ty + R[par, a, 2] * tz
+                for b in range(3):
+                    R[j, a, b] = R[par, a, b]
+        for n in range(starts[j], stops[j]):
+            ax = axis[n, 0]
+            ay = axis[n, 1]
+            az = axis[n, 2]
+            if kind[n] == 1:
+                if par < 0:
+                    waxis[n, 0] = ax
+                    waxis[n, 1] = ay
+                    waxis[n, 2] = az
+                else:
+                    for a in range(3):
+                        waxis[n, a] = R[par, a, 0] * ax + R[par, a, 1] * ay + R[par, a, 2] * az
+            else:
+                for a in range(3):
+                    waxis[n, a] = R[j, a, 0] * ax + R[j, a, 1] * ay + R[j, a, 2] * az
+                _rotate_right(R[j], ax, ay, az, th[n])
+
+
+@njit(cache=True, boundscheck=False)
+def _evaluate(th, x, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr, ee_dofs,
+              mode, pos, R, waxis, cb, H, g):
+    """f = ‖x − F(θ)‖²; mode >= 1 also g = Jᵀ(x − F), mode 2 also the lower triangle of H = JᵀJ."""
+    _fk_one(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis)
+    D = th.shape[0]
+    if mode >= 1:
+        for n in range(D):
+            g[n] = 0.0
+    if mode == 2:
+        for a in range(D):
+            for b in range(a + 1):
+                H[a, b] = 0.0
+    f = 0.0
+    L = ee.shape[0]
+    for l in range(L):
+        i = ee[l]
+        r0 = x[3 * l] - pos[i, 0]
+        r1 = x[3 * l + 1] - pos[i, 1]
+        r2 = x[3 * l + 2] - pos[i, 2]
+        f += r0 * r0 + r1 * r1 + r2 * r2
+        if mode == 0:
+            continue
+        q0 = ee_ptr[l]
+        q1 = ee_ptr[l + 1]
+        for q in range(q0, q1):
+            n = ee_dofs[q]
+            wx = waxis[n, 0]
+            wy = waxis[n, 1]
+            wz = waxis[n, 2]
+            if kind[n] == 1:
+                c0 = wx
+                c1 = wy
+                c2 = wz
+            else:
+                j = dof_joint[n]
+                dx = pos[i, 0] - pos[j, 0]
+                dy = pos[i, 1] - pos[j, 1]
+                dz = pos[i, 2] - pos[j, 2]
+                c0 = wy * dz - wz * dy
+                c1 = wz * dx - wx * dz
+                c2 = wx * dy - wy * dx
+            cb[q - q0, 0] = c0
+            cb[q - q0, 1] = c1
+            cb[q - q0, 2] = c2
+            g[n] += c0 * r0 + c1 * r1 + c2 * r2
+        if mode == 2:
+            # ee_dofs is ascending, so (na, nb) with b <= a lands in the lower triangle
+            for a in range(q1 - q0):
+                na = ee_dofs[q0 + a]
+                a0 = cb[a, 0]
+                a1 = cb[a, 1]
+                a2 = cb[a, 2]
+                for b in range(a + 1):
+                    H[na, ee_dofs[q0 + b]] += a0 * cb[b, 0] + a1 * cb[b, 1] + a2 * cb[b, 2]
+    return f
+
+
+@njit(cache=True, boundscheck=False)
+def _projected_gradient_norm(th, g, lo, hi):
+    """‖P(θ − ∇f) − θ‖_∞ with ∇f = −2g: zero exactly at a first-order point of the bounded problem."""
+    w = 0.0
+    for n in range(th.shape[0]):
+        v = th[n] + 2.0 * g[n]
+        if v < lo[n]:
+            v = lo[n]
+        elif v > hi[n]:
+            v = hi[n]
+        d = abs(v - th[n])
+        if d > w:
+            w = d
+    return w
+
+
+@njit(cache=True, boundscheck=False)
+def _damped_solve(H, g, fixed, dfix, lam, dmin, A, y, out):
+    """Solve (H + λ diag(diag H + dmin)) δ = g for the free DoFs, δ = dfix on the fixed ones, by Cholesky.
+
+    H holds its lower triangle. Overwrites the lower triangle of A. Returns False when the reduced
+    matrix is not positive definite.
+    """
+    D = g.shape[0]
+    for a in range(D):
+        for b in range(a + 1):
+            if fixed[a] or fixed[b]:
+                A[a, b] = 1.0 if a == b else 0.0
+            else:
+                A[a, b] = H[a, b]
+        if not fixed[a]:
+            A[a, a] += lam * (H[a, a] + dmin)
+    for j in range(D):
+        s = A[j, j]
+        for k in range(j):
+            s -= A[j, k] * A[j, k]
+        if not s > 0.0:
+            return False
+        d = np.sqrt(s)
+        A[j, j] = d
+        for i in range(j + 1, D):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / d
+    for i in range(D):
+        if fixed[i]:
+            s = dfix[i]
+        else:
+            # move the prescribed displacements of the fixed DoFs to the right-hand side
+            s = g[i]
+            for j in range(D):
+                if fixed[j] and dfix[j] != 0.0:
+                    s -= (H[i, j] if j <= i else H[j, i]) * dfix[j]
+        for k in range(i):
+            s -= A[i, k] * y[k]
+        y[i] = s / A[i, i]
+    for i in range(D - 1, -1, -1):
+        s = y[i]
+        for k in range(i + 1, D):
+            s -= A[k, i] * out[k]
+        out[i] = s / A[i, i]
+    return True
+
+
+@njit(cache=True, boundscheck=False)
+def _bounded_step(th, H, g, active, lo, hi, lam, dmin, fixed, dfix, A, y, out):
+    """The bounded Gauss–Newton/LM step: ε-active DoFs stay, free DoFs whose step would leave the box
+    are clamped to the bound they cross and the rest re-solved, until no free DoF crosses."""
+    D = th.shape[0]
+    for n in range(D):
+        fixed[n] = active[n]
+        dfix[n] = 0.0
+    for _ in range(D + 1):
+        if not _damped_solve(H, g, fixed, dfix, lam, dmin, A, y, out):
+            return False
+        crossed = False
+        for n in range(D):
+            if fixed[n]:
+                continue
+            v = th[n] + out[n]
+            if v < lo[n]:
+                fixed[n] = True
+                dfix[n] = lo[n] - th[n]
+                crossed = True
+            elif v > hi[n]:
+                fixed[n] = True
+                dfix[n] = hi[n] - th[n]
+                crossed = True
+        if not crossed:
+            break
+    return True
+
+
+@njit(parallel=True, cache=True, boundscheck=False)
+def lm_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr,
+              ee_dofs, kmax, max_iter, gtol, ftol, lam0, dmin, eps_active,
+              theta_out, f_out, it_out, conv_out):
+    """Bound-constrained Levenberg–Marquardt, one particle per prange iteration.
+
+    See :func:`artrack.projection._lm_reference` for the algorithm.
+    """
+    N = theta0.shape[0]
+    D = theta0.shape[1]
+    J = parents.shape[0]
+    for k in prange(N):
+        pos = np.empty((J, 3))
+        R = np.empty((J, 3, 3))
+        waxis = np.empty((D, 3))
+        cb = np.empty((kmax, 3))
+        H = np.empty((D, D))
+        H2 = np.empty((D, D))
+        A = np.empty((D, D))
+        g = np.empty(D)
+        g2 = np.empty(D)
+        y = np.empty(D)
+        step = np.empty(D)
+        th = np.empty(D)
+        th2 = np.empty(D)
+        active = np.zeros(D, dtype=np.bool_)
+        fixed = np.zeros(D, dtype=np.bool_)
+        dfix = np.empty(D)
+        xk = x[k]
+        for n in range(D):
+            v = theta0[k, n]
+            th[n] = lo[n] if v < lo[n] else (hi[n] if v > hi[n] else v)
+        f = _evaluate(th, xk, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr,
+                      ee_dofs, 2, pos, R, waxis, cb, H, g)
+        lam = lam0
+        it = 0
+        conv = False
+        while it < max_iter:
+            w = _projected_gradient_norm(th, g, lo, hi)
+            if w <= gtol:
+                conv = True
+                break
+            eps = eps_active if eps_active < w else w
+            for n in range(D):
+                active[n] = (th[n] <= lo[n] + eps and g[n] < 0.0) or (th[n] >= hi[n] - eps and g[n] > 0.0)
+            it += 1
+            ok = _bounded_step(th, H, g, active, lo, hi, lam, dmin, fixed, dfix, A, y, step)
+            f2 = np.inf
+            if ok:
+                for n in range(D):
+                    v = th[n] + step[n]
+                    th2[n] = lo[n] if v < lo[n] else (hi[n] if v > hi[n] else v)
+                f2 = _evaluate(th2, xk, parents, offsets, starts, stops, kind, axis, dof_joint, ee,
+                               ee_ptr, ee_dofs, 2, pos, R, waxis, cb, H2, g2)
+            if f2 < f:
+                # gain ratio: actual decrease over the decrease the linear model predicts,
+                # pred = 2 gᵀd − dᵀHd for the step d actually taken (after clipping)
+                pred = 0.0
+                for n in range(D):
+                    dn = th2[n] - th[n]
+                    q = H[n, n] * dn
+                    for m in range(n):
+                        q += 2.0 * H[n, m] * (th2[m] - th[m])
+                    pred += 2.0 * g[n] * dn - q * dn
+                rho = (f - f2) / pred if pred > 0.0 else 0.0
+                small = f - f2 <= ftol * f
+                f = f2
+                for n in range(D):
+                    th[n] = th2[n]
+                    g[n] = g2[n]
+                    for m in range(n + 1):
+                        H[n, m] = H2[n, m]
+                c = 2.0 * rho - 1.0
+                fac = 1.0 - c * c * c
+                lam *= fac if fac > 1.0 / 3.0 else 1.0 / 3.0
+                if lam < 1e-9:
+                    lam = 1e-9
+                if small:
+                    conv = True
+                    break
+            else:
+                lam *= 10.0
+                if lam > 1e10:
+                    conv = True  # no descent left at any step length: a stationary point to rounding
+                    break
+        for n in range(D):
+            theta_out[k, n] = th[n]
+        f_out[k] = f
+        it_out[k] = it
+        conv_out[k] = conv
+
+
+@njit(parallel=True, cache=True, boundscheck=False)
+def steepest_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, axis, dof_joint, ee,
+                    ee_ptr, ee_dofs, kmax, max_iter, gtol, ftol, alpha0, sigma, max_backtrack,
+                    theta_out, f_out, it_out, conv_out):
+    """Projected steepest descent with an Armijo search along the projection arc (the paper's method).
+
+    See :func:`artrack.projection._steepest_reference` for the algorithm.
+    """
+    N = theta0.shape[0]
+    D = theta0.shape[1]
+    J = parents.shape[0]
+    for k in prange(N):
+        pos = np.empty((J, 3))
+        R = np.empty((J, 3, 3))
+        waxis = np.empty((D, 3))
+        cb = np.empty((kmax, 3))
+        H = np.empty((1, 1))
+        g = np.empty(D)
+        g2 = np.empty(D)
+        th = np.empty(D)
+        th2 = np.empty(D)
+        xk = x[k]
+        for n in range(D):
+            v = theta0[k, n]
+            th[n] = lo[n] if v < lo[n] else (hi[n] if v > hi[n] else v)
+        f = _evaluate(th, xk, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr,
+                      ee_dofs, 1, pos, R, waxis, cb, H, g)
+        alpha = alpha0
+        it = 0
+        conv = False
+        while it < max_iter:
+            if _projected_gradient_norm(th, g, lo, hi) <= gtol:
+                conv = True
+                break
+            it += 1
+            a = 2.0 * alpha
+            accepted = False
+            f2 = f
+            for _ in range(max_backtrack):
+                dec = 0.0
+                for n in range(D):
+                    v = th[n] + a * g[n]
+                    v = lo[n] if v < lo[n] else (hi[n] if v > hi[n] else v)
+                    th2[n] = v
+                    dec += g[n] * (v - th[n])
+                f2 = _evaluate(th2, xk, parents, offsets, starts, stops, kind, axis, dof_joint, ee,
+                               ee_ptr, ee_dofs, 1, pos, R, waxis, cb, H, g2)
+                if f2 <= f - 2.0 * sigma * dec:
+                    accepted = True
+                    break
+                a *= 0.5
+            if not accepted:
+                conv = True  # the line search found no decrease: stationary to rounding
+                break
+            small = f - f2 <= ftol * f
+            f = f2
+            alpha = a
+            for n in range(D):
+                th[n] = th2[n]
+                g[n] = g2[n]
+            if small:
+                conv = True
+                break
+        for n in range(D):
+            theta_out[k, n] = th[n]
+        f_out[k] = f
+        it_out[k] = it
+        conv_out[k] = conv
