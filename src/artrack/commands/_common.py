@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from contextlib import contextmanager
 
-import numpy as np
 import typer
 
 
@@ -21,21 +19,7 @@ def user_errors():
         raise typer.Exit(2) from None
 
 
-def _default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-
-
-def dumps(obj) -> str:
-    return json.dumps(obj, indent=2, default=_default)
-
-
-def write_json(path, obj) -> None:
-    with open(path, "w") as fh:
-        fh.write(dumps(obj) + "\n")
+from .._json import dumps, write_json  # noqa: F401  (re-exported for the command modules)
 
 
 def stdout_is_terminal() -> bool:

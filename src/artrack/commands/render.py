@@ -1,0 +1,32 @@
+"""``artrack render``: a video of a tracking run (points, estimate, truth)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from ._common import user_errors
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("render")
+    def render(
+        run_dir: Path = typer.Argument(..., help="Output directory of 'artrack track'."),
+        out: Path = typer.Option(..., "--out", "-o", help="video.gif or video.mp4"),
+        fps: Optional[float] = typer.Option(None, "--fps", help="Frames per second (default: the clip's)."),
+        every: int = typer.Option(1, "--every", min=1, help="Draw every n-th frame."),
+        quiet: bool = typer.Option(False, "--quiet", "-q"),
+    ):
+        """Render a run as the paper's Figs. 3 and 5: camera and side views per frame."""
+        from ..render import render_video
+        from .track import _Progress
+
+        with user_errors():
+            from ..outputs import load_run
+            n = len(load_run(run_dir).positions)
+            with _Progress((n + every - 1) // every, "rendering", not quiet) as bar:
+                path = render_video(run_dir, out, fps=fps, every=every, progress=bar)
+        if not quiet:
+            typer.echo(f"wrote {path}")

@@ -1,0 +1,321 @@
+"""One tracking experiment, end to end: clip -> simulated camera -> filter -> metrics.
+
+This is what ``artrack track``, ``artrack demo`` and every run of a sweep do
+(paper Sec. 5, with real motion capture as ground truth):
+
+1. :func:`prepare_clip` reads the recording (or takes the built-in motion),
+   builds the tracking model, fits its angles to every frame
+   (:func:`artrack.fit_angles`), and simulates the stereo camera's point
+   cloud of every frame from the *recorded* body (its own skeleton and a body
+   surface that is not the tracker's skin). The sensor has its own seed, so
+   every trial of a sweep sees the same data, as in the paper.
+2. :func:`learn_prior` learns the chosen prior's diagonal variances from the
+   clip's ground truth (or another clip's): fitted angles for the angular
+   prior, recorded end-effector positions for the spatial priors.
+3. :func:`run_tracking` starts the filter at the fitted pose of the first
+   frame, tracks every following frame, and measures E and S (Eqs. 10-11)
+   against the recorded end-effector positions over the tracked frames (the
+   first frame, which is given, is excluded).
+
+The prepared clip is plain data (picklable), so a sweep prepares it once and
+sends it to every worker.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .filter import Tracker
+from .humans import LIMB_GROUPS, default_motion, ground_truth_positions, tracking_skeleton
+from .io.bvh import Motion, read_bvh
+from .metrics import evaluate, smoothness
+from .skeleton import Skeleton
+
+__all__ = ["Clip", "TrackConfig", "TrackResult", "prepare_clip", "learn_prior", "run_tracking",
+           "PRIOR_NAMES", "DEFAULT_PARTICLES"]
+
+PRIOR_NAMES = ("angular", "projected", "tangent")
+DEFAULT_PARTICLES = 500
+
+
+@dataclass(frozen=True, eq=False)
+class Clip:
+    """A recording made ready for tracking.
+
+    Attributes
+    ----------
+    name : str — the clip's name (file stem, or ``"default"``)
+    model : Skeleton — the tracking model
+    theta : (T, D) — fitted model angles of every frame (the angular ground truth)
+    truth : (T, L, 3) metres — recorded positions of the model's end-effectors
+    fit_residual_m : float — mean distance between the fitted and recorded end-effectors
+    points : list of T arrays (K_t, 3) metres — the simulated camera's point clouds
+    camera : the :class:`artrack.sensor.StereoCamera` that saw them (None for recorded data)
+    camera_centre : (3,) metres — the camera's optical centre (the skin's visible side faces it)
+    frame_time : float seconds
+    source : path of the BVH file, or None for the built-in motion
+    recorded : Motion — the recording itself (its full skeleton and angles)
+    """
+
+    name: str
+    model: Skeleton
+    theta: np.ndarray
+    truth: np.ndarray
+    fit_residual_m: float
+    points: list
+    camera: object
+    camera_centre: np.ndarray
+    frame_time: float
+    source: str | None
+    recorded: Motion
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.points) if self.points else self.theta.shape[0]
+
+
+@dataclass(frozen=True)
+class TrackConfig:
+    """Settings of one tracking run (everything but the data and the seed).
+
+    ``scale`` maps end-effector names (spatial priors) or DoF names (angular
+    prior) to factors on their standard deviation — the paper's Sec. 6
+    "motion-specific knowledge", e.g. ``{"l_ankle": 0.1, "r_ankle": 0.1}``.
+    """
+
+    prior: str = "projected"
+    particles: int = DEFAULT_PARTICLES
+    solver: str | None = None
+    resampling: str = "systematic"
+    ess_threshold: float = 1.0
+    estimator: str = "angles"
+    sigma: float | None = None
+    tau: float | None = None
+    scale: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.prior not in PRIOR_NAMES:
+            raise ValueError(f"prior must be one of {', '.join(PRIOR_NAMES)}, got {self.prior!r}")
+        if int(self.particles) != self.particles or self.particles < 1:
+            raise ValueError(f"particles must be a positive integer, got {self.particles!r}")
+        for k, v in self.scale.items():
+            if not (float(v) >= 0 and np.isfinite(v)):
+                raise ValueError(f"scale factor for {k!r} must be a non-negative number, got {v!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class TrackResult:
+    """Everything a run produced; ``metrics`` is JSON-ready."""
+
+    config: TrackConfig
+    clip_name: str
+    seed: int | None
+    metrics: dict
+    theta: np.ndarray          # (T, D) estimates; row 0 is the given initial pose
+    positions: np.ndarray      # (T, J, 3) every model point at the estimate
+    truth: np.ndarray          # (T, L, 3)
+    ess: np.ndarray            # (T-1,)
+    log_likelihood: np.ndarray  # (T-1,)
+    stage_seconds: dict        # stage -> (T-1,) seconds
+    error_per_frame: np.ndarray  # (T-1,) metres
+    per_limb_error_per_frame: dict
+
+
+def _load_motion(bvh) -> Motion:
+    if bvh is None:
+        return default_motion()
+    if isinstance(bvh, Motion):
+        return bvh
+    return read_bvh(bvh)
+
+
+def _model_for(motion: Motion) -> Skeleton:
+    # the built-in motion already lives on the tracking topology
+    if motion.source is None and motion.skeleton.name == "default_human":
+        return motion.skeleton
+    return tracking_skeleton(motion)
+
+
+def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sensor_seed: int = 0,
+                 start: int = 0, camera=None, sensor_options: dict | None = None, fit_options: dict | None = None,
+                 simulate: bool = True) -> Clip:
+    """Read, fit and film a clip.
+
+    Parameters
+    ----------
+    bvh : path, Motion or None (the built-in motion)
+    frames : number of frames to use from ``start`` (None: all)
+    points : K, points a frame after subsampling
+    sensor_seed : seed of the simulated camera (noise, drop-outs, outliers)
+    camera : a :class:`artrack.sensor.StereoCamera`; default 3 m in front of
+        the subject at chest height, facing it
+    sensor_options : keywords for :func:`artrack.sensor.simulate_sequence`
+    fit_options : keywords for :func:`artrack.fit_angles`
+    simulate : False skips the camera (a clip to learn variances from only)
+    """
+    from .fitting import fit_angles
+    from .sensor import StereoCamera, simulate_sequence
+
+    motion = _load_motion(bvh)
+    if frames is not None:
+        if int(frames) < 2:
+            raise ValueError(f"frames must be at least 2 (one to start from, one to track), got {frames}")
+        if start < 0 or start >= motion.n_frames:
+            raise ValueError(f"start frame {start} is outside the clip's {motion.n_frames} frames")
+        motion = motion.slice(start, min(motion.n_frames, start + int(frames)))
+    elif start:
+        motion = motion.slice(start)
+    if motion.n_frames < 2:
+        raise ValueError(f"the clip has {motion.n_frames} frame(s); tracking needs at least 2")
+    model = _model_for(motion)
+    truth_all = ground_truth_positions(motion, model)
+    truth = truth_all[:, model.end_effectors]
+    if motion.skeleton is model:
+        theta, residual = motion.theta.copy(), 0.0
+    else:
+        fit = fit_angles(motion, model, **(fit_options or {}))
+        theta, residual = fit.theta, float(fit.residual_m)
+    recorded_pos = motion.positions()
+    if simulate:
+        if camera is None:
+            camera = StereoCamera.looking_at(recorded_pos, motion.joint_names)
+        clouds = simulate_sequence(motion.skeleton, None, camera, np.random.SeedSequence(sensor_seed), points,
+                                   positions=recorded_pos, **(sensor_options or {}))
+        centre = np.asarray(camera.centre, float)
+    else:
+        clouds, camera, centre = [], None, np.zeros(3)
+    name = "default" if motion.source is None else os.path.splitext(os.path.basename(motion.source))[0]
+    return Clip(name=name, model=model, theta=theta, truth=truth, fit_residual_m=residual, points=clouds,
+                camera=camera, camera_centre=centre, frame_time=motion.frame_time, source=motion.source, recorded=motion)
+
+
+def recorded_clip(sequence, init, init_frame: int = 0, camera_centre=None) -> tuple:
+    """A clip of recorded point clouds, started from frame ``init_frame`` of the BVH ``init``.
+
+    Parameters
+    ----------
+    sequence : :class:`artrack.io.pointclouds.PointCloudSequence`
+    init : path or Motion — the recording that gives the model, the initial
+        pose and (by default) the prior's variances
+    camera_centre : (3,) metres; default the sequence's camera, else the origin
+        (point clouds in the camera's own frame)
+
+    Returns ``(clip, learn_clip)``: the clip to track, and the fitted
+    recording to learn the prior from. The clip's ``truth`` is the sequence's
+    recorded joints when it has them under the model's ground-truth names,
+    else None (then only smoothness is measured).
+    """
+    learn = prepare_clip(init, simulate=False)
+    if not 0 <= init_frame < learn.n_frames:
+        raise ValueError(f"--init-frame {init_frame} is outside the {learn.n_frames} frames of {init}")
+    if len(sequence) < 2:
+        raise ValueError(f"the point-cloud sequence has {len(sequence)} frame(s); tracking needs at least 2")
+    if camera_centre is None:
+        camera_centre = sequence.camera_centre if sequence.camera_centre is not None else np.zeros(3)
+    centre = np.asarray(camera_centre, float).reshape(3)
+    truth = None
+    if sequence.truth is not None and sequence.truth_names is not None:
+        names = list(sequence.truth_names)
+        wanted = [learn.model.ground_truth[i] for i in learn.model.end_effectors]
+        if all(w in names for w in wanted):
+            truth = np.asarray(sequence.truth)[:, [names.index(w) for w in wanted]]
+    name = os.path.splitext(os.path.basename(str(sequence.source or "points")))[0]
+    clip = Clip(name=name, model=learn.model, theta=learn.theta[init_frame:init_frame + 1], truth=truth,
+                fit_residual_m=learn.fit_residual_m, points=list(sequence.frames), camera=None,
+                camera_centre=centre, frame_time=sequence.frame_time, source=sequence.source,
+                recorded=learn.recorded)
+    return clip, learn
+
+
+def learn_prior(name: str, clip: Clip, *, solver: str | None = None, scale: dict | None = None,
+                learn_from: Clip | None = None):
+    """The prior ``name`` with variances learned from ``learn_from`` (default: the clip itself)."""
+    from . import priors
+
+    src = clip if learn_from is None else learn_from
+    if name not in PRIOR_NAMES:
+        raise ValueError(f"prior must be one of {', '.join(PRIOR_NAMES)}, got {name!r}")
+    scale = dict(scale or {})
+    if name == "angular":
+        if src.model.dof_names != clip.model.dof_names:
+            raise ValueError("the clip to learn from has a different model")
+        return priors.AngularPrior.from_angles(clip.model, src.theta, scale=scale)
+    if src.model.end_effector_names != clip.model.end_effector_names:
+        raise ValueError("the clip to learn from has different end-effectors")
+    cls = priors.ProjectedPrior if name == "projected" else priors.TangentPrior
+    kwargs = {"solver": solver} if (name == "projected" and solver) else {}
+    return cls.from_positions(clip.model, src.truth, scale=scale, **kwargs)
+
+
+def make_likelihood(clip: Clip, sigma=None, tau=None):
+    from .likelihood import HalfCylinderLikelihood
+
+    kw = {}
+    if sigma is not None:
+        kw["sigma"] = sigma
+    if tau is not None:
+        kw["tau"] = tau
+    return HalfCylinderLikelihood(clip.model, clip.camera_centre, **kw)
+
+
+def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, learn_from: Clip | None = None,
+                 progress=None) -> TrackResult:
+    """Track ``clip`` with ``config``; ``seed`` (int or SeedSequence) drives the filter alone."""
+    if not isinstance(clip, Clip):
+        raise TypeError("run_tracking takes a Clip from prepare_clip")
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    rng = np.random.default_rng(seq)
+    prior = learn_prior(config.prior, clip, solver=config.solver, scale=config.scale, learn_from=learn_from)
+    likelihood = make_likelihood(clip, config.sigma, config.tau)
+    tracker = Tracker(clip.model, prior, likelihood, config.particles, rng, clip.model.clip(clip.theta[0]),
+                      resampling=config.resampling, ess_threshold=config.ess_threshold,
+                      estimator=config.estimator)
+    T = clip.n_frames
+    thetas = [tracker.model.clip(clip.theta[0])]
+    from .kinematics import forward_kinematics
+    positions = [forward_kinematics(clip.model, thetas[0])]
+    wall = time.perf_counter()
+    estimates = []
+    for t in range(1, T):
+        est = tracker.step(clip.points[t])
+        estimates.append(est)
+        thetas.append(est.theta)
+        positions.append(est.positions)
+        if progress is not None:
+            progress(t)
+    wall = time.perf_counter() - wall
+    theta = np.array(thetas)
+    pos = np.array(positions)
+    ee = clip.model.end_effectors
+    tracked = pos[1:, ee]
+    if clip.truth is not None:
+        m = evaluate(tracked, clip.truth[1:], names=clip.model.end_effector_names, groups=LIMB_GROUPS)
+    else:  # recorded points without ground truth: only the estimate's own smoothness
+        m = {"error_m": None, "smoothness_m": smoothness(tracked), "truth_smoothness_m": None,
+             "error_per_frame_m": None, "per_limb": {}}
+    stage = {k: np.array([e.timings[k] for e in estimates]) for k in estimates[0].timings}
+    spf = wall / (T - 1)
+    metrics = {
+        "clip": clip.name, "prior": config.prior, "particles": config.particles, "frames": T,
+        "tracked_frames": T - 1, "seed": None if not isinstance(seed, (int, np.integer)) else int(seed),
+        "error_m": m["error_m"], "smoothness_m": m["smoothness_m"],
+        "truth_smoothness_m": m["truth_smoothness_m"],
+        "max_frame_error_m": None if m["error_per_frame_m"] is None else float(m["error_per_frame_m"].max()),
+        "seconds_per_frame": spf, "fps": 1.0 / spf if spf > 0 else float("inf"),
+        "stage_ms": {k: 1e3 * float(v.mean()) for k, v in stage.items()},
+        "mean_ess": float(np.mean([e.ess for e in estimates])),
+        "degenerate_frames": int(sum(e.degenerate for e in estimates)),
+        "fit_residual_m": clip.fit_residual_m,
+        "per_limb": {k: {"error_m": v["error_m"], "smoothness_m": v["smoothness_m"]}
+                     for k, v in m["per_limb"].items()},
+        "config": {k: v for k, v in asdict(config).items()},
+    }
+    return TrackResult(config=config, clip_name=clip.name, seed=metrics["seed"], metrics=metrics, theta=theta,
+                       positions=pos, truth=clip.truth, ess=np.array([e.ess for e in estimates]),
+                       log_likelihood=np.array([e.log_likelihood for e in estimates]), stage_seconds=stage,
+                       error_per_frame=m["error_per_frame_m"],
+                       per_limb_error_per_frame={k: v["error_per_frame_m"] for k, v in m["per_limb"].items()})
