@@ -365,7 +365,14 @@ def body_surface(skeleton: Skeleton, positions, radius_scale: float = 1.15, head
             eR.append(np.stack([u, side, fwd], axis=1))
             es.append([0.55 * L, 1.25 * radius_scale * r0[b], 0.8 * radius_scale * r0[b]])
         else:
-            ca.append(a), cb.append(e), cr.append(radius_scale * r0[b])
+            rb = radius_scale * r0[b]
+            if not skeleton.children[j]:
+                # An extremity (wrist, ankle): end the capsule's round cap at the
+                # point itself, as the tracker's cylinder ends there; there are
+                # no hands or feet in either model.
+                L = np.linalg.norm(e - a)
+                e = a + (e - a) * max(L - rb, 0.5 * L) / L if L > 1e-9 else e
+            ca.append(a), cb.append(e), cr.append(rb)
 
     def arr(x, shape):
         return np.array(x, float).reshape(shape)

@@ -1,0 +1,141 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from artrack.bench.data import shared_data_dir
+from artrack.likelihood import HalfCylinderLikelihood, log_likelihood_segments, skin_distance_squared
+
+# One bone along +X from the origin, length 1, radius 0.1, camera far along +Z.
+A = np.zeros((1, 1, 3))
+E = np.array([[[1.0, 0.0, 0.0]]])
+R = np.array([0.1])
+CAM = np.array([0.0, 0.0, 10.0])
+
+
+def d(point):
+    return float(np.sqrt(skin_distance_squared(A, E, R, np.array([point]), CAM)[0, 0]))
+
+
+@pytest.mark.parametrize("point, expected", [
+    ((0.5, 0.0, 0.3), 0.2),                     # in front of the visible wall
+    ((0.5, 0.0, 0.1), 0.0),                     # on the skin
+    ((0.5, 0.0, 0.04), 0.06),                   # inside, camera side: to the wall
+    ((0.02, 0.0, 0.04), 0.02),                  # inside, near the end disk
+    ((1.3, 0.0, 0.05), 0.3),                    # beyond the end, within the radius: to the cap
+    ((1.3, 0.0, 0.4), np.hypot(0.3, 0.3)),      # beyond the end, outside: to the rim
+    ((0.5, 0.0, -0.3), np.hypot(0.3, 0.1)),     # behind the bone: to a silhouette line
+    ((0.5, 0.3, 0.0), 0.2),                     # beside, on the cut plane: to the silhouette
+    ((0.5, 0.0, -0.05), np.hypot(0.05, 0.1)),   # inside, hidden half: to a silhouette line
+    ((0.5, 0.0, 0.0), 0.1),                     # on the axis
+])
+def test_hand_computed_geometry(point, expected):
+    assert d(point) == pytest.approx(expected, abs=1e-8)
+
+
+def test_kernel_matches_reference_on_hand_cases():
+    pts = np.array([[0.5, 0, 0.3], [1.3, 0, 0.4], [0.5, 0, -0.3], [5, 5, 5]])
+    ref = log_likelihood_segments(A, E, R, pts, CAM, 0.03, 0.25, backend="numpy")
+    fast = log_likelihood_segments(A, E, R, pts, CAM, 0.03, 0.25, backend="numba")
+    expected = -(0.2 ** 2 + 3 * 0.25 ** 2) / (2 * 0.03 ** 2)  # three points are capped at tau
+    assert ref[0] == pytest.approx(expected, rel=1e-12)
+    assert fast[0] == pytest.approx(expected, rel=1e-12)
+
+
+def test_empty_cloud_carries_no_evidence():
+    out = log_likelihood_segments(np.zeros((3, 1, 3)), np.ones((3, 1, 3)), R, np.zeros((0, 3)), CAM)
+    assert out.shape == (3,) and np.all(out == 0)
+
+
+def test_bad_input_names_the_problem():
+    with pytest.raises(ValueError, match="points"):
+        log_likelihood_segments(A, E, R, np.array([[np.nan, 0, 0]]), CAM)
+    with pytest.raises(ValueError, match="radii"):
+        log_likelihood_segments(A, E, np.array([0.1, 0.2]), np.zeros((1, 3)), CAM)
+    with pytest.raises(ValueError, match="sigma"):
+        log_likelihood_segments(A, E, R, np.zeros((1, 3)), CAM, sigma=0)
+    with pytest.raises(ValueError, match="backend"):
+        log_likelihood_segments(A, E, R, np.zeros((1, 3)), CAM, backend="cuda")
+
+
+coords = st.floats(-1.5, 1.5, allow_nan=False)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2 ** 31), tau=st.floats(0.01, 0.5), n=st.integers(1, 6), b=st.integers(1, 5),
+       k=st.integers(1, 60))
+def test_kernel_equals_reference_random(seed, tau, n, b, k):
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(-1, 1, (n, b, 3))
+    e = a + rng.normal(0, 0.4, (n, b, 3))
+    radii = rng.uniform(0.0, 0.2, b)
+    pts = rng.uniform(-1.5, 1.5, (k, 3))
+    cam = rng.uniform(-4, 4, 3)
+    ref = log_likelihood_segments(a, e, radii, pts, cam, 0.05, tau, backend="numpy")
+    fast = log_likelihood_segments(a, e, radii, pts, cam, 0.05, tau, backend="numba")
+    np.testing.assert_allclose(fast, ref, rtol=1e-5, atol=1e-9)
+    # thresholding: every point costs at most tau^2
+    assert np.all(ref >= -k * tau ** 2 / (2 * 0.05 ** 2) - 1e-9) and np.all(ref <= 0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(p=st.tuples(coords, coords, coords))
+def test_distance_is_non_negative_and_zero_on_the_visible_skin(p):
+    d2 = skin_distance_squared(A, E, R, np.array([p]), CAM)[0, 0]
+    assert d2 >= 0
+    # The point on the visible wall straight above p along +Z is on the skin.
+    s = min(max(p[0], 0.0), 1.0)
+    phi = np.arctan2(p[1], 0.5)
+    on = (s, 0.1 * np.sin(phi), 0.1 * np.cos(phi))
+    assert skin_distance_squared(A, E, R, np.array([on]), CAM)[0, 0] < 1e-20
+
+
+def _wave():
+    d = shared_data_dir()
+    if d is None:
+        pytest.skip("shared data folder absent")
+    from artrack import humans
+    from artrack.io import read_bvh
+    motion = read_bvh(d / "bandai" / "wave-both-hands_normal_001.bvh")
+    model = humans.tracking_skeleton(motion)
+    return motion, model, humans.ground_truth_positions(motion, model)
+
+
+def test_true_pose_beats_any_limb_moved_5cm():
+    from artrack.sensor import StereoCamera, simulate_points_from_positions
+    motion, model, truth = _wave()
+    camera = StereoCamera.looking_at(truth[0], model.joint_names)
+    like = HalfCylinderLikelihood(model, camera.centre)
+    names = model.joint_names
+    arms = [["l_elbow", "l_wrist"], ["l_wrist"], ["r_elbow", "r_wrist"], ["r_wrist"]]
+    legs = [["l_knee", "l_ankle"], ["r_knee", "r_ankle"], ["l_ankle"], ["r_ankle"]]
+    dirs = np.array([[1, 0, 0], [-1, 0, 0], [0, 0, 1], [0, 0, -1], [0, 1, 0], [0, -1, 0]], float)
+    for t in (30, 100, 170):
+        rng = np.random.default_rng(t)
+        pts = simulate_points_from_positions(model, truth[t], camera, rng)
+        moved = []
+        # Legs: horizontal moves only. A vertical move of a vertical leg slides it
+        # along its own axis, which the feet-less models cannot see reliably.
+        for limbs, ds in ((arms, dirs), (legs, dirs[:4])):
+            for limb in limbs:
+                idx = [names.index(n) for n in limb]
+                for dvec in ds:
+                    p = truth[t].copy()
+                    p[idx] += 0.05 * dvec
+                    moved.append(p)
+        ll = like.log_likelihood_positions(np.concatenate([truth[t][None], np.array(moved)]), pts)
+        assert np.all(ll[0] > ll[1:]), (t, np.argmin(ll[0] - ll[1:]), ll[0], ll[1:].max())
+
+
+def test_class_theta_and_positions_agree():
+    from artrack.humans import default_human
+    from artrack.kinematics import forward_kinematics
+    sk = default_human()
+    rng = np.random.default_rng(1)
+    theta = sk.clip(rng.normal(0, 0.2, (5, sk.n_dof)) + sk.zero_pose())
+    theta[:, 1] = 0.95
+    pos = forward_kinematics(sk, theta)
+    pts = pos[0].reshape(-1, 3)[:10] + 0.05
+    like = HalfCylinderLikelihood(sk, camera_centre=(0, 1.2, 3))
+    np.testing.assert_allclose(like.log_likelihood(theta, pts), like.log_likelihood_positions(pos, pts))
+    ref = HalfCylinderLikelihood(sk, camera_centre=(0, 1.2, 3), backend="numpy")
+    np.testing.assert_allclose(ref.log_likelihood(theta, pts), like.log_likelihood(theta, pts), rtol=1e-5)
