@@ -1,0 +1,54 @@
+"""Benchmark section ``step``: one full filter step, projected prior, N = 1500, K = 1000.
+
+The clip ``wave-both-hands_normal_001.bvh`` (or the built-in motion without
+the data folder) is prepared as ``artrack track`` does: tracking model, fitted
+angles, variances learned from its ground truth, simulated camera with 1000
+points a frame. A filter of 1500 particles is started at frame 0 and stepped
+through the following frames; each step (predict + weigh + estimate +
+resample) is timed and the median over the steps is reported, with each
+stage's median. The first steps are run once beforehand so compilation is
+not counted.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .data import bench_clip_path
+
+N_PARTICLES = 1500
+N_POINTS = 1000
+N_STEPS = 40
+
+
+def run() -> dict:
+    from ..experiment import TrackConfig, learn_prior, make_likelihood, prepare_clip
+    from ..filter import Tracker
+
+    try:
+        path = bench_clip_path()
+        name = path.name
+    except FileNotFoundError:
+        path, name = None, "built-in default motion"
+    clip = prepare_clip(path, N_STEPS + 1, points=N_POINTS)
+    config = TrackConfig(prior="projected", particles=N_PARTICLES)
+    prior = learn_prior("projected", clip)
+    likelihood = make_likelihood(clip)
+
+    def tracker():
+        return Tracker(clip.model, prior, likelihood, N_PARTICLES, np.random.default_rng(0), clip.theta[0])
+
+    warm = tracker()
+    for t in range(1, 4):
+        warm.step(clip.points[t])
+    tr = tracker()
+    records = [tr.step(clip.points[t]) for t in range(1, clip.n_frames)]
+    total = np.array([r.timings["total"] for r in records])
+    ms = 1e3 * float(np.median(total))
+    out = {"clip": name, "ms": round(ms, 3), "fps": round(1e3 / ms, 1), "particles": N_PARTICLES,
+           "points": N_POINTS, "steps_timed": len(records), "solver": getattr(prior, "solver", None),
+           "prior": config.prior}
+    for stage in ("predict", "weigh", "estimate", "resample"):
+        out[f"{stage}_ms"] = round(1e3 * float(np.median([r.timings[stage] for r in records])), 3)
+    out["mean_ess"] = round(float(np.mean([r.ess for r in records])), 1)
+    return out
