@@ -16,9 +16,14 @@ from .kinematics import (
     spatial_covariance,
 )
 from .skeleton import Skeleton
+from .humans import default_human, default_motion, ground_truth_positions, tracking_skeleton
+from .filter import Estimate, Tracker
+from .metrics import error, evaluate, smoothness
 
 __all__ = [
     "__version__", "BVHError", "Motion", "Skeleton", "read_bvh", "write_bvh",
     "forward_kinematics", "forward_kinematics_and_jacobian", "jacobian",
     "end_effector_positions", "end_effector_jacobian", "spatial_covariance", "end_effector_spread",
+    "default_human", "default_motion", "ground_truth_positions", "tracking_skeleton",
+    "Tracker", "Estimate", "error", "smoothness", "evaluate",
 ]
