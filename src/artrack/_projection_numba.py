@@ -17,8 +17,12 @@ from numba import njit, prange
 
 from ._kinematics_numba import _rotate_right
 
+# Reassociation lets LLVM vectorise the dot products; "nnan"/"ninf" must stay off because the
+# box limits are ±inf for the root (comparisons against them must stay exact).
+_FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
-@njit(cache=True, boundscheck=False)
+
+@njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
 def _fk_one(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis):
     """Positions (J, 3), frames (J, 3, 3) and world DoF axes (D, 3) of one pose."""
     J = parents.shape[0]
@@ -63,7 +67,7 @@ def _fk_one(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis):
                 _rotate_right(R[j], ax, ay, az, th[n])
 
 
-@njit(cache=True, boundscheck=False)
+@njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
 def _evaluate(th, x, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr, ee_dofs,
               mode, pos, R, waxis, cb, H, g):
     """f = ‖x − F(θ)‖²; mode >= 1 also g = Jᵀ(x − F), mode 2 also the lower triangle of H = JᵀJ."""
@@ -121,7 +125,7 @@ def _evaluate(th, x, parents, offsets, starts, stops, kind, axis, dof_joint, ee,
     return f
 
 
-@njit(cache=True, boundscheck=False)
+@njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
 def _projected_gradient_norm(th, g, lo, hi):
     """‖P(θ − ∇f) − θ‖_∞ with ∇f = −2g: zero exactly at a first-order point of the bounded problem."""
     w = 0.0
@@ -137,7 +141,7 @@ def _projected_gradient_norm(th, g, lo, hi):
     return w
 
 
-@njit(cache=True, boundscheck=False)
+@njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
 def _damped_solve(H, g, fixed, dfix, lam, dmin, A, y, out):
     """Solve (H + λ diag(diag H + dmin)) δ = g for the free DoFs, δ = dfix on the fixed ones, by Cholesky.
 
@@ -186,7 +190,7 @@ def _damped_solve(H, g, fixed, dfix, lam, dmin, A, y, out):
     return True
 
 
-@njit(cache=True, boundscheck=False)
+@njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
 def _bounded_step(th, H, g, active, lo, hi, lam, dmin, fixed, dfix, A, y, out):
     """The bounded Gauss–Newton/LM step: ε-active DoFs stay, free DoFs whose step would leave the box
     are clamped to the bound they cross and the rest re-solved, until no free DoF crosses."""
@@ -215,7 +219,7 @@ def _bounded_step(th, H, g, active, lo, hi, lam, dmin, fixed, dfix, A, y, out):
     return True
 
 
-@njit(parallel=True, cache=True, boundscheck=False)
+@njit(parallel=True, cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
 def lm_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr,
               ee_dofs, kmax, max_iter, gtol, ftol, lam0, dmin, eps_active,
               theta_out, f_out, it_out, conv_out):
@@ -307,7 +311,7 @@ def lm_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, axis, do
         conv_out[k] = conv
 
 
-@njit(parallel=True, cache=True, boundscheck=False)
+@njit(parallel=True, cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
 def steepest_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, axis, dof_joint, ee,
                     ee_ptr, ee_dofs, kmax, max_iter, gtol, ftol, alpha0, sigma, max_backtrack,
                     theta_out, f_out, it_out, conv_out):
