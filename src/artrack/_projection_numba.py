@@ -379,3 +379,38 @@ def steepest_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, ax
         f_out[k] = f
         it_out[k] = it
         conv_out[k] = conv
+
+
+@njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
+def ee_jacobian_one(th, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr, ee_dofs,
+                    F, Jd):
+    """Serial F(θ) (3L,) and dense end-effector Jacobian (3L, D) of one pose, for callers that
+    solve one particle at a time (the scipy baseline of the benchmark)."""
+    J = parents.shape[0]
+    D = th.shape[0]
+    pos = np.empty((J, 3))
+    R = np.empty((J, 3, 3))
+    waxis = np.empty((D, 3))
+    _fk_one(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis)
+    Jd[:, :] = 0.0
+    for l in range(ee.shape[0]):
+        i = ee[l]
+        for c in range(3):
+            F[3 * l + c] = pos[i, c]
+        for q in range(ee_ptr[l], ee_ptr[l + 1]):
+            n = ee_dofs[q]
+            wx = waxis[n, 0]
+            wy = waxis[n, 1]
+            wz = waxis[n, 2]
+            if kind[n] == 1:
+                Jd[3 * l, n] = wx
+                Jd[3 * l + 1, n] = wy
+                Jd[3 * l + 2, n] = wz
+            else:
+                j = dof_joint[n]
+                dx = pos[i, 0] - pos[j, 0]
+                dy = pos[i, 1] - pos[j, 1]
+                dz = pos[i, 2] - pos[j, 2]
+                Jd[3 * l, n] = wy * dz - wz * dy
+                Jd[3 * l + 1, n] = wz * dx - wx * dz
+                Jd[3 * l + 2, n] = wx * dy - wy * dx

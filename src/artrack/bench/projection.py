@@ -1,0 +1,122 @@
+"""Benchmark: projected-prior sampling of N = 1500 particles (paper Eqs. 4–6).
+
+On the tracking skeleton of ``wave-both-hands_normal_001.bvh`` (the built-in
+motion when the shared data is absent) with the variances learned from it,
+the 1500 particles' previous poses are the clip's fitted angles, cycled. One
+set of targets x ~ N(F(θ_{t-1}), Σ) is drawn with a fixed seed and projected
+by
+
+* ``ms``: :meth:`ProjectedPrior.sample` with its default solver (bounded LM,
+  fused Numba kernel), the time including the draw of x;
+* ``steepest_ms``: the same with the paper's projected steepest descent;
+* ``scipy_ms``: ``scipy.optimize.least_squares(method="trf", bounds=...)``
+  with the analytic Jacobian, one particle at a time, timed on the first
+  ``scipy_subset`` particles and scaled to 1500.
+
+Mean final objectives ‖x − F(θ)‖² (m²) are over the same particles for each
+(``objective_subset`` is the default solver's on scipy's subset).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from . import best_of
+
+N_PARTICLES = 1500
+SCIPY_SUBSET = 60
+
+
+def _setup():
+    from ..fitting import fit_angles
+    from ..humans import default_motion
+    from ..io.bvh import read_bvh
+    from .data import BENCH_CLIP, bench_clip_path
+
+    try:
+        path = bench_clip_path()
+        motion, clip = read_bvh(path), BENCH_CLIP
+    except FileNotFoundError:
+        motion, clip = default_motion(), "default_motion"
+    fit = fit_angles(motion)
+    return motion, fit, clip
+
+
+def _scipy_project(model, x, theta0):
+    """scipy.optimize.least_squares (trf, bounds, analytic Jacobian) per particle: (objectives, seconds)."""
+    from scipy.optimize import least_squares
+
+    from .._projection_numba import ee_jacobian_one
+    from ..projection import _structure
+
+    # A serial compiled F and J for one pose: the baseline pays scipy's own cost, not ours
+    # (the batched, parallel kinematics would add thread start-up to every call).
+    parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr, ee_dofs, _ = _structure(model)
+    lo, hi = model.lower, model.upper
+    D, M = model.n_dof, 3 * len(ee)
+    out = np.empty(len(x))
+    t0 = time.perf_counter()
+    for k in range(len(x)):
+        cache = {}
+
+        def both(q):
+            key = q.tobytes()
+            if cache.get("key") != key:  # fun and jac at the same θ share one kinematics pass
+                F, J = np.empty(M), np.empty((M, D))
+                ee_jacobian_one(np.ascontiguousarray(q, dtype=np.float64), parents, offsets, starts,
+                                stops, kind, axis, dof_joint, ee, ee_ptr, ee_dofs, F, J)
+                cache.update(key=key, F=F, J=J)
+            return cache
+
+        xk = x[k]
+        res = least_squares(lambda q: both(q)["F"] - xk, theta0[k], jac=lambda q: both(q)["J"],
+                            bounds=(lo, hi), method="trf")
+        out[k] = 2.0 * res.cost
+    return out, time.perf_counter() - t0
+
+
+def run() -> dict:
+    from ..priors import ProjectedPrior
+    from ..projection import project
+
+    motion, fit, clip = _setup()
+    model = fit.model
+    prior = ProjectedPrior.from_motion(motion, model)
+    steep = prior.with_solver("steepest")
+    theta_prev = np.ascontiguousarray(fit.theta[np.arange(N_PARTICLES) % len(fit.theta)])
+
+    ms = best_of(lambda: prior.sample(theta_prev, np.random.default_rng(1)), repeat=9)
+    steepest_ms = best_of(lambda: steep.sample(theta_prev, np.random.default_rng(1)), repeat=3)
+    x = prior.draw_targets(theta_prev, np.random.default_rng(1))
+    fast = project(model, x, theta_prev, "lm", **prior.solver_options)
+    slow = project(model, x, theta_prev, "steepest", **steep.solver_options)
+    n_sub = min(SCIPY_SUBSET, N_PARTICLES)
+    scipy_obj, seconds = _scipy_project(model, x[:n_sub], theta_prev[:n_sub])
+    scipy_ms = seconds / n_sub * N_PARTICLES * 1e3
+    return {
+        "clip": clip,
+        "n_particles": N_PARTICLES,
+        "n_dof": model.n_dof,
+        "ms": ms,
+        "steepest_ms": steepest_ms,
+        "scipy_ms": scipy_ms,
+        "scipy_subset": n_sub,
+        "speedup_vs_scipy": scipy_ms / ms,
+        "speedup_vs_steepest": steepest_ms / ms,
+        "objective": float(fast.objective.mean()),
+        "steepest_objective": float(slow.objective.mean()),
+        "scipy_objective": float(scipy_obj.mean()),
+        "objective_subset": float(fast.objective[:n_sub].mean()),
+        "objective_vs_scipy": float(fast.objective[:n_sub].mean() / scipy_obj.mean() - 1.0),
+        "iterations": float(fast.iterations.mean()),
+        "steepest_iterations": float(slow.iterations.mean()),
+        "fit_residual_m": fit.residual_m,
+    }
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import json
+
+    print(json.dumps(run(), indent=2))
