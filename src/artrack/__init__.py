@@ -27,3 +27,11 @@ __all__ = [
     "default_human", "default_motion", "ground_truth_positions", "tracking_skeleton",
     "Tracker", "Estimate", "error", "smoothness", "evaluate",
 ]
+
+# --- priors and projection (paper Secs. 2-3) ---
+from .fitting import FitResult, fit_angles  # noqa: E402
+from .priors import PRIORS, AngularPrior, ProjectedPrior, TangentPrior, make_prior  # noqa: E402
+from .projection import ProjectionResult, project  # noqa: E402
+
+__all__ += ["fit_angles", "FitResult", "AngularPrior", "ProjectedPrior", "TangentPrior", "PRIORS",
+            "make_prior", "project", "ProjectionResult"]
