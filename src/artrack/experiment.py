@@ -6,8 +6,8 @@ This is what ``artrack track``, ``artrack demo`` and every run of a sweep do
 1. :func:`prepare_clip` reads the recording (or takes the built-in motion),
    builds the tracking model, fits its angles to every frame
    (:func:`artrack.fit_angles`), and simulates the stereo camera's point
-   cloud of every frame from the *recorded* body (its own skeleton and a body
-   surface that is not the tracker's skin). The sensor has its own seed, so
+   cloud of every frame from the *recorded* body (the recorded joint
+   positions, dressed in a body surface that is not the tracker's skin). The sensor has its own seed, so
    every trial of a sweep sees the same data, as in the paper.
 2. :func:`learn_prior` learns the chosen prior's diagonal variances from the
    clip's ground truth (or another clip's): fitted angles for the angular
@@ -179,12 +179,15 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
     else:
         fit = fit_angles(motion, model, **(fit_options or {}))
         theta, residual = fit.theta, float(fit.residual_m)
-    recorded_pos = motion.positions()
     if simulate:
+        # The camera films the *recorded* body: the recorded positions of the
+        # model's points dressed in the sensor's own surface (capsules thicker
+        # than the tracker's skin, a head sphere, an ellipsoid torso), so the
+        # tracker is never judged against its own skin model.
         if camera is None:
-            camera = StereoCamera.looking_at(recorded_pos, motion.joint_names)
-        clouds = simulate_sequence(motion.skeleton, None, camera, np.random.SeedSequence(sensor_seed), points,
-                                   positions=recorded_pos, **(sensor_options or {}))
+            camera = StereoCamera.looking_at(truth_all, model.joint_names)
+        clouds = simulate_sequence(model, None, camera, np.random.SeedSequence(sensor_seed), points,
+                                   positions=truth_all, **(sensor_options or {}))
         centre = np.asarray(camera.centre, float)
     else:
         clouds, camera, centre = [], None, np.zeros(3)
@@ -243,12 +246,12 @@ def learn_prior(name: str, clip: Clip, *, solver: str | None = None, scale: dict
     if name == "angular":
         if src.model.dof_names != clip.model.dof_names:
             raise ValueError("the clip to learn from has a different model")
-        return priors.AngularPrior.from_angles(clip.model, src.theta, scale=scale)
+        return priors.AngularPrior.from_angles(clip.model, src.theta, scales=scale or None)
     if src.model.end_effector_names != clip.model.end_effector_names:
         raise ValueError("the clip to learn from has different end-effectors")
     cls = priors.ProjectedPrior if name == "projected" else priors.TangentPrior
     kwargs = {"solver": solver} if (name == "projected" and solver) else {}
-    return cls.from_positions(clip.model, src.truth, scale=scale, **kwargs)
+    return cls.from_positions(clip.model, src.truth, scales=scale or None, **kwargs)
 
 
 def make_likelihood(clip: Clip, sigma=None, tau=None):
