@@ -566,6 +566,9 @@ def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progres
         finished = 0
         ac = as_completed()
         try:
+            # every clip is prepared before the first run starts, so the client's
+            # work does not steal a core from timed runs
+            clips = {}
             for clip_name_, keys in by_clip.items():
                 if not keys:
                     continue
@@ -574,6 +577,9 @@ def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progres
                 info = store.load_clip_info(clip_name_) or {}
                 info.update(_clip_info(clip, spec, paths[clip_name_]))
                 store.save_clip_info(clip_name_, info)
+                clips[clip_name_] = clip
+            for clip_name_, clip in clips.items():
+                keys = by_clip[clip_name_]
                 clip_f = client.scatter(clip, broadcast=True, hash=False)
                 pseudo_f = None
                 if spec.ground_truth == "pf":
