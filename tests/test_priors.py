@@ -222,3 +222,30 @@ def test_fig2_hand_spread_measured(data_dir):
           f"{h['angular'] / h['tangent']:.2f}")
     assert 0.3 < ratio < 30
     assert h["projected"] == pytest.approx(h["tangent"], rel=0.3)
+
+
+@pytest.mark.parametrize("mu, sd, lo, hi", [
+    (0.0, 1.0, -np.inf, np.inf),      # no truncation at all
+    (0.99, 0.5, -1.0, 1.0),           # mean at the upper limit, wide
+    (-0.999, 0.01, -1.0, 1.0),        # mean next to the lower limit, narrow
+    (0.0, 10.0, -0.1, 0.3),           # nearly uniform
+    (2.9, 0.05, -np.inf, 3.0),        # one-sided
+])
+def test_inverse_cdf_truncated_normal_matches_scipy(mu, sd, lo, hi):
+    from artrack.priors.angular import truncated_normal
+    rng = np.random.default_rng(5)
+    x = truncated_normal(np.full(20000, mu), sd, lo, hi, rng)
+    assert np.all((x >= lo) & (x <= hi))
+    ref = stats.truncnorm((lo - mu) / sd, (hi - mu) / sd, loc=mu, scale=sd)
+    assert stats.kstest(x, ref.cdf).pvalue > 1e-3
+    assert np.mean(x) == pytest.approx(ref.mean(), abs=5 * ref.std() / np.sqrt(len(x)))
+
+
+def test_tangent_kernel_equals_reference():
+    p = TangentPrior(SK, np.full(3 * SK.n_end_effectors, 1e-4))
+    rng = np.random.default_rng(3)
+    lo = np.where(np.isfinite(SK.lower), SK.lower, -1.0)
+    hi = np.where(np.isfinite(SK.upper), SK.upper, 1.0)
+    th = rng.uniform(lo, hi, size=(64, SK.n_dof))
+    w = rng.standard_normal((64, 3 * SK.n_end_effectors)) * 0.02
+    np.testing.assert_allclose(p.displacement(th, w), p.displacement(th, w, backend="numpy"), rtol=1e-9, atol=1e-12)

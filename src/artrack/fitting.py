@@ -30,7 +30,7 @@ from .humans import ground_truth_positions
 from .io.bvh import Motion
 from .kinematics import end_effector_positions, forward_kinematics
 from .projection import project
-from .skeleton import Skeleton
+from .skeleton import ROTATION, Skeleton
 
 __all__ = ["FitResult", "fit_angles", "model_for", "root_orientation"]
 
@@ -131,7 +131,8 @@ def _first_frame(model, points0, x0, n_starts, max_iter, gtol, ftol, seed):
 
 def fit_angles(motion: Motion, model: Skeleton | None = None, *, max_iter: int = 100,
                first_max_iter: int = 2000, gtol: float = 1e-12, ftol: float = 1e-14,
-               n_starts: int = 64, seed: int = 0) -> FitResult:
+               n_starts: int = 64, seed: int = 0, max_jump: float = 1.0,
+               continuity_tolerance_m: float = 0.003) -> FitResult:
     """Tracking-skeleton angles for every frame of a recorded motion.
 
     Parameters
@@ -143,6 +144,10 @@ def fit_angles(motion: Motion, model: Skeleton | None = None, *, max_iter: int =
     n_starts : starting poses tried for frame 0 (the Kabsch root pose with the limbs at 0, and
         ``n_starts - 1`` with the limbs drawn uniformly in their limits); the best fit wins
     seed : seed of those random starts (the fit is deterministic)
+    max_jump : radians; an angle changing more than this between frames is
+        refitted with continuity (see the code), which removes twist flips
+    continuity_tolerance_m : how much worse (RMS per end-effector, metres) the
+        continuous refit may be and still be preferred
 
     Returns
     -------
@@ -165,8 +170,24 @@ def fit_angles(motion: Motion, model: Skeleton | None = None, *, max_iter: int =
     first = _first_frame(model, points[0], x[0], n_starts, first_max_iter, gtol, ftol, seed)
     theta[0], obj[0], its[0] = first.theta[0], first.objective[0], first.iterations[0]
     prev = first.theta
+    rotation = model.dof_kind == ROTATION
+    L = model.n_end_effectors
     for t in range(1, T):
         res = project(model, x[t:t + 1], prev, "lm", max_iter=max_iter, gtol=gtol, ftol=ftol)
+        # Continuity: an angle that leaps (a shoulder twist flipping by ~π as the
+        # arm passes through straight, where the twist is unobservable) is
+        # refitted with that angle kept within max_jump/2 of its last value,
+        # and the continuous fit wins unless it is clearly worse (by more than
+        # continuity_tolerance_m per end-effector, RMS).
+        jumped = rotation & (np.abs(res.theta[0] - prev[0]) > max_jump)
+        if jumped.any():
+            lo, hi = model.lower.copy(), model.upper.copy()
+            lo[jumped] = np.maximum(lo[jumped], prev[0, jumped] - max_jump / 2)
+            hi[jumped] = np.minimum(hi[jumped], prev[0, jumped] + max_jump / 2)
+            alt = project(model.with_limits(lo, hi), x[t:t + 1], prev, "lm", max_iter=max_iter, gtol=gtol,
+                          ftol=ftol)
+            if alt.objective[0] <= res.objective[0] + L * continuity_tolerance_m ** 2:
+                res = alt
         theta[t], obj[t], its[t] = res.theta[0], res.objective[0], res.iterations[0]
         prev = res.theta
     F = end_effector_positions(model, theta)

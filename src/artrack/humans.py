@@ -98,15 +98,17 @@ _D = np.deg2rad
 #: anatomical box limits (radians) per model point's rotation axes, left side;
 #: the right side mirrors Z and Y rotations. Chosen generously enough that the
 #: shared recordings fit (see ``fit_angles``' residual) yet exclude reversed
-#: knees and elbows.
+#: knees and elbows. Elbows and knees stop at straight (0): allowing
+#: hyperextension makes (twist, bend) and (twist + π, −bend) both reachable,
+#: and fitted shoulder twists then flip by π as an arm passes through straight.
 _LIMITS = {
     "pelvis": {"Y": (-np.inf, np.inf), "X": (_D(-90), _D(90)), "Z": (_D(-90), _D(90))},
     "spine": {"X": (_D(-40), _D(90)), "Z": (_D(-45), _D(45)), "Y": (_D(-60), _D(60))},
     "neck": {"X": (_D(-60), _D(80)), "Z": (_D(-50), _D(50)), "Y": (_D(-80), _D(80))},
     "l_shoulder": {"Z": (_D(-40), _D(180)), "X": (_D(-180), _D(70)), "Y": (_D(-120), _D(120))},
-    "l_elbow": {"X": (_D(-160), _D(5))},
+    "l_elbow": {"X": (_D(-160), _D(0))},
     "l_hip": {"Z": (_D(-40), _D(90)), "X": (_D(-130), _D(40)), "Y": (_D(-70), _D(70))},
-    "l_knee": {"X": (_D(-5), _D(160))},
+    "l_knee": {"X": (_D(0), _D(160))},
 }
 
 _AXIS = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}

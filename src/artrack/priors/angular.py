@@ -11,7 +11,7 @@ end-effector adds its variance times the squared lever arm.
 from __future__ import annotations
 
 import numpy as np
-from scipy import stats
+from scipy import special
 
 from ..io.bvh import Motion
 from ..skeleton import Skeleton
@@ -19,6 +19,31 @@ from .base import check_rng, check_theta_prev, check_variances
 from .learning import ANGLE_FLOOR, difference_variances, dof_scales
 
 __all__ = ["AngularPrior"]
+
+
+def truncated_normal(mu, sd, lower, upper, rng: np.random.Generator) -> np.ndarray:
+    """Exact draws of N(mu, sd²) restricted to [lower, upper], by inverting the CDF.
+
+    ``u ~ U(Φ(a), Φ(b))`` and ``x = mu + sd Φ⁻¹(u)`` with ``a, b`` the
+    standardised bounds. The mean always lies inside the box here (θ_{t-1} is
+    a pose within the limits), so ``Φ(a) ≤ 1/2 ≤ Φ(b)`` and no tail cancels:
+    each side is computed where Φ is accurate, mirroring the upper half
+    (``Φ(b) = 1 - Φ(-b)``) so that draws near either limit keep full
+    precision. This is as exact as scipy's ``truncnorm`` and far cheaper per
+    call; the tests compare the two by a Kolmogorov-Smirnov test.
+    """
+    a = (lower - mu) / sd
+    b = (upper - mu) / sd
+    pa, pb = special.ndtr(a), special.ndtr(b)
+    u = rng.random(np.shape(mu))
+    p = pa + u * (pb - pa)
+    # draw in whichever tail is nearer so the inverse CDF stays accurate
+    upper_half = p > 0.5
+    q = np.where(upper_half, special.ndtr(-b) + (1.0 - u) * (special.ndtr(-a) - special.ndtr(-b)), p)
+    z = special.ndtri(np.clip(q, 1e-300, 1.0))
+    z = np.where(upper_half, -z, z)
+    # the draw is inside [l, u] mathematically; clipping only removes rounding at the ends
+    return np.clip(mu + sd * z, lower, upper)
 
 
 class AngularPrior:
@@ -78,12 +103,7 @@ class AngularPrior:
         """One draw per particle: ``theta_prev`` (N, D) -> (N, D), inside the limits."""
         rng = check_rng(rng)
         mu, single = check_theta_prev(self.skeleton, theta_prev)
-        sd = self.std
-        a = (self.skeleton.lower - mu) / sd
-        b = (self.skeleton.upper - mu) / sd
-        theta = stats.truncnorm.rvs(a, b, loc=mu, scale=sd, size=mu.shape, random_state=rng)
-        # the draw is inside [l, u] mathematically; clipping only removes rounding at the ends
-        theta = np.clip(theta, self.skeleton.lower, self.skeleton.upper)
+        theta = truncated_normal(mu, self.std, self.skeleton.lower, self.skeleton.upper, rng)
         self.last_info = None
         out = theta[0] if single else theta
         return (out, None) if return_info else out

@@ -68,16 +68,27 @@ class TangentPrior(SpatialLearning):
         P = np.einsum("nki,nk,njk->nij", Vt, inv, U)
         return P[0] if single else P
 
-    def displacement(self, theta_prev, w) -> np.ndarray:
-        """J⁺ w at ``theta_prev`` (N, D) for tangent vectors ``w`` (N, 3L): (N, D) before clipping."""
+    def displacement(self, theta_prev, w, backend: str = "numba") -> np.ndarray:
+        """J⁺ w at ``theta_prev`` (N, D) for tangent vectors ``w`` (N, 3L): (N, D) before clipping.
+
+        ``backend="numba"`` (default) solves the damped normal equations in a
+        compiled kernel; ``"numpy"`` is the plain reference.
+        """
+        if backend not in ("numba", "numpy"):
+            raise ValueError(f"backend must be 'numba' or 'numpy', got {backend!r}")
         th, single = self.skeleton.check_theta(theta_prev, "theta_prev")
         N = len(th)
         ww = np.asarray(w, dtype=np.float64).reshape(N, -1)
         if ww.shape[1] != 3 * self.skeleton.n_end_effectors:
             raise ValueError(f"w must have shape ({N}, {3 * self.skeleton.n_end_effectors}), got {np.shape(w)}")
-        if self.damping > 0:
-            # (JᵀJ + λ²I) is positive definite: one small solve per particle, cheaper than an SVD
+        if self.damping > 0 and backend == "numba":
+            # (JᵀJ + λ²I) is positive definite: one small Cholesky solve per particle
+            from ._tangent_numba import damped_step
             _, J = end_effector_jacobian(self.skeleton, th)
+            d = np.empty((N, self.skeleton.n_dof))
+            damped_step(np.ascontiguousarray(J), np.ascontiguousarray(ww), self.damping ** 2, d)
+        elif self.damping > 0:
+            _, J = end_effector_jacobian(self.skeleton, th, backend="numpy")
             A = np.einsum("nid,nie->nde", J, J) + self.damping ** 2 * np.eye(J.shape[2])
             d = np.linalg.solve(A, np.einsum("nid,ni->nd", J, ww)[..., None])[..., 0]
         else:
