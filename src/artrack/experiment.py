@@ -223,9 +223,13 @@ def recorded_clip(sequence, init, init_frame: int = 0, camera_centre=None) -> tu
     truth = None
     if sequence.truth is not None and sequence.truth_names is not None:
         names = list(sequence.truth_names)
-        wanted = [learn.model.ground_truth[i] for i in learn.model.end_effectors]
-        if all(w in names for w in wanted):
-            truth = np.asarray(sequence.truth)[:, [names.index(w) for w in wanted]]
+        # the truth may be named after the model's points (as `artrack simulate`
+        # writes it) or after the recorded joints they stand for
+        for wanted in ([learn.model.joint_names[i] for i in learn.model.end_effectors],
+                       [learn.model.ground_truth[i] for i in learn.model.end_effectors]):
+            if all(w in names for w in wanted):
+                truth = np.asarray(sequence.truth)[:, [names.index(w) for w in wanted]]
+                break
     name = os.path.splitext(os.path.basename(str(sequence.source or "points")))[0]
     clip = Clip(name=name, model=learn.model, theta=learn.theta[init_frame:init_frame + 1], truth=truth,
                 fit_residual_m=learn.fit_residual_m, points=list(sequence.frames), camera=None,
