@@ -1,81 +1,129 @@
-"""Compiled half-cylinder likelihood: exact, pruned by a uniform grid of the points.
+"""Compiled half-cylinder likelihood: exact, pruned once per call, vectorised over particles.
 
 Same mathematics as :func:`artrack.likelihood.skin_distance_squared` (see the
 geometry there). Brute force visits every (particle, point, bone) triple; most
 of them are useless because a point far from a bone cannot beat the cap τ².
-The points are the same for every particle, so they are bucketed once per call
-into a uniform grid (cells sorted so that the cells of one (ix, iy) column are
-contiguous). For each particle and bone, only the cells that meet the bone's
-bounding box grown by ``r_b + τ`` are visited: every point of the closed
-cylinder lies within ``r_b`` of the segment, hence inside its bounding box
-grown by ``r_b``, so a point outside the box grown by ``r_b + τ`` is farther
-than τ from that bone's skin and its term is unchanged by the bone. The result
-is exact, not an approximation.
 
-Each particle keeps its own (K,) array of the smallest D² so far, initialised to
-τ²; the log-likelihood is ``−Σ / (2σ²)``. The particles run in a ``prange``.
+Why particles, not points, are the inner loop
+---------------------------------------------
+The particles of one call are samples around one pose, so bone ``b`` of every
+particle lies near the *mean segment* ``S̄_b`` (from the mean start ``ā_b`` to
+the mean end ``ē_b``). Let ``δ_nb = max(|a_nb − ā_b|, |e_nb − ē_b|)``. Every
+point ``a + t (e − a)``, ``t ∈ [0, 1]``, of particle ``n``'s segment lies within
+``(1 − t)|a_nb − ā_b| + t |e_nb − ē_b| ≤ δ_nb`` of the point with the same ``t``
+on ``S̄_b``, so for any point ``z``
 
-Inside the boxes a second, cheaper test rejects a pair before the exact distance:
-a point more than ``r_b + τ`` from the bone's axis line, or more than τ beyond
-either end along the axis, is farther than τ from the closed cylinder.
+    dist(z, S_nb) ≥ dist(z, S̄_b) − δ_nb.
 
-Precision: float64 throughout. (A float32 variant of the pair geometry was
-tried: it was no faster in this scalar, branchy loop and its relative error
-on the summed log-likelihood reached ~1.5e-5, over the 1e-5 the tests demand.)
-Coordinates are shifted to the points' centroid first, which costs nothing
-and keeps the subtractions small.
+Every point of the closed half-cylinder skin lies within ``r_b`` of its segment,
+so ``D_nb(z) ≥ dist(z, S_nb) − r_b``. Hence when
+``dist(z, S̄_b) − r_b − τ > δ_nb`` the point is farther than τ from particle
+``n``'s bone ``b`` and that bone cannot lower the capped term ``min(D², τ²)``.
+
+The kernel uses this twice, once per call:
+
+* **Candidate bones per point.** The pair ``(z_k, b)`` is kept only if
+  ``thr_kb = dist(z_k, S̄_b) − r_b − τ`` is ≤ ``max_n δ_nb``; the others are
+  skipped for every particle.
+* **A suffix of the particles per pair.** The particles are sorted once by
+  ``max_b δ_nb`` and, per bone, the running maximum ``M_b[i]`` of ``δ_nb`` over
+  the first ``i + 1`` sorted particles is kept (non-decreasing). A particle at
+  sorted position ``i`` with ``M_b[i] < thr_kb`` has ``δ_nb < thr_kb``, so only
+  positions from the first ``i`` with ``M_b[i] ≥ thr_kb`` on are evaluated (a
+  binary search).
+
+The skipped triples all satisfy the bound above, so the result is exact, not an
+approximation (a margin of 1e-9 m covers the rounding of the bound itself).
+
+What remains is, per point, a loop over its candidate bones and, inside, a
+loop over a contiguous range of particles whose bone parameters (start, axis
+``u``, camera direction ``v``, length) are stored structure-of-arrays, bone by
+bone, in the sorted order. That inner loop has no branches (the camera-side and
+hidden-side formulas are merged with selects, and only one square root is
+taken: of ``ρ²`` on the camera side, of ``y²`` on the hidden side), so LLVM
+vectorises it. Each particle's running minimum over the bones is kept in a
+small buffer per point and added to its sum; the particles are processed in
+blocks, the blocks dealt round-robin to the threads so that the heavier end of
+the sorted order is shared.
+
+Degenerate bones (length < 1e-12 m) carry no skin: their start is moved to
+1e100 m, which makes their D² astronomically larger than τ² without a branch.
+When the camera centre is on a bone's axis line, ``v = 0``, so ``x = 0`` and
+the camera-side formula applies, as in the reference.
+
+Precision: float64 throughout; ``fastmath`` is limited to contracting
+multiply–adds into FMAs (no reassociation, no NaN/inf assumptions), which
+changes results only at the rounding level (~1e-13 relative against the
+reference). Coordinates are shifted to the points' centroid first, which costs
+nothing and keeps the subtractions small. (float32 was tried in an earlier,
+scalar kernel: its error on a few near-skin points exceeds the 1e-5 relative
+agreement the tests demand, so it is not used.)
 """
 
 from __future__ import annotations
 
 import numpy as np
+import numba
 from numba import njit, prange
 
-_MAX_CELLS = 1 << 18
+_FAR = 1e100     # where a degenerate bone is moved (its D² is then ~1e200 >> τ²)
+_MARGIN = 1e-9   # m; slack on the pruning bound for its own rounding
+_BLOCK = 128     # particles per block of the inner loop
+_NPAR = 10       # parameters per (bone, particle): a (3), u (3), v (3), L
+
+_FASTMATH = {"contract"}
 
 
-@njit(cache=True, fastmath=False, boundscheck=False, inline="always")
-def _tail_d2(s, q2, x, L, r, all_visible):
-    """D² from the point's bone coordinates (s along, q² across, x towards the camera)."""
-    rho = np.sqrt(q2)
-    e_ax = -s
-    if s - L > e_ax:
-        e_ax = s - L
-    if e_ax < 0.0:
-        e_ax = 0.0
-    d_cap = s
-    if L - s < d_cap:
-        d_cap = L - s
-    if d_cap < 0.0:
-        d_cap = -d_cap
-    if x >= 0.0 or all_visible:
-        t = rho - r
-        curved = e_ax * e_ax + t * t
-        if t < 0.0:
-            t = 0.0
-        caps = d_cap * d_cap + t * t
-    else:
-        y2 = q2 - x * x
-        if y2 < 0.0:
-            y2 = 0.0
-        t = np.sqrt(y2) - r
-        xx = x * x
-        curved = e_ax * e_ax + xx + t * t
-        if t < 0.0:
-            t = 0.0
-        caps = d_cap * d_cap + xx + t * t
-    return curved if curved < caps else caps
+@njit(cache=True, fastmath=False, boundscheck=False)
+def _prepare(starts, ends, radii, pts, cam, tau):
+    """Bone parameters in sorted particle order and the pruned (point, bone) list.
 
-
-@njit(cache=True, parallel=True, fastmath=False, boundscheck=False)
-def _kernel(starts, ends, radii, pts, cell_start, origin, h, nx, ny, nz, cam, tau, out):
+    Returns ``(P (B, 10, N), order (N,), cand_ptr (K + 1,), cand_bone, cand_first)``.
+    """
     N = starts.shape[0]
     B = starts.shape[1]
     K = pts.shape[0]
-    tau2 = tau * tau
-    inv_h = 1.0 / h
-    for n in prange(N):
-        best = np.full(K, tau2)
+    # Mean segment of every bone and δ_nb.
+    abar = np.zeros((B, 3))
+    ebar = np.zeros((B, 3))
+    for n in range(N):
+        for b in range(B):
+            for j in range(3):
+                abar[b, j] += starts[n, b, j]
+                ebar[b, j] += ends[n, b, j]
+    for b in range(B):
+        for j in range(3):
+            abar[b, j] /= N
+            ebar[b, j] /= N
+    delta = np.empty((N, B))
+    key = np.zeros(N)
+    for n in range(N):
+        for b in range(B):
+            da = 0.0
+            de = 0.0
+            for j in range(3):
+                t = starts[n, b, j] - abar[b, j]
+                da += t * t
+                t = ends[n, b, j] - ebar[b, j]
+                de += t * t
+            dd = np.sqrt(max(da, de))
+            delta[n, b] = dd
+            if dd > key[n]:
+                key[n] = dd
+    order = np.argsort(key)
+    # Running maximum of δ_nb along the sorted order, per bone.
+    runmax = np.empty((B, N))
+    for b in range(B):
+        m = 0.0
+        for i in range(N):
+            dd = delta[order[i], b]
+            if dd > m:
+                m = dd
+            runmax[b, i] = m
+    # Structure-of-arrays bone parameters in sorted order (same formulas as the reference).
+    P = np.empty((B, _NPAR, N))
+    for i in range(N):
+        n = order[i]
         for b in range(B):
             ax = starts[n, b, 0]
             ay = starts[n, b, 1]
@@ -85,7 +133,13 @@ def _kernel(starts, ends, radii, pts, cell_start, origin, h, nx, ny, nz, cam, ta
             ez = ends[n, b, 2] - az
             L = np.sqrt(ex * ex + ey * ey + ez * ez)
             if L < 1e-12:
-                continue  # a degenerate bone carries no skin
+                # no skin: far away, zero axis, zero camera direction
+                P[b, 0, i] = _FAR
+                P[b, 1, i] = _FAR
+                P[b, 2, i] = _FAR
+                for j in range(3, _NPAR):
+                    P[b, j, i] = 0.0
+                continue
             ux = ex / L
             uy = ey / L
             uz = ez / L
@@ -97,103 +151,154 @@ def _kernel(starts, ends, radii, pts, cell_start, origin, h, nx, ny, nz, cam, ta
             vy = cy - cs * uy
             vz = cz - cs * uz
             vn = np.sqrt(vx * vx + vy * vy + vz * vz)
-            all_visible = vn < 1e-12
-            if not all_visible:
+            if vn < 1e-12:
+                vx = 0.0  # every direction faces the camera: x = 0 -> camera side
+                vy = 0.0
+                vz = 0.0
+            else:
                 vx /= vn
                 vy /= vn
                 vz /= vn
-            r = radii[b]
-            grow = r + tau
-            lo0 = min(ax, ax + ex) - grow
-            hi0 = max(ax, ax + ex) + grow
-            lo1 = min(ay, ay + ey) - grow
-            hi1 = max(ay, ay + ey) + grow
-            lo2 = min(az, az + ez) - grow
-            hi2 = max(az, az + ez) + grow
-            i0 = int(np.floor((lo0 - origin[0]) * inv_h))
-            i1 = int(np.floor((hi0 - origin[0]) * inv_h))
-            j0 = int(np.floor((lo1 - origin[1]) * inv_h))
-            j1 = int(np.floor((hi1 - origin[1]) * inv_h))
-            k0 = int(np.floor((lo2 - origin[2]) * inv_h))
-            k1 = int(np.floor((hi2 - origin[2]) * inv_h))
-            if i0 < 0:
-                i0 = 0
-            if j0 < 0:
-                j0 = 0
-            if k0 < 0:
-                k0 = 0
-            if i1 > nx - 1:
-                i1 = nx - 1
-            if j1 > ny - 1:
-                j1 = ny - 1
-            if k1 > nz - 1:
-                k1 = nz - 1
-            if i0 > i1 or j0 > j1 or k0 > k1:
-                continue
-            # Capsule test before the exact distance: a point farther than r + τ
-            # from the axis, or more than τ beyond an end, cannot come nearer than τ.
-            reach2 = grow * grow
-            for i in range(i0, i1 + 1):
-                for j in range(j0, j1 + 1):
-                    base = (i * ny + j) * nz
-                    first = cell_start[base + k0]
-                    last = cell_start[base + k1 + 1]
-                    for k in range(first, last):
-                        dx = pts[k, 0] - ax
-                        dy = pts[k, 1] - ay
-                        dz = pts[k, 2] - az
-                        s = dx * ux + dy * uy + dz * uz
-                        if s < -tau or s > L + tau:
-                            continue
-                        q2 = dx * dx + dy * dy + dz * dz - s * s
-                        if q2 > reach2:
-                            continue
-                        if q2 < 0.0:
-                            q2 = 0.0
-                        x = dx * vx + dy * vy + dz * vz
-                        d2 = _tail_d2(s, q2, x, L, r, all_visible)
-                        if d2 < best[k]:
-                            best[k] = d2
-        acc = 0.0
-        for k in range(K):
-            acc += best[k]
-        out[n] = acc
+            P[b, 0, i] = ax
+            P[b, 1, i] = ay
+            P[b, 2, i] = az
+            P[b, 3, i] = ux
+            P[b, 4, i] = uy
+            P[b, 5, i] = uz
+            P[b, 6, i] = vx
+            P[b, 7, i] = vy
+            P[b, 8, i] = vz
+            P[b, 9, i] = L
+    # Candidate bones per point and the first sorted particle that can matter.
+    cand_ptr = np.zeros(K + 1, dtype=np.int64)
+    cand_bone = np.empty(K * B, dtype=np.int64)
+    cand_first = np.empty(K * B, dtype=np.int64)
+    c = 0
+    for k in range(K):
+        zx = pts[k, 0]
+        zy = pts[k, 1]
+        zz = pts[k, 2]
+        for b in range(B):
+            wx = ebar[b, 0] - abar[b, 0]
+            wy = ebar[b, 1] - abar[b, 1]
+            wz = ebar[b, 2] - abar[b, 2]
+            dx = zx - abar[b, 0]
+            dy = zy - abar[b, 1]
+            dz = zz - abar[b, 2]
+            w2 = wx * wx + wy * wy + wz * wz
+            t = 0.0
+            if w2 > 0.0:
+                t = (dx * wx + dy * wy + dz * wz) / w2
+                if t < 0.0:
+                    t = 0.0
+                elif t > 1.0:
+                    t = 1.0
+            px = dx - t * wx
+            py = dy - t * wy
+            pz = dz - t * wz
+            thr = np.sqrt(px * px + py * py + pz * pz) - radii[b] - tau - _MARGIN
+            if thr > runmax[b, N - 1]:
+                continue  # farther than τ from this bone for every particle
+            # first i with runmax[b, i] >= thr
+            lo = 0
+            hi = N - 1
+            while lo < hi:
+                mid = (lo + hi) // 2
+                if runmax[b, mid] >= thr:
+                    hi = mid
+                else:
+                    lo = mid + 1
+            cand_bone[c] = b
+            cand_first[c] = lo
+            c += 1
+        cand_ptr[k + 1] = c
+    return P, order, cand_ptr, cand_bone, cand_first
 
 
-def build_grid(points: np.ndarray, cell: float):
-    """Bucket points (K, 3) into a uniform grid of cell size ``cell`` (m).
+@njit(cache=True, parallel=True, fastmath=_FASTMATH, boundscheck=False)
+def _kernel(P, radii, pts, cand_ptr, cand_bone, cand_first, tau2, block, ntask, out):
+    """Σ_k min(D², τ²) per particle, in sorted particle order, into ``out``."""
+    N = P.shape[2]
+    K = pts.shape[0]
+    nblk = (N + block - 1) // block
+    ntask = max(1, min(ntask, nblk))
+    for task in prange(ntask):
+        acc = np.empty(block)
+        tmp = np.empty(block)
+        for blk in range(task, nblk, ntask):
+            n0 = blk * block
+            n1 = min(N, n0 + block)
+            m = n1 - n0
+            for i in range(m):
+                acc[i] = 0.0
+            for k in range(K):
+                zx = pts[k, 0]
+                zy = pts[k, 1]
+                zz = pts[k, 2]
+                for i in range(m):
+                    tmp[i] = tau2
+                for c in range(cand_ptr[k], cand_ptr[k + 1]):
+                    f = cand_first[c]
+                    if f >= n1:
+                        continue
+                    g0 = f if f > n0 else n0  # first particle of the block that can matter
+                    b = cand_bone[c]
+                    r = radii[b]
+                    # Views from g0 on, so that the loop index starts at 0 and is provably
+                    # non-negative (no wraparound select): the loop then vectorises.
+                    Ax = P[b, 0, g0:n1]
+                    Ay = P[b, 1, g0:n1]
+                    Az = P[b, 2, g0:n1]
+                    Ux = P[b, 3, g0:n1]
+                    Uy = P[b, 4, g0:n1]
+                    Uz = P[b, 5, g0:n1]
+                    Vx = P[b, 6, g0:n1]
+                    Vy = P[b, 7, g0:n1]
+                    Vz = P[b, 8, g0:n1]
+                    Ll = P[b, 9, g0:n1]
+                    tm = tmp[g0 - n0:m]
+                    for i in range(n1 - g0):
+                        dx = zx - Ax[i]
+                        dy = zy - Ay[i]
+                        dz = zz - Az[i]
+                        s = dx * Ux[i] + dy * Uy[i] + dz * Uz[i]
+                        q2 = max(dx * dx + dy * dy + dz * dz - s * s, 0.0)
+                        x = dx * Vx[i] + dy * Vy[i] + dz * Vz[i]
+                        L = Ll[i]
+                        xx = x * x
+                        front = x >= 0.0
+                        # camera side: ρ − r; hidden side: y − r with y² = ρ² − x²
+                        w = q2 if front else max(q2 - xx, 0.0)
+                        xx = 0.0 if front else xx
+                        t = np.sqrt(w) - r
+                        e_ax = max(max(-s, s - L), 0.0)
+                        d_cap = abs(min(s, L - s))
+                        curved = e_ax * e_ax + xx + t * t
+                        tp = max(t, 0.0)
+                        caps = d_cap * d_cap + xx + tp * tp
+                        d2 = min(curved, caps)
+                        tm[i] = min(tm[i], d2)
+                for i in range(m):
+                    acc[i] += tmp[i]
+            for i in range(m):
+                out[n0 + i] = acc[i]
 
-    Returns ``(sorted_points (K, 3), cell_start int64 (ncells + 1,),
-    origin (3,), h, (nx, ny, nz))``; cells are ordered with z fastest.
+
+def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau, cell=None):
+    """(N,) log-likelihoods; inputs already validated (see :func:`artrack.likelihood.log_likelihood_segments`).
+
+    ``cell`` is accepted and ignored (the cell size of the former grid kernel).
     """
-    lo = points.min(axis=0)
-    hi = points.max(axis=0)
-    h = float(cell)
-    extent = hi - lo
-    # Outliers far from the body could blow the grid up; coarsen until it fits.
-    while np.prod(np.floor(extent / h) + 1) > _MAX_CELLS:
-        h *= 1.5
-    dims = (np.floor(extent / h) + 1).astype(np.int64)
-    idx = np.minimum(np.floor((points - lo) / h).astype(np.int64), dims - 1)
-    flat = (idx[:, 0] * dims[1] + idx[:, 1]) * dims[2] + idx[:, 2]
-    order = np.argsort(flat, kind="stable")
-    counts = np.bincount(flat, minlength=int(np.prod(dims)))
-    cell_start = np.zeros(len(counts) + 1, dtype=np.int64)
-    np.cumsum(counts, out=cell_start[1:])
-    return (np.ascontiguousarray(points[order], dtype=np.float64), cell_start, lo.astype(np.float64), h,
-            tuple(int(d) for d in dims))
-
-
-def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau, cell: float | None = None):
-    """(N,) log-likelihoods; inputs already validated (see :func:`artrack.likelihood.log_likelihood_segments`)."""
-    # Shift everything to the points' centroid so float32 keeps ~1e-7 m.
     shift = points.mean(axis=0)
-    pts = points - shift
-    a = np.ascontiguousarray(starts - shift)
-    e = np.ascontiguousarray(ends - shift)
+    pts = np.ascontiguousarray(points - shift, dtype=np.float64)
+    a = np.ascontiguousarray(starts - shift, dtype=np.float64)
+    e = np.ascontiguousarray(ends - shift, dtype=np.float64)
     cam = np.asarray(camera_centre, dtype=np.float64) - shift
-    grid_pts, cell_start, origin, h, (nx, ny, nz) = build_grid(pts, tau if cell is None else cell)
+    r = np.ascontiguousarray(radii, dtype=np.float64)
+    P, order, cand_ptr, cand_bone, cand_first = _prepare(a, e, r, pts, cam, float(tau))
+    sums = np.empty(a.shape[0])
+    _kernel(P, r, pts, cand_ptr, cand_bone, cand_first, float(tau) * float(tau), _BLOCK,
+            numba.get_num_threads(), sums)
     out = np.empty(a.shape[0])
-    _kernel(a, e, np.ascontiguousarray(radii, dtype=np.float64), grid_pts, cell_start, origin, h, nx, ny, nz,
-            cam, float(tau), out)
-    return -out / (2.0 * sigma * sigma)
+    out[order] = -sums / (2.0 * sigma * sigma)
+    return out
