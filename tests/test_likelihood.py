@@ -139,3 +139,43 @@ def test_class_theta_and_positions_agree():
     np.testing.assert_allclose(like.log_likelihood(theta, pts), like.log_likelihood_positions(pos, pts))
     ref = HalfCylinderLikelihood(sk, camera_centre=(0, 1.2, 3), backend="numpy")
     np.testing.assert_allclose(ref.log_likelihood(theta, pts), like.log_likelihood(theta, pts), rtol=1e-5)
+
+
+@pytest.mark.parametrize("spread", [0.0, 0.03, 0.3])
+def test_kernel_equals_reference_many_particles(spread):
+    # Several particle blocks, particles of very different spread around one pose
+    # (the pruning bound and the sorted-suffix logic), points on and off the skins.
+    rng = np.random.default_rng(7)
+    B = 6
+    a0 = rng.uniform(-0.5, 0.5, (B, 3))
+    e0 = a0 + rng.normal(0, 0.3, (B, 3))
+    radii = rng.uniform(0.02, 0.12, B)
+    N = 300
+    scale = spread * rng.uniform(0, 2, (N, 1, 1))
+    a = a0 + scale * rng.normal(0, 1, (N, B, 3))
+    e = e0 + scale * rng.normal(0, 1, (N, B, 3))
+    t = rng.uniform(0, 1, (250, 1))
+    bone = rng.integers(0, B, 250)
+    pts = a0[bone] + t * (e0[bone] - a0[bone]) + rng.normal(0, 0.08, (250, 3))
+    pts = np.concatenate([pts, rng.uniform(-1.5, 1.5, (50, 3))])
+    cam = np.array([0.3, 0.5, 3.0])
+    ref = log_likelihood_segments(a, e, radii, pts, cam, 0.03, 0.1, backend="numpy")
+    fast = log_likelihood_segments(a, e, radii, pts, cam, 0.03, 0.1, backend="numba")
+    np.testing.assert_allclose(fast, ref, rtol=1e-9)
+
+
+def test_kernel_degenerate_bone_and_camera_on_axis():
+    rng = np.random.default_rng(3)
+    N, B = 200, 3
+    a = np.tile(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.3, 0.0, 0.0]]), (N, 1, 1))
+    e = np.tile(np.array([[0.0, 0.0, 1.0], [0.5, 0.0, 0.0], [0.3, 0.5, 0.0]]), (N, 1, 1))
+    a[:, 1:] += rng.normal(0, 0.02, (N, 2, 3))
+    e[:, 1:] += rng.normal(0, 0.02, (N, 2, 3))
+    e[::7, 1] = a[::7, 1]          # bone 1 degenerate in every 7th particle
+    e[:, 2][::2] = a[:, 2][::2]    # bone 2 degenerate in half of them
+    cam = np.array([0.0, 0.0, 3.0])  # on the axis line of bone 0 (all of it faces the camera)
+    radii = np.array([0.1, 0.05, 0.04])
+    pts = rng.uniform(-0.3, 1.2, (400, 3))
+    ref = log_likelihood_segments(a, e, radii, pts, cam, 0.03, 0.15, backend="numpy")
+    fast = log_likelihood_segments(a, e, radii, pts, cam, 0.03, 0.15, backend="numba")
+    np.testing.assert_allclose(fast, ref, rtol=1e-9)
