@@ -68,17 +68,20 @@ from numba import njit, prange
 
 _FAR = 1e100     # where a degenerate bone is moved (its D² is then ~1e200 >> τ²)
 _MARGIN = 1e-9   # m; slack on the pruning bound for its own rounding
-_BLOCK = 128     # particles per block of the inner loop
+_ALIGN = 8       # slots per task padded to, and suffix starts rounded down to, multiples of this
 _NPAR = 10       # parameters per (bone, particle): a (3), u (3), v (3), L
 
 _FASTMATH = {"contract"}
 
 
 @njit(cache=True, fastmath=False, boundscheck=False)
-def _prepare(starts, ends, radii, pts, cam, tau):
-    """Bone parameters in sorted particle order and the pruned (point, bone) list.
+def _prepare(starts, ends, radii, pts, cam, tau, ntask):
+    """Bone parameters in sorted particle order, dealt to ``ntask`` tasks, and the pruned (point, bone) list.
 
-    Returns ``(P (B, 10, N), order (N,), cand_ptr (K + 1,), cand_bone, cand_first)``.
+    Sorted position ``i`` goes to task ``i % ntask`` at slot ``i // ntask``; each task's
+    slots are padded with far-away dummies to a multiple of :data:`_ALIGN`.
+    Returns ``(P (ntask, B, 10, Nt), order (N,), cand_ptr (K + 1,), cand_bone, cand_first)``
+    with ``cand_first`` the first sorted position that can matter.
     """
     N = starts.shape[0]
     B = starts.shape[1]
@@ -121,9 +124,17 @@ def _prepare(starts, ends, radii, pts, cam, tau):
                 m = dd
             runmax[b, i] = m
     # Structure-of-arrays bone parameters in sorted order (same formulas as the reference).
-    P = np.empty((B, _NPAR, N))
+    Nt = (N + ntask - 1) // ntask
+    Nt = (Nt + _ALIGN - 1) // _ALIGN * _ALIGN
+    P = np.zeros((ntask, B, _NPAR, Nt))
+    for tk in range(ntask):
+        for b in range(B):
+            for j in range(3):
+                P[tk, b, j, :] = _FAR  # padding: dummies far from everything
     for i in range(N):
         n = order[i]
+        tk = i % ntask
+        sl = i // ntask
         for b in range(B):
             ax = starts[n, b, 0]
             ay = starts[n, b, 1]
@@ -134,11 +145,11 @@ def _prepare(starts, ends, radii, pts, cam, tau):
             L = np.sqrt(ex * ex + ey * ey + ez * ez)
             if L < 1e-12:
                 # no skin: far away, zero axis, zero camera direction
-                P[b, 0, i] = _FAR
-                P[b, 1, i] = _FAR
-                P[b, 2, i] = _FAR
+                P[tk, b, 0, sl] = _FAR
+                P[tk, b, 1, sl] = _FAR
+                P[tk, b, 2, sl] = _FAR
                 for j in range(3, _NPAR):
-                    P[b, j, i] = 0.0
+                    P[tk, b, j, sl] = 0.0
                 continue
             ux = ex / L
             uy = ey / L
@@ -159,16 +170,17 @@ def _prepare(starts, ends, radii, pts, cam, tau):
                 vx /= vn
                 vy /= vn
                 vz /= vn
-            P[b, 0, i] = ax
-            P[b, 1, i] = ay
-            P[b, 2, i] = az
-            P[b, 3, i] = ux
-            P[b, 4, i] = uy
-            P[b, 5, i] = uz
-            P[b, 6, i] = vx
-            P[b, 7, i] = vy
-            P[b, 8, i] = vz
-            P[b, 9, i] = L
+            H = 0.5 * L
+            P[tk, b, 0, sl] = ax + H * ux  # the midpoint of the bone
+            P[tk, b, 1, sl] = ay + H * uy
+            P[tk, b, 2, sl] = az + H * uz
+            P[tk, b, 3, sl] = ux
+            P[tk, b, 4, sl] = uy
+            P[tk, b, 5, sl] = uz
+            P[tk, b, 6, sl] = vx
+            P[tk, b, 7, sl] = vy
+            P[tk, b, 8, sl] = vz
+            P[tk, b, 9, sl] = H
     # Candidate bones per point and the first sorted particle that can matter.
     cand_ptr = np.zeros(K + 1, dtype=np.int64)
     cand_bone = np.empty(K * B, dtype=np.int64)
@@ -216,72 +228,66 @@ def _prepare(starts, ends, radii, pts, cam, tau):
 
 
 @njit(cache=True, parallel=True, fastmath=_FASTMATH, boundscheck=False)
-def _kernel(P, radii, pts, cand_ptr, cand_bone, cand_first, tau2, block, ntask, out):
+def _kernel(P, radii, pts, cand_ptr, cand_bone, cand_first, tau2, out):
     """Σ_k min(D², τ²) per particle, in sorted particle order, into ``out``."""
-    N = P.shape[2]
+    ntask = P.shape[0]
+    Nt = P.shape[3]
+    N = out.shape[0]
     K = pts.shape[0]
-    nblk = (N + block - 1) // block
-    ntask = max(1, min(ntask, nblk))
-    for task in prange(ntask):
-        acc = np.empty(block)
-        tmp = np.empty(block)
-        for blk in range(task, nblk, ntask):
-            n0 = blk * block
-            n1 = min(N, n0 + block)
-            m = n1 - n0
-            for i in range(m):
-                acc[i] = 0.0
-            for k in range(K):
-                zx = pts[k, 0]
-                zy = pts[k, 1]
-                zz = pts[k, 2]
-                for i in range(m):
-                    tmp[i] = tau2
-                for c in range(cand_ptr[k], cand_ptr[k + 1]):
-                    f = cand_first[c]
-                    if f >= n1:
-                        continue
-                    g0 = f if f > n0 else n0  # first particle of the block that can matter
-                    b = cand_bone[c]
-                    r = radii[b]
-                    # Views from g0 on, so that the loop index starts at 0 and is provably
-                    # non-negative (no wraparound select): the loop then vectorises.
-                    Ax = P[b, 0, g0:n1]
-                    Ay = P[b, 1, g0:n1]
-                    Az = P[b, 2, g0:n1]
-                    Ux = P[b, 3, g0:n1]
-                    Uy = P[b, 4, g0:n1]
-                    Uz = P[b, 5, g0:n1]
-                    Vx = P[b, 6, g0:n1]
-                    Vy = P[b, 7, g0:n1]
-                    Vz = P[b, 8, g0:n1]
-                    Ll = P[b, 9, g0:n1]
-                    tm = tmp[g0 - n0:m]
-                    for i in range(n1 - g0):
-                        dx = zx - Ax[i]
-                        dy = zy - Ay[i]
-                        dz = zz - Az[i]
-                        s = dx * Ux[i] + dy * Uy[i] + dz * Uz[i]
-                        q2 = max(dx * dx + dy * dy + dz * dz - s * s, 0.0)
-                        x = dx * Vx[i] + dy * Vy[i] + dz * Vz[i]
-                        L = Ll[i]
-                        xx = x * x
-                        front = x >= 0.0
-                        # camera side: ρ − r; hidden side: y − r with y² = ρ² − x²
-                        w = q2 if front else max(q2 - xx, 0.0)
-                        xx = 0.0 if front else xx
-                        t = np.sqrt(w) - r
-                        e_ax = max(max(-s, s - L), 0.0)
-                        d_cap = abs(min(s, L - s))
-                        curved = e_ax * e_ax + xx + t * t
-                        tp = max(t, 0.0)
-                        caps = d_cap * d_cap + xx + tp * tp
-                        d2 = min(curved, caps)
-                        tm[i] = min(tm[i], d2)
-                for i in range(m):
-                    acc[i] += tmp[i]
-            for i in range(m):
-                out[n0 + i] = acc[i]
+    for tk in prange(ntask):
+        acc = np.zeros(Nt)
+        tmp = np.empty(Nt)
+        for k in range(K):
+            zx = pts[k, 0]
+            zy = pts[k, 1]
+            zz = pts[k, 2]
+            for i in range(Nt):
+                tmp[i] = tau2
+            for c in range(cand_ptr[k], cand_ptr[k + 1]):
+                f = cand_first[c]
+                # first slot of this task at sorted position >= f, rounded down to
+                # a multiple of _ALIGN (evaluating a few more particles is harmless)
+                g0 = (f - tk + ntask - 1) // ntask if f > tk else 0
+                g0 = g0 // _ALIGN * _ALIGN
+                b = cand_bone[c]
+                r = radii[b]
+                # Views from g0 on, so that the loop index starts at 0 and is provably
+                # non-negative (no wraparound select): the loop then vectorises.
+                Mx = P[tk, b, 0, g0:]
+                My = P[tk, b, 1, g0:]
+                Mz = P[tk, b, 2, g0:]
+                Ux = P[tk, b, 3, g0:]
+                Uy = P[tk, b, 4, g0:]
+                Uz = P[tk, b, 5, g0:]
+                Vx = P[tk, b, 6, g0:]
+                Vy = P[tk, b, 7, g0:]
+                Vz = P[tk, b, 8, g0:]
+                Hh = P[tk, b, 9, g0:]
+                tm = tmp[g0:]
+                for i in range(Nt - g0):
+                    dx = zx - Mx[i]
+                    dy = zy - My[i]
+                    dz = zz - Mz[i]
+                    h = dx * Ux[i] + dy * Uy[i] + dz * Uz[i]   # s − L/2
+                    q2 = max(dx * dx + dy * dy + dz * dz - h * h, 0.0)
+                    x = dx * Vx[i] + dy * Vy[i] + dz * Vz[i]
+                    xx = x * x
+                    front = x >= 0.0
+                    # camera side: ρ − r; hidden side: y − r with y² = ρ² − x²
+                    w = q2 if front else max(q2 - xx, 0.0)
+                    xx = 0.0 if front else xx
+                    t = np.sqrt(w) - r
+                    tp = max(t, 0.0)
+                    g = abs(h) - Hh[i]        # −d_cap inside [0, L], e_ax beyond an end
+                    ep = max(g, 0.0)
+                    d2 = xx + min(ep * ep + t * t, g * g + tp * tp)
+                    tm[i] = min(tm[i], d2)
+            for i in range(Nt):
+                acc[i] += tmp[i]
+        for j in range(Nt):
+            i = tk + j * ntask
+            if i < N:
+                out[i] = acc[j]
 
 
 def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau, cell=None):
@@ -295,10 +301,10 @@ def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau
     e = np.ascontiguousarray(ends - shift, dtype=np.float64)
     cam = np.asarray(camera_centre, dtype=np.float64) - shift
     r = np.ascontiguousarray(radii, dtype=np.float64)
-    P, order, cand_ptr, cand_bone, cand_first = _prepare(a, e, r, pts, cam, float(tau))
+    ntask = max(1, min(numba.get_num_threads(), a.shape[0]))
+    P, order, cand_ptr, cand_bone, cand_first = _prepare(a, e, r, pts, cam, float(tau), ntask)
     sums = np.empty(a.shape[0])
-    _kernel(P, r, pts, cand_ptr, cand_bone, cand_first, float(tau) * float(tau), _BLOCK,
-            numba.get_num_threads(), sums)
+    _kernel(P, r, pts, cand_ptr, cand_bone, cand_first, float(tau) * float(tau), sums)
     out = np.empty(a.shape[0])
     out[order] = -sums / (2.0 * sigma * sigma)
     return out
