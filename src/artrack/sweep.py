@@ -160,6 +160,15 @@ class SweepSpec:
         object.__setattr__(self, "trials", int(self.trials))
         object.__setattr__(self, "frames", None if self.frames is None else int(self.frames))
         # the filter options are checked here, not in the middle of the sweep
+        from .filter import ESTIMATORS
+        from .resampling import SCHEMES
+
+        if self.resampling not in SCHEMES:
+            raise ValueError(f"unknown resampling scheme {self.resampling!r}; choose from {', '.join(SCHEMES)}")
+        if self.estimator not in ESTIMATORS:
+            raise ValueError(f"estimator must be one of {', '.join(ESTIMATORS)}, got {self.estimator!r}")
+        if not (0.0 < float(self.ess_threshold) <= 1.0):
+            raise ValueError(f"ess_threshold must be in (0, 1], got {self.ess_threshold}")
         self.track_config(priors[0], particles[0])
 
     @property
@@ -853,6 +862,15 @@ def write_report(spec: SweepSpec, out) -> Path:
           f"Runs: {len(rows)} of {n_total} done." + ("" if len(rows) == n_total else
                                                       " **The sweep is incomplete: rerun the command to finish.**"),
           ""]
+    verdicts = {c: findings(summary[c]) for c in spec.clip_names if c in summary}
+    if verdicts:
+        names = list(verdicts)
+        L += ["## Summary of the paper's findings", "", "| finding | " + " | ".join(names) + " |",
+              "|---|" + "---|" * len(names)]
+        word = {True: "agrees", False: "does not agree", None: "not assessed"}
+        for i, (text, _, _) in enumerate(verdicts[names[0]]):
+            L.append(f"| {text} | " + " | ".join(word[verdicts[c][i][1]] for c in names) + " |")
+        L += ["", "Details, with the numbers, under each clip.", ""]
     for clip in spec.clip_names:
         L += [f"## {clip}", ""]
         info = store.load_clip_info(clip) or {}
@@ -911,7 +929,7 @@ def write_report(spec: SweepSpec, out) -> Path:
                              + f" | {best} |")
                 L.append("")
         L += ["### The paper's findings on this clip", ""]
-        for text, agrees, ev in findings(sc):
+        for text, agrees, ev in verdicts[clip]:
             verdict = {True: "**agrees**", False: "**does not agree**", None: "not assessed"}[agrees]
             L.append(f"- {text}: {verdict} — {ev}.")
         L.append("")
