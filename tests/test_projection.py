@@ -30,8 +30,12 @@ def test_kernel_equals_reference(method):
     a = project(SK, x, th0, method, backend="numba", **kw)
     b = project(SK, x, th0, method, backend="numpy", **kw)
     np.testing.assert_allclose(a.objective, b.objective, rtol=1e-7, atol=1e-14)
-    # angles agree up to flat directions (the neck's twist under a straight head moves nothing)
-    np.testing.assert_allclose(a.theta, b.theta, atol=1e-4)
+    # angles agree up to flat directions: a twist about a straight limb (neck under the head, an
+    # upper arm whose elbow sits at its straight limit) moves no end-effector, so round-off may
+    # leave it anywhere along that direction; compare the angles whose column of J is not flat
+    _, J = end_effector_jacobian(SK, b.theta)
+    determined = np.linalg.norm(J, axis=1) > 1e-2  # (N, D): the DoF moves some end-effector
+    np.testing.assert_allclose(np.where(determined, a.theta, 0.0), np.where(determined, b.theta, 0.0), atol=1e-4)
     np.testing.assert_allclose(end_effector_positions(SK, a.theta), end_effector_positions(SK, b.theta),
                                atol=1e-8)
     assert np.mean(a.iterations == b.iterations) >= 0.9
