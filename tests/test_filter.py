@@ -133,6 +133,23 @@ def test_nan_log_likelihood_resets_too():
         assert tracker.step(POINTS).degenerate
 
 
+class HalfNaN(PoseLikelihood):
+    def log_likelihood(self, theta, points):
+        out = super().log_likelihood(theta, points)
+        out[::2] = np.nan
+        return out
+
+
+def test_some_nan_log_likelihoods_get_zero_weight():
+    tracker, _, _ = make(likelihood=HalfNaN(HUMAN.zero_pose()), ess_threshold=1e-6)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        est = tracker.step(POINTS)
+    assert not est.degenerate
+    np.testing.assert_array_equal(tracker.weights[::2], 0.0)
+    assert tracker.weights[1::2].sum() == pytest.approx(1.0)
+
+
 def test_frame_without_points_only_predicts():
     tracker, lik, _ = make(ess_threshold=0.5)
     tracker.step(POINTS)

@@ -22,7 +22,8 @@ Degenerate cases, each tested:
 
 * every log-weight −inf or NaN (no particle explains the data at all): the
   weights are reset to uniform, a :class:`DegenerateWeightsWarning` is issued
-  and the frame's record has ``degenerate=True``;
+  and the frame's record has ``degenerate=True``; a NaN for only some
+  particles gives those particles weight 0;
 * a frame with no points carries no evidence: the particles are predicted and
   the weights are left as they were (``Estimate.log_likelihood`` is ``nan``);
 * ``N = 1``: a single particle is a (noisy) prior simulation; ESS is 1.
@@ -199,14 +200,20 @@ class Tracker:
             log_w = self.log_weights + loglik
         else:
             log_w = self.log_weights
+        # a particle whose likelihood is NaN is invalid, not evidence: it gets weight 0
+        log_w = np.where(np.isnan(log_w), -np.inf, log_w)
+        if np.any(log_w == np.inf):
+            raise ValueError(f"frame {self.frame}: the likelihood returned +inf for some particle")
         try:
-            weights, _ = log_normalise(log_w)
+            weights, log_sum = log_normalise(log_w)
+            # keep the normalised weights in log space (exp underflows to 0 for hopeless particles)
+            self.log_weights = log_w - log_sum
         except FloatingPointError:
             warnings.warn(f"frame {self.frame}: no particle has a usable weight (all -inf or NaN); "
                           f"weights reset to uniform", DegenerateWeightsWarning, stacklevel=2)
             weights = np.full(self.n_particles, 1.0 / self.n_particles)
+            self.log_weights = np.log(weights)
             degenerate = True
-        self.log_weights = np.log(weights)
         ess = effective_sample_size(weights)
         t2 = time.perf_counter()
         theta, positions = self._estimate(weights)
