@@ -74,19 +74,35 @@ _NPAR = 10       # parameters per (bone, particle): a (3), u (3), v (3), L
 _FASTMATH = {"contract"}
 
 
-@njit(cache=True, fastmath=False, boundscheck=False)
-def _prepare(starts, ends, radii, pts, cam, tau, ntask):
-    """Bone parameters in sorted particle order, dealt to ``ntask`` tasks, and the pruned (point, bone) list.
+@njit(cache=True, parallel=True, fastmath=False, boundscheck=False)
+def _prepare(starts, ends, radii, points, camera_centre, tau, ntask):
+    """Everything the kernel needs, from the validated inputs.
 
-    Sorted position ``i`` goes to task ``i % ntask`` at slot ``i // ntask``; each task's
-    slots are padded with far-away dummies to a multiple of :data:`_ALIGN`.
-    Returns ``(P (ntask, B, 10, Nt), order (N,), cand_ptr (K + 1,), cand_bone, cand_first)``
-    with ``cand_first`` the first sorted position that can matter.
+    Coordinates are shifted to the points' centroid. The particles are sorted by
+    ``max_b δ_nb``; sorted position ``i`` goes to task ``i % ntask`` at slot
+    ``i // ntask``, each task's slots padded with far-away dummies to a multiple
+    of :data:`_ALIGN`. Returns ``(pts (K, 3), P (ntask, B, 10, Nt), order (N,),
+    ncand (K,), cand_bone (K, B), cand_first (K, B))``: point ``k``'s candidate
+    bones are ``cand_bone[k, :ncand[k]]``, each with the first sorted position
+    that can matter.
     """
     N = starts.shape[0]
     B = starts.shape[1]
-    K = pts.shape[0]
-    # Mean segment of every bone and δ_nb.
+    K = points.shape[0]
+    shift = np.zeros(3)
+    for k in range(K):
+        for j in range(3):
+            shift[j] += points[k, j]
+    for j in range(3):
+        shift[j] /= K
+    pts = np.empty((K, 3))
+    for k in range(K):
+        for j in range(3):
+            pts[k, j] = points[k, j] - shift[j]
+    cam = np.empty(3)
+    for j in range(3):
+        cam[j] = camera_centre[j] - shift[j]
+    # Mean segment of every bone and δ_nb (translation-invariant: no shift needed).
     abar = np.zeros((B, 3))
     ebar = np.zeros((B, 3))
     for n in range(N):
@@ -100,7 +116,8 @@ def _prepare(starts, ends, radii, pts, cam, tau, ntask):
             ebar[b, j] /= N
     delta = np.empty((N, B))
     key = np.zeros(N)
-    for n in range(N):
+    for n in prange(N):
+        kk = 0.0
         for b in range(B):
             da = 0.0
             de = 0.0
@@ -111,8 +128,13 @@ def _prepare(starts, ends, radii, pts, cam, tau, ntask):
                 de += t * t
             dd = np.sqrt(max(da, de))
             delta[n, b] = dd
-            if dd > key[n]:
-                key[n] = dd
+            if dd > kk:
+                kk = dd
+        key[n] = kk
+    for b in range(B):
+        for j in range(3):
+            abar[b, j] -= shift[j]
+            ebar[b, j] -= shift[j]
     order = np.argsort(key)
     # Running maximum of δ_nb along the sorted order, per bone.
     runmax = np.empty((B, N))
@@ -130,26 +152,25 @@ def _prepare(starts, ends, radii, pts, cam, tau, ntask):
     for tk in range(ntask):
         for b in range(B):
             for j in range(3):
-                P[tk, b, j, :] = _FAR  # padding: dummies far from everything
-    for i in range(N):
+                for sl in range((N - tk + ntask - 1) // ntask, Nt):
+                    P[tk, b, j, sl] = _FAR  # padding: dummies far from everything
+    for i in prange(N):
         n = order[i]
         tk = i % ntask
         sl = i // ntask
         for b in range(B):
-            ax = starts[n, b, 0]
-            ay = starts[n, b, 1]
-            az = starts[n, b, 2]
-            ex = ends[n, b, 0] - ax
-            ey = ends[n, b, 1] - ay
-            ez = ends[n, b, 2] - az
+            ax = starts[n, b, 0] - shift[0]
+            ay = starts[n, b, 1] - shift[1]
+            az = starts[n, b, 2] - shift[2]
+            ex = ends[n, b, 0] - shift[0] - ax
+            ey = ends[n, b, 1] - shift[1] - ay
+            ez = ends[n, b, 2] - shift[2] - az
             L = np.sqrt(ex * ex + ey * ey + ez * ez)
             if L < 1e-12:
                 # no skin: far away, zero axis, zero camera direction
                 P[tk, b, 0, sl] = _FAR
                 P[tk, b, 1, sl] = _FAR
                 P[tk, b, 2, sl] = _FAR
-                for j in range(3, _NPAR):
-                    P[tk, b, j, sl] = 0.0
                 continue
             ux = ex / L
             uy = ey / L
@@ -182,14 +203,14 @@ def _prepare(starts, ends, radii, pts, cam, tau, ntask):
             P[tk, b, 8, sl] = vz
             P[tk, b, 9, sl] = H
     # Candidate bones per point and the first sorted particle that can matter.
-    cand_ptr = np.zeros(K + 1, dtype=np.int64)
-    cand_bone = np.empty(K * B, dtype=np.int64)
-    cand_first = np.empty(K * B, dtype=np.int64)
-    c = 0
-    for k in range(K):
+    ncand = np.zeros(K, dtype=np.int64)
+    cand_bone = np.empty((K, B), dtype=np.int64)
+    cand_first = np.empty((K, B), dtype=np.int64)
+    for k in prange(K):
         zx = pts[k, 0]
         zy = pts[k, 1]
         zz = pts[k, 2]
+        c = 0
         for b in range(B):
             wx = ebar[b, 0] - abar[b, 0]
             wy = ebar[b, 1] - abar[b, 1]
@@ -220,16 +241,16 @@ def _prepare(starts, ends, radii, pts, cam, tau, ntask):
                     hi = mid
                 else:
                     lo = mid + 1
-            cand_bone[c] = b
-            cand_first[c] = lo
+            cand_bone[k, c] = b
+            cand_first[k, c] = lo
             c += 1
-        cand_ptr[k + 1] = c
-    return P, order, cand_ptr, cand_bone, cand_first
+        ncand[k] = c
+    return pts, P, order, ncand, cand_bone, cand_first
 
 
 @njit(cache=True, parallel=True, fastmath=_FASTMATH, boundscheck=False)
-def _kernel(P, radii, pts, cand_ptr, cand_bone, cand_first, tau2, out):
-    """Σ_k min(D², τ²) per particle, in sorted particle order, into ``out``."""
+def _kernel(P, radii, pts, ncand, cand_bone, cand_first, order, tau2, scale, out):
+    """``out[n] = scale · Σ_k min(D², τ²)`` for every particle ``n``."""
     ntask = P.shape[0]
     Nt = P.shape[3]
     N = out.shape[0]
@@ -243,13 +264,13 @@ def _kernel(P, radii, pts, cand_ptr, cand_bone, cand_first, tau2, out):
             zz = pts[k, 2]
             for i in range(Nt):
                 tmp[i] = tau2
-            for c in range(cand_ptr[k], cand_ptr[k + 1]):
-                f = cand_first[c]
+            for c in range(ncand[k]):
+                f = cand_first[k, c]
                 # first slot of this task at sorted position >= f, rounded down to
                 # a multiple of _ALIGN (evaluating a few more particles is harmless)
                 g0 = (f - tk + ntask - 1) // ntask if f > tk else 0
                 g0 = g0 // _ALIGN * _ALIGN
-                b = cand_bone[c]
+                b = cand_bone[k, c]
                 r = radii[b]
                 # Views from g0 on, so that the loop index starts at 0 and is provably
                 # non-negative (no wraparound select): the loop then vectorises.
@@ -269,14 +290,13 @@ def _kernel(P, radii, pts, cand_ptr, cand_bone, cand_first, tau2, out):
                     dy = zy - My[i]
                     dz = zz - Mz[i]
                     h = dx * Ux[i] + dy * Uy[i] + dz * Uz[i]   # s − L/2
-                    q2 = max(dx * dx + dy * dy + dz * dz - h * h, 0.0)
+                    q2 = dx * dx + dy * dy + dz * dz - h * h        # ρ²
                     x = dx * Vx[i] + dy * Vy[i] + dz * Vz[i]
-                    xx = x * x
-                    front = x >= 0.0
-                    # camera side: ρ − r; hidden side: y − r with y² = ρ² − x²
-                    w = q2 if front else max(q2 - xx, 0.0)
-                    xx = 0.0 if front else xx
-                    t = np.sqrt(w) - r
+                    # camera side (x >= 0): xn = 0, t = ρ − r; hidden side: xn = x,
+                    # t = y − r with y² = ρ² − x² (clamped at 0 as in the reference)
+                    xn = min(x, 0.0)
+                    xx = xn * xn
+                    t = np.sqrt(max(q2 - xx, 0.0)) - r
                     tp = max(t, 0.0)
                     g = abs(h) - Hh[i]        # −d_cap inside [0, L], e_ax beyond an end
                     ep = max(g, 0.0)
@@ -287,7 +307,7 @@ def _kernel(P, radii, pts, cand_ptr, cand_bone, cand_first, tau2, out):
         for j in range(Nt):
             i = tk + j * ntask
             if i < N:
-                out[i] = acc[j]
+                out[order[i]] = scale * acc[j]
 
 
 def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau, cell=None):
@@ -295,16 +315,14 @@ def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau
 
     ``cell`` is accepted and ignored (the cell size of the former grid kernel).
     """
-    shift = points.mean(axis=0)
-    pts = np.ascontiguousarray(points - shift, dtype=np.float64)
-    a = np.ascontiguousarray(starts - shift, dtype=np.float64)
-    e = np.ascontiguousarray(ends - shift, dtype=np.float64)
-    cam = np.asarray(camera_centre, dtype=np.float64) - shift
+    N = starts.shape[0]
+    ntask = max(1, min(numba.get_num_threads(), N))
     r = np.ascontiguousarray(radii, dtype=np.float64)
-    ntask = max(1, min(numba.get_num_threads(), a.shape[0]))
-    P, order, cand_ptr, cand_bone, cand_first = _prepare(a, e, r, pts, cam, float(tau), ntask)
-    sums = np.empty(a.shape[0])
-    _kernel(P, r, pts, cand_ptr, cand_bone, cand_first, float(tau) * float(tau), sums)
-    out = np.empty(a.shape[0])
-    out[order] = -sums / (2.0 * sigma * sigma)
+    pts, P, order, ncand, cand_bone, cand_first = _prepare(
+        np.ascontiguousarray(starts, dtype=np.float64), np.ascontiguousarray(ends, dtype=np.float64), r,
+        np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(camera_centre, dtype=np.float64),
+        float(tau), ntask)
+    out = np.empty(N)
+    _kernel(P, r, pts, ncand, cand_bone, cand_first, order, float(tau) * float(tau), -1.0 / (2.0 * sigma * sigma),
+            out)
     return out
