@@ -36,26 +36,36 @@ The skipped triples all satisfy the bound above, so the result is exact, not an
 approximation (a margin of 1e-9 m covers the rounding of the bound itself).
 
 What remains is, per point, a loop over its candidate bones and, inside, a
-loop over a contiguous range of particles whose bone parameters (start, axis
-``u``, camera direction ``v``, length) are stored structure-of-arrays, bone by
-bone, in the sorted order. That inner loop has no branches (the camera-side and
-hidden-side formulas are merged with selects, and only one square root is
-taken: of ``ρ²`` on the camera side, of ``y²`` on the hidden side), so LLVM
-vectorises it. Each particle's running minimum over the bones is kept in a
-small buffer per point and added to its sum; the particles are processed in
-blocks, the blocks dealt round-robin to the threads so that the heavier end of
-the sorted order is shared.
+loop over a contiguous range of particles whose bone parameters (midpoint
+``m = a + (L/2) u``, axis ``u``, camera direction ``v``, half-length ``L/2``)
+are stored structure-of-arrays, bone by bone, in the sorted order. With
+``h = (z − m)·u = s − L/2`` the end terms are ``e_ax = max(|h| − L/2, 0)`` and
+``d_cap = ||h| − L/2|``; with ``x_n = min(x, 0)`` (0 on the camera side) the
+radial term is ``t = √max(ρ² − x_n², 0) − r`` (``ρ − r`` on the camera side,
+``y − r`` on the hidden side) and ``D² = x_n² + min(e_ax² + t², d_cap² + max(t, 0)²)``
+— the reference's formulas, rearranged without changing their values. That
+loop has no branches and one square root, so LLVM vectorises it (4 doubles a
+lane group). Each particle's running minimum over the point's bones is kept in
+a buffer and then added to its sum. The sorted particles are dealt
+round-robin to one task per thread (position ``i`` to task ``i % T``), so every
+task holds a sorted sequence (the suffix pruning applies to it) and shares the
+heavier, high-``δ`` end; each task's sequence is padded with far-away dummy
+particles to a multiple of 8, and suffix starts are rounded down to a multiple
+of 8 (evaluating a few more particles is harmless), so the vector loops have
+no scalar remainders. The set-up (shift, sort, parameter fill, candidate
+search) is one compiled, parallel call.
 
-Degenerate bones (length < 1e-12 m) carry no skin: their start is moved to
-1e100 m, which makes their D² astronomically larger than τ² without a branch.
-When the camera centre is on a bone's axis line, ``v = 0``, so ``x = 0`` and
-the camera-side formula applies, as in the reference.
+Degenerate bones (length < 1e-12 m) carry no skin: their midpoint is moved to
+1e100 m with zero axis and camera direction, which makes their D² ~1e200, far
+above τ², without a branch. When the camera centre is on a bone's axis line,
+``v = 0``, so ``x = 0`` and the camera-side formula applies, as in the reference.
 
 Precision: float64 throughout; ``fastmath`` is limited to contracting
 multiply–adds into FMAs (no reassociation, no NaN/inf assumptions), which
 changes results only at the rounding level (~1e-13 relative against the
 reference). Coordinates are shifted to the points' centroid first, which costs
-nothing and keeps the subtractions small. (float32 was tried in an earlier,
+nothing and keeps the subtractions small. The per-particle sums are over the
+points in input order, as in the reference. (float32 was tried in an earlier,
 scalar kernel: its error on a few near-skin points exceeds the 1e-5 relative
 agreement the tests demand, so it is not used.)
 """
@@ -66,10 +76,10 @@ import numpy as np
 import numba
 from numba import njit, prange
 
-_FAR = 1e100     # where a degenerate bone is moved (its D² is then ~1e200 >> τ²)
+_FAR = 1e100     # where a degenerate bone (or a padding slot) is moved (its D² is then ~1e200 >> τ²)
 _MARGIN = 1e-9   # m; slack on the pruning bound for its own rounding
 _ALIGN = 8       # slots per task padded to, and suffix starts rounded down to, multiples of this
-_NPAR = 10       # parameters per (bone, particle): a (3), u (3), v (3), L
+_NPAR = 10       # parameters per (bone, particle): midpoint (3), u (3), v (3), L/2
 
 _FASTMATH = {"contract"}
 
