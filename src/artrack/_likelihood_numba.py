@@ -326,6 +326,8 @@ def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau
     ``cell`` is accepted and ignored (the cell size of the former grid kernel).
     """
     N = starts.shape[0]
+    if N == 0 or points.shape[0] == 0:
+        return np.zeros(N)  # no particles, or no evidence
     ntask = max(1, min(numba.get_num_threads(), N))
     r = np.ascontiguousarray(radii, dtype=np.float64)
     pts, P, order, ncand, cand_bone, cand_first = _prepare(

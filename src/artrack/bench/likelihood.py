@@ -4,10 +4,14 @@ N = 1500 particles around a true pose of the tracking skeleton of
 ``wave-both-hands_normal_001.bvh`` (or the built-in motion when the shared data
 are absent), K = 1000 points from the simulated stereo camera. Reports the
 pruned Numba kernel (``ms``) against the NumPy reference (``reference_ms``)
-in the same run, and checks that they agree.
+in the same run, and checks that they agree. The 1-minute load average when
+the section starts and the compiled kernel's thread count are reported with
+the timings: on a shared machine they say how far ``ms`` can be trusted.
 """
 
 from __future__ import annotations
+
+import os
 
 import numpy as np
 
@@ -48,7 +52,11 @@ def setup(n_particles: int = N_PARTICLES, n_points: int = N_POINTS, seed: int = 
 
 
 def run() -> dict:
+    import numba
+
     from ..likelihood import HalfCylinderLikelihood
+
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
 
     like, positions, points, clip = setup()
     ref = HalfCylinderLikelihood(like.skeleton, like.camera_centre, like.sigma, like.tau, backend="numpy")
@@ -68,4 +76,6 @@ def run() -> dict:
         "clip": clip,
         "sigma": like.sigma,
         "tau": like.tau,
+        "threads": int(numba.get_num_threads()),
+        "load_avg_1min": float(load),
     }
