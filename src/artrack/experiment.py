@@ -85,6 +85,19 @@ class TrackConfig:
     ``scale`` maps end-effector names (spatial priors) or DoF names (angular
     prior) to factors on their standard deviation — the paper's Sec. 6
     "motion-specific knowledge", e.g. ``{"l_ankle": 0.1, "r_ankle": 0.1}``.
+
+    ``sigma`` and ``tau`` (metres) are the likelihood's noise scale and
+    threshold *as the filter uses them*: 10 cm and 25 cm, a tempered version
+    of the sensor-level defaults (3 cm, 10 cm of
+    :mod:`artrack.likelihood`). The 1000 points of a frame are far from
+    independent — the mismatch between the true body and the cylinder skin is
+    shared by neighbouring points — so the sensor-level σ makes the weights
+    collapse onto one particle (mean ESS 1-3 of 500 particles on the shared
+    clips) and the filter degenerates into a greedy search; a wide τ lets a
+    limb the filter drifted from still pull the particles back. Measured with
+    500 particles, 2 seeds: on wave-both-hands the projected prior's error
+    fell from 6.4 to 2.9 cm (angular 2.4 either way) and the mean ESS rose to
+    ~190; on punch the errors stayed at 6.6-7.3 cm for all priors.
     """
 
     prior: str = "projected"
@@ -93,8 +106,8 @@ class TrackConfig:
     resampling: str = "systematic"
     ess_threshold: float = 1.0
     estimator: str = "angles"
-    sigma: float | None = None
-    tau: float | None = None
+    sigma: float = 0.10
+    tau: float = 0.25
     scale: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -258,15 +271,11 @@ def learn_prior(name: str, clip: Clip, *, solver: str | None = None, scale: dict
     return cls.from_positions(clip.model, src.truth, scales=scale or None, **kwargs)
 
 
-def make_likelihood(clip: Clip, sigma=None, tau=None):
+def make_likelihood(clip: Clip, sigma: float = TrackConfig.sigma, tau: float = TrackConfig.tau):
+    """The filter's likelihood for ``clip``: half-cylinders facing its camera, tempered σ and τ (metres)."""
     from .likelihood import HalfCylinderLikelihood
 
-    kw = {}
-    if sigma is not None:
-        kw["sigma"] = sigma
-    if tau is not None:
-        kw["tau"] = tau
-    return HalfCylinderLikelihood(clip.model, clip.camera_centre, **kw)
+    return HalfCylinderLikelihood(clip.model, clip.camera_centre, sigma=sigma, tau=tau)
 
 
 def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, learn_from: Clip | None = None,

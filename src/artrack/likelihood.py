@@ -51,11 +51,11 @@ camera, so the skin of a bone is that half:
 
 Two implementations compute the same numbers: a plain NumPy reference
 (``backend="numpy"``, loops over bones, broadcasts over particles × points) and a
-compiled Numba kernel (``backend="numba"``, parallel over particles, see
+compiled Numba kernel (``backend="numba"``, vectorised over particles, see
 :mod:`artrack._likelihood_numba`) that skips point–bone pairs that cannot be
-nearer than τ — a point outside the bone's bounding box grown by ``r_b + τ``
-is farther than τ from the whole closed cylinder, and so contributes the
-capped value τ² unless another bone is near. The pruning is exact.
+nearer than τ: every particle's bone lies within δ of the particles' mean
+bone, so a point farther than ``r_b + τ + δ`` from the mean bone cannot lower
+its capped term through that bone. The pruning is exact.
 
 Units: metres. Shapes: ``starts``, ``ends`` (N, B, 3); ``radii`` (B,);
 ``points`` (K, 3); the result (N,) float64. An empty cloud (K = 0) carries no
@@ -79,6 +79,8 @@ __all__ = [
 
 #: Default noise scale σ (m): stereo depth noise of the default camera at 3 m
 #: (~1.5–3 cm) plus the mismatch between the true body and the cylinder skin.
+#: (The particle filter of :mod:`artrack.experiment` tempers this: see
+#: ``TrackConfig``.)
 DEFAULT_SIGMA = 0.03
 #: Default threshold τ (m): beyond ~3σ a point is treated as an outlier.
 DEFAULT_TAU = 0.10

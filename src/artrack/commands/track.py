@@ -116,6 +116,9 @@ def register(app: typer.Typer) -> None:
         estimator: str = typer.Option("angles", "--estimator", help="angles (the paper's) or positions."),
         scale: Optional[List[str]] = typer.Option(None, "--scale", help="Motion-specific std factors, "
                                                                         "e.g. l_ankle=0.1,r_ankle=0.1."),
+        sigma: float = typer.Option(0.10, "--sigma", help="Likelihood noise scale σ, metres (tempered; "
+                                                          "see TrackConfig)."),
+        tau: float = typer.Option(0.25, "--tau", help="Likelihood distance threshold τ, metres."),
         out: Path = typer.Option(..., "--out", "-o", help="Output directory."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar, no summary."),
     ):
@@ -127,7 +130,8 @@ def register(app: typer.Typer) -> None:
         with user_errors():
             k, points_path = _parse_points_option(points)
             config = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
-                                 ess_threshold=ess_threshold, estimator=estimator, scale=parse_scale(scale))
+                                 ess_threshold=ess_threshold, estimator=estimator, scale=parse_scale(scale),
+                                 sigma=sigma, tau=tau)
             if points_path is not None:
                 from ..io.pointclouds import load_point_clouds
                 if init is None:
