@@ -100,7 +100,7 @@ def render_video(run_dir, out, fps: float | None = None, every: int = 1, progres
         try:
             import imageio_ffmpeg  # noqa: F401
         except ImportError:
-            raise ValueError("writing .mp4 needs the imageio-ffmpeg package (pip install imageio-ffmpeg); "
+            raise ValueError("writing .mp4 needs the imageio-ffmpeg package (pip install 'artrack[video]'); "
                              "or write a .gif") from None
     import imageio.v2 as imageio
 
