@@ -65,6 +65,10 @@ def run() -> dict:
     a = like.log_likelihood_positions(positions, points)
     b = ref.log_likelihood_positions(positions, points)
     rel = float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)))
+    # the same work with the tracker's tempered settings (a wider τ prunes less)
+    from ..experiment import TrackConfig
+    filt = HalfCylinderLikelihood(like.skeleton, like.camera_centre, TrackConfig.sigma, TrackConfig.tau)
+    filter_ms = best_of(lambda: filt.log_likelihood_positions(positions, points), repeat=15)
     return {
         "ms": fast_ms,
         "reference_ms": ref_ms,
@@ -76,6 +80,9 @@ def run() -> dict:
         "clip": clip,
         "sigma": like.sigma,
         "tau": like.tau,
+        "filter_settings_ms": filter_ms,
+        "filter_sigma": TrackConfig.sigma,
+        "filter_tau": TrackConfig.tau,
         "threads": int(numba.get_num_threads()),
         "load_avg_1min": float(load),
     }
