@@ -11,7 +11,12 @@ by
 * ``steepest_ms``: the same with the paper's projected steepest descent;
 * ``scipy_ms``: ``scipy.optimize.least_squares(method="trf", bounds=...)``
   with the analytic Jacobian, one particle at a time, timed on the first
-  ``scipy_subset`` particles and scaled to 1500.
+  ``scipy_subset`` particles and scaled to 1500. Its F and J come from a
+  serial compiled kernel, so the baseline pays scipy's own cost only — the
+  strictest comparison;
+* ``scipy_public_api_ms``: the same loop with F and J from the public
+  :func:`artrack.end_effector_jacobian`, as a user would write it (timed on
+  ``scipy_public_api_subset`` particles, scaled).
 
 Mean final objectives ‖x − F(θ)‖² (m²) are over the same particles for each
 (``objective_subset`` is the default solver's on scipy's subset).
@@ -77,6 +82,28 @@ def _scipy_project(model, x, theta0):
     return out, time.perf_counter() - t0
 
 
+def _scipy_public_api(model, x, theta0):
+    """The same scipy loop with F and J from artrack's public ``end_effector_jacobian``, as a user
+    would write it (each call pays the batched kernel's dispatch): seconds for ``len(x)`` particles."""
+    from scipy.optimize import least_squares
+
+    from ..kinematics import end_effector_jacobian
+
+    lo, hi = model.lower, model.upper
+    t0 = time.perf_counter()
+    for k in range(len(x)):
+        xk = x[k]
+
+        def fun(q):
+            return end_effector_jacobian(model, q)[0].reshape(-1) - xk
+
+        def jac(q):
+            return end_effector_jacobian(model, q)[1]
+
+        least_squares(fun, theta0[k], jac=jac, bounds=(lo, hi), method="trf")
+    return time.perf_counter() - t0
+
+
 def run() -> dict:
     from ..priors import ProjectedPrior
     from ..projection import project
@@ -95,6 +122,8 @@ def run() -> dict:
     n_sub = min(SCIPY_SUBSET, N_PARTICLES)
     scipy_obj, seconds = _scipy_project(model, x[:n_sub], theta_prev[:n_sub])
     scipy_ms = seconds / n_sub * N_PARTICLES * 1e3
+    n_pub = min(20, N_PARTICLES)
+    public_ms = _scipy_public_api(model, x[:n_pub], theta_prev[:n_pub]) / n_pub * N_PARTICLES * 1e3
     return {
         "clip": clip,
         "n_particles": N_PARTICLES,
@@ -104,6 +133,9 @@ def run() -> dict:
         "scipy_ms": scipy_ms,
         "scipy_subset": n_sub,
         "speedup_vs_scipy": scipy_ms / ms,
+        "scipy_public_api_ms": public_ms,
+        "scipy_public_api_subset": n_pub,
+        "speedup_vs_scipy_public_api": public_ms / ms,
         "speedup_vs_steepest": steepest_ms / ms,
         "objective": float(fast.objective.mean()),
         "steepest_objective": float(slow.objective.mean()),
