@@ -237,3 +237,12 @@ def test_metrics_reject_bad_shapes():
         error(np.full((2, 3, 3), np.nan), np.zeros((2, 3, 3)))
     with pytest.raises(ValueError, match=r"\(T, L, 3\)"):
         smoothness(np.zeros((2, 3)))
+
+
+def test_history_is_opt_in():
+    tracker, _, _ = make()
+    tracker.step(POINTS)
+    assert tracker.history == []
+    kept, _, _ = make(keep_history=True)
+    est = kept.step(POINTS)
+    assert kept.history == [est]

@@ -127,11 +127,14 @@ class Tracker:
     ess_threshold : float in (0, 1] — resample when ESS < threshold · N; 1.0
         (default) resamples every frame, as the paper's filter
     estimator : "angles" (default, the paper's) or "positions"
+    keep_history : keep every frame's :class:`Estimate` in ``history`` (off by
+        default so that a live stream's memory stays constant)
     """
 
     def __init__(self, model: Skeleton, prior: PriorLike, likelihood: LikelihoodLike, n_particles: int,
                  rng: np.random.Generator, initial_theta=None, *, initial_spread=0.0,
-                 resampling: str = "systematic", ess_threshold: float = 1.0, estimator: str = "angles"):
+                 resampling: str = "systematic", ess_threshold: float = 1.0, estimator: str = "angles",
+                 keep_history: bool = False):
         if not isinstance(model, Skeleton):
             raise TypeError(f"model must be a Skeleton, got {type(model).__name__}")
         if not isinstance(prior, PriorLike):
@@ -167,6 +170,7 @@ class Tracker:
         self.particles = particles
         self.log_weights = np.full(n, -np.log(n))
         self.frame = 0
+        self.keep_history = bool(keep_history)
         self.history: list[Estimate] = []
 
     # ------------------------------------------------------------------ helpers
@@ -233,7 +237,8 @@ class Tracker:
                        resampled=resampled, degenerate=degenerate, n_points=len(pts),
                        timings={"predict": t1 - t0, "weigh": t2 - t1, "estimate": t3 - t2,
                                 "resample": t4 - t3, "total": t4 - t0})
-        self.history.append(est)
+        if self.keep_history:
+            self.history.append(est)
         self.frame += 1
         return est
 
