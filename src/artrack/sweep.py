@@ -55,6 +55,8 @@ from typing import Callable
 
 import numpy as np
 
+from ._json import _default as _json_default
+from ._version import __version__
 from .experiment import PRIOR_NAMES, TrackConfig
 
 __all__ = [
@@ -191,6 +193,9 @@ class SweepSpec:
             "gt_particles": self.gt_particles if self.ground_truth == "pf" else None,
             "solver": self.solver, "resampling": self.resampling, "ess_threshold": float(self.ess_threshold),
             "estimator": self.estimator,
+            # the code's own defaults that shape every run: a folder made by another
+            # version, or with other likelihood settings, is not silently reused
+            "artrack": __version__, "likelihood_sigma": TrackConfig.sigma, "likelihood_tau": TrackConfig.tau,
         }
 
 
@@ -265,15 +270,8 @@ def _atomic_write(path: Path, text: str) -> None:
         raise
 
 
-def _json_default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer, np.bool_)):
-        return o.item()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-
-
 def _dumps(obj) -> str:
+    # NaN stays NaN here (Python's json reads it back), unlike artrack._json.dumps
     return json.dumps(obj, indent=1, default=_json_default) + "\n"
 
 
