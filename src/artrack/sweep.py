@@ -475,7 +475,8 @@ def open_client(scheduler: str | None = None, n_workers: int | None = None):
         raise ValueError(f"workers must be a positive integer, got {n_workers!r}")
     env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
            "MKL_NUM_THREADS": "1"}
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+    # ":0": the dashboard on any free port (the default 8787 may be taken by another cluster)
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                            silence_logs=logging.ERROR, env=env)
     client = Client(cluster)
     try:
