@@ -176,3 +176,16 @@ def test_pseudo_ground_truth_sweep(clip_path, tmp_path):
     assert res.exit_code == 0, res.output
     np.testing.assert_array_equal(np.load(out / "bye_normal_001" / "pseudo_truth.npy"), truth)
     assert len(_rows(out)) == 2
+
+
+def test_existing_scheduler_gives_the_same_rows(small_sweep, clip_path, tmp_path):
+    """--scheduler tcp://HOST:PORT: the same sweep on a cluster that was already running."""
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0",
+                      env={"NUMBA_NUM_THREADS": "1"}) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://")
+        out = tmp_path / "remote"
+        _sweep(clip_path, out, "--scheduler", cluster.scheduler_address, "--priors", "angular")
+    mine = [r for r in _no_timing(_rows(small_sweep)) if r["prior"] == "angular"]
+    assert _no_timing(_rows(out)) == mine
