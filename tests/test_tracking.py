@@ -140,3 +140,20 @@ def test_covariance_command_grows_along_chains(wave_path):
     assert iso[0]["std_m"] == 0.0 and iso[-1]["std_m"] > iso[-2]["std_m"] > iso[1]["std_m"]
     r = runner.invoke(app, ["covariance", "--isotropic", "-1"])
     assert r.exit_code == 2
+
+
+def test_prepare_clip_frame_range_and_errors():
+    from artrack import default_motion
+    clip = prepare_clip(None, 5, start=10, simulate=False)
+    np.testing.assert_array_equal(clip.theta, default_motion().theta[10:15])
+    assert clip.n_frames == 5 and clip.points == [] and clip.fit_residual_m == 0.0
+    with pytest.raises(ValueError, match="at least 2"):
+        prepare_clip(None, 1)
+    with pytest.raises(ValueError, match="outside the clip"):
+        prepare_clip(None, 5, start=500)
+    with pytest.raises(ValueError, match="prior must be one of"):
+        TrackConfig(prior="gaussian")
+    with pytest.raises(ValueError, match="particles"):
+        TrackConfig(particles=0)
+    with pytest.raises(TypeError, match="Clip"):
+        run_tracking("clip.bvh")

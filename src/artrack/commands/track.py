@@ -96,6 +96,8 @@ def register(app: typer.Typer) -> None:
         prior: str = typer.Option("projected", "--prior", help="angular, projected or tangent."),
         particles: int = typer.Option(500, "--particles", "-n", min=1, help="Number of particles."),
         frames: Optional[int] = typer.Option(None, "--frames", "-t", min=2, help="Track the first T frames."),
+        start: int = typer.Option(0, "--start", min=0, help="Start at this frame of the clip (e.g. 1 to skip "
+                                                            "the reference T-pose of CMU/cgspeed files)."),
         points: str = typer.Option("1000", "--points",
                                    help="Points per simulated frame (K), or a recorded point-cloud .npz file "
                                         "or directory to track instead of a simulated camera."),
@@ -148,7 +150,7 @@ def register(app: typer.Typer) -> None:
             else:
                 if init is not None:
                     raise ValueError("--init is for recorded points (--points FILE)")
-                clip = prepare_clip(bvh, frames, points=k, sensor_seed=sensor_seed)
+                clip = prepare_clip(bvh, frames, points=k, sensor_seed=sensor_seed, start=start)
                 learn = None
             learn_from = prepare_clip(fit_from, simulate=False) if fit_from is not None else learn
             with _Progress(clip.n_frames - 1, f"tracking {clip.name}", not quiet) as bar:
