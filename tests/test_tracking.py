@@ -155,5 +155,9 @@ def test_prepare_clip_frame_range_and_errors():
         TrackConfig(prior="gaussian")
     with pytest.raises(ValueError, match="particles"):
         TrackConfig(particles=0)
+    with pytest.raises(ValueError, match="sigma must be a positive"):
+        TrackConfig(sigma=-1.0)
+    with pytest.raises(ValueError, match="solver must be one of"):
+        TrackConfig(solver="magic")
     with pytest.raises(TypeError, match="Clip"):
         run_tracking("clip.bvh")

@@ -115,6 +115,14 @@ class TrackConfig:
             raise ValueError(f"prior must be one of {', '.join(PRIOR_NAMES)}, got {self.prior!r}")
         if int(self.particles) != self.particles or self.particles < 1:
             raise ValueError(f"particles must be a positive integer, got {self.particles!r}")
+        for name in ("sigma", "tau"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive number of metres, got {v!r}")
+        if self.solver is not None:
+            from .projection import SOLVERS
+            if self.solver not in SOLVERS:
+                raise ValueError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
         for k, v in self.scale.items():
             if not (float(v) >= 0 and np.isfinite(v)):
                 raise ValueError(f"scale factor for {k!r} must be a non-negative number, got {v!r}")
