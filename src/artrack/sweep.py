@@ -564,6 +564,10 @@ def run_sweep(spec: SweepSpec, out, *, scheduler: str | None = None, n_workers: 
     return outcome
 
 
+#: how many times a run whose result was lost with a dead worker is submitted again
+MAX_RESUBMITS = 3
+
+
 def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progress, track_fn, merge_every, say,
              outcome):
     from distributed import as_completed
@@ -586,6 +590,7 @@ def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progres
                 info.update(_clip_info(clip, spec, paths[clip_name_]))
                 store.save_clip_info(clip_name_, info)
                 clips[clip_name_] = clip
+            inputs = {}  # clip -> (clip future, pseudo-truth future), for resubmissions
             for clip_name_, clip in clips.items():
                 keys = by_clip[clip_name_]
                 clip_f = client.scatter(clip, broadcast=True, hash=False)
@@ -601,14 +606,29 @@ def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progres
                                                  key=f"gt-{token}-{clip_name_}", priority=10)
                         futures[pseudo_f] = ("gt", clip_name_)
                         ac.add(pseudo_f)
+                inputs[clip_name_] = (clip_f, pseudo_f)
                 for k in keys:
                     f = client.submit(run_one, clip_f, k, spec, pseudo_f, track_fn,
                                       key=f"run-{token}-{k.clip}-{k.prior}-{k.particles}-{k.trial}", retries=1)
                     futures[f] = k
                     ac.add(f)
+            attempts = {}
             say(f"running {len(pending)} runs on {len(client.scheduler_info()['workers'])} workers …")
             for fut in ac:
                 what = futures[fut]
+                if fut.status in ("lost", "cancelled") and isinstance(what, RunKey) \
+                        and attempts.get(what, 0) < MAX_RESUBMITS:
+                    # a finished result that lived on a worker which died is lost with it:
+                    # run it again rather than report a failure
+                    attempts[what] = attempts.get(what, 0) + 1
+                    clip_f, pseudo_f = inputs[what.clip]
+                    k = what
+                    f = client.submit(run_one, clip_f, k, spec, pseudo_f, track_fn, retries=1,
+                                      key=f"run-{token}-{k.clip}-{k.prior}-{k.particles}-{k.trial}-again{attempts[k]}")
+                    futures[f] = k
+                    ac.add(f)
+                    fut.release()
+                    continue
                 if fut.status != "finished":
                     exc = fut.exception() if fut.status == "error" else fut.status
                     outcome.failures.append((what if isinstance(what, RunKey) else f"gt:{what[1]}",
