@@ -10,7 +10,15 @@ import pytest
 # Numba's parallel kernels: two test workers on two cores share them.
 os.environ.setdefault("NUMBA_NUM_THREADS", "2")
 
+from hypothesis import settings  # noqa: E402
+
 from artrack.bench.data import shared_data_dir  # noqa: E402
+
+# On CI every property test draws the same examples (a red build is then
+# reproducible); locally Hypothesis explores new ones on every run.
+settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 DATA = shared_data_dir()
 BANDAI = sorted((DATA / "bandai").glob("*.bvh")) if DATA else []
