@@ -161,3 +161,19 @@ def test_prepare_clip_frame_range_and_errors():
         TrackConfig(solver="magic")
     with pytest.raises(TypeError, match="Clip"):
         run_tracking("clip.bvh")
+
+
+def test_fit_from_another_clip(tmp_path, wave_path, data_dir):
+    other = data_dir / "bandai" / "punch_normal_001.bvh"
+    for prior in ("angular", "tangent"):
+        out = tmp_path / prior
+        r = runner.invoke(app, ["track", str(wave_path), "--prior", prior, "--particles", "30", "--frames", "5",
+                                "--points", "200", "--fit-from", str(other), "--out", str(out), "--quiet"])
+        assert r.exit_code == 0, r.output
+        assert json.loads((out / "metrics.json").read_text())["frames"] == 5
+    # the variances really come from the other clip
+    wave = prepare_clip(wave_path, 5, simulate=False)
+    punch = prepare_clip(other, simulate=False)
+    own, learned = learn_prior("tangent", wave), learn_prior("tangent", wave, learn_from=punch)
+    assert not np.allclose(own.variances, learned.variances)
+    np.testing.assert_allclose(learned.variances, learn_prior("tangent", punch).variances)
