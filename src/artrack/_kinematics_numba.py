@@ -37,6 +37,72 @@ def _rotate_right(M, ax, ay, az, t):
         M[i, 2] = m0 * r02 + m1 * r12 + m2 * r22
 
 
+@njit(cache=True, fastmath=False, boundscheck=False, inline="always")
+def fk_one(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis):
+    """One pose: positions ``pos`` (J, 3), frames ``R`` (J, 3, 3) and world DoF axes ``waxis`` (D, 3).
+
+    The per-pose core shared by every compiled kernel (batched kinematics,
+    projection, the scipy baseline), so the tree walk exists once.
+    Translations act in the parent's frame; a rotation's world axis is taken
+    before it turns the frame (the same either way, as R(a) a = a).
+    """
+    J = parents.shape[0]
+    for j in range(J):
+        par = parents[j]
+        tx = offsets[j, 0]
+        ty = offsets[j, 1]
+        tz = offsets[j, 2]
+        for n in range(starts[j], stops[j]):
+            if kind[n] == 1:
+                v = th[n]
+                tx += v * axis[n, 0]
+                ty += v * axis[n, 1]
+                tz += v * axis[n, 2]
+        if par < 0:
+            for a in range(3):
+                for b in range(3):
+                    R[j, a, b] = 1.0 if a == b else 0.0
+            pos[j, 0] = tx
+            pos[j, 1] = ty
+            pos[j, 2] = tz
+        else:
+            for a in range(3):
+                pos[j, a] = pos[par, a] + R[par, a, 0] * tx + R[par, a, 1] * ty + R[par, a, 2] * tz
+                for b in range(3):
+                    R[j, a, b] = R[par, a, b]
+        for n in range(starts[j], stops[j]):
+            ax = axis[n, 0]
+            ay = axis[n, 1]
+            az = axis[n, 2]
+            if kind[n] == 1:
+                if par < 0:
+                    waxis[n, 0] = ax
+                    waxis[n, 1] = ay
+                    waxis[n, 2] = az
+                else:
+                    for a in range(3):
+                        waxis[n, a] = R[par, a, 0] * ax + R[par, a, 1] * ay + R[par, a, 2] * az
+            else:
+                for a in range(3):
+                    waxis[n, a] = R[j, a, 0] * ax + R[j, a, 1] * ay + R[j, a, 2] * az
+                _rotate_right(R[j], ax, ay, az, th[n])
+
+
+@njit(cache=True, fastmath=False, boundscheck=False, inline="always")
+def jacobian_column(n, i, kind, dof_joint, waxis, pos):
+    """∂pos_i/∂θ_n as (c0, c1, c2): the world axis for a translation, r_n × Δ_ni for a rotation."""
+    wx = waxis[n, 0]
+    wy = waxis[n, 1]
+    wz = waxis[n, 2]
+    if kind[n] == 1:
+        return wx, wy, wz
+    j = dof_joint[n]
+    dx = pos[i, 0] - pos[j, 0]
+    dy = pos[i, 1] - pos[j, 1]
+    dz = pos[i, 2] - pos[j, 2]
+    return wy * dz - wz * dy, wz * dx - wx * dz, wx * dy - wy * dx
+
+
 @njit(parallel=True, cache=True, fastmath=False, boundscheck=False)
 def fk_kernel(theta, parents, offsets, starts, stops, kind, axis, dof_joint, ptr, idx,
               pos, rot_out, jac, want_rot, want_jac):
@@ -46,49 +112,8 @@ def fk_kernel(theta, parents, offsets, starts, stops, kind, axis, dof_joint, ptr
     for k in prange(N):
         R = np.empty((J, 3, 3))
         waxis = np.empty((D, 3))
-        for j in range(J):
-            par = parents[j]
-            tx = offsets[j, 0]
-            ty = offsets[j, 1]
-            tz = offsets[j, 2]
-            for n in range(starts[j], stops[j]):
-                if kind[n] == 1:
-                    v = theta[k, n]
-                    tx += v * axis[n, 0]
-                    ty += v * axis[n, 1]
-                    tz += v * axis[n, 2]
-            if par < 0:
-                for a in range(3):
-                    for b in range(3):
-                        R[j, a, b] = 1.0 if a == b else 0.0
-                pos[k, j, 0] = tx
-                pos[k, j, 1] = ty
-                pos[k, j, 2] = tz
-            else:
-                for a in range(3):
-                    pos[k, j, a] = (pos[k, par, a] + R[par, a, 0] * tx + R[par, a, 1] * ty
-                                    + R[par, a, 2] * tz)
-                    for b in range(3):
-                        R[j, a, b] = R[par, a, b]
-            for n in range(starts[j], stops[j]):
-                ax = axis[n, 0]
-                ay = axis[n, 1]
-                az = axis[n, 2]
-                if kind[n] == 1:
-                    if want_jac:
-                        # translations act in the parent's frame
-                        if par < 0:
-                            waxis[n, 0] = ax
-                            waxis[n, 1] = ay
-                            waxis[n, 2] = az
-                        else:
-                            for a in range(3):
-                                waxis[n, a] = R[par, a, 0] * ax + R[par, a, 1] * ay + R[par, a, 2] * az
-                else:
-                    if want_jac:
-                        for a in range(3):
-                            waxis[n, a] = R[j, a, 0] * ax + R[j, a, 1] * ay + R[j, a, 2] * az
-                    _rotate_right(R[j], ax, ay, az, theta[k, n])
+        pk = pos[k]
+        fk_one(theta[k], parents, offsets, starts, stops, kind, axis, pk, R, waxis)
         if want_rot:
             for j in range(J):
                 for a in range(3):
@@ -100,25 +125,9 @@ def fk_kernel(theta, parents, offsets, starts, stops, kind, axis, dof_joint, ptr
                 for n in range(D):
                     Jk[r, n] = 0.0
             for n in range(D):
-                wx = waxis[n, 0]
-                wy = waxis[n, 1]
-                wz = waxis[n, 2]
-                j = dof_joint[n]
-                if kind[n] == 1:
-                    for q in range(ptr[n], ptr[n + 1]):
-                        i = idx[q]
-                        Jk[3 * i, n] = wx
-                        Jk[3 * i + 1, n] = wy
-                        Jk[3 * i + 2, n] = wz
-                else:
-                    px = pos[k, j, 0]
-                    py = pos[k, j, 1]
-                    pz = pos[k, j, 2]
-                    for q in range(ptr[n], ptr[n + 1]):
-                        i = idx[q]
-                        dx = pos[k, i, 0] - px
-                        dy = pos[k, i, 1] - py
-                        dz = pos[k, i, 2] - pz
-                        Jk[3 * i, n] = wy * dz - wz * dy
-                        Jk[3 * i + 1, n] = wz * dx - wx * dz
-                        Jk[3 * i + 2, n] = wx * dy - wy * dx
+                for q in range(ptr[n], ptr[n + 1]):
+                    i = idx[q]
+                    c0, c1, c2 = jacobian_column(n, i, kind, dof_joint, waxis, pk)
+                    Jk[3 * i, n] = c0
+                    Jk[3 * i + 1, n] = c1
+                    Jk[3 * i + 2, n] = c2

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ._kinematics_numba import _rotate_right
+from ._kinematics_numba import fk_one, jacobian_column
 
 # Reassociation lets LLVM vectorise the dot products; "nnan"/"ninf" must stay off because the
 # box limits are ±inf for the root (comparisons against them must stay exact).
@@ -23,55 +23,10 @@ _FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
 @njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
-def _fk_one(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis):
-    """Positions (J, 3), frames (J, 3, 3) and world DoF axes (D, 3) of one pose."""
-    J = parents.shape[0]
-    for j in range(J):
-        par = parents[j]
-        tx = offsets[j, 0]
-        ty = offsets[j, 1]
-        tz = offsets[j, 2]
-        for n in range(starts[j], stops[j]):
-            if kind[n] == 1:
-                v = th[n]
-                tx += v * axis[n, 0]
-                ty += v * axis[n, 1]
-                tz += v * axis[n, 2]
-        if par < 0:
-            for a in range(3):
-                for b in range(3):
-                    R[j, a, b] = 1.0 if a == b else 0.0
-            pos[j, 0] = tx
-            pos[j, 1] = ty
-            pos[j, 2] = tz
-        else:
-            for a in range(3):
-                pos[j, a] = pos[par, a] + R[par, a, 0] * tx + R[par, a, 1] * ty + R[par, a, 2] * tz
-                for b in range(3):
-                    R[j, a, b] = R[par, a, b]
-        for n in range(starts[j], stops[j]):
-            ax = axis[n, 0]
-            ay = axis[n, 1]
-            az = axis[n, 2]
-            if kind[n] == 1:
-                if par < 0:
-                    waxis[n, 0] = ax
-                    waxis[n, 1] = ay
-                    waxis[n, 2] = az
-                else:
-                    for a in range(3):
-                        waxis[n, a] = R[par, a, 0] * ax + R[par, a, 1] * ay + R[par, a, 2] * az
-            else:
-                for a in range(3):
-                    waxis[n, a] = R[j, a, 0] * ax + R[j, a, 1] * ay + R[j, a, 2] * az
-                _rotate_right(R[j], ax, ay, az, th[n])
-
-
-@njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
 def _evaluate(th, x, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr, ee_dofs,
               mode, pos, R, waxis, cb, H, g):
     """f = ‖x − F(θ)‖²; mode >= 1 also g = Jᵀ(x − F), mode 2 also the lower triangle of H = JᵀJ."""
-    _fk_one(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis)
+    fk_one(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis)
     D = th.shape[0]
     if mode >= 1:
         for n in range(D):
@@ -94,21 +49,7 @@ def _evaluate(th, x, parents, offsets, starts, stops, kind, axis, dof_joint, ee,
         q1 = ee_ptr[l + 1]
         for q in range(q0, q1):
             n = ee_dofs[q]
-            wx = waxis[n, 0]
-            wy = waxis[n, 1]
-            wz = waxis[n, 2]
-            if kind[n] == 1:
-                c0 = wx
-                c1 = wy
-                c2 = wz
-            else:
-                j = dof_joint[n]
-                dx = pos[i, 0] - pos[j, 0]
-                dy = pos[i, 1] - pos[j, 1]
-                dz = pos[i, 2] - pos[j, 2]
-                c0 = wy * dz - wz * dy
-                c1 = wz * dx - wx * dz
-                c2 = wx * dy - wy * dx
+            c0, c1, c2 = jacobian_column(n, i, kind, dof_joint, waxis, pos)
             cb[q - q0, 0] = c0
             cb[q - q0, 1] = c1
             cb[q - q0, 2] = c2
@@ -391,7 +332,7 @@ def ee_jacobian_one(th, parents, offsets, starts, stops, kind, axis, dof_joint, 
     pos = np.empty((J, 3))
     R = np.empty((J, 3, 3))
     waxis = np.empty((D, 3))
-    _fk_one(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis)
+    fk_one(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis)
     Jd[:, :] = 0.0
     for l in range(ee.shape[0]):
         i = ee[l]
@@ -399,18 +340,5 @@ def ee_jacobian_one(th, parents, offsets, starts, stops, kind, axis, dof_joint, 
             F[3 * l + c] = pos[i, c]
         for q in range(ee_ptr[l], ee_ptr[l + 1]):
             n = ee_dofs[q]
-            wx = waxis[n, 0]
-            wy = waxis[n, 1]
-            wz = waxis[n, 2]
-            if kind[n] == 1:
-                Jd[3 * l, n] = wx
-                Jd[3 * l + 1, n] = wy
-                Jd[3 * l + 2, n] = wz
-            else:
-                j = dof_joint[n]
-                dx = pos[i, 0] - pos[j, 0]
-                dy = pos[i, 1] - pos[j, 1]
-                dz = pos[i, 2] - pos[j, 2]
-                Jd[3 * l, n] = wy * dz - wz * dy
-                Jd[3 * l + 1, n] = wz * dx - wx * dz
-                Jd[3 * l + 2, n] = wx * dy - wy * dx
+            Jd[3 * l, n], Jd[3 * l + 1, n], Jd[3 * l + 2, n] = jacobian_column(n, i, kind, dof_joint,
+                                                                              waxis, pos)
