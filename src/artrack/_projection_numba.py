@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit, prange
 
 from ._kinematics_numba import fk_one, jacobian_column
+from ._linalg_numba import cholesky_lower, cholesky_solve
 
 # Reassociation lets LLVM vectorise the dot products; "nnan"/"ninf" must stay off because the
 # box limits are ±inf for the root (comparisons against them must stay exact).
@@ -98,36 +99,20 @@ def _damped_solve(H, g, fixed, dfix, lam, dmin, A, y, out):
                 A[a, b] = H[a, b]
         if not fixed[a]:
             A[a, a] += lam * (H[a, a] + dmin)
-    for j in range(D):
-        s = A[j, j]
-        for k in range(j):
-            s -= A[j, k] * A[j, k]
-        if not s > 0.0:
-            return False
-        d = np.sqrt(s)
-        A[j, j] = d
-        for i in range(j + 1, D):
-            s = A[i, j]
-            for k in range(j):
-                s -= A[i, k] * A[j, k]
-            A[i, j] = s / d
+    if not cholesky_lower(A):
+        return False
+    # right-hand side (into out): the fixed DoFs' prescribed displacements, and for the free
+    # DoFs g minus the coupling of those displacements
     for i in range(D):
         if fixed[i]:
-            s = dfix[i]
+            out[i] = dfix[i]
         else:
-            # move the prescribed displacements of the fixed DoFs to the right-hand side
             s = g[i]
             for j in range(D):
                 if fixed[j] and dfix[j] != 0.0:
                     s -= (H[i, j] if j <= i else H[j, i]) * dfix[j]
-        for k in range(i):
-            s -= A[i, k] * y[k]
-        y[i] = s / A[i, i]
-    for i in range(D - 1, -1, -1):
-        s = y[i]
-        for k in range(i + 1, D):
-            s -= A[k, i] * out[k]
-        out[i] = s / A[i, i]
+            out[i] = s
+    cholesky_solve(A, out, y, out)
     return True
 
 
