@@ -23,6 +23,22 @@ from ._linalg_numba import cholesky_lower, cholesky_solve
 _FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
+@njit(cache=True, boundscheck=False, inline="always")
+def _clip(v, lo, hi):
+    """v clamped into [lo, hi] (the box; ±inf bounds compare exactly)."""
+    return lo if v < lo else (hi if v > hi else v)
+
+
+@njit(cache=True, boundscheck=False, inline="always")
+def _store(k, th, f, it, conv, theta_out, f_out, it_out, conv_out):
+    """Write particle k's solution, objective, iteration count and convergence flag."""
+    for n in range(th.shape[0]):
+        theta_out[k, n] = th[n]
+    f_out[k] = f
+    it_out[k] = it
+    conv_out[k] = conv
+
+
 @njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
 def _evaluate(th, x, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr, ee_dofs,
               mode, pos, R, waxis, cb, H, g):
@@ -176,7 +192,7 @@ def lm_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, axis, do
         xk = x[k]
         for n in range(D):
             v = theta0[k, n]
-            th[n] = lo[n] if v < lo[n] else (hi[n] if v > hi[n] else v)
+            th[n] = _clip(v, lo[n], hi[n])
         f = _evaluate(th, xk, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr,
                       ee_dofs, 2, pos, R, waxis, cb, H, g)
         lam = lam0
@@ -196,7 +212,7 @@ def lm_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, axis, do
             if ok:
                 for n in range(D):
                     v = th[n] + step[n]
-                    th2[n] = lo[n] if v < lo[n] else (hi[n] if v > hi[n] else v)
+                    th2[n] = _clip(v, lo[n], hi[n])
                 f2 = _evaluate(th2, xk, parents, offsets, starts, stops, kind, axis, dof_joint, ee,
                                ee_ptr, ee_dofs, 2, pos, R, waxis, cb, H2, g2)
             if f2 < f:
@@ -230,11 +246,7 @@ def lm_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, axis, do
                 if lam > 1e10:
                     conv = True  # no descent left at any step length: a stationary point to rounding
                     break
-        for n in range(D):
-            theta_out[k, n] = th[n]
-        f_out[k] = f
-        it_out[k] = it
-        conv_out[k] = conv
+        _store(k, th, f, it, conv, theta_out, f_out, it_out, conv_out)
 
 
 @njit(parallel=True, cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
@@ -261,7 +273,7 @@ def steepest_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, ax
         xk = x[k]
         for n in range(D):
             v = theta0[k, n]
-            th[n] = lo[n] if v < lo[n] else (hi[n] if v > hi[n] else v)
+            th[n] = _clip(v, lo[n], hi[n])
         f = _evaluate(th, xk, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr,
                       ee_dofs, 1, pos, R, waxis, cb, H, g)
         alpha = alpha0
@@ -279,7 +291,7 @@ def steepest_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, ax
                 dec = 0.0
                 for n in range(D):
                     v = th[n] + a * g[n]
-                    v = lo[n] if v < lo[n] else (hi[n] if v > hi[n] else v)
+                    v = _clip(v, lo[n], hi[n])
                     th2[n] = v
                     dec += g[n] * (v - th[n])
                 f2 = _evaluate(th2, xk, parents, offsets, starts, stops, kind, axis, dof_joint, ee,
@@ -300,11 +312,7 @@ def steepest_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, ax
             if small:
                 conv = True
                 break
-        for n in range(D):
-            theta_out[k, n] = th[n]
-        f_out[k] = f
-        it_out[k] = it
-        conv_out[k] = conv
+        _store(k, th, f, it, conv, theta_out, f_out, it_out, conv_out)
 
 
 @njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)

@@ -209,6 +209,22 @@ def _pg_norm(theta, g, lo, hi):
     return np.max(np.abs(np.clip(theta + 2.0 * g, lo, hi) - theta), axis=1, initial=0.0)
 
 
+def _still_running(run, conv, it, max_iter, theta, g, lo, hi, gtol):
+    """The lock-step solvers' stopping test, in place on ``run`` and ``conv``.
+
+    Particles out of iterations stop unconverged; those whose projected-gradient
+    norm is within ``gtol`` stop converged. Returns the indices still running
+    and their projected-gradient norms.
+    """
+    run &= it < max_iter
+    idx = np.flatnonzero(run)
+    w = _pg_norm(theta[idx], g[idx], lo, hi)
+    done = w <= gtol
+    conv[idx[done]] = True
+    run[idx[done]] = False
+    return idx[~done], w[~done]
+
+
 def _lm_reference(skeleton, x, theta0, *, max_iter, gtol, ftol, lam0, dmin, eps_active):
     """Bounded Levenberg–Marquardt, all particles in lock-step (see the module docstring)."""
     lo, hi = skeleton.lower, skeleton.upper
@@ -220,15 +236,7 @@ def _lm_reference(skeleton, x, theta0, *, max_iter, gtol, ftol, lam0, dmin, eps_
     conv = np.zeros(N, dtype=bool)
     run = np.ones(N, dtype=bool)
     while True:
-        run &= it < max_iter
-        idx = np.flatnonzero(run)
-        if idx.size == 0:
-            break
-        w = _pg_norm(theta[idx], g[idx], lo, hi)
-        done = w <= gtol
-        conv[idx[done]] = True
-        run[idx[done]] = False
-        idx, w = idx[~done], w[~done]
+        idx, w = _still_running(run, conv, it, max_iter, theta, g, lo, hi, gtol)
         if idx.size == 0:
             break
         th, gi, Hi = theta[idx], g[idx], H[idx]
@@ -297,14 +305,7 @@ def _steepest_reference(skeleton, x, theta0, *, max_iter, gtol, ftol, alpha0, si
     conv = np.zeros(N, dtype=bool)
     run = np.ones(N, dtype=bool)
     while True:
-        run &= it < max_iter
-        idx = np.flatnonzero(run)
-        if idx.size == 0:
-            break
-        done = _pg_norm(theta[idx], g[idx], lo, hi) <= gtol
-        conv[idx[done]] = True
-        run[idx[done]] = False
-        idx = idx[~done]
+        idx, _ = _still_running(run, conv, it, max_iter, theta, g, lo, hi, gtol)
         if idx.size == 0:
             break
         it[idx] += 1
