@@ -11,27 +11,6 @@ import typer
 from ._common import user_errors
 
 
-def parse_scale(items) -> dict:
-    """``["l_ankle=0.1,r_ankle=0.1", "head=0.5"]`` -> ``{"l_ankle": 0.1, "r_ankle": 0.1, "head": 0.5}``."""
-    out = {}
-    for item in items or []:
-        for part in str(item).split(","):
-            part = part.strip()
-            if not part:
-                continue
-            name, sep, value = part.partition("=")
-            if not sep:
-                raise ValueError(f"--scale expects NAME=FACTOR, got {part!r}")
-            try:
-                factor = float(value)
-            except ValueError:
-                raise ValueError(f"--scale factor for {name!r} is not a number: {value!r}") from None
-            if not factor >= 0:
-                raise ValueError(f"--scale factor for {name!r} must be non-negative, got {factor}")
-            out[name.strip()] = factor
-    return out
-
-
 class _Progress:
     """A rich progress bar on a terminal, nothing elsewhere or with --quiet."""
 
@@ -128,11 +107,12 @@ def register(app: typer.Typer) -> None:
         estimate.npz, estimate.bvh and error.png."""
         from ..experiment import TrackConfig, prepare_clip, recorded_clip, run_tracking
         from ..outputs import save_run
+        from ..priors.learning import parse_scales
 
         with user_errors():
             k, points_path = _parse_points_option(points)
             config = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
-                                 ess_threshold=ess_threshold, estimator=estimator, scale=parse_scale(scale),
+                                 ess_threshold=ess_threshold, estimator=estimator, scale=parse_scales(scale),
                                  sigma=sigma, tau=tau)
             if points_path is not None:
                 from ..io.pointclouds import load_point_clouds

@@ -85,10 +85,15 @@ def recorded_end_effectors(motion: Motion, model: Skeleton) -> np.ndarray:
 
 
 def parse_scales(items) -> dict:
-    """``["l_ankle=0.1", "r_ankle=0.1"]`` (command-line form) -> ``{"l_ankle": 0.1, ...}``."""
+    """``["l_ankle=0.1,r_ankle=0.1", "head=0.5"]`` (command-line form) -> ``{"l_ankle": 0.1, ...}``.
+
+    Each item holds one or more comma-separated ``NAME=FACTOR`` pairs.
+    """
     out = {}
-    for item in items or ():
-        name, sep, value = str(item).partition("=")
+    for item in (part.strip() for entry in (items or ()) for part in str(entry).split(",")):
+        if not item:
+            continue
+        name, sep, value = item.partition("=")
         if not sep or not name:
             raise ValueError(f"scale {item!r} must read NAME=FACTOR, e.g. l_ankle=0.1")
         try:
