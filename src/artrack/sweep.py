@@ -590,7 +590,16 @@ def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progres
                 info.update(_clip_info(clip, spec, paths[clip_name_]))
                 store.save_clip_info(clip_name_, info)
                 clips[clip_name_] = clip
-            inputs = {}  # clip -> (clip future, pseudo-truth future), for resubmissions
+            inputs = {}  # clip -> (clip future, pseudo-truth future)
+            attempts = {}  # run -> times submitted again
+
+            def submit(k, suffix=""):
+                clip_f, pseudo_f = inputs[k.clip]
+                f = client.submit(run_one, clip_f, k, spec, pseudo_f, track_fn, retries=1,
+                                  key=f"run-{token}-{k.clip}-{k.prior}-{k.particles}-{k.trial}{suffix}")
+                futures[f] = k
+                ac.add(f)
+
             for clip_name_, clip in clips.items():
                 keys = by_clip[clip_name_]
                 clip_f = client.scatter(clip, broadcast=True, hash=False)
@@ -608,11 +617,7 @@ def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progres
                         ac.add(pseudo_f)
                 inputs[clip_name_] = (clip_f, pseudo_f)
                 for k in keys:
-                    f = client.submit(run_one, clip_f, k, spec, pseudo_f, track_fn,
-                                      key=f"run-{token}-{k.clip}-{k.prior}-{k.particles}-{k.trial}", retries=1)
-                    futures[f] = k
-                    ac.add(f)
-            attempts = {}
+                    submit(k)
             say(f"running {len(pending)} runs on {len(client.scheduler_info()['workers'])} workers …")
             for fut in ac:
                 what = futures[fut]
@@ -621,12 +626,7 @@ def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progres
                     # a finished result that lived on a worker which died is lost with it:
                     # run it again rather than report a failure
                     attempts[what] = attempts.get(what, 0) + 1
-                    clip_f, pseudo_f = inputs[what.clip]
-                    k = what
-                    f = client.submit(run_one, clip_f, k, spec, pseudo_f, track_fn, retries=1,
-                                      key=f"run-{token}-{k.clip}-{k.prior}-{k.particles}-{k.trial}-again{attempts[k]}")
-                    futures[f] = k
-                    ac.add(f)
+                    submit(what, f"-again{attempts[what]}")
                     fut.release()
                     continue
                 if fut.status != "finished":
