@@ -32,6 +32,7 @@ import numpy as np
 from .filter import Tracker
 from .humans import LIMB_GROUPS, default_motion, ground_truth_positions, tracking_skeleton
 from .io.bvh import Motion, read_bvh
+from .kinematics import forward_kinematics
 from .metrics import evaluate, smoothness
 from .skeleton import Skeleton
 
@@ -182,14 +183,12 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
     from .sensor import StereoCamera, simulate_sequence
 
     motion = _load_motion(bvh)
-    if frames is not None:
-        if int(frames) < 2:
-            raise ValueError(f"frames must be at least 2 (one to start from, one to track), got {frames}")
-        if start < 0 or start >= motion.n_frames:
-            raise ValueError(f"start frame {start} is outside the clip's {motion.n_frames} frames")
-        motion = motion.slice(start, min(motion.n_frames, start + int(frames)))
-    elif start:
-        motion = motion.slice(start)
+    if frames is not None and int(frames) < 2:
+        raise ValueError(f"frames must be at least 2 (one to start from, one to track), got {frames}")
+    if not 0 <= start < motion.n_frames:
+        raise ValueError(f"start frame {start} is outside the clip's {motion.n_frames} frames")
+    stop = motion.n_frames if frames is None else min(motion.n_frames, start + int(frames))
+    motion = motion.slice(start, stop)
     if motion.n_frames < 2:
         raise ValueError(f"the clip has {motion.n_frames} frame(s); tracking needs at least 2")
     model = _model_for(motion)
@@ -295,13 +294,13 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
     rng = np.random.default_rng(seq)
     prior = learn_prior(config.prior, clip, solver=config.solver, scale=config.scale, learn_from=learn_from)
     likelihood = make_likelihood(clip, config.sigma, config.tau)
-    tracker = Tracker(clip.model, prior, likelihood, config.particles, rng, clip.model.clip(clip.theta[0]),
+    initial = clip.model.clip(clip.theta[0])
+    tracker = Tracker(clip.model, prior, likelihood, config.particles, rng, initial,
                       resampling=config.resampling, ess_threshold=config.ess_threshold,
                       estimator=config.estimator)
     T = clip.n_frames
-    thetas = [tracker.model.clip(clip.theta[0])]
-    from .kinematics import forward_kinematics
-    positions = [forward_kinematics(clip.model, thetas[0])]
+    thetas = [initial]
+    positions = [forward_kinematics(clip.model, initial)]
     wall = time.perf_counter()
     estimates = []
     for t in range(1, T):
@@ -322,6 +321,7 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
         m = {"error_m": None, "smoothness_m": smoothness(tracked), "truth_smoothness_m": None,
              "error_per_frame_m": None, "per_limb": {}}
     stage = {k: np.array([e.timings[k] for e in estimates]) for k in estimates[0].timings}
+    ess = np.array([e.ess for e in estimates])
     spf = wall / (T - 1)
     metrics = {
         "clip": clip.name, "prior": config.prior, "particles": config.particles, "frames": T,
@@ -331,15 +331,15 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
         "max_frame_error_m": None if m["error_per_frame_m"] is None else float(m["error_per_frame_m"].max()),
         "seconds_per_frame": spf, "fps": 1.0 / spf if spf > 0 else float("inf"),
         "stage_ms": {k: 1e3 * float(v.mean()) for k, v in stage.items()},
-        "mean_ess": float(np.mean([e.ess for e in estimates])),
+        "mean_ess": float(ess.mean()),
         "degenerate_frames": int(sum(e.degenerate for e in estimates)),
         "fit_residual_m": clip.fit_residual_m,
         "per_limb": {k: {"error_m": v["error_m"], "smoothness_m": v["smoothness_m"]}
                      for k, v in m["per_limb"].items()},
-        "config": {k: v for k, v in asdict(config).items()},
+        "config": asdict(config),
     }
     return TrackResult(config=config, clip_name=clip.name, seed=metrics["seed"], metrics=metrics, theta=theta,
-                       positions=pos, truth=clip.truth, ess=np.array([e.ess for e in estimates]),
+                       positions=pos, truth=clip.truth, ess=ess,
                        log_likelihood=np.array([e.log_likelihood for e in estimates]), stage_seconds=stage,
                        error_per_frame=m["error_per_frame_m"],
                        per_limb_error_per_frame={k: v["error_per_frame_m"] for k, v in m["per_limb"].items()})
