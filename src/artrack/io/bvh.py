@@ -387,42 +387,32 @@ def read_bvh(path, scale: float | None = None) -> Motion:
             types.append("root")
         else:
             types.append("free")
-    dof_kind = np.array(dof_kind, dtype=np.int64)
-    # DoF order within a point must keep translations first for the kernel? No:
-    # the kinematics apply translations first regardless of their position.
-
-    # Unit: detected from the first frame's joint positions.
-    theta_file = data.copy()
-    rot = dof_kind == ROTATION
-    theta_file[:, rot] = np.deg2rad(theta_file[:, rot])
+    D = len(dof_names)
+    names = [j["name"] for j in joints]
+    # what the file fixes, whatever the unit: the tree, the channels, no limits
+    structure = dict(joint_names=names, parents=parents, joint_types=types, dof_joint=dof_joint,
+                     dof_kind=dof_kind, dof_axis=np.array(dof_axis).reshape(-1, 3), dof_names=dof_names,
+                     lower=np.full(D, -np.inf), upper=np.full(D, np.inf), end_effectors=np.arange(J))
+    rot = np.array(dof_kind) == ROTATION
+    theta = data.copy()
+    theta[:, rot] = np.deg2rad(theta[:, rot])
     if scale is None:
-        probe = Skeleton(
-            joint_names=[j["name"] for j in joints], parents=parents, offsets=offsets,
-            joint_types=types, dof_joint=dof_joint, dof_kind=dof_kind,
-            dof_axis=np.array(dof_axis).reshape(-1, 3), dof_names=dof_names,
-            lower=np.full(len(dof_names), -np.inf), upper=np.full(len(dof_names), np.inf),
-            bones=np.zeros((0, 2)), radii=np.zeros(0), end_effectors=np.arange(J), name="probe")
+        # the unit from the first frame's joint positions, in file units
         from ..kinematics import forward_kinematics
-        first = forward_kinematics(probe, theta_file[0], backend="numpy")
+        probe = Skeleton(**structure, offsets=offsets, bones=np.zeros((0, 2)), radii=np.zeros(0), name="probe")
+        first = forward_kinematics(probe, theta[0], backend="numpy")
         scale, units, _ = detect_scale(file_offsets, parents, first)
     else:
         scale = float(scale)
         if not (scale > 0 and math.isfinite(scale)):
             raise ValueError(f"scale must be a positive number of metres per file unit, got {scale}")
         units = next((k for k, v in UNITS.items() if abs(v - scale) < 1e-12 * v), f"{scale:g} m")
-    theta = theta_file
     theta[:, ~rot] *= scale
-    offsets = offsets * scale
-    bones = default_bones(parents, file_offsets * scale)
-    names = [j["name"] for j in joints]
-    radii = anthropometric_radii(np.linalg.norm((file_offsets * scale)[bones[:, 1]], axis=1), names, bones)
-    D = len(dof_names)
-    skeleton = Skeleton(
-        joint_names=names, parents=parents, offsets=offsets, joint_types=types,
-        dof_joint=dof_joint, dof_kind=dof_kind, dof_axis=np.array(dof_axis).reshape(-1, 3),
-        dof_names=dof_names, lower=np.full(D, -np.inf), upper=np.full(D, np.inf),
-        bones=bones, radii=radii, end_effectors=np.arange(J),
-        name=os.path.splitext(os.path.basename(path))[0])
+    rest_offsets = file_offsets * scale  # bones are the non-zero OFFSETs, whatever the channels say
+    bones = default_bones(parents, rest_offsets)
+    radii = anthropometric_radii(np.linalg.norm(rest_offsets[bones[:, 1]], axis=1), names, bones)
+    skeleton = Skeleton(**structure, offsets=offsets * scale, bones=bones, radii=radii,
+                        name=os.path.splitext(os.path.basename(path))[0])
     return Motion(skeleton, theta, frame_time, scale, units, path, tuple(channel_names))
 
 
