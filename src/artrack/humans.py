@@ -201,7 +201,6 @@ def _build(lengths: dict, shoulder_offset, hip_offset, name: str, ground_truth=N
             upper.append(hi)
     bones = np.array([(index[a], index[b]) for a, b, _, _ in SKIN_BONES])
     offs = np.array(offs)
-    length = np.linalg.norm(offs[bones[:, 1]] - 0, axis=1)
     # clavicle and pelvis bones are not parent->child in the tree: measure them at rest
     rest = np.zeros((len(names), 3))
     for j in range(1, len(names)):
