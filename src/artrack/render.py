@@ -84,9 +84,13 @@ def render_frames(run, every: int = 1, **kw) -> list:
     return list(_figure_frames(run, every, **kw))
 
 
-def render_video(run_dir, out, fps: float | None = None, every: int = 1, progress=None) -> Path:
-    """Render the run directory ``run_dir`` (of ``artrack track``) to ``out`` (.gif or .mp4)."""
-    from .outputs import load_run
+def render_video(run, out, fps: float | None = None, every: int = 1, progress=None) -> Path:
+    """Render a run to ``out`` (.gif or .mp4).
+
+    ``run`` is the output directory of ``artrack track`` or the
+    :class:`artrack.outputs.RunOutput` already read from it.
+    """
+    from .outputs import RunOutput, load_run
 
     out = Path(out)
     suffix = out.suffix.lower()
@@ -94,7 +98,8 @@ def render_video(run_dir, out, fps: float | None = None, every: int = 1, progres
         raise ValueError(f"the video must end in .gif or .mp4, got {out.name!r}")
     if int(every) < 1:
         raise ValueError(f"--every must be >= 1, got {every}")
-    run = load_run(run_dir)
+    if not isinstance(run, RunOutput):
+        run = load_run(run)
     rate = fps if fps is not None else 1.0 / (run.frame_time * every)
     if suffix == ".mp4":
         try:

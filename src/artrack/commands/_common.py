@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from contextlib import contextmanager
 
 import typer
@@ -20,7 +19,3 @@ def user_errors():
 
 
 from .._json import dumps, write_json  # noqa: F401  (re-exported for the command modules)
-
-
-def stdout_is_terminal() -> bool:
-    return sys.stdout.isatty()

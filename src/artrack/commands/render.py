@@ -25,8 +25,9 @@ def register(app: typer.Typer) -> None:
 
         with user_errors():
             from ..outputs import load_run
-            n = len(load_run(run_dir).positions)
+            run = load_run(run_dir)
+            n = len(run.positions)
             with _Progress((n + every - 1) // every, "rendering", not quiet) as bar:
-                path = render_video(run_dir, out, fps=fps, every=every, progress=bar)
+                path = render_video(run, out, fps=fps, every=every, progress=bar)
         if not quiet:
             typer.echo(f"wrote {path}")
