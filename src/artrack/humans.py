@@ -44,6 +44,7 @@ __all__ = [
     "default_motion",
     "ground_truth_positions",
     "find_joint",
+    "match_joint",
     "LIMB_GROUPS",
 ]
 
@@ -143,15 +144,23 @@ def _norm(name: str) -> str:
     return re.sub(r"[\s._\-]", "", name.rsplit(":", 1)[-1].lower())
 
 
-def find_joint(skeleton: Skeleton, point: str) -> str:
-    """Name of the recorded joint of ``skeleton`` that stands for model point ``point``."""
+def match_joint(joint_names, point: str) -> str | None:
+    """The name among ``joint_names`` that stands for model point ``point``, or None."""
     normalized = {}
-    for n in skeleton.joint_names:
+    for n in joint_names:
         normalized.setdefault(_norm(n), n)
-    aliases = _aliases(point)
-    for alias in aliases:
+    for alias in _aliases(point):
         if alias in normalized:
             return normalized[alias]
+    return None
+
+
+def find_joint(skeleton: Skeleton, point: str) -> str:
+    """Name of the recorded joint of ``skeleton`` that stands for model point ``point``."""
+    found = match_joint(skeleton.joint_names, point)
+    if found is not None:
+        return found
+    aliases = _aliases(point)
     raise ValueError(f"cannot find a joint for the model's {point!r} in skeleton {skeleton.name!r}; "
                      f"tried names {aliases} among {list(skeleton.joint_names)}")
 

@@ -34,11 +34,11 @@ cropped anyway.
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .humans import match_joint
 from .kinematics import forward_kinematics
 from .skeleton import Skeleton
 
@@ -217,16 +217,6 @@ def depth_noise_sigma(z, focal_px: float, baseline: float, sigma_disparity: floa
 
 
 # --------------------------------------------------------------------------- subject
-def _side_index(names, keywords, side):
-    """Index of the first joint whose name has one of ``keywords`` and is on ``side`` ('l' or 'r')."""
-    full = "left" if side == "l" else "right"
-    for i, raw in enumerate(names):
-        n = raw.lower()
-        if any(k in n for k in keywords) and (full in n or side in re.split(r"[^a-z0-9]+", n)):
-            return i
-    return None
-
-
 def subject_frame(positions, joint_names=None):
     """The subject's centre (3,), facing direction (3,, horizontal unit) and chest height (m).
 
@@ -246,15 +236,18 @@ def subject_frame(positions, joint_names=None):
     centre = P.mean(axis=0)
     forward, chest = None, lo + 0.72 * (hi - lo)
     if joint_names is not None:
-        for kw in (("shoulder", "upperarm", "uparm"), ("hip", "upleg", "upperleg", "thigh")):
-            li, ri = _side_index(joint_names, kw, "l"), _side_index(joint_names, kw, "r")
-            if li is None or ri is None or li == ri:
+        names = list(joint_names)
+        for part in ("shoulder", "hip"):
+            # the model's names, or a recording's (the aliases of humans.find_joint)
+            left, right = match_joint(names, "l_" + part), match_joint(names, "r_" + part)
+            if left is None or right is None or left == right:
                 continue
+            li, ri = names.index(left), names.index(right)
             f = np.cross(P[li] - P[ri], up)
             f[1] = 0.0
             if np.linalg.norm(f) > 1e-6:
                 forward = f / np.linalg.norm(f)
-                if kw[0] == "shoulder":
+                if part == "shoulder":
                     chest = 0.5 * (P[li, 1] + P[ri, 1]) - 0.1
                 break
     if forward is None:
