@@ -8,7 +8,8 @@
     recorded end-effectors (absent when tracking recorded points without
     truth), ``end_effectors`` (L,) point indices, ``joint_names``, ``dof_names``,
     ``bones`` (B, 2), ``ess`` and ``log_likelihood`` per tracked frame, the point
-    clouds concatenated as ``points`` (ΣK, 3) with ``points_offsets`` (T+1,),
+    clouds concatenated as ``points`` (ΣK, 3) with ``counts`` (T,) (as
+    :func:`artrack.io.pointclouds.pack_frames` lays them out, like ``artrack simulate``),
     and ``camera_centre`` (3,). Metres and radians.
 ``DIR/estimate.bvh``
     the tracked motion on the tracking skeleton, playable in any BVH viewer.
@@ -27,6 +28,7 @@ import numpy as np
 
 from ._json import write_json
 from .io.bvh import Motion, write_bvh
+from .io.pointclouds import pack_frames, unpack_frames
 
 __all__ = ["save_run", "load_run", "RunOutput"]
 
@@ -44,13 +46,11 @@ def save_run(out_dir, result, clip, *, figure: bool = True) -> Path:
     metrics = dict(result.metrics)
     metrics["frame_time"] = clip.frame_time
     write_json(out / "metrics.json", metrics)
-    clouds = clip.points
-    offsets = np.concatenate([[0], np.cumsum([len(c) for c in clouds])]).astype(np.int64)
-    pts = np.concatenate([np.asarray(c, float).reshape(-1, 3) for c in clouds]) if clouds else np.zeros((0, 3))
+    pts, counts = pack_frames(clip.points)
     arrays = dict(theta=result.theta, positions=result.positions, end_effectors=clip.model.end_effectors,
                   joint_names=np.array(clip.model.joint_names), dof_names=np.array(clip.model.dof_names),
                   bones=clip.model.bones, ess=result.ess, log_likelihood=result.log_likelihood,
-                  points=pts, points_offsets=offsets, camera_centre=np.asarray(clip.camera_centre, float),
+                  points=pts, counts=counts, camera_centre=np.asarray(clip.camera_centre, float),
                   frame_time=np.array(clip.frame_time))
     if result.truth is not None:
         arrays["truth"] = result.truth
@@ -90,12 +90,11 @@ def load_run(run_dir) -> RunOutput:
             data = {k: z[k] for k in z.files}
     except (OSError, ValueError) as exc:
         raise ValueError(f"{npz}: not a readable estimate file ({exc})") from None
-    need = ["theta", "positions", "end_effectors", "joint_names", "bones", "points", "points_offsets"]
+    need = ["theta", "positions", "end_effectors", "joint_names", "bones", "points", "counts"]
     missing = [k for k in need if k not in data]
     if missing:
         raise ValueError(f"{npz}: missing arrays {missing}")
-    off = data["points_offsets"]
-    clouds = [data["points"][off[i]:off[i + 1]] for i in range(len(off) - 1)]
+    clouds = unpack_frames(data["points"], data["counts"])
     return RunOutput(metrics=json.loads(mj.read_text()), theta=data["theta"], positions=data["positions"],
                      truth=data.get("truth"), end_effectors=data["end_effectors"],
                      joint_names=tuple(str(n) for n in data["joint_names"]), bones=data["bones"],

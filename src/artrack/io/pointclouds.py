@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["PointCloudError", "PointCloudSequence", "load_point_clouds", "save_npz", "read_ply", "write_ply",
+__all__ = ["PointCloudError", "PointCloudSequence", "load_point_clouds", "save_npz", "pack_frames", "unpack_frames", "read_ply", "write_ply",
            "read_depth_image", "natural_key"]
 
 
@@ -244,12 +244,24 @@ def read_depth_image(path, intrinsics: dict) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- npz
+def pack_frames(frames) -> tuple[np.ndarray, np.ndarray]:
+    """A ragged sequence of (K_t, 3) frames as one (ΣK_t, 3) array and its (T,) counts."""
+    counts = np.array([len(f) for f in frames], dtype=np.int64)
+    pts = np.concatenate([np.asarray(f, float).reshape(-1, 3) for f in frames]) if len(frames) else np.zeros((0, 3))
+    return pts, counts
+
+
+def unpack_frames(points: np.ndarray, counts: np.ndarray) -> list:
+    """Inverse of :func:`pack_frames`: the list of T views (K_t, 3) of ``points``."""
+    bounds = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    return [points[bounds[t]:bounds[t + 1]] for t in range(len(counts))]
+
+
 def save_npz(path, frames, camera=None, truth=None, truth_names=None, frame_time: float = 1.0 / 30.0,
              **meta) -> None:
     """Write a point-cloud sequence as ``.npz`` (see the module docstring for the keys)."""
     frames = [_clean(f, f"frame {t}") for t, f in enumerate(frames)]
-    counts = np.array([len(f) for f in frames], dtype=np.int64)
-    pts = np.concatenate(frames) if frames else np.zeros((0, 3))
+    pts, counts = pack_frames(frames)
     out = dict(points=pts, counts=counts, frame_time=np.float64(frame_time))
     if camera is not None:
         out["camera"] = np.array(json.dumps(camera.to_dict() if hasattr(camera, "to_dict") else dict(camera)))
@@ -276,8 +288,7 @@ def _load_npz(path: Path) -> PointCloudSequence:
     counts = data.get("counts", np.array([len(pts)]))
     if counts.ndim != 1 or np.any(counts < 0) or counts.sum() != len(pts):
         raise PointCloudError(f"{path}: 'counts' must be non-negative and sum to the {len(pts)} points")
-    bounds = np.concatenate([[0], np.cumsum(counts)])
-    frames = [_clean(pts[bounds[t]:bounds[t + 1]], f"{path} (frame {t})") for t in range(len(counts))]
+    frames = [_clean(f, f"{path} (frame {t})") for t, f in enumerate(unpack_frames(pts, counts))]
     camera = None
     if "camera" in data:
         try:
