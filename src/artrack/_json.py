@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import json
 import math
-import os
 
 import numpy as np
+
+from ._files import write_text_atomic
 
 
 def _default(o):
@@ -37,7 +38,4 @@ def dumps(obj) -> str:
 
 
 def write_json(path, obj) -> None:
-    tmp = f"{os.fspath(path)}.tmp"
-    with open(tmp, "w") as fh:
-        fh.write(dumps(obj) + "\n")
-    os.replace(tmp, path)
+    write_text_atomic(path, dumps(obj) + "\n")

@@ -20,23 +20,17 @@
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ._files import atomic_path
 from ._json import write_json
 from .io.bvh import Motion, write_bvh
 from .io.pointclouds import pack_frames, unpack_frames
 
 __all__ = ["save_run", "load_run", "RunOutput"]
-
-
-def _atomic_savez(path: Path, **arrays) -> None:
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez_compressed(tmp, **arrays)
-    os.replace(tmp, path)
 
 
 def save_run(out_dir, result, clip, *, figure: bool = True) -> Path:
@@ -55,7 +49,8 @@ def save_run(out_dir, result, clip, *, figure: bool = True) -> Path:
     if result.truth is not None:
         arrays["truth"] = result.truth
         arrays["error_per_frame"] = result.error_per_frame
-    _atomic_savez(out / "estimate.npz", **arrays)
+    with atomic_path(out / "estimate.npz") as tmp:
+        np.savez_compressed(tmp, **arrays)
     write_bvh(out / "estimate.bvh", Motion(clip.model, result.theta, clip.frame_time))
     if figure and result.truth is not None:
         from .plots_track import plot_error_curves

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ._files import atomic_path
+
 __all__ = ["view_basis", "render_frames", "render_video"]
 
 
@@ -109,18 +111,16 @@ def render_video(run, out, fps: float | None = None, every: int = 1, progress=No
                              "or write a .gif") from None
     import imageio.v2 as imageio
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.stem + ".partial" + out.suffix)
-    if suffix == ".gif":
-        writer = imageio.get_writer(tmp, mode="I", duration=1000.0 / rate, loop=0)
-    else:
-        writer = imageio.get_writer(tmp, fps=rate, codec="libx264", quality=7, macro_block_size=8)
-    try:
-        for image in _figure_frames(run, every):
-            writer.append_data(image)
-            if progress is not None:
-                progress()
-    finally:
-        writer.close()
-    tmp.replace(out)
+    with atomic_path(out) as tmp:
+        if suffix == ".gif":
+            writer = imageio.get_writer(tmp, mode="I", duration=1000.0 / rate, loop=0)
+        else:
+            writer = imageio.get_writer(tmp, fps=rate, codec="libx264", quality=7, macro_block_size=8)
+        try:
+            for image in _figure_frames(run, every):
+                writer.append_data(image)
+                if progress is not None:
+                    progress()
+        finally:
+            writer.close()
     return out

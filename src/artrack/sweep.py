@@ -44,17 +44,16 @@ import hashlib
 import io
 import json
 import logging
-import math
 import os
-import tempfile
 import time
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
+from ._files import atomic_path, write_text_atomic
 from ._json import _default as _json_default
 from ._version import __version__
 from .experiment import PRIOR_NAMES, TrackConfig
@@ -254,20 +253,8 @@ def _sort_key(spec: SweepSpec):
 
 # --------------------------------------------------------------------------- the store on disk
 def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    # durable: a resumed sweep trusts every run file it finds
+    write_text_atomic(path, text, durable=True)
 
 
 def _dumps(obj) -> str:
@@ -361,12 +348,8 @@ class RunStore:
         return np.load(p), info["pseudo_truth"]
 
     def save_pseudo_truth(self, clip: str, truth: np.ndarray, stats: dict) -> None:
-        p = self.pseudo_truth_path(clip)
-        p.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=".pseudo_truth.", suffix=".npy", dir=p.parent)
-        with os.fdopen(fd, "wb") as fh:
-            np.save(fh, np.asarray(truth))
-        os.replace(tmp, p)
+        with atomic_path(self.pseudo_truth_path(clip), durable=True) as tmp:
+            np.save(tmp, np.asarray(truth))
         info = self.load_clip_info(clip) or {}
         info["pseudo_truth"] = stats
         self.save_clip_info(clip, info)

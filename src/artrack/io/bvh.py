@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._files import atomic_path
 from ..skeleton import ROTATION, TRANSLATION, Skeleton, anthropometric_radii, default_bones
 
 __all__ = ["BVHError", "Motion", "read_bvh", "write_bvh", "detect_scale", "UNITS"]
@@ -497,7 +498,6 @@ def write_bvh(path, motion: Motion, units: str | float | None = None, precision:
     out.append(f"Frame Time: {motion.frame_time:.9g}")
     for row in values:
         out.append(" ".join(fmt.format(v) for v in row))
-    tmp = f"{os.fspath(path)}.tmp"
-    with open(tmp, "w", newline="\n") as fh:
-        fh.write("\n".join(out) + "\n")
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", newline="\n") as fh:
+            fh.write("\n".join(out) + "\n")

@@ -1,0 +1,44 @@
+"""Atomic file writing: a file either appears whole or not at all.
+
+Every output of artrack (JSON, ``.npz``, BVH, videos, a sweep's run files) is
+written to a temporary file beside its destination and moved over it with
+``os.replace``, so an interrupted run never leaves a half-written file that a
+later run would trust.
+"""
+
+from __future__ import annotations
+
+import os
+from contextlib import contextmanager
+from pathlib import Path
+
+
+@contextmanager
+def atomic_path(path, durable: bool = False):
+    """Yield a temporary path beside ``path``; on success it replaces ``path``, on error it is removed.
+
+    The temporary name keeps ``path``'s suffix, so writers that choose a format
+    by extension (NumPy's ``.npz``, imageio) still do. ``durable`` fsyncs the
+    file before the rename (for records a resumed run relies on).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.partial{path.suffix}")
+    try:
+        yield tmp
+        if durable:
+            fd = os.open(tmp, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_text_atomic(path, text: str, durable: bool = False) -> None:
+    """Write ``text`` to ``path`` atomically (see :func:`atomic_path`)."""
+    with atomic_path(path, durable) as tmp:
+        tmp.write_text(text)
