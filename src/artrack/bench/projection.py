@@ -62,6 +62,9 @@ def _scipy_project(model, x, theta0):
     lo, hi = model.lower, model.upper
     D, M = model.n_dof, 3 * len(ee)
     out = np.empty(len(x))
+    # compile (or load) the kernel before the clock starts
+    ee_jacobian_one(np.ascontiguousarray(theta0[0], dtype=np.float64), parents, offsets, starts, stops, kind,
+                    axis, dof_joint, ee, ee_ptr, ee_dofs, np.empty(M), np.empty((M, D)))
     t0 = time.perf_counter()
     for k in range(len(x)):
         cache = {}
