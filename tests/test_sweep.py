@@ -35,10 +35,14 @@ def fake_track(clip, config, seed, *, learn_from=None):
 
 def killing_track(clip, config, seed, *, learn_from=None):
     """Like fake_track, but the first real run of prior 'tangent' kills its worker process."""
-    marker = Path(os.environ["ARTRACK_TEST_KILL_MARKER"])
-    if config.prior == "tangent" and config.particles == 20 and not marker.exists():
-        marker.write_text("killed once")
-        os._exit(1)
+    if config.prior == "tangent" and config.particles == 20:
+        try:
+            # O_EXCL: of two workers that reach this at once, only one dies
+            os.close(os.open(os.environ["ARTRACK_TEST_KILL_MARKER"], os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        except FileExistsError:
+            pass
+        else:
+            os._exit(1)
     return fake_track(clip, config, seed, learn_from=learn_from)
 
 
@@ -252,6 +256,19 @@ def test_a_killed_worker_loses_only_its_run(tmp_path, monkeypatch, prepared):
     assert out.complete and not out.failures
     ref = sw.run_sweep(s, tmp_path / "ref", n_workers=1, track_fn=fake_track)
     assert ref.complete
+    assert _rows(tmp_path / "out" / "results.csv") == _rows(tmp_path / "ref" / "results.csv")
+
+
+def test_the_only_worker_dying_loses_the_scattered_clip_which_is_sent_again(tmp_path, monkeypatch, prepared):
+    """With one worker, its death takes the only copy of the clip: the sweep must scatter it again."""
+    monkeypatch.setenv("ARTRACK_TEST_KILL_MARKER", str(tmp_path / "killed"))
+    s = _spec()
+    lines = []
+    out = sw.run_sweep(s, tmp_path / "out", n_workers=1, track_fn=killing_track, on_status=lines.append)
+    assert (tmp_path / "killed").exists()
+    assert out.complete and not out.failures, out.failures
+    assert any("sending it again" in line for line in lines)
+    ref = sw.run_sweep(s, tmp_path / "ref", n_workers=1, track_fn=fake_track)
     assert _rows(tmp_path / "out" / "results.csv") == _rows(tmp_path / "ref" / "results.csv")
 
 

@@ -554,10 +554,11 @@ MAX_RESUBMITS = 3
 def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progress, track_fn, merge_every, say,
              outcome):
     from distributed import as_completed
+    from distributed.client import CancelledError
 
     token = hashlib.sha256(json.dumps(spec.fingerprint(), sort_keys=True).encode()).hexdigest()[:10]
     with open_client(scheduler, n_workers) as client:
-        futures = {}
+        futures = {}  # future -> RunKey, or ("gt", clip name) for a pseudo-ground-truth task
         finished = 0
         ac = as_completed()
         try:
@@ -573,8 +574,46 @@ def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progres
                 info.update(_clip_info(clip, spec, paths[clip_name_]))
                 store.save_clip_info(clip_name_, info)
                 clips[clip_name_] = clip
-            inputs = {}  # clip -> (clip future, pseudo-truth future)
-            attempts = {}  # run -> times submitted again
+            inputs = {}  # clip -> [clip future, pseudo-truth future or None]
+            attempts = {}  # RunKey or ("gt", clip) -> times submitted again
+
+            def held(f) -> bool:
+                """Whether scattered data still lives on some worker (it dies with the last copy)."""
+                return f.status == "finished" and bool(client.who_has([f]).get(f.key))
+
+            def scatter_one(value):
+                # in a list: scattering a tuple itself would give a tuple of futures
+                return client.scatter([value], broadcast=True, hash=False)[0]
+
+            def submit_gt(name, suffix=""):
+                f = client.submit(pseudo_ground_truth, inputs[name][0], spec, track_fn,
+                                  key=f"gt-{token}-{name}{suffix}", priority=10)
+                futures[f] = ("gt", name)
+                ac.add(f)
+                inputs[name][1] = f
+
+            def scatter_inputs(name, suffix=""):
+                """Send a clip (and its cached pseudo-truth) to every worker, or start its pseudo-truth."""
+                inputs[name] = [scatter_one(clips[name]), None]
+                if spec.ground_truth == "pf":
+                    cached = store.load_pseudo_truth(name)
+                    if cached is not None:
+                        inputs[name][1] = scatter_one(cached)
+                    else:
+                        submit_gt(name, suffix)
+
+            def revive_inputs(name, suffix):
+                """Scatter a clip again when the workers that held it all died (before a resubmission)."""
+                clip_f, pseudo_f = inputs[name]
+                if not held(clip_f):
+                    say(f"{name}: the workers holding the clip died; sending it again")
+                    scatter_inputs(name, suffix)
+                elif pseudo_f is not None and pseudo_f.status in ("lost", "cancelled"):
+                    cached = store.load_pseudo_truth(name)
+                    if cached is not None:
+                        inputs[name][1] = scatter_one(cached)
+                    else:
+                        submit_gt(name, suffix)
 
             def submit(k, suffix=""):
                 clip_f, pseudo_f = inputs[k.clip]
@@ -583,36 +622,44 @@ def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progres
                 futures[f] = k
                 ac.add(f)
 
-            for clip_name_, clip in clips.items():
-                keys = by_clip[clip_name_]
-                clip_f = client.scatter(clip, broadcast=True, hash=False)
-                pseudo_f = None
-                if spec.ground_truth == "pf":
-                    cached = store.load_pseudo_truth(clip_name_)
-                    if cached is not None:
-                        pseudo_f = client.scatter(cached, broadcast=True, hash=False)
-                    else:
-                        say(f"{clip_name_}: pseudo-ground-truth filter with {spec.gt_particles} particles "
-                            f"(projected prior) …")
-                        pseudo_f = client.submit(pseudo_ground_truth, clip_f, spec, track_fn,
-                                                 key=f"gt-{token}-{clip_name_}", priority=10)
-                        futures[pseudo_f] = ("gt", clip_name_)
-                        ac.add(pseudo_f)
-                inputs[clip_name_] = (clip_f, pseudo_f)
-                for k in keys:
+            def resubmit(what) -> bool:
+                """Run a task again whose result died with a worker; False once it has been tried enough."""
+                if attempts.get(what, 0) >= MAX_RESUBMITS:
+                    return False
+                attempts[what] = attempts.get(what, 0) + 1
+                suffix = f"-again{attempts[what]}"
+                if isinstance(what, RunKey):
+                    revive_inputs(what.clip, suffix)
+                    submit(what, suffix)
+                elif not held(inputs[what[1]][0]):
+                    scatter_inputs(what[1], suffix)
+                else:
+                    submit_gt(what[1], suffix)
+                return True
+
+            for clip_name_ in clips:
+                if spec.ground_truth == "pf" and store.load_pseudo_truth(clip_name_) is None:
+                    say(f"{clip_name_}: pseudo-ground-truth filter with {spec.gt_particles} particles "
+                        f"(projected prior) …")
+                scatter_inputs(clip_name_)
+                for k in by_clip[clip_name_]:
                     submit(k)
             say(f"running {len(pending)} runs on {len(client.scheduler_info()['workers'])} workers …")
             for fut in ac:
-                what = futures[fut]
-                if fut.status in ("lost", "cancelled") and isinstance(what, RunKey) \
-                        and attempts.get(what, 0) < MAX_RESUBMITS:
-                    # a finished result that lived on a worker which died is lost with it:
+                what = futures.pop(fut)
+                result = None
+                if fut.status == "finished":
+                    try:
+                        result = fut.result()
+                    except CancelledError:
+                        # finished, but its worker died before the result was fetched
+                        pass
+                if result is None and fut.status != "error" and resubmit(what):
+                    # lost or cancelled with a dead worker (or the inputs it needed):
                     # run it again rather than report a failure
-                    attempts[what] = attempts.get(what, 0) + 1
-                    submit(what, f"-again{attempts[what]}")
                     fut.release()
                     continue
-                if fut.status != "finished":
+                if result is None:
                     exc = fut.exception() if fut.status == "error" else fut.status
                     outcome.failures.append((what if isinstance(what, RunKey) else f"gt:{what[1]}",
                                              f"{type(exc).__name__}: {exc}"))
@@ -622,7 +669,6 @@ def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progres
                             progress(finished, len(pending), None)
                     fut.release()
                     continue
-                result = fut.result()
                 if isinstance(what, tuple):
                     store.save_pseudo_truth(what[1], result[0], result[1])
                     continue
