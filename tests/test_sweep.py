@@ -156,6 +156,42 @@ def test_store_fingerprint_check_and_atomic_files(tmp_path):
     assert done == [True] + [False] * 11
 
 
+def test_code_fingerprint_follows_result_code_not_presentation(tmp_path, monkeypatch):
+    """A copy of the package: editing the tracker changes the hash, editing a figure does not."""
+    import shutil
+
+    pkg = tmp_path / "artrack"
+    shutil.copytree(Path(sw.__file__).parent, pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(sw, "__file__", str(pkg / "sweep.py"))
+
+    real = sw.code_fingerprint
+
+    def fresh():
+        real.cache_clear()
+        return real()
+
+    try:
+        base = fresh()
+        assert len(base) == 16 and fresh() == base
+        with open(pkg / "plots_track.py", "a") as f:
+            f.write("\n# a figure's comment\n")
+        with open(pkg / "commands" / "track.py", "a") as f:
+            f.write("\n# a command's comment\n")
+        assert fresh() == base
+        with open(pkg / "filter.py", "a") as f:
+            f.write("\n# the tracker changed\n")
+        changed = fresh()
+        assert changed != base
+        store = sw.RunStore(tmp_path / "out")
+        monkeypatch.setattr(sw, "code_fingerprint", lambda: base)
+        store.init(_spec())
+        monkeypatch.setattr(sw, "code_fingerprint", lambda: changed)
+        with pytest.raises(sw.SweepSettingsError, match=f"code: '{base}' there, '{changed}' now"):
+            store.init(_spec())
+    finally:
+        real.cache_clear()  # the next caller hashes the real package again
+
+
 def test_changed_clip_file_is_refused(tmp_path, wave_path):
     clip = tmp_path / "clip.bvh"
     clip.write_bytes(Path(wave_path).read_bytes())

@@ -21,7 +21,8 @@ than speed:
   client, so a killed worker or an interrupted sweep loses only the runs in
   flight and works with a remote cluster that does not share the disk. The
   settings that change results (clip file hashes, frames, points, seeds,
-  ground truth, filter options) are fingerprinted in ``DIR/sweep.json``;
+  ground truth, filter options, a hash of the code that shapes results) are
+  fingerprinted in ``DIR/sweep.json``;
   rerunning into the same folder with other settings is an error rather than
   a mix. The grid itself (priors, particle counts, trials, clips) may grow
   between reruns: the seeds of the runs already done stay valid.
@@ -40,6 +41,7 @@ of the priors and a verdict on each of the paper's findings.
 from __future__ import annotations
 
 import csv
+import functools
 import hashlib
 import io
 import json
@@ -195,7 +197,31 @@ class SweepSpec:
             # the code's own defaults that shape every run: a folder made by another
             # version, or with other likelihood settings, is not silently reused
             "artrack": __version__, "likelihood_sigma": TrackConfig.sigma, "likelihood_tau": TrackConfig.tau,
+            # ... nor one made by edited code that kept the version number
+            "code": code_fingerprint(),
         }
+
+
+#: parts of the package that cannot change a run's numbers: the command line,
+#: benchmarks, figures and renderings (edits there leave a sweep folder valid)
+_PRESENTATION = ("cli.py", "outputs.py", "render.py", "commands/", "bench/", "plots_")
+
+
+@functools.lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """A hash (16 hex digits) of the package's source that shapes a run's results.
+
+    Every ``.py`` file of the installed ``artrack`` package except the
+    presentation layer (:data:`_PRESENTATION`), by relative path and content.
+    """
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root).as_posix()
+        if any(rel.startswith(p) for p in _PRESENTATION):
+            continue
+        h.update(rel.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
 
 
 @dataclass(frozen=True, order=True)
