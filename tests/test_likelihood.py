@@ -126,6 +126,68 @@ def test_true_pose_beats_any_limb_moved_5cm():
         assert np.all(ll[0] > ll[1:]), (t, np.argmin(ll[0] - ll[1:]), ll[0], ll[1:].max())
 
 
+#: each limb as (the joint it turns about, the point at its end)
+LIMBS = {"left arm": ("l_shoulder", "l_wrist"), "right arm": ("r_shoulder", "r_wrist"),
+         "left forearm": ("l_elbow", "l_wrist"), "right forearm": ("r_elbow", "r_wrist"),
+         "left leg": ("l_hip", "l_ankle"), "right leg": ("r_hip", "r_ankle"),
+         "left shin": ("l_knee", "l_ankle"), "right shin": ("r_knee", "r_ankle"),
+         "head": ("neck", "head"), "torso": ("spine", "neck")}
+
+
+def _limb_turned(model, P, root, end, dist, n_dirs):
+    """Poses (n_dirs, J, 3): the limb below ``root`` turned rigidly about it so that ``end`` moves ``dist``.
+
+    The turn axes are spread evenly around the circle perpendicular to
+    root -> end, so the end moves in every direction across the limb; bone
+    lengths are kept, so each is a valid pose of the skeleton.
+    """
+    names = list(model.joint_names)
+    r, e = names.index(root), names.index(end)
+    below = [j for j in range(model.n_joints) if j != r and model.is_ancestor[r, j]]
+    u = P[e] - P[r]
+    length = np.linalg.norm(u)
+    u = u / length
+    a1 = np.cross(u, [0.0, 1.0, 0.0]) if abs(u[1]) < 0.9 else np.cross(u, [1.0, 0.0, 0.0])
+    a1 /= np.linalg.norm(a1)
+    a2 = np.cross(u, a1)
+    phi = 2 * np.arcsin(dist / (2 * length))  # the chord of the end's arc is dist
+    out = []
+    for ang in np.arange(n_dirs) * 2 * np.pi / n_dirs:
+        k = np.cos(ang) * a1 + np.sin(ang) * a2
+        K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+        rot = np.eye(3) + np.sin(phi) * K + (1 - np.cos(phi)) * K @ K  # Rodrigues
+        Q = P.copy()
+        Q[below] = (P[below] - P[r]) @ rot.T + P[r]
+        out.append(Q)
+    return np.array(out)
+
+
+def test_true_pose_beats_any_limb_turned_5cm_on_a_body_with_the_models_limb_radii():
+    """Every limb (arms, forearms, legs, shins, head, torso), turned about its joint so its end moves
+    5 cm in any of 8 directions, on 21 frames: the true pose always has the higher likelihood.
+
+    The simulated body keeps its own head sphere and ellipsoid torso, so the
+    skin is still not the body; only the limbs' radii equal the model's. (With
+    the default body, 15 % thicker, turns of the left limbs *toward* the camera
+    can win by a few nats: surface points in front of the skin pull it forward.)
+    """
+    from artrack.sensor import StereoCamera, simulate_points_from_positions
+    motion, model, truth = _wave()
+    camera = StereoCamera.looking_at(truth[0], model.joint_names)
+    like = HalfCylinderLikelihood(model, camera.centre)
+    for t in range(0, motion.n_frames, 10):
+        pts = simulate_points_from_positions(model, truth[t], camera, np.random.default_rng(t), radius_scale=1.0)
+        for limb, (root, end) in LIMBS.items():
+            turned = _limb_turned(model, truth[t], root, end, 0.05, 8)
+            e = model.joint_names.index(end)
+            assert np.allclose(np.linalg.norm(turned[:, e] - truth[t][e], axis=1), 0.05)
+            par = np.asarray(model.parents[1:])
+            seg = np.linalg.norm(turned[:, 1:] - turned[:, par], axis=2)  # every parent -> child length kept
+            assert np.allclose(seg, np.linalg.norm(truth[t][1:] - truth[t][par], axis=1))
+            ll = like.log_likelihood_positions(np.concatenate([truth[t][None], turned]), pts)
+            assert np.all(ll[0] > ll[1:]), (t, limb, ll[0] - ll[1:])
+
+
 def test_class_theta_and_positions_agree():
     from artrack.humans import default_human
     from artrack.kinematics import forward_kinematics
