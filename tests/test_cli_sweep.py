@@ -170,12 +170,14 @@ def test_pseudo_ground_truth_sweep(clip_path, tmp_path):
     m = re.search(r"Pseudo-ground-truth \(60 particles, projected prior, seed \d+\): error against the "
                   r"recording E = (\d\.\d{4}) m", report)
     assert m and 0 < float(m.group(1)) < 0.5
-    # resuming reuses the saved pseudo-ground-truth rather than running it again
+    # resuming reuses the saved pseudo-ground-truth rather than running it again, and the
+    # run measured against the copy read back from disk gives the same bits as before
+    before = _no_timing(_rows(out))
     (out / "runs" / "bye_normal_001__angular__10__0.json").unlink()
     res = runner.invoke(app, args)
     assert res.exit_code == 0, res.output
     np.testing.assert_array_equal(np.load(out / "bye_normal_001" / "pseudo_truth.npy"), truth)
-    assert len(_rows(out)) == 2
+    assert _no_timing(_rows(out)) == before
 
 
 def test_existing_scheduler_gives_the_same_rows(small_sweep, clip_path, tmp_path):

@@ -230,6 +230,26 @@ def test_metrics_exact_values():
     assert out["per_limb"]["second"]["error_m"] == pytest.approx(0.1)
 
 
+def test_metrics_do_not_depend_on_memory_layout():
+    """E and S are the same bits for a strided view (positions[:, end-effectors]) and its C-ordered copy.
+
+    NumPy sums in memory order; the sweep met this as a pseudo-ground-truth whose
+    rows differed in the last bit depending on whether it came from the filter or
+    from its cache on disk.
+    """
+    for s in range(50):
+        rng = np.random.default_rng(s)
+        P = 0.01 * rng.random((6, 16, 3))
+        ee = np.array([0] + list(range(2, 16)))
+        view = P[:, ee]
+        assert not view.flags.c_contiguous  # fancy indexing in the middle leaves other strides
+        copy = np.ascontiguousarray(view)
+        est = 0.01 * rng.random((5, 15, 3))
+        assert smoothness(view[1:]) == smoothness(copy[1:])
+        assert error(est, view[1:]) == error(est, copy[1:])
+        assert np.array_equal(error_per_frame(est, view[1:]), error_per_frame(est, copy[1:]))
+
+
 def test_metrics_reject_bad_shapes():
     with pytest.raises(ValueError, match="same shape"):
         error(np.zeros((2, 3, 3)), np.zeros((2, 4, 3)))

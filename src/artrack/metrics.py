@@ -18,7 +18,9 @@ __all__ = ["error", "smoothness", "error_per_frame", "evaluate"]
 
 
 def _check(a: np.ndarray, name: str) -> np.ndarray:
-    arr = np.asarray(a, dtype=float)
+    # one memory layout: NumPy sums in memory order, so a view with other strides
+    # (e.g. positions[:, end_effectors]) would give E and S that differ in the last bits
+    arr = np.ascontiguousarray(a, dtype=float)
     if arr.ndim != 3 or arr.shape[2] != 3:
         raise ValueError(f"{name} must have shape (T, L, 3), got {arr.shape}")
     if arr.shape[0] == 0 or arr.shape[1] == 0:

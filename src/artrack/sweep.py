@@ -418,7 +418,8 @@ def pseudo_ground_truth(clip, spec: SweepSpec, track_fn: Callable | None = None)
     stats = {"particles": spec.gt_particles, "prior": "projected", "seed": seed,
              "error_m": float(m["error_m"]), "smoothness_m": float(m["smoothness_m"]),
              "seconds_per_frame": float(m["seconds_per_frame"]), "mean_ess": float(m["mean_ess"])}
-    truth = np.asarray(res.positions)[:, clip.model.end_effectors]
+    # C order, as it will be when read back from the cache (pseudo_truth.npy)
+    truth = np.ascontiguousarray(np.asarray(res.positions)[:, clip.model.end_effectors])
     return truth, stats
 
 
