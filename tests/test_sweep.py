@@ -30,7 +30,9 @@ def fake_track(clip, config, seed, *, learn_from=None):
     metrics = {"error_m": float(err), "smoothness_m": float(base / 10 + 1e-4 * rng.random()),
                "seconds_per_frame": 1e-4 * config.particles, "mean_ess": config.particles / 2.0,
                "frames": clip.n_frames}
-    return SimpleNamespace(metrics=metrics)
+    # positions of every model point, for the pseudo-ground-truth (a fixed function of the seed too)
+    positions = 0.01 * rng.random((clip.n_frames, clip.model.n_joints, 3))
+    return SimpleNamespace(metrics=metrics, positions=positions)
 
 
 def killing_track(clip, config, seed, *, learn_from=None):
@@ -306,6 +308,37 @@ def test_the_only_worker_dying_loses_the_scattered_clip_which_is_sent_again(tmp_
     assert any("sending it again" in line for line in lines)
     ref = sw.run_sweep(s, tmp_path / "ref", n_workers=1, track_fn=fake_track)
     assert _rows(tmp_path / "out" / "results.csv") == _rows(tmp_path / "ref" / "results.csv")
+
+
+def killing_gt_track(clip, config, seed, *, learn_from=None):
+    """Like fake_track, but the first pseudo-ground-truth filter (30 particles) kills its worker."""
+    if config.particles == 30:
+        with open(os.environ["ARTRACK_TEST_KILL_MARKER"] + ".starts", "a") as f:
+            f.write("gt\n")  # one line each time the filter starts
+        try:
+            os.close(os.open(os.environ["ARTRACK_TEST_KILL_MARKER"], os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        except FileExistsError:
+            pass
+        else:
+            os._exit(1)
+    return fake_track(clip, config, seed, learn_from=learn_from)
+
+
+def test_the_only_worker_dying_in_the_pseudo_ground_truth_filter(tmp_path, monkeypatch, prepared):
+    """--ground-truth pf: the filter every run waits for dies with the clip; both are sent again."""
+    monkeypatch.setenv("ARTRACK_TEST_KILL_MARKER", str(tmp_path / "killed"))
+    s = _spec(ground_truth="pf", gt_particles=30)
+    lines = []
+    out = sw.run_sweep(s, tmp_path / "out", n_workers=1, track_fn=killing_gt_track, on_status=lines.append)
+    assert (tmp_path / "killed").exists()
+    assert out.complete and not out.failures, out.failures
+    assert any("sending it again" in line for line in lines), lines
+    # started twice: the killed filter and one redo (not one a resubmitted run as well)
+    assert (tmp_path / "killed.starts").read_text() == "gt\ngt\n"
+    ref = sw.run_sweep(s, tmp_path / "ref", n_workers=1, track_fn=fake_track)
+    assert _rows(tmp_path / "out" / "results.csv") == _rows(tmp_path / "ref" / "results.csv")
+    np.testing.assert_array_equal(np.load(tmp_path / "out" / "default" / "pseudo_truth.npy"),
+                                  np.load(tmp_path / "ref" / "default" / "pseudo_truth.npy"))
 
 
 def test_limit_runs_only_part_of_the_grid(tmp_path, prepared):

@@ -649,8 +649,12 @@ def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progres
                 futures[f] = k
                 ac.add(f)
 
-            def resubmit(what) -> bool:
+            def resubmit(what, dead) -> bool:
                 """Run a task again whose result died with a worker; False once it has been tried enough."""
+                if isinstance(what, tuple):
+                    current = inputs[what[1]][1]
+                    if current is not None and current.key != dead.key and current.status != "error":
+                        return True  # started again already, when a run that needed it was resubmitted
                 if attempts.get(what, 0) >= MAX_RESUBMITS:
                     return False
                 attempts[what] = attempts.get(what, 0) + 1
@@ -659,7 +663,8 @@ def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progres
                     revive_inputs(what.clip, suffix)
                     submit(what, suffix)
                 elif not held(inputs[what[1]][0]):
-                    scatter_inputs(what[1], suffix)
+                    say(f"{what[1]}: the workers holding the clip died; sending it again")
+                    scatter_inputs(what[1], suffix)  # and starts the pseudo-ground-truth again
                 else:
                     submit_gt(what[1], suffix)
                 return True
@@ -681,7 +686,7 @@ def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progres
                     except CancelledError:
                         # finished, but its worker died before the result was fetched
                         pass
-                if result is None and fut.status != "error" and resubmit(what):
+                if result is None and fut.status != "error" and resubmit(what, fut):
                     # lost or cancelled with a dead worker (or the inputs it needed):
                     # run it again rather than report a failure
                     fut.release()
