@@ -230,6 +230,29 @@ def test_metrics_exact_values():
     assert out["per_limb"]["second"]["error_m"] == pytest.approx(0.1)
 
 
+def _rotation(rng):
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    q = q * np.sign(np.diag(r))
+    return q if np.linalg.det(q) > 0 else -q
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=st.integers(0, 2 ** 31), T=st.integers(2, 8), L=st.integers(1, 6))
+def test_metrics_invariants(seed, T, L):
+    """E is a distance (0 on itself, symmetric); E and S do not change under a rigid motion of
+    both, and S not under a translation of the estimate alone."""
+    rng = np.random.default_rng(seed)
+    est = rng.normal(size=(T, L, 3))
+    truth = rng.normal(size=(T, L, 3))
+    Rm, t = _rotation(rng), rng.normal(size=3)
+    assert error(est, est) == 0.0 and smoothness(np.repeat(est[:1], T, axis=0)) == 0.0
+    assert error(est, truth) == pytest.approx(error(truth, est), rel=1e-12)
+    assert error(est @ Rm.T + t, truth @ Rm.T + t) == pytest.approx(error(est, truth), rel=1e-9)
+    assert smoothness(est @ Rm.T + t) == pytest.approx(smoothness(est), rel=1e-9)
+    assert smoothness(est + t) == pytest.approx(smoothness(est), rel=1e-9)
+    assert error(est, truth) <= error_per_frame(est, truth).max() + 1e-12
+
+
 def test_metrics_do_not_depend_on_memory_layout():
     """E and S are the same bits for a strided view (positions[:, end-effectors]) and its C-ordered copy.
 

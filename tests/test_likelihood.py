@@ -78,6 +78,28 @@ def test_kernel_equals_reference_random(seed, tau, n, b, k):
 
 
 @settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2 ** 31), n=st.integers(1, 4), b=st.integers(1, 4), k=st.integers(1, 40))
+def test_likelihood_is_unchanged_by_a_rigid_motion_of_the_whole_scene(seed, n, b, k):
+    """Skin, points and camera moved together: the same distances, so the same log-likelihood
+    (both backends)."""
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(-1, 1, (n, b, 3))
+    e = a + rng.normal(0, 0.4, (n, b, 3))
+    radii = rng.uniform(0.01, 0.2, b)
+    pts = rng.uniform(-1.5, 1.5, (k, 3))
+    cam = rng.uniform(-4, 4, 3)
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    Rm = q * np.sign(np.diag(r))
+    Rm = Rm if np.linalg.det(Rm) > 0 else -Rm  # a rotation
+    t = rng.normal(size=3)
+    for backend in ("numpy", "numba"):
+        ref = log_likelihood_segments(a, e, radii, pts, cam, 0.05, 0.3, backend=backend)
+        moved = log_likelihood_segments(a @ Rm.T + t, e @ Rm.T + t, radii, pts @ Rm.T + t, Rm @ cam + t,
+                                        0.05, 0.3, backend=backend)
+        np.testing.assert_allclose(moved, ref, rtol=1e-7, atol=1e-8)
+
+
+@settings(max_examples=40, deadline=None)
 @given(p=st.tuples(coords, coords, coords))
 def test_distance_is_non_negative_and_zero_on_the_visible_skin(p):
     d2 = skin_distance_squared(A, E, R, np.array([p]), CAM)[0, 0]

@@ -2,9 +2,42 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from artrack.io import PointCloudError, load_point_clouds, save_npz, write_ply
-from artrack.io.pointclouds import natural_key
+from artrack.io.pointclouds import natural_key, pack_frames, unpack_frames
+
+
+@settings(max_examples=60, deadline=None)
+@given(sizes=st.lists(st.integers(0, 7), max_size=12), seed=st.integers(0, 2 ** 31))
+def test_pack_then_unpack_gives_the_frames_back(sizes, seed):
+    rng = np.random.default_rng(seed)
+    frames = [rng.normal(size=(k, 3)) for k in sizes]
+    pts, counts = pack_frames(frames)
+    assert pts.shape == (sum(sizes), 3) and counts.tolist() == sizes
+    back = unpack_frames(pts, counts)
+    assert len(back) == len(frames)
+    for a, b in zip(back, frames):
+        assert np.array_equal(a, b)
+
+
+def test_unpack_rejects_counts_that_do_not_match():
+    pts = np.zeros((5, 3))
+    with pytest.raises(ValueError, match=r"sum to the 5 points, got 2 counts summing to 4"):
+        unpack_frames(pts, np.array([2, 2]))
+    with pytest.raises(ValueError, match="non-negative"):
+        unpack_frames(pts, np.array([6, -1]))
+    with pytest.raises(ValueError, match="1-D array of integers"):
+        unpack_frames(pts, np.array([2.5, 2.5]))
+    with pytest.raises(ValueError, match=r"\(M, 3\)"):
+        unpack_frames(np.zeros((5, 2)), np.array([5]))
+
+
+def test_npz_with_wrong_counts_names_the_file(tmp_path):
+    np.savez(tmp_path / "bad.npz", points=np.zeros((5, 3)), counts=np.array([3, 3]))
+    with pytest.raises(PointCloudError, match=r"bad\.npz: counts must be non-negative and sum to the 5 points"):
+        load_point_clouds(tmp_path / "bad.npz")
 
 
 def test_npz_round_trip(tmp_path):

@@ -89,7 +89,10 @@ def load_run(run_dir) -> RunOutput:
     missing = [k for k in need if k not in data]
     if missing:
         raise ValueError(f"{npz}: missing arrays {missing}")
-    clouds = unpack_frames(data["points"], data["counts"])
+    try:
+        clouds = unpack_frames(data["points"], data["counts"])
+    except ValueError as exc:
+        raise ValueError(f"{npz}: {exc}") from None
     return RunOutput(metrics=json.loads(mj.read_text()), theta=data["theta"], positions=data["positions"],
                      truth=data.get("truth"), end_effectors=data["end_effectors"],
                      joint_names=tuple(str(n) for n in data["joint_names"]), bones=data["bones"],

@@ -252,7 +252,21 @@ def pack_frames(frames) -> tuple[np.ndarray, np.ndarray]:
 
 
 def unpack_frames(points: np.ndarray, counts: np.ndarray) -> list:
-    """Inverse of :func:`pack_frames`: the list of T views (K_t, 3) of ``points``."""
+    """Inverse of :func:`pack_frames`: the list of T views (K_t, 3) of ``points``.
+
+    Raises ``ValueError`` when ``points`` is not (M, 3) or ``counts`` is not a
+    1-D array of non-negative integers summing to M (a file that was cut short
+    or mixed up would otherwise shift every later frame silently).
+    """
+    points = np.asarray(points)
+    counts = np.asarray(counts)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise ValueError(f"points must have shape (M, 3), got {points.shape}")
+    if counts.ndim != 1 or not (np.issubdtype(counts.dtype, np.integer) or counts.size == 0):
+        raise ValueError(f"counts must be a 1-D array of integers, got shape {counts.shape}, dtype {counts.dtype}")
+    if np.any(counts < 0) or int(counts.sum()) != len(points):
+        raise ValueError(f"counts must be non-negative and sum to the {len(points)} points, "
+                         f"got {len(counts)} counts summing to {int(counts.sum())}")
     bounds = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     return [points[bounds[t]:bounds[t + 1]] for t in range(len(counts))]
 
@@ -283,12 +297,12 @@ def _load_npz(path: Path) -> PointCloudSequence:
     if "points" not in data:
         raise PointCloudError(f"{path}: no 'points' array")
     pts = data["points"]
-    if pts.ndim != 2 or pts.shape[1] != 3:
-        raise PointCloudError(f"{path}: 'points' must have shape (n, 3), got {pts.shape}")
-    counts = data.get("counts", np.array([len(pts)]))
-    if counts.ndim != 1 or np.any(counts < 0) or counts.sum() != len(pts):
-        raise PointCloudError(f"{path}: 'counts' must be non-negative and sum to the {len(pts)} points")
-    frames = [_clean(f, f"{path} (frame {t})") for t, f in enumerate(unpack_frames(pts, counts))]
+    counts = data.get("counts", np.array([len(pts)]) if pts.ndim == 2 else np.zeros(0, np.int64))
+    try:
+        raw = unpack_frames(pts, counts)
+    except ValueError as exc:
+        raise PointCloudError(f"{path}: {exc}") from None
+    frames = [_clean(f, f"{path} (frame {t})") for t, f in enumerate(raw)]
     camera = None
     if "camera" in data:
         try:
