@@ -60,16 +60,19 @@ def test_bad_input_names_the_problem():
 coords = st.floats(-1.5, 1.5, allow_nan=False)
 
 
+def _random_scene(rng, n, b, k, r_min=0.0):
+    """n particles' b random bones (starts, ends), their radii, k points and a camera centre."""
+    a = rng.uniform(-1, 1, (n, b, 3))
+    e = a + rng.normal(0, 0.4, (n, b, 3))
+    radii = rng.uniform(r_min, 0.2, b)
+    return a, e, radii, rng.uniform(-1.5, 1.5, (k, 3)), rng.uniform(-4, 4, 3)
+
+
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 2 ** 31), tau=st.floats(0.01, 0.5), n=st.integers(1, 6), b=st.integers(1, 5),
        k=st.integers(1, 60))
 def test_kernel_equals_reference_random(seed, tau, n, b, k):
-    rng = np.random.default_rng(seed)
-    a = rng.uniform(-1, 1, (n, b, 3))
-    e = a + rng.normal(0, 0.4, (n, b, 3))
-    radii = rng.uniform(0.0, 0.2, b)
-    pts = rng.uniform(-1.5, 1.5, (k, 3))
-    cam = rng.uniform(-4, 4, 3)
+    a, e, radii, pts, cam = _random_scene(np.random.default_rng(seed), n, b, k)
     ref = log_likelihood_segments(a, e, radii, pts, cam, 0.05, tau, backend="numpy")
     fast = log_likelihood_segments(a, e, radii, pts, cam, 0.05, tau, backend="numba")
     np.testing.assert_allclose(fast, ref, rtol=1e-5, atol=1e-9)
@@ -83,11 +86,7 @@ def test_likelihood_is_unchanged_by_a_rigid_motion_of_the_whole_scene(seed, n, b
     """Skin, points and camera moved together: the same distances, so the same log-likelihood
     (both backends)."""
     rng = np.random.default_rng(seed)
-    a = rng.uniform(-1, 1, (n, b, 3))
-    e = a + rng.normal(0, 0.4, (n, b, 3))
-    radii = rng.uniform(0.01, 0.2, b)
-    pts = rng.uniform(-1.5, 1.5, (k, 3))
-    cam = rng.uniform(-4, 4, 3)
+    a, e, radii, pts, cam = _random_scene(rng, n, b, k, r_min=0.01)
     q, r = np.linalg.qr(rng.normal(size=(3, 3)))
     Rm = q * np.sign(np.diag(r))
     Rm = Rm if np.linalg.det(Rm) > 0 else -Rm  # a rotation

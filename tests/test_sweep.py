@@ -35,16 +35,20 @@ def fake_track(clip, config, seed, *, learn_from=None):
     return SimpleNamespace(metrics=metrics, positions=positions)
 
 
+def _die_the_first_time():
+    """Kill this worker process unless the marker file $ARTRACK_TEST_KILL_MARKER exists (and create it)."""
+    try:
+        # O_EXCL: of two workers that reach this at once, only one dies
+        os.close(os.open(os.environ["ARTRACK_TEST_KILL_MARKER"], os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+    except FileExistsError:
+        return
+    os._exit(1)
+
+
 def killing_track(clip, config, seed, *, learn_from=None):
     """Like fake_track, but the first real run of prior 'tangent' kills its worker process."""
     if config.prior == "tangent" and config.particles == 20:
-        try:
-            # O_EXCL: of two workers that reach this at once, only one dies
-            os.close(os.open(os.environ["ARTRACK_TEST_KILL_MARKER"], os.O_CREAT | os.O_EXCL | os.O_WRONLY))
-        except FileExistsError:
-            pass
-        else:
-            os._exit(1)
+        _die_the_first_time()
     return fake_track(clip, config, seed, learn_from=learn_from)
 
 
@@ -315,12 +319,7 @@ def killing_gt_track(clip, config, seed, *, learn_from=None):
     if config.particles == 30:
         with open(os.environ["ARTRACK_TEST_KILL_MARKER"] + ".starts", "a") as f:
             f.write("gt\n")  # one line each time the filter starts
-        try:
-            os.close(os.open(os.environ["ARTRACK_TEST_KILL_MARKER"], os.O_CREAT | os.O_EXCL | os.O_WRONLY))
-        except FileExistsError:
-            pass
-        else:
-            os._exit(1)
+        _die_the_first_time()
     return fake_track(clip, config, seed, learn_from=learn_from)
 
 
