@@ -27,3 +27,23 @@ def bench_clip_path() -> Path:
         raise FileNotFoundError("the benchmark clip needs the shared data folder; set ARTRACK_DATA to the "
                                 "folder holding bandai/ and cmu/")
     return d / "bandai" / BENCH_CLIP
+
+
+def bench_motion():
+    """``(motion, path, label)``: the benchmark clip, or the built-in motion (``path`` None) without data."""
+    from ..humans import default_motion
+    from ..io.bvh import read_bvh
+
+    try:
+        path = bench_clip_path()
+    except FileNotFoundError:
+        return default_motion(), None, "built-in default motion"
+    return read_bvh(path), path, BENCH_CLIP
+
+
+def bench_model():
+    """``(motion, tracking model, label)`` of :func:`bench_motion` (the built-in motion is its own model)."""
+    from ..humans import tracking_skeleton
+
+    motion, path, label = bench_motion()
+    return motion, (motion.skeleton if path is None else tracking_skeleton(motion)), label

@@ -18,21 +18,9 @@ from __future__ import annotations
 import numpy as np
 
 from . import best_of
-from .data import bench_clip_path
+from .data import bench_model
 
 N_PARTICLES = 1500
-
-
-def bench_model():
-    """The tracking skeleton of the benchmark clip (or of the built-in motion without data)."""
-    from ..humans import default_motion, tracking_skeleton
-    from ..io.bvh import read_bvh
-    try:
-        motion = read_bvh(bench_clip_path())
-        return tracking_skeleton(motion), motion, "wave-both-hands_normal_001.bvh"
-    except FileNotFoundError:
-        motion = default_motion()
-        return motion.skeleton, motion, "built-in default motion"
 
 
 def random_poses(skeleton, n, rng):
@@ -40,6 +28,19 @@ def random_poses(skeleton, n, rng):
     lo = np.where(np.isfinite(skeleton.lower), skeleton.lower, -1.0)
     hi = np.where(np.isfinite(skeleton.upper), skeleton.upper, 1.0)
     return rng.uniform(lo, hi, size=(n, skeleton.n_dof))
+
+
+def pinocchio_dof_order(skeleton, point: int | None = None) -> list[int]:
+    """Our DoF indices in pinocchio's joint order (of one point, or of all): per point, in θ order,
+    translations first (BVH semantics: they act in the parent's frame, before the rotations)."""
+    from ..skeleton import TRANSLATION
+
+    if point is None:
+        return [n for j in range(skeleton.n_joints) for n in pinocchio_dof_order(skeleton, j)]
+    sl = skeleton.dof_slices[point]
+    dofs = list(range(sl.start, sl.stop))
+    return [n for n in dofs if skeleton.dof_kind[n] == TRANSLATION] + \
+           [n for n in dofs if skeleton.dof_kind[n] != TRANSLATION]
 
 
 def pinocchio_model(skeleton):
@@ -55,11 +56,7 @@ def pinocchio_model(skeleton):
         parent = skeleton.parents[j]
         parent_joint = 0 if parent < 0 else last_joint[parent]
         offset = skeleton.offsets[j]
-        sl = skeleton.dof_slices[j]
-        dofs = list(range(sl.start, sl.stop))
-        # BVH semantics: translations first (in the parent's frame), then rotations
-        dofs = [n for n in dofs if skeleton.dof_kind[n] == TRANSLATION] + \
-               [n for n in dofs if skeleton.dof_kind[n] != TRANSLATION]
+        dofs = pinocchio_dof_order(skeleton, j)
         current = parent_joint
         placement = pin.SE3(np.eye(3), np.array(offset, dtype=float))
         for n in dofs:
@@ -73,7 +70,7 @@ def pinocchio_model(skeleton):
     return model, frames
 
 
-def _pinocchio_loop(pin, model, data, frames, qs, q_index):
+def _pinocchio_loop(pin, model, data, frames, qs):
     out_p = np.empty((len(qs), len(frames), 3))
     out_j = np.empty((len(qs), 3 * len(frames), model.nv))
     ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -89,7 +86,7 @@ def _pinocchio_loop(pin, model, data, frames, qs, q_index):
 def run() -> dict:
     from ..kinematics import forward_kinematics_and_jacobian
 
-    skeleton, _, clip = bench_model()
+    _, skeleton, clip = bench_model()
     rng = np.random.default_rng(0)
     theta = random_poses(skeleton, N_PARTICLES, rng)
     pos = np.empty((N_PARTICLES, skeleton.n_joints, 3))
@@ -111,19 +108,14 @@ def run() -> dict:
         return result
     model, frames = pinocchio_model(skeleton)
     data = model.createData()
-    # our DoF order: per point, in θ order; pinocchio's q follows joint creation order
-    order = []
-    for j in range(skeleton.n_joints):
-        sl = skeleton.dof_slices[j]
-        ds = list(range(sl.start, sl.stop))
-        order += [n for n in ds if skeleton.dof_kind[n] == 1] + [n for n in ds if skeleton.dof_kind[n] != 1]
+    order = pinocchio_dof_order(skeleton)  # pinocchio's q follows its joint creation order
     qs = [np.ascontiguousarray(t[order]) for t in theta]
-    p_pin, j_pin = _pinocchio_loop(pin, model, data, frames, qs, order)
+    p_pin, j_pin = _pinocchio_loop(pin, model, data, frames, qs)
     forward_kinematics_and_jacobian(skeleton, theta, out_positions=pos, out_jacobian=jac)
     j_ours = jac[:, :, order]
     result["max_abs_difference_positions_m"] = float(np.abs(p_pin - pos).max())
     result["max_abs_difference_jacobian"] = float(np.abs(j_pin - j_ours).max())
-    pin_ms = best_of(lambda: _pinocchio_loop(pin, model, data, frames, qs, order), repeat=3)
+    pin_ms = best_of(lambda: _pinocchio_loop(pin, model, data, frames, qs), repeat=3)
     result["pinocchio_ms"] = round(pin_ms, 3)
     # the bare minimum pinocchio needs for the same numbers, without extracting them
     def core():

@@ -16,7 +16,7 @@ import os
 import numpy as np
 
 from . import best_of
-from .data import shared_data_dir, BENCH_CLIP
+from .data import bench_model
 
 N_PARTICLES = 1500
 N_POINTS = 1000
@@ -24,22 +24,13 @@ N_POINTS = 1000
 
 def setup(n_particles: int = N_PARTICLES, n_points: int = N_POINTS, seed: int = 0, frame: int = 100):
     """(likelihood, positions (N, J, 3), points (K, 3), clip name) for the benchmark."""
-    from .. import humans
-    from ..io import read_bvh
+    from ..humans import ground_truth_positions
     from ..likelihood import HalfCylinderLikelihood
     from ..sensor import StereoCamera, simulate_points_from_positions
 
-    d = shared_data_dir()
-    if d is not None:
-        motion = read_bvh(d / "bandai" / BENCH_CLIP)
-        model = humans.tracking_skeleton(motion)
-        truth = humans.ground_truth_positions(motion, model)
-        clip = BENCH_CLIP
-    else:
-        motion = humans.default_motion()
-        model = motion.skeleton
-        truth = motion.positions()
-        clip = "built-in default motion"
+    motion, model, clip = bench_model()
+    # the built-in motion is recorded on the model itself; a file's joints map onto the model
+    truth = motion.positions() if model is motion.skeleton else ground_truth_positions(motion, model)
     frame = min(frame, len(truth) - 1)
     rng = np.random.default_rng(seed)
     camera = StereoCamera.looking_at(truth[0], model.joint_names)

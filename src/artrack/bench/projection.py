@@ -36,17 +36,10 @@ SCIPY_SUBSET = 60
 
 def _setup():
     from ..fitting import fit_angles
-    from ..humans import default_motion
-    from ..io.bvh import read_bvh
-    from .data import BENCH_CLIP, bench_clip_path
+    from .data import bench_motion
 
-    try:
-        path = bench_clip_path()
-        motion, clip = read_bvh(path), BENCH_CLIP
-    except FileNotFoundError:
-        motion, clip = default_motion(), "default_motion"
-    fit = fit_angles(motion)
-    return motion, fit, clip
+    motion, _, clip = bench_motion()
+    return motion, fit_angles(motion), clip
 
 
 def _scipy_project(model, x, theta0):
