@@ -29,7 +29,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .filter import Tracker
+from .filter import Tracker, check_options
 from .humans import LIMB_GROUPS, default_motion, ground_truth_positions, tracking_skeleton
 from .io.bvh import Motion, read_bvh
 from .kinematics import forward_kinematics
@@ -120,6 +120,7 @@ class TrackConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a positive number of metres, got {v!r}")
+        check_options(self.resampling, self.ess_threshold, self.estimator)
         if self.solver is not None:
             from .projection import SOLVERS
             if self.solver not in SOLVERS:

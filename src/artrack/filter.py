@@ -48,7 +48,7 @@ from .resampling import SCHEMES, effective_sample_size, log_normalise, resample
 from .skeleton import Skeleton
 
 __all__ = ["PriorLike", "LikelihoodLike", "Estimate", "Tracker", "DegenerateWeightsWarning",
-           "ESTIMATORS"]
+           "ESTIMATORS", "check_options"]
 
 ESTIMATORS = ("angles", "positions")
 
@@ -65,6 +65,16 @@ class PriorLike(Protocol):
 @runtime_checkable
 class LikelihoodLike(Protocol):
     def log_likelihood(self, theta: np.ndarray, points: np.ndarray) -> np.ndarray: ...
+
+
+def check_options(resampling: str, ess_threshold: float, estimator: str) -> None:
+    """Raise ``ValueError`` for a resampling scheme, ESS threshold or estimator the filter does not take."""
+    if resampling not in SCHEMES:
+        raise ValueError(f"unknown resampling scheme {resampling!r}; choose from {', '.join(SCHEMES)}")
+    if not (0.0 < float(ess_threshold) <= 1.0):
+        raise ValueError(f"ess_threshold must be in (0, 1], got {ess_threshold}")
+    if estimator not in ESTIMATORS:
+        raise ValueError(f"estimator must be one of {ESTIMATORS}, got {estimator!r}")
 
 
 @dataclass(frozen=True)
@@ -146,12 +156,7 @@ class Tracker:
         n = int(n_particles)
         if n != n_particles or n < 1:
             raise ValueError(f"n_particles must be a positive integer, got {n_particles!r}")
-        if resampling not in SCHEMES:
-            raise ValueError(f"unknown resampling scheme {resampling!r}; choose from {', '.join(SCHEMES)}")
-        if not (0.0 < float(ess_threshold) <= 1.0):
-            raise ValueError(f"ess_threshold must be in (0, 1], got {ess_threshold}")
-        if estimator not in ESTIMATORS:
-            raise ValueError(f"estimator must be one of {ESTIMATORS}, got {estimator!r}")
+        check_options(resampling, ess_threshold, estimator)
         self.model, self.prior, self.likelihood = model, prior, likelihood
         self.n_particles, self.rng = n, rng
         self.resampling, self.ess_threshold, self.estimator = resampling, float(ess_threshold), estimator

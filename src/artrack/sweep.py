@@ -162,16 +162,7 @@ class SweepSpec:
         object.__setattr__(self, "particles", particles)
         object.__setattr__(self, "trials", int(self.trials))
         object.__setattr__(self, "frames", None if self.frames is None else int(self.frames))
-        # the filter options are checked here, not in the middle of the sweep
-        from .filter import ESTIMATORS
-        from .resampling import SCHEMES
-
-        if self.resampling not in SCHEMES:
-            raise ValueError(f"unknown resampling scheme {self.resampling!r}; choose from {', '.join(SCHEMES)}")
-        if self.estimator not in ESTIMATORS:
-            raise ValueError(f"estimator must be one of {', '.join(ESTIMATORS)}, got {self.estimator!r}")
-        if not (0.0 < float(self.ess_threshold) <= 1.0):
-            raise ValueError(f"ess_threshold must be in (0, 1], got {self.ess_threshold}")
+        # the filter options are checked here (by TrackConfig), not in the middle of the sweep
         self.track_config(priors[0], particles[0])
 
     @property
@@ -302,10 +293,11 @@ class RunStore:
     def clip_dir(self, clip: str) -> Path:
         return self.out / clip
 
-    def check(self, fingerprint: dict) -> None:
-        """Raise :class:`SweepSettingsError` when the folder holds a sweep with other settings."""
+    def check(self, fingerprint: dict) -> dict:
+        """The stored fingerprint (``{}`` for a new folder); :class:`SweepSettingsError` when the folder
+        holds a sweep with other settings."""
         if not self.settings_path.exists():
-            return
+            return {}
         try:
             stored = json.loads(self.settings_path.read_text())["fingerprint"]
         except (OSError, ValueError, KeyError, TypeError) as exc:
@@ -320,13 +312,12 @@ class RunStore:
             raise SweepSettingsError(f"{self.out} holds a sweep made with other settings ("
                                      + "; ".join(diffs) + "); rerun with the same settings to resume, "
                                      "or choose another --out")
+        return stored
 
-    def init(self, spec: SweepSpec) -> dict:
-        fp = spec.fingerprint()
-        self.check(fp)
-        stored_clips = {}
-        if self.settings_path.exists():
-            stored_clips = json.loads(self.settings_path.read_text())["fingerprint"].get("clips", {})
+    def init(self, spec: SweepSpec, fingerprint: dict | None = None) -> dict:
+        """Check the folder against ``spec`` (its ``fingerprint()`` unless given) and record the settings."""
+        fp = spec.fingerprint() if fingerprint is None else fingerprint
+        stored_clips = self.check(fp).get("clips", {})
         merged = dict(fp)
         merged["clips"] = {**stored_clips, **fp["clips"]}
         self.runs.mkdir(parents=True, exist_ok=True)
@@ -435,13 +426,9 @@ def run_one(clip, key: RunKey, spec: SweepSpec, pseudo=None, track_fn: Callable 
         from .experiment import run_tracking as track_fn
     _warm_up(clip, spec, track_fn)
     seed = run_seed(spec.seed, key)
-    target, learn_from = clip, None
-    if pseudo is not None:
-        target, learn_from = replace(clip, truth=np.asarray(pseudo[0])), clip
-    if learn_from is None:
-        res = track_fn(target, spec.track_config(key.prior, key.particles), seed)
-    else:
-        res = track_fn(target, spec.track_config(key.prior, key.particles), seed, learn_from=learn_from)
+    target = clip if pseudo is None else replace(clip, truth=np.asarray(pseudo[0]))
+    res = track_fn(target, spec.track_config(key.prior, key.particles), seed,
+                   learn_from=None if pseudo is None else clip)
     m = res.metrics
     row = {"clip": key.clip, "prior": key.prior, "particles": int(key.particles), "trial": int(key.trial),
            "seed": seed}
@@ -552,7 +539,8 @@ def run_sweep(spec: SweepSpec, out, *, scheduler: str | None = None, n_workers: 
     t_start = time.perf_counter()
     say = on_status or (lambda msg: None)
     store = RunStore(out)
-    store.init(spec)
+    fingerprint = spec.fingerprint()  # hashes every clip file: once a sweep
+    store.init(spec, fingerprint)
     keys = tasks(spec)
     pending = [k for k in keys if not store.done(k)]
     skipped = len(keys) - len(pending)
@@ -566,10 +554,9 @@ def run_sweep(spec: SweepSpec, out, *, scheduler: str | None = None, n_workers: 
     if progress is not None:
         progress(0, len(pending), None)
     if pending:
-        _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progress, track_fn,
+        _execute(spec, fingerprint, store, by_clip, paths, pending, scheduler, n_workers, progress, track_fn,
                  merge_every, say, outcome)
-    outcome.done = sum(store.done(k) for k in keys)
-    write_outputs(spec, store.out)
+    outcome.done = len(write_outputs(spec, store.out))
     outcome.seconds = time.perf_counter() - t_start
     return outcome
 
@@ -578,12 +565,12 @@ def run_sweep(spec: SweepSpec, out, *, scheduler: str | None = None, n_workers: 
 MAX_RESUBMITS = 3
 
 
-def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progress, track_fn, merge_every, say,
-             outcome):
+def _execute(spec, fingerprint, store, by_clip, paths, pending, scheduler, n_workers, progress, track_fn,
+             merge_every, say, outcome):
     from distributed import as_completed
     from distributed.client import CancelledError
 
-    token = hashlib.sha256(json.dumps(spec.fingerprint(), sort_keys=True).encode()).hexdigest()[:10]
+    token = hashlib.sha256(json.dumps(fingerprint, sort_keys=True).encode()).hexdigest()[:10]
     with open_client(scheduler, n_workers) as client:
         futures = {}  # future -> RunKey, or ("gt", clip name) for a pseudo-ground-truth task
         finished = 0
@@ -619,28 +606,37 @@ def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progres
                 ac.add(f)
                 inputs[name][1] = f
 
-            def scatter_inputs(name, suffix=""):
-                """Send a clip (and its cached pseudo-truth) to every worker, or start its pseudo-truth."""
+            def provide_pseudo(name, suffix="", announce=False):
+                """The clip's pseudo-truth to the workers: its cached copy, or a filter started for it."""
+                cached = store.load_pseudo_truth(name)
+                if cached is not None:
+                    inputs[name][1] = scatter_one(cached)
+                    return
+                if announce:
+                    say(f"{name}: pseudo-ground-truth filter with {spec.gt_particles} particles "
+                        f"(projected prior) …")
+                submit_gt(name, suffix)
+
+            def scatter_inputs(name, suffix="", announce=False):
+                """Send a clip to every worker, and its pseudo-truth (``provide_pseudo``) with ``--ground-truth pf``."""
                 inputs[name] = [scatter_one(clips[name]), None]
                 if spec.ground_truth == "pf":
-                    cached = store.load_pseudo_truth(name)
-                    if cached is not None:
-                        inputs[name][1] = scatter_one(cached)
-                    else:
-                        submit_gt(name, suffix)
+                    provide_pseudo(name, suffix, announce)
+
+            def rescatter_if_lost(name, suffix) -> bool:
+                """Scatter a clip again when the workers that held it all died; whether it had to."""
+                if held(inputs[name][0]):
+                    return False
+                say(f"{name}: the workers holding the clip died; sending it again")
+                scatter_inputs(name, suffix)  # and its pseudo-truth, or the filter for it
+                return True
 
             def revive_inputs(name, suffix):
-                """Scatter a clip again when the workers that held it all died (before a resubmission)."""
-                clip_f, pseudo_f = inputs[name]
-                if not held(clip_f):
-                    say(f"{name}: the workers holding the clip died; sending it again")
-                    scatter_inputs(name, suffix)
-                elif pseudo_f is not None and pseudo_f.status in ("lost", "cancelled"):
-                    cached = store.load_pseudo_truth(name)
-                    if cached is not None:
-                        inputs[name][1] = scatter_one(cached)
-                    else:
-                        submit_gt(name, suffix)
+                """Before a run is resubmitted: its clip, and its pseudo-truth if that died too."""
+                pseudo_f = inputs[name][1]
+                if not rescatter_if_lost(name, suffix) and pseudo_f is not None \
+                        and pseudo_f.status in ("lost", "cancelled"):
+                    provide_pseudo(name, suffix)
 
             def submit(k, suffix=""):
                 clip_f, pseudo_f = inputs[k.clip]
@@ -662,18 +658,12 @@ def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progres
                 if isinstance(what, RunKey):
                     revive_inputs(what.clip, suffix)
                     submit(what, suffix)
-                elif not held(inputs[what[1]][0]):
-                    say(f"{what[1]}: the workers holding the clip died; sending it again")
-                    scatter_inputs(what[1], suffix)  # and starts the pseudo-ground-truth again
-                else:
+                elif not rescatter_if_lost(what[1], suffix):
                     submit_gt(what[1], suffix)
                 return True
 
             for clip_name_ in clips:
-                if spec.ground_truth == "pf" and store.load_pseudo_truth(clip_name_) is None:
-                    say(f"{clip_name_}: pseudo-ground-truth filter with {spec.gt_particles} particles "
-                        f"(projected prior) …")
-                scatter_inputs(clip_name_)
+                scatter_inputs(clip_name_, announce=True)
                 for k in by_clip[clip_name_]:
                     submit(k)
             say(f"running {len(pending)} runs on {len(client.scheduler_info()['workers'])} workers …")
@@ -708,7 +698,6 @@ def _execute(spec, store, by_clip, paths, pending, scheduler, n_workers, progres
                 fut.release()
                 finished += 1
                 outcome.ran += 1
-                outcome.done += 1
                 if progress is not None:
                     progress(finished, len(pending), result)
                 if merge_every and outcome.ran % merge_every == 0:
@@ -733,23 +722,27 @@ def _fmt_csv(v) -> str:
     return str(v)
 
 
-def write_results_csv(spec: SweepSpec, out) -> Path:
-    """Rebuild ``out/results.csv`` from the run files (atomically)."""
-    rows = read_results(spec, out)
+def write_results_csv(spec: SweepSpec, out, rows: list[dict] | None = None) -> Path:
+    """Rebuild ``out/results.csv`` from the run files (``rows``: :func:`read_results`, if already read)."""
+    if rows is None:
+        rows = read_results(spec, out)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(CSV_COLUMNS)
     for r in rows:
         w.writerow([_fmt_csv(r[c]) for c in CSV_COLUMNS])
     path = Path(out) / "results.csv"
-    _atomic_write(path, buf.getvalue())
+    write_text_atomic(path, buf.getvalue())  # derived from the run files: no fsync needed
     return path
 
 
-def write_outputs(spec: SweepSpec, out) -> None:
-    """``results.csv`` and ``report.md`` from the run files (figures: :mod:`artrack.plots_sweep`)."""
-    write_results_csv(spec, out)
-    write_report(spec, out)
+def write_outputs(spec: SweepSpec, out) -> list[dict]:
+    """``results.csv`` and ``report.md`` from the run files, read once; returns their rows
+    (figures: :mod:`artrack.plots_sweep`)."""
+    rows = read_results(spec, out)
+    write_results_csv(spec, out, rows)
+    write_report(spec, out, rows)
+    return rows
 
 
 def summarise(rows: list[dict]) -> dict:
@@ -918,10 +911,12 @@ def _fmt(v: float, digits: int, metric: str) -> str:
     return f"{v:.{digits}f}"
 
 
-def write_report(spec: SweepSpec, out) -> Path:
-    """``out/report.md``: settings, ground truth, per clip the tables, orderings, equal compute and findings."""
+def write_report(spec: SweepSpec, out, rows: list[dict] | None = None) -> Path:
+    """``out/report.md``: settings, ground truth, per clip the tables, orderings, equal compute and findings
+    (``rows``: :func:`read_results`, if already read)."""
     store = RunStore(out)
-    rows = read_results(spec, out)
+    if rows is None:
+        rows = read_results(spec, out)
     summary = summarise(rows)
     n_total = len(tasks(spec))
     L = ["# Comparison of the priors (Hauberg, Sommer & Pedersen, ECCV 2010, Sec. 5, Figs. 4 and 6)", ""]
@@ -1014,5 +1009,5 @@ def write_report(spec: SweepSpec, out) -> Path:
             L.append(f"- {text}: {verdict} — {ev}.")
         L.append("")
     path = store.out / "report.md"
-    _atomic_write(path, "\n".join(L))
+    write_text_atomic(path, "\n".join(L))
     return path

@@ -144,7 +144,7 @@ def register(app: typer.Typer) -> None:
             except KeyboardInterrupt:
                 reporter.close()
                 _figures(spec, out)
-                done = sum(d for _, _, d in sw.plan(spec, out))
+                done = sum(sw.RunStore(out).done(k) for k in sw.tasks(spec))  # no re-hashing of the clips
                 typer.secho(f"interrupted: {done} of {len(sw.tasks(spec))} runs are saved in {out}; rerun the "
                             f"same command to resume", fg=typer.colors.YELLOW, err=True)
                 raise typer.Exit(130) from None
