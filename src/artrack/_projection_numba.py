@@ -30,6 +30,19 @@ def _clip(v, lo, hi):
 
 
 @njit(cache=True, boundscheck=False, inline="always")
+def _fk_scratch(J, D):
+    """:func:`fk_one`'s buffers for one pose: positions (J, 3), frames (J, 3, 3), world DoF axes (D, 3)."""
+    return np.empty((J, 3)), np.empty((J, 3, 3)), np.empty((D, 3))
+
+
+@njit(cache=True, boundscheck=False, inline="always")
+def _start(theta0_k, lo, hi, th):
+    """th <- the starting pose θ0 clamped into the box."""
+    for n in range(th.shape[0]):
+        th[n] = _clip(theta0_k[n], lo[n], hi[n])
+
+
+@njit(cache=True, boundscheck=False, inline="always")
 def _store(k, th, f, it, conv, theta_out, f_out, it_out, conv_out):
     """Write particle k's solution, objective, iteration count and convergence flag."""
     for n in range(th.shape[0]):
@@ -173,9 +186,7 @@ def lm_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, axis, do
     D = theta0.shape[1]
     J = parents.shape[0]
     for k in prange(N):
-        pos = np.empty((J, 3))
-        R = np.empty((J, 3, 3))
-        waxis = np.empty((D, 3))
+        pos, R, waxis = _fk_scratch(J, D)
         cb = np.empty((kmax, 3))
         H = np.empty((D, D))
         H2 = np.empty((D, D))
@@ -190,9 +201,7 @@ def lm_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, axis, do
         fixed = np.zeros(D, dtype=np.bool_)
         dfix = np.empty(D)
         xk = x[k]
-        for n in range(D):
-            v = theta0[k, n]
-            th[n] = _clip(v, lo[n], hi[n])
+        _start(theta0[k], lo, hi, th)
         f = _evaluate(th, xk, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr,
                       ee_dofs, 2, pos, R, waxis, cb, H, g)
         lam = lam0
@@ -261,9 +270,7 @@ def steepest_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, ax
     D = theta0.shape[1]
     J = parents.shape[0]
     for k in prange(N):
-        pos = np.empty((J, 3))
-        R = np.empty((J, 3, 3))
-        waxis = np.empty((D, 3))
+        pos, R, waxis = _fk_scratch(J, D)
         cb = np.empty((kmax, 3))
         H = np.empty((1, 1))
         g = np.empty(D)
@@ -271,9 +278,7 @@ def steepest_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, ax
         th = np.empty(D)
         th2 = np.empty(D)
         xk = x[k]
-        for n in range(D):
-            v = theta0[k, n]
-            th[n] = _clip(v, lo[n], hi[n])
+        _start(theta0[k], lo, hi, th)
         f = _evaluate(th, xk, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr,
                       ee_dofs, 1, pos, R, waxis, cb, H, g)
         alpha = alpha0
@@ -322,9 +327,7 @@ def ee_jacobian_one(th, parents, offsets, starts, stops, kind, axis, dof_joint, 
     solve one particle at a time (the scipy baseline of the benchmark)."""
     J = parents.shape[0]
     D = th.shape[0]
-    pos = np.empty((J, 3))
-    R = np.empty((J, 3, 3))
-    waxis = np.empty((D, 3))
+    pos, R, waxis = _fk_scratch(J, D)
     fk_one(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis)
     Jd[:, :] = 0.0
     for l in range(ee.shape[0]):

@@ -46,10 +46,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kinematics import end_effector_jacobian, end_effector_positions
+from .kinematics import end_effector_jacobian
 from .skeleton import Skeleton
 
-__all__ = ["project", "ProjectionResult", "SOLVERS", "DEFAULTS", "projected_gradient"]
+__all__ = ["project", "ProjectionResult", "SOLVERS", "DEFAULTS", "projected_gradient", "solver_options"]
 
 SOLVERS = ("lm", "steepest")
 
@@ -111,7 +111,9 @@ def _check_x(skeleton: Skeleton, x, N: int) -> np.ndarray:
     return np.ascontiguousarray(arr)
 
 
-def _options(method: str, overrides: dict) -> dict:
+def solver_options(method: str, overrides: dict) -> dict:
+    """:data:`DEFAULTS` of ``method`` with ``overrides`` (None values ignored); ``ValueError`` for an
+    unknown solver or option or an impossible value."""
     if method not in SOLVERS:
         raise ValueError(f"method must be one of {SOLVERS}, got {method!r}")
     opts = dict(DEFAULTS[method])
@@ -153,7 +155,7 @@ def project(skeleton: Skeleton, x, theta0, method: str = "lm", *, backend: str =
     th0, _ = skeleton.check_theta(theta0, "theta0")
     N, D = th0.shape
     xx = _check_x(skeleton, x, N)
-    opts = _options(method, options)
+    opts = solver_options(method, options)
     th0 = np.ascontiguousarray(np.clip(th0, skeleton.lower, skeleton.upper))
     if backend == "numpy":
         fn = _lm_reference if method == "lm" else _steepest_reference
@@ -199,12 +201,6 @@ def _evaluate(skeleton, x, theta, want_h=True):
     return f, g, H
 
 
-def _objective(skeleton, x, theta):
-    F = end_effector_positions(skeleton, theta, backend="numpy").reshape(len(theta), -1)
-    r = x - F
-    return np.einsum("ni,ni->n", r, r)
-
-
 def _pg_norm(theta, g, lo, hi):
     return np.max(np.abs(np.clip(theta + 2.0 * g, lo, hi) - theta), axis=1, initial=0.0)
 
@@ -225,16 +221,19 @@ def _still_running(run, conv, it, max_iter, theta, g, lo, hi, gtol):
     return idx[~done], w[~done]
 
 
+def _lockstep_start(skeleton, x, theta0, want_h):
+    """The lock-step solvers' state at θ0: θ, f, g, H (None without ``want_h``), iterations, converged, running."""
+    N = len(theta0)
+    theta = theta0.copy()
+    f, g, H = _evaluate(skeleton, x, theta, want_h=want_h)
+    return theta, f, g, H, np.zeros(N, dtype=np.int64), np.zeros(N, dtype=bool), np.ones(N, dtype=bool)
+
+
 def _lm_reference(skeleton, x, theta0, *, max_iter, gtol, ftol, lam0, dmin, eps_active):
     """Bounded Levenberg–Marquardt, all particles in lock-step (see the module docstring)."""
     lo, hi = skeleton.lower, skeleton.upper
-    N, D = theta0.shape
-    theta = theta0.copy()
-    f, g, H = _evaluate(skeleton, x, theta)
-    lam = np.full(N, float(lam0))
-    it = np.zeros(N, dtype=np.int64)
-    conv = np.zeros(N, dtype=bool)
-    run = np.ones(N, dtype=bool)
+    theta, f, g, H, it, conv, run = _lockstep_start(skeleton, x, theta0, want_h=True)
+    lam = np.full(len(theta0), float(lam0))
     while True:
         idx, w = _still_running(run, conv, it, max_iter, theta, g, lo, hi, gtol)
         if idx.size == 0:
@@ -297,13 +296,8 @@ def _bounded_step_reference(th, H, g, active, lo, hi, lam, dmin):
 def _steepest_reference(skeleton, x, theta0, *, max_iter, gtol, ftol, alpha0, sigma, max_backtrack):
     """Projected steepest descent with Armijo backtracking, all particles in lock-step."""
     lo, hi = skeleton.lower, skeleton.upper
-    N, D = theta0.shape
-    theta = theta0.copy()
-    f, g, _ = _evaluate(skeleton, x, theta, want_h=False)
-    alpha = np.full(N, float(alpha0))
-    it = np.zeros(N, dtype=np.int64)
-    conv = np.zeros(N, dtype=bool)
-    run = np.ones(N, dtype=bool)
+    theta, f, g, _, it, conv, run = _lockstep_start(skeleton, x, theta0, want_h=False)
+    alpha = np.full(len(theta0), float(alpha0))
     while True:
         idx, _ = _still_running(run, conv, it, max_iter, theta, g, lo, hi, gtol)
         if idx.size == 0:

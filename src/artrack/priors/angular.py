@@ -15,7 +15,7 @@ from scipy import special
 
 from ..io.bvh import Motion
 from ..skeleton import Skeleton
-from .base import check_rng, check_theta_prev, check_variances
+from .base import check_rng, check_skeleton, check_theta_prev, check_variances
 from .learning import ANGLE_FLOOR, difference_variances, dof_scales
 
 __all__ = ["AngularPrior"]
@@ -39,7 +39,8 @@ def truncated_normal(mu, sd, lower, upper, rng: np.random.Generator) -> np.ndarr
     p = pa + u * (pb - pa)
     # draw in whichever tail is nearer so the inverse CDF stays accurate
     upper_half = p > 0.5
-    q = np.where(upper_half, special.ndtr(-b) + (1.0 - u) * (special.ndtr(-a) - special.ndtr(-b)), p)
+    qb = special.ndtr(-b)
+    q = np.where(upper_half, qb + (1.0 - u) * (special.ndtr(-a) - qb), p)
     z = special.ndtri(np.clip(q, 1e-300, 1.0))
     z = np.where(upper_half, -z, z)
     # the draw is inside [l, u] mathematically; clipping only removes rounding at the ends
@@ -58,9 +59,7 @@ class AngularPrior:
     name = "angular"
 
     def __init__(self, skeleton: Skeleton, variances):
-        if not isinstance(skeleton, Skeleton):
-            raise ValueError(f"skeleton must be a Skeleton, got {type(skeleton).__name__}")
-        self.skeleton = skeleton
+        self.skeleton = check_skeleton(skeleton)
         self.variances = check_variances(variances, skeleton.n_dof)
         self.std = np.sqrt(self.variances)
         self.last_info = None

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..skeleton import Skeleton
 
-__all__ = ["Prior", "check_rng", "check_theta_prev", "check_variances"]
+__all__ = ["Prior", "check_rng", "check_skeleton", "check_theta_prev", "check_variances"]
 
 
 @runtime_checkable
@@ -38,6 +38,12 @@ def check_rng(rng) -> np.random.Generator:
         raise ValueError(f"rng must be a numpy.random.Generator (numpy.random.default_rng(seed)), "
                          f"got {type(rng).__name__}")
     return rng
+
+
+def check_skeleton(skeleton) -> Skeleton:
+    if not isinstance(skeleton, Skeleton):
+        raise ValueError(f"skeleton must be a Skeleton, got {type(skeleton).__name__}")
+    return skeleton
 
 
 def check_theta_prev(skeleton: Skeleton, theta_prev, name: str = "theta_prev") -> tuple[np.ndarray, bool]:

@@ -11,10 +11,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..kinematics import end_effector_positions
-from ..projection import DEFAULTS, SOLVERS, project
+from ..projection import SOLVERS, project
+from ..projection import solver_options as _checked_options
 from ..skeleton import Skeleton
 from ._spatial import SpatialLearning
-from .base import check_rng, check_theta_prev, check_variances
+from .base import check_rng, check_skeleton, check_theta_prev, check_variances
 
 __all__ = ["ProjectedPrior", "PRIOR_OPTIONS"]
 
@@ -46,16 +47,13 @@ class ProjectedPrior(SpatialLearning):
 
     def __init__(self, skeleton: Skeleton, variances, solver: str = "lm", backend: str = "numba",
                  **solver_options):
-        if not isinstance(skeleton, Skeleton):
-            raise ValueError(f"skeleton must be a Skeleton, got {type(skeleton).__name__}")
         if solver not in SOLVERS:
             raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
         if backend not in ("numba", "numpy"):
             raise ValueError(f"backend must be 'numba' or 'numpy', got {backend!r}")
-        unknown = set(solver_options) - set(DEFAULTS[solver])
-        if unknown:
-            raise ValueError(f"unknown options {sorted(unknown)} for solver {solver!r}")
-        self.skeleton = skeleton
+        # the solver's own check, now rather than at the first sample
+        _checked_options(solver, {**PRIOR_OPTIONS[solver], **solver_options})
+        self.skeleton = check_skeleton(skeleton)
         self.variances = check_variances(variances, 3 * skeleton.n_end_effectors)
         self.std = np.sqrt(self.variances)
         self.solver = solver

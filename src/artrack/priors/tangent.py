@@ -22,7 +22,7 @@ import numpy as np
 from ..kinematics import end_effector_jacobian
 from ..skeleton import Skeleton
 from ._spatial import SpatialLearning
-from .base import check_rng, check_theta_prev, check_variances
+from .base import check_rng, check_skeleton, check_theta_prev, check_variances
 
 __all__ = ["TangentPrior"]
 
@@ -42,11 +42,9 @@ class TangentPrior(SpatialLearning):
     name = "tangent"
 
     def __init__(self, skeleton: Skeleton, variances, damping: float = 0.02):
-        if not isinstance(skeleton, Skeleton):
-            raise ValueError(f"skeleton must be a Skeleton, got {type(skeleton).__name__}")
         if not (np.isfinite(damping) and damping >= 0):
             raise ValueError(f"damping must be a finite number >= 0, got {damping!r}")
-        self.skeleton = skeleton
+        self.skeleton = check_skeleton(skeleton)
         self.variances = check_variances(variances, 3 * skeleton.n_end_effectors)
         self.std = np.sqrt(self.variances)
         self.damping = float(damping)
