@@ -30,7 +30,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .filter import Tracker, check_options
-from .humans import LIMB_GROUPS, default_motion, ground_truth_positions, tracking_skeleton
+from .humans import LIMB_GROUPS, default_motion, ground_truth_positions
 from .io.bvh import Motion, read_bvh
 from .kinematics import forward_kinematics
 from .metrics import evaluate, smoothness
@@ -125,9 +125,10 @@ class TrackConfig:
             from .projection import SOLVERS
             if self.solver not in SOLVERS:
                 raise ValueError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
+        from .priors.learning import _check_factor
+
         for k, v in self.scale.items():
-            if not (float(v) >= 0 and np.isfinite(v)):
-                raise ValueError(f"scale factor for {k!r} must be a non-negative number, got {v!r}")
+            _check_factor(k, v)
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,13 +157,6 @@ def _load_motion(bvh) -> Motion:
     return read_bvh(bvh)
 
 
-def _model_for(motion: Motion) -> Skeleton:
-    # the built-in motion already lives on the tracking topology
-    if motion.source is None and motion.skeleton.name == "default_human":
-        return motion.skeleton
-    return tracking_skeleton(motion)
-
-
 def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sensor_seed: int = 0,
                  start: int = 0, camera=None, sensor_options: dict | None = None, fit_options: dict | None = None,
                  simulate: bool = True) -> Clip:
@@ -180,7 +174,7 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
     fit_options : keywords for :func:`artrack.fit_angles`
     simulate : False skips the camera (a clip to learn variances from only)
     """
-    from .fitting import fit_angles
+    from .fitting import fit_angles, model_for
     from .sensor import StereoCamera, simulate_sequence
 
     motion = _load_motion(bvh)
@@ -192,7 +186,7 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
     motion = motion.slice(start, stop)
     if motion.n_frames < 2:
         raise ValueError(f"the clip has {motion.n_frames} frame(s); tracking needs at least 2")
-    model = _model_for(motion)
+    model = model_for(motion)  # the built-in motion is already on the tracking model
     truth_all = ground_truth_positions(motion, model)
     truth = truth_all[:, model.end_effectors]
     if motion.skeleton is model:
@@ -300,20 +294,11 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
                       resampling=config.resampling, ess_threshold=config.ess_threshold,
                       estimator=config.estimator)
     T = clip.n_frames
-    thetas = [initial]
-    positions = [forward_kinematics(clip.model, initial)]
     wall = time.perf_counter()
-    estimates = []
-    for t in range(1, T):
-        est = tracker.step(clip.points[t])
-        estimates.append(est)
-        thetas.append(est.theta)
-        positions.append(est.positions)
-        if progress is not None:
-            progress(t)
+    estimates = tracker.run(clip.points[1:T], None if progress is None else (lambda i: progress(i + 1)))
     wall = time.perf_counter() - wall
-    theta = np.array(thetas)
-    pos = np.array(positions)
+    theta = np.array([initial] + [e.theta for e in estimates])
+    pos = np.array([forward_kinematics(clip.model, initial)] + [e.positions for e in estimates])
     ee = clip.model.end_effectors
     tracked = pos[1:, ee]
     if clip.truth is not None:

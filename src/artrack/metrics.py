@@ -68,8 +68,9 @@ def evaluate(estimate, truth, names=None, groups=None) -> dict:
     "error_per_frame_m"}}``.
     """
     a, b = _check(estimate, "estimate"), _check(truth, "truth")
-    out = {"error_m": error(a, b), "smoothness_m": smoothness(a), "truth_smoothness_m": smoothness(b),
-           "error_per_frame_m": error_per_frame(a, b)}
+    curve = error_per_frame(a, b)
+    out = {"error_m": float(curve.mean()), "smoothness_m": smoothness(a), "truth_smoothness_m": smoothness(b),
+           "error_per_frame_m": curve}
     if groups:
         if names is None or len(names) != a.shape[1]:
             raise ValueError("names must give one name per end-effector to use groups")
@@ -78,7 +79,8 @@ def evaluate(estimate, truth, names=None, groups=None) -> dict:
             idx = [list(names).index(m) for m in members if m in names]
             if not idx:
                 continue
-            per[group] = {"error_m": error(a[:, idx], b[:, idx]), "smoothness_m": smoothness(a[:, idx]),
-                          "error_per_frame_m": error_per_frame(a[:, idx], b[:, idx])}
+            curve = error_per_frame(a[:, idx], b[:, idx])
+            per[group] = {"error_m": float(curve.mean()), "smoothness_m": smoothness(a[:, idx]),
+                          "error_per_frame_m": curve}
         out["per_limb"] = per
     return out

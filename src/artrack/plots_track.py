@@ -19,16 +19,11 @@ def plot_error_curves(result, path, title: str | None = None) -> None:
     """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.2), dpi=110)
-    dt = result.metrics.get("frame_time", None)
     x = np.arange(1, len(result.error_per_frame) + 1)
-    xlabel = "frame"
-    if dt:
-        x = x * dt
-        xlabel = "time (s)"
     for limb, curve in result.per_limb_error_per_frame.items():
         ax.plot(x, 100 * curve, lw=1.0, alpha=0.8, label=limb.replace("_", " "))
     ax.plot(x, 100 * result.error_per_frame, color="black", lw=2.0, label="all end-effectors (E)")
-    ax.set_xlabel(xlabel)
+    ax.set_xlabel("frame")
     ax.set_ylabel("distance to the recorded joints (cm)")
     m = result.metrics
     ax.set_title(title or f"{m['clip']}: {m['prior']} prior, {m['particles']} particles — "

@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from ._common import user_errors
+from ._common import ProgressBar, user_errors
 
 
 def register(app: typer.Typer) -> None:
@@ -21,13 +21,12 @@ def register(app: typer.Typer) -> None:
     ):
         """Render a run as the paper's Figs. 3 and 5: camera and side views per frame."""
         from ..render import render_video
-        from .track import _Progress
 
         with user_errors():
             from ..outputs import load_run
             run = load_run(run_dir)
             n = len(run.positions)
-            with _Progress((n + every - 1) // every, "rendering", not quiet) as bar:
+            with ProgressBar((n + every - 1) // every, "rendering", not quiet) as bar:
                 path = render_video(run, out, fps=fps, every=every, progress=bar)
         if not quiet:
             typer.echo(f"wrote {path}")

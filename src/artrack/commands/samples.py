@@ -51,16 +51,17 @@ def samples(
         model = model_for(motion)
         fit = fit_angles(motion, model)
         names = ["angular", "projected", "tangent"] if prior == "all" else [prior]
+        # --scale names: DoFs or points with DoFs for the angular prior, end-effectors for the spatial ones
+        has_dofs = {p for p, sl in zip(model.joint_names, model.dof_slices) if sl.stop > sl.start}
+        ang_scales = {k: v for k, v in scales.items() if k in model.dof_names or k in has_dofs}
+        sp_scales = {k: v for k, v in scales.items() if k in model.end_effector_names}
+        unknown = set(scales) - set(ang_scales) - set(sp_scales)
+        if unknown:
+            raise ValueError(f"--scale: unknown names {sorted(unknown)}; end-effectors are "
+                             f"{list(model.end_effector_names)}")
         priors = {}
         for name in names:
             kw = {"fit": fit} if name == "angular" else ({"solver": solver} if name == "projected" else {})
-            has_dofs = {p for p, sl in zip(model.joint_names, model.dof_slices) if sl.stop > sl.start}
-            ang_scales = {k: v for k, v in scales.items() if k in model.dof_names or k in has_dofs}
-            sp_scales = {k: v for k, v in scales.items() if k in model.end_effector_names}
-            unknown = set(scales) - set(ang_scales) - set(sp_scales)
-            if unknown:
-                raise ValueError(f"--scale: unknown names {sorted(unknown)}; end-effectors are "
-                                 f"{list(model.end_effector_names)}")
             priors[name] = make_prior(name, motion=motion, model=model,
                                       scales=ang_scales if name == "angular" else sp_scales, **kw)
         rng = np.random.default_rng(seed)

@@ -2,40 +2,12 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import List, Optional
 
 import typer
 
-from ._common import user_errors
-
-
-class _Progress:
-    """A rich progress bar on a terminal, nothing elsewhere or with --quiet."""
-
-    def __init__(self, total: int, description: str, enabled: bool):
-        self.enabled = enabled and sys.stderr.isatty()
-        self.total = total
-        self.description = description
-
-    def __enter__(self):
-        if self.enabled:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-            self._p = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                               TimeRemainingColumn(), transient=True)
-            self._p.__enter__()
-            self._task = self._p.add_task(self.description, total=self.total)
-        return self
-
-    def __call__(self, *_):
-        if self.enabled:
-            self._p.advance(self._task)
-
-    def __exit__(self, *exc):
-        if self.enabled:
-            self._p.__exit__(*exc)
-        return False
+from ._common import ProgressBar, user_errors
 
 
 def _parse_points_option(value: str):
@@ -133,7 +105,7 @@ def register(app: typer.Typer) -> None:
                 clip = prepare_clip(bvh, frames, points=k, sensor_seed=sensor_seed, start=start)
                 learn = None
             learn_from = prepare_clip(fit_from, simulate=False) if fit_from is not None else learn
-            with _Progress(clip.n_frames - 1, f"tracking {clip.name}", not quiet) as bar:
+            with ProgressBar(clip.n_frames - 1, f"tracking {clip.name}", not quiet) as bar:
                 result = run_tracking(clip, config, seed, learn_from=learn_from, progress=bar)
             save_run(out, result, clip)
         if not quiet:
@@ -161,7 +133,7 @@ def register(app: typer.Typer) -> None:
             clip = prepare_clip(bvh, frames, points=1000, sensor_seed=seed)
             results = {}
             for prior in PRIOR_NAMES:
-                with _Progress(clip.n_frames - 1, f"{prior:>9} prior", not quiet) as bar:
+                with ProgressBar(clip.n_frames - 1, f"{prior:>9} prior", not quiet) as bar:
                     results[prior] = run_tracking(clip, TrackConfig(prior=prior, particles=particles), seed,
                                                   progress=bar)
                 save_run(out / prior, results[prior], clip)
