@@ -320,11 +320,8 @@ def _kernel(P, radii, pts, ncand, cand_bone, cand_first, order, tau2, scale, out
                 out[order[i]] = scale * acc[j]
 
 
-def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau, cell=None):
-    """(N,) log-likelihoods; inputs already validated (see :func:`artrack.likelihood.log_likelihood_segments`).
-
-    ``cell`` is accepted and ignored (the cell size of the former grid kernel).
-    """
+def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau):
+    """(N,) log-likelihoods; inputs already validated (see :func:`artrack.likelihood.log_likelihood_segments`)."""
     N = starts.shape[0]
     if N == 0 or points.shape[0] == 0:
         return np.zeros(N)  # no particles, or no evidence

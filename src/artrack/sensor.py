@@ -595,7 +595,7 @@ def simulate_points_from_positions(skeleton: Skeleton, positions, camera: Stereo
         box = None
     else:
         box = (np.asarray(crop[0], float).reshape(3), np.asarray(crop[1], float).reshape(3))
-    roi = (lo_b - 0.25, hi_b + 0.25)
+    roi = default_crop_box(surf)  # where the body can be seen: the box without its floor cut
     pts = render_points(surf, camera, rng, dropout=dropout, noise=noise, roi_box=roi)
     if box is not None:
         inside = np.all((pts >= box[0]) & (pts <= box[1]), axis=1)
