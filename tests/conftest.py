@@ -48,7 +48,7 @@ def wave_motion(wave_path):
 
 @pytest.fixture(scope="session")
 def wave_model(wave_motion):
-    from artrack.humans import tracking_skeleton
+    from artrack.core.humans import tracking_skeleton
     return tracking_skeleton(wave_motion)
 
 

@@ -6,7 +6,7 @@ for Articulated Tracking" (ECCV 2010).
 
 from ._version import __version__
 from .io import BVHError, Motion, read_bvh, write_bvh
-from .kinematics import (
+from .core.kinematics import (
     end_effector_jacobian,
     end_effector_positions,
     end_effector_spread,
@@ -15,8 +15,8 @@ from .kinematics import (
     jacobian,
     spatial_covariance,
 )
-from .skeleton import Skeleton
-from .humans import default_human, default_motion, ground_truth_positions, tracking_skeleton
+from .core.skeleton import Skeleton
+from .core.humans import default_human, default_motion, ground_truth_positions, tracking_skeleton
 from .filter import Estimate, Tracker
 from .metrics import error, evaluate, smoothness
 
@@ -29,9 +29,9 @@ __all__ = [
 ]
 
 # --- priors and projection (paper Secs. 2-3) ---
-from .fitting import FitResult, fit_angles  # noqa: E402
-from .priors import PRIORS, AngularPrior, ProjectedPrior, TangentPrior, make_prior  # noqa: E402
-from .projection import ProjectionResult, project  # noqa: E402
+from .models.fitting import FitResult, fit_angles  # noqa: E402
+from .models.priors import PRIORS, AngularPrior, ProjectedPrior, TangentPrior, make_prior  # noqa: E402
+from .models.projection import ProjectionResult, project  # noqa: E402
 
 __all__ += ["fit_angles", "FitResult", "AngularPrior", "ProjectedPrior", "TangentPrior", "PRIORS",
             "make_prior", "project", "ProjectionResult"]

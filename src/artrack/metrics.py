@@ -13,6 +13,7 @@ per-frame error curve and per-limb values for named groups of end-effectors.
 from __future__ import annotations
 
 import numpy as np
+from .errors import ArgumentError
 
 __all__ = ["error", "smoothness", "error_per_frame", "evaluate"]
 
@@ -22,11 +23,11 @@ def _check(a: np.ndarray, name: str) -> np.ndarray:
     # (e.g. positions[:, end_effectors]) would give E and S that differ in the last bits
     arr = np.ascontiguousarray(a, dtype=float)
     if arr.ndim != 3 or arr.shape[2] != 3:
-        raise ValueError(f"{name} must have shape (T, L, 3), got {arr.shape}")
+        raise ArgumentError(f"{name} must have shape (T, L, 3), got {arr.shape}")
     if arr.shape[0] == 0 or arr.shape[1] == 0:
-        raise ValueError(f"{name} is empty: shape {arr.shape}")
+        raise ArgumentError(f"{name} is empty: shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} contains non-finite positions")
+        raise ArgumentError(f"{name} contains non-finite positions")
     return arr
 
 
@@ -34,7 +35,7 @@ def error_per_frame(estimate, truth) -> np.ndarray:
     """(T,) mean end-effector distance of each frame, metres."""
     a, b = _check(estimate, "estimate"), _check(truth, "truth")
     if a.shape != b.shape:
-        raise ValueError(f"estimate {a.shape} and truth {b.shape} must have the same shape")
+        raise ArgumentError(f"estimate {a.shape} and truth {b.shape} must have the same shape")
     return np.linalg.norm(a - b, axis=-1).mean(axis=1)
 
 
@@ -58,7 +59,7 @@ def evaluate(estimate, truth, names=None, groups=None) -> dict:
     ----------
     estimate, truth : (T, L, 3) metres
     names : L names of the end-effectors (needed with ``groups``)
-    groups : {group: [end-effector names]}, e.g. :data:`artrack.humans.LIMB_GROUPS`
+    groups : {group: [end-effector names]}, e.g. :data:`artrack.core.humans.LIMB_GROUPS`
 
     Returns
     -------
@@ -73,7 +74,7 @@ def evaluate(estimate, truth, names=None, groups=None) -> dict:
            "error_per_frame_m": curve}
     if groups:
         if names is None or len(names) != a.shape[1]:
-            raise ValueError("names must give one name per end-effector to use groups")
+            raise ArgumentError("names must give one name per end-effector to use groups")
         per = {}
         for group, members in groups.items():
             idx = [list(names).index(m) for m in members if m in names]

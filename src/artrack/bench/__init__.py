@@ -13,6 +13,7 @@ import importlib
 import time
 
 import numpy as np
+from ..errors import ArgumentError
 
 SECTIONS = ("kinematics", "projection", "likelihood", "step")
 
@@ -33,7 +34,7 @@ def available() -> list[str]:
 
 def run_section(name: str) -> dict:
     if name not in SECTIONS:
-        raise ValueError(f"unknown benchmark section {name!r}; choose from {', '.join(SECTIONS)}")
+        raise ArgumentError(f"unknown benchmark section {name!r}; choose from {', '.join(SECTIONS)}")
     module = importlib.import_module(f"{__name__}.{name}")
     return module.run()
 

@@ -31,7 +31,7 @@ def bench_clip_path() -> Path:
 
 def bench_motion():
     """``(motion, path, label)``: the benchmark clip, or the built-in motion (``path`` None) without data."""
-    from ..humans import default_motion
+    from ..core.humans import default_motion
     from ..io.bvh import read_bvh
 
     try:
@@ -43,7 +43,7 @@ def bench_motion():
 
 def bench_model():
     """``(motion, tracking model, label)`` of :func:`bench_motion` (the built-in motion is its own model)."""
-    from ..humans import tracking_skeleton
+    from ..core.humans import tracking_skeleton
 
     motion, path, label = bench_motion()
     return motion, (motion.skeleton if path is None else tracking_skeleton(motion)), label

@@ -33,7 +33,7 @@ def random_poses(skeleton, n, rng):
 def pinocchio_dof_order(skeleton, point: int | None = None) -> list[int]:
     """Our DoF indices in pinocchio's joint order (of one point, or of all): per point, in θ order,
     translations first (BVH semantics: they act in the parent's frame, before the rotations)."""
-    from ..skeleton import TRANSLATION
+    from ..core.skeleton import TRANSLATION
 
     if point is None:
         return [n for j in range(skeleton.n_joints) for n in pinocchio_dof_order(skeleton, j)]
@@ -47,7 +47,7 @@ def pinocchio_model(skeleton):
     """An equivalent pinocchio model: a joint per DoF, an OP_FRAME per point."""
     import pinocchio as pin
 
-    from ..skeleton import TRANSLATION
+    from ..core.skeleton import TRANSLATION
 
     model = pin.Model()
     last_joint = {}  # point -> pinocchio joint id carrying its frame
@@ -84,7 +84,7 @@ def _pinocchio_loop(pin, model, data, frames, qs):
 
 
 def run() -> dict:
-    from ..kinematics import forward_kinematics_and_jacobian
+    from ..core.kinematics import forward_kinematics_and_jacobian
 
     _, skeleton, clip = bench_model()
     rng = np.random.default_rng(0)

@@ -24,9 +24,9 @@ N_POINTS = 1000
 
 def setup(n_particles: int = N_PARTICLES, n_points: int = N_POINTS, seed: int = 0, frame: int = 100):
     """(likelihood, positions (N, J, 3), points (K, 3), clip name) for the benchmark."""
-    from ..humans import ground_truth_positions
-    from ..likelihood import HalfCylinderLikelihood
-    from ..sensor import StereoCamera, simulate_points_from_positions
+    from ..core.humans import ground_truth_positions
+    from ..models.likelihood import HalfCylinderLikelihood
+    from ..models.sensor import StereoCamera, simulate_points_from_positions
 
     motion, model, clip = bench_model()
     # the built-in motion is recorded on the model itself; a file's joints map onto the model
@@ -45,7 +45,7 @@ def setup(n_particles: int = N_PARTICLES, n_points: int = N_POINTS, seed: int = 
 def run() -> dict:
     import numba
 
-    from ..likelihood import HalfCylinderLikelihood
+    from ..models.likelihood import HalfCylinderLikelihood
 
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
 
@@ -57,7 +57,7 @@ def run() -> dict:
     b = ref.log_likelihood_positions(positions, points)
     rel = float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)))
     # the same work with the tracker's tempered settings (a wider τ prunes less)
-    from ..experiment import TrackConfig
+    from ..experiments.run import TrackConfig
     filt = HalfCylinderLikelihood(like.skeleton, like.camera_centre, TrackConfig.sigma, TrackConfig.tau)
     filter_ms = best_of(lambda: filt.log_likelihood_positions(positions, points), repeat=15)
     return {

@@ -35,7 +35,7 @@ SCIPY_SUBSET = 60
 
 
 def _setup():
-    from ..fitting import fit_angles
+    from ..models.fitting import fit_angles
     from .data import bench_motion
 
     motion, _, clip = bench_motion()
@@ -46,8 +46,8 @@ def _scipy_project(model, x, theta0):
     """scipy.optimize.least_squares (trf, bounds, analytic Jacobian) per particle: (objectives, seconds)."""
     from scipy.optimize import least_squares
 
-    from .._projection_numba import ee_jacobian_one
-    from ..projection import _structure
+    from ..models._projection_numba import ee_jacobian_one
+    from ..models.projection import _structure
 
     # A serial compiled F and J for one pose: the baseline pays scipy's own cost, not ours
     # (the batched, parallel kinematics would add thread start-up to every call).
@@ -83,7 +83,7 @@ def _scipy_public_api(model, x, theta0):
     would write it (each call pays the batched kernel's dispatch): seconds for ``len(x)`` particles."""
     from scipy.optimize import least_squares
 
-    from ..kinematics import end_effector_jacobian
+    from ..core.kinematics import end_effector_jacobian
 
     lo, hi = model.lower, model.upper
     t0 = time.perf_counter()
@@ -101,8 +101,8 @@ def _scipy_public_api(model, x, theta0):
 
 
 def run() -> dict:
-    from ..priors import ProjectedPrior
-    from ..projection import project
+    from ..models.priors import ProjectedPrior
+    from ..models.projection import project
 
     motion, fit, clip = _setup()
     model = fit.model

@@ -22,7 +22,7 @@ N_STEPS = 40
 
 
 def run() -> dict:
-    from ..experiment import TrackConfig, learn_prior, make_likelihood, prepare_clip
+    from ..experiments.run import TrackConfig, learn_prior, make_likelihood, prepare_clip
     from ..filter import Tracker
 
     try:

@@ -2,7 +2,7 @@
 
 A BVH file holds a HIERARCHY (joints with an OFFSET and CHANNELS, End Sites)
 and a MOTION block (one line of channel values a frame). :func:`read_bvh`
-turns it into a :class:`Motion`: the file's full :class:`~artrack.skeleton.Skeleton`
+turns it into a :class:`Motion`: the file's full :class:`~artrack.core.skeleton.Skeleton`
 and the pose of every frame, ``theta`` (T, D), in radians and metres.
 
 Conventions followed (those of most BVH tools):
@@ -27,12 +27,13 @@ from __future__ import annotations
 import math
 import os
 import re
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._files import atomic_path
-from ..skeleton import ROTATION, TRANSLATION, Skeleton, anthropometric_radii, default_bones
+from ._files import atomic_path
+from ..core.motion import Motion
+from ..core.skeleton import ROTATION, TRANSLATION, Skeleton, anthropometric_radii, default_bones
+from ..errors import ArgumentError, BVHError
 
 __all__ = ["BVHError", "Motion", "read_bvh", "write_bvh", "detect_scale", "UNITS"]
 
@@ -49,72 +50,6 @@ _CHANNELS = {
     "Xposition": (TRANSLATION, 0), "Yposition": (TRANSLATION, 1), "Zposition": (TRANSLATION, 2),
     "Xrotation": (ROTATION, 0), "Yrotation": (ROTATION, 1), "Zrotation": (ROTATION, 2),
 }
-
-
-class BVHError(ValueError):
-    """A malformed BVH file; the message names the file and the line."""
-
-    def __init__(self, path, line, message):
-        self.path, self.line = str(path), line
-        where = f"{path}:{line}" if line is not None else str(path)
-        super().__init__(f"{where}: {message}")
-
-
-@dataclass(frozen=True, eq=False)
-class Motion:
-    """A recorded (or estimated) motion: a skeleton and one pose a frame.
-
-    Attributes
-    ----------
-    skeleton : Skeleton
-    theta : (T, D) float — radians for rotations, metres for translations
-    frame_time : float — seconds between frames
-    scale : float — metres per unit of the source file (1.0 when not read from a file)
-    units : str — name of the detected or given unit
-    source : str or None — path of the file read
-    """
-
-    skeleton: Skeleton
-    theta: np.ndarray
-    frame_time: float
-    scale: float = 1.0
-    units: str = "m"
-    source: str | None = None
-    channel_names: tuple = field(default=(), repr=False)
-
-    def __post_init__(self):
-        th = np.array(self.theta, dtype=np.float64, copy=True)
-        if th.ndim != 2 or th.shape[1] != self.skeleton.n_dof:
-            raise ValueError(f"theta must have shape (T, {self.skeleton.n_dof}), got {th.shape}")
-        if not (self.frame_time > 0 and math.isfinite(self.frame_time)):
-            raise ValueError(f"frame_time must be a positive number of seconds, got {self.frame_time}")
-        th.setflags(write=False)
-        object.__setattr__(self, "theta", th)
-
-    @property
-    def joint_names(self) -> tuple:
-        return self.skeleton.joint_names
-
-    @property
-    def n_frames(self) -> int:
-        return self.theta.shape[0]
-
-    @property
-    def frame_rate(self) -> float:
-        return 1.0 / self.frame_time
-
-    def positions(self, backend: str = "numba") -> np.ndarray:
-        """(T, J, 3) world positions of every point, metres."""
-        from ..kinematics import forward_kinematics
-        return forward_kinematics(self.skeleton, self.theta, backend=backend)
-
-    def slice(self, start: int = 0, stop: int | None = None, step: int = 1) -> "Motion":
-        """A motion of frames ``start:stop:step`` (frame time scaled by ``step``)."""
-        th = self.theta[start:stop:step]
-        if th.shape[0] == 0:
-            raise ValueError(f"frame range {start}:{stop}:{step} selects no frame of {self.n_frames}")
-        return Motion(self.skeleton, th, self.frame_time * step, self.scale, self.units, self.source,
-                      self.channel_names)
 
 
 # --------------------------------------------------------------------------- reading
@@ -316,7 +251,7 @@ def detect_scale(offsets_file_units: np.ndarray, parents: np.ndarray, positions_
     extent = np.ptp(np.asarray(positions_file_units).reshape(-1, 3), axis=0)
     height = float(np.max(extent))
     if not height > 0:
-        raise ValueError("cannot detect units: the skeleton has zero size")
+        raise ArgumentError("cannot detect units: the skeleton has zero size")
     best = min(UNITS.items(), key=lambda kv: abs(math.log(height * kv[1] / 1.6)))
     return best[1], best[0], height
 
@@ -399,14 +334,14 @@ def read_bvh(path, scale: float | None = None) -> Motion:
     theta[:, rot] = np.deg2rad(theta[:, rot])
     if scale is None:
         # the unit from the first frame's joint positions, in file units
-        from ..kinematics import forward_kinematics
+        from ..core.kinematics import forward_kinematics
         probe = Skeleton(**structure, offsets=offsets, bones=np.zeros((0, 2)), radii=np.zeros(0), name="probe")
         first = forward_kinematics(probe, theta[0], backend="numpy")
         scale, units, _ = detect_scale(file_offsets, parents, first)
     else:
         scale = float(scale)
         if not (scale > 0 and math.isfinite(scale)):
-            raise ValueError(f"scale must be a positive number of metres per file unit, got {scale}")
+            raise ArgumentError(f"scale must be a positive number of metres per file unit, got {scale}")
         units = next((k for k, v in UNITS.items() if abs(v - scale) < 1e-12 * v), f"{scale:g} m")
     theta[:, ~rot] *= scale
     rest_offsets = file_offsets * scale  # bones are the non-zero OFFSETs, whatever the channels say
@@ -422,7 +357,7 @@ def _channel_name(skeleton: Skeleton, n: int) -> str:
     axis = skeleton.dof_axis[n]
     k = int(np.argmax(np.abs(axis)))
     if not (abs(axis[k] - 1.0) < 1e-9 and np.sum(np.abs(axis)) - 1.0 < 1e-9):
-        raise ValueError(f"cannot write DoF {skeleton.dof_names[n]!r} to BVH: its axis {axis} is not "
+        raise ArgumentError(f"cannot write DoF {skeleton.dof_names[n]!r} to BVH: its axis {axis} is not "
                          f"a positive coordinate axis")
     kind = "position" if skeleton.dof_kind[n] == TRANSLATION else "rotation"
     return "XYZ"[k] + kind
@@ -442,7 +377,7 @@ def write_bvh(path, motion: Motion, units: str | float | None = None, precision:
         scale = motion.scale
     elif isinstance(units, str):
         if units not in UNITS:
-            raise ValueError(f"units must be one of {sorted(UNITS)} or metres per unit, got {units!r}")
+            raise ArgumentError(f"units must be one of {sorted(UNITS)} or metres per unit, got {units!r}")
         scale = UNITS[units]
     else:
         scale = float(units)

@@ -33,13 +33,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from ..errors import PointCloudError
 
 __all__ = ["PointCloudError", "PointCloudSequence", "load_point_clouds", "save_npz", "pack_frames", "unpack_frames", "read_ply", "write_ply",
            "read_depth_image", "natural_key"]
-
-
-class PointCloudError(ValueError):
-    """A point-cloud file that cannot be used; the message names the file."""
 
 
 @dataclass(eq=False)
@@ -49,7 +46,7 @@ class PointCloudSequence:
     Attributes
     ----------
     frames : list of (K_t, 3) float64 arrays, metres
-    camera : dict or None — the camera's parameters as :meth:`artrack.sensor.StereoCamera.to_dict`
+    camera : dict or None — the camera's parameters as :meth:`artrack.models.sensor.StereoCamera.to_dict`
         gives them (kept as plain data so that ``io`` does not depend on the
         sensor model; rebuild with ``StereoCamera.from_dict``)
     truth : (T, J, 3) recorded joint positions, metres, or None
@@ -103,9 +100,9 @@ def _crop_box(crop):
         lo = np.asarray(crop[0], float).reshape(3)
         hi = np.asarray(crop[1], float).reshape(3)
     except (TypeError, ValueError, IndexError):
-        raise ValueError(f"crop must be (lo (3,), hi (3,)), got {crop!r}") from None
+        raise PointCloudError(f"crop must be (lo (3,), hi (3,)), got {crop!r}") from None
     if np.any(lo > hi):
-        raise ValueError(f"crop box lower corner {lo} is above its upper corner {hi}")
+        raise PointCloudError(f"crop box lower corner {lo} is above its upper corner {hi}")
     return lo, hi
 
 
@@ -261,11 +258,11 @@ def unpack_frames(points: np.ndarray, counts: np.ndarray) -> list:
     points = np.asarray(points)
     counts = np.asarray(counts)
     if points.ndim != 2 or points.shape[1] != 3:
-        raise ValueError(f"points must have shape (M, 3), got {points.shape}")
+        raise PointCloudError(f"points must have shape (M, 3), got {points.shape}")
     if counts.ndim != 1 or not (np.issubdtype(counts.dtype, np.integer) or counts.size == 0):
-        raise ValueError(f"counts must be a 1-D array of integers, got shape {counts.shape}, dtype {counts.dtype}")
+        raise PointCloudError(f"counts must be a 1-D array of integers, got shape {counts.shape}, dtype {counts.dtype}")
     if np.any(counts < 0) or int(counts.sum()) != len(points):
-        raise ValueError(f"counts must be non-negative and sum to the {len(points)} points, "
+        raise PointCloudError(f"counts must be non-negative and sum to the {len(points)} points, "
                          f"got {len(counts)} counts summing to {int(counts.sum())}")
     bounds = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     return [points[bounds[t]:bounds[t + 1]] for t in range(len(counts))]
@@ -308,7 +305,7 @@ def _load_npz(path: Path) -> PointCloudSequence:
         try:
             camera = json.loads(str(data["camera"]))
             if not isinstance(camera, dict):
-                raise ValueError("not a JSON object")
+                raise PointCloudError("not a JSON object")
         except (json.JSONDecodeError, ValueError) as exc:
             raise PointCloudError(f"{path}: bad 'camera' entry ({exc})") from None
     truth = data.get("truth")

@@ -1,0 +1,77 @@
+"""``artrack covariance``: the spatial spread an angular prior implies (paper Sec. 2, J Σ Jᵀ)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+import typer
+
+from ._common import dumps, user_errors
+from ..errors import ArgumentError
+
+#: readable names of the tracking model's chains, keyed by their leaf
+CHAIN_NAMES = {"head": "head", "l_wrist": "left_arm", "r_wrist": "right_arm", "l_ankle": "left_leg",
+               "r_ankle": "right_leg"}
+
+
+def covariance_report(bvh=None, isotropic_deg: float | None = None, frame: int = 0) -> dict:
+    """Per-chain spatial std of every end-effector under an angular prior at one frame's pose.
+
+    Variances: those of the clip's frame-to-frame changes of the fitted
+    tracking-model angles (every DoF, the root's translation included), or,
+    with ``isotropic_deg``, the same angle std on every rotation and none on
+    the root's translation.
+    """
+    from ..experiments.run import prepare_clip
+    from ..core.kinematics import end_effector_spread, spatial_covariance
+    from ..core.skeleton import ROTATION
+
+    clip = prepare_clip(bvh, simulate=False)
+    model = clip.model
+    if not 0 <= frame < clip.n_frames:
+        raise ArgumentError(f"--frame {frame} is outside the clip's {clip.n_frames} frames")
+    if isotropic_deg is not None:
+        if not isotropic_deg > 0:
+            raise ArgumentError(f"--isotropic must be a positive angle in degrees, got {isotropic_deg}")
+        var = np.where(model.dof_kind == ROTATION, np.deg2rad(isotropic_deg) ** 2, 0.0)
+        source = f"isotropic {isotropic_deg:g} deg on every rotation"
+    else:
+        var = np.var(np.diff(clip.theta, axis=0), axis=0)
+        source = "variances of the clip's frame-to-frame angle changes"
+    cov = spatial_covariance(model, clip.theta[frame], var)
+    std = dict(zip(model.end_effector_names, end_effector_spread(cov)))
+    chains = {}
+    for leaf, path in model.chains().items():
+        chains[CHAIN_NAMES.get(leaf, leaf)] = [{"name": model.joint_names[j], "std_m": float(std[model.joint_names[j]])}
+                                               for j in path if model.joint_names[j] in std]
+    return {"clip": clip.name, "frame": frame, "variances": source, "fit_residual_m": clip.fit_residual_m,
+            "chains": chains}
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("covariance")
+    def covariance(
+        bvh: Optional[Path] = typer.Argument(None, help="Clip (default: the built-in motion)."),
+        isotropic: Optional[float] = typer.Option(None, "--isotropic", help="Same angle std (degrees) on "
+                                                                            "every rotation instead."),
+        frame: int = typer.Option(0, "--frame", min=0, help="The pose to linearise at."),
+        json_output: bool = typer.Option(False, "--json", help="Print JSON."),
+    ):
+        """Each end-effector's spatial std under an angular prior, chain by chain from the pelvis outward."""
+        with user_errors():
+            report = covariance_report(bvh, isotropic, frame)
+        if json_output:
+            typer.echo(dumps(report))
+            return
+        from rich.console import Console
+        from rich.table import Table
+
+        table = Table(title=f"spatial std under the angular prior — {report['clip']}, frame {frame}\n"
+                            f"({report['variances']})")
+        table.add_column("chain")
+        table.add_column("from the pelvis outward (std in cm)")
+        for chain, items in report["chains"].items():
+            table.add_row(chain, "  →  ".join(f"{i['name']} {100 * i['std_m']:.2f}" for i in items))
+        Console().print(table)

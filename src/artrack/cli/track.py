@@ -1,0 +1,151 @@
+"""``artrack track`` and ``artrack demo``: the tracker on a clip, and the README's main job."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+from ._common import ProgressBar, user_errors
+from ..errors import ArgumentError
+
+
+def _parse_points_option(value: str):
+    """--points is either K (an integer) or a recorded point-cloud file/directory."""
+    try:
+        k = int(value)
+    except ValueError:
+        return None, Path(value)
+    if k < 1:
+        raise ArgumentError(f"--points must be a positive number of points or a path, got {value}")
+    return k, None
+
+
+def _print_summary(metrics: dict, out: Path) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    t = Table(title=f"artrack track: {metrics['clip']}", show_header=False)
+    t.add_column("metric")
+    t.add_column("value", justify="right")
+    rows = [("prior", metrics["prior"]), ("particles", metrics["particles"]), ("frames", metrics["frames"])]
+    if metrics.get("error_m") is not None:
+        rows.append(("error E", f"{100 * metrics['error_m']:.2f} cm"))
+    rows += [("smoothness S", f"{100 * metrics['smoothness_m']:.3f} cm"),
+             ("speed", f"{metrics['fps']:.1f} frames/s ({1e3 * metrics['seconds_per_frame']:.1f} ms/frame)"),
+             ("mean ESS", f"{metrics['mean_ess']:.1f}"), ("output", str(out))]
+    for k, v in rows:
+        t.add_row(k, str(v))
+    Console(stderr=False).print(t)
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("track")
+    def track(
+        bvh: Optional[Path] = typer.Argument(None, help="Motion-capture clip to track (its recorded motion is the "
+                                                        "ground truth). Omit with --points FILE."),
+        prior: str = typer.Option("projected", "--prior", help="angular, projected or tangent."),
+        particles: int = typer.Option(500, "--particles", "-n", min=1, help="Number of particles."),
+        frames: Optional[int] = typer.Option(None, "--frames", "-t", min=2, help="Track the first T frames."),
+        start: int = typer.Option(0, "--start", min=0, help="Start at this frame of the clip (e.g. 1 to skip "
+                                                            "the reference T-pose of CMU/cgspeed files)."),
+        points: str = typer.Option("1000", "--points",
+                                   help="Points per simulated frame (K), or a recorded point-cloud .npz file "
+                                        "or directory to track instead of a simulated camera."),
+        seed: int = typer.Option(0, "--seed", help="Seed of the filter."),
+        sensor_seed: int = typer.Option(0, "--sensor-seed", help="Seed of the simulated camera."),
+        fit_from: Optional[Path] = typer.Option(None, "--fit-from", help="Learn the prior's variances from "
+                                                                         "this clip instead."),
+        init: Optional[Path] = typer.Option(None, "--init", help="With --points FILE: the BVH giving the model, "
+                                                                 "the initial pose and the variances."),
+        init_frame: int = typer.Option(0, "--init-frame", min=0, help="With --init: the frame to start from."),
+        solver: Optional[str] = typer.Option(None, "--solver", help="Projection solver of the projected prior "
+                                                                   "(default: the fast one; 'steepest' = "
+                                                                   "the paper's)."),
+        resampling: str = typer.Option("systematic", "--resampling",
+                                       help="systematic, stratified, residual or multinomial."),
+        ess_threshold: float = typer.Option(1.0, "--ess-threshold",
+                                            help="Resample when ESS < threshold·N (1 = every frame)."),
+        estimator: str = typer.Option("angles", "--estimator", help="angles (the paper's) or positions."),
+        scale: Optional[List[str]] = typer.Option(None, "--scale", help="Motion-specific std factors, "
+                                                                        "e.g. l_ankle=0.1,r_ankle=0.1."),
+        sigma: float = typer.Option(0.10, "--sigma", help="Likelihood noise scale σ, metres (tempered; "
+                                                          "see TrackConfig)."),
+        tau: float = typer.Option(0.25, "--tau", help="Likelihood distance threshold τ, metres."),
+        out: Path = typer.Option(..., "--out", "-o", help="Output directory."),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar, no summary."),
+    ):
+        """Track a clip (simulated stereo camera) or a recorded point-cloud sequence; write DIR/metrics.json,
+        estimate.npz, estimate.bvh and error.png."""
+        from ..experiments.run import TrackConfig, prepare_clip, recorded_clip, run_tracking
+        from ..io.rundir import save_run
+        from ..models.priors.learning import parse_scales
+
+        with user_errors():
+            k, points_path = _parse_points_option(points)
+            config = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
+                                 ess_threshold=ess_threshold, estimator=estimator, scale=parse_scales(scale),
+                                 sigma=sigma, tau=tau)
+            if points_path is not None:
+                from ..io.pointclouds import load_point_clouds
+                if init is None:
+                    raise ArgumentError("tracking recorded points (--points FILE) needs --init BVH for the model "
+                                     "and the initial pose")
+                if bvh is not None:
+                    raise ArgumentError("give either a BVH clip to simulate or --points FILE, not both")
+                seq = load_point_clouds(points_path)
+                if frames is not None:
+                    seq.frames = seq.frames[:frames]
+                    if seq.truth is not None:
+                        seq.truth = seq.truth[:frames]
+                clip, learn = recorded_clip(seq, init, init_frame)
+            else:
+                if init is not None:
+                    raise ArgumentError("--init is for recorded points (--points FILE)")
+                clip = prepare_clip(bvh, frames, points=k, sensor_seed=sensor_seed, start=start)
+                learn = None
+            learn_from = prepare_clip(fit_from, simulate=False) if fit_from is not None else learn
+            with ProgressBar(clip.n_frames - 1, f"tracking {clip.name}", not quiet) as bar:
+                result = run_tracking(clip, config, seed, learn_from=learn_from, progress=bar)
+            save_run(out, result, clip)
+        if not quiet:
+            _print_summary(result.metrics, out)
+
+    @app.command("demo")
+    def demo(
+        out: Path = typer.Option(Path("demo-output"), "--out", "-o", help="Output directory."),
+        particles: int = typer.Option(200, "--particles", "-n", min=1),
+        frames: int = typer.Option(120, "--frames", "-t", min=2),
+        bvh: Optional[Path] = typer.Option(None, "--bvh", help="A clip instead of the built-in motion."),
+        seed: int = typer.Option(0, "--seed"),
+        quiet: bool = typer.Option(False, "--quiet", "-q"),
+    ):
+        """Track the built-in motion with each of the three priors; print E, S and speed; plot the errors."""
+        from rich.console import Console
+        from rich.table import Table
+
+        from ..experiments.run import PRIOR_NAMES, TrackConfig, prepare_clip, run_tracking
+        from ..io.rundir import save_run
+        from ..viz.track import plot_prior_comparison
+
+        with user_errors():
+            out.mkdir(parents=True, exist_ok=True)
+            clip = prepare_clip(bvh, frames, points=1000, sensor_seed=seed)
+            results = {}
+            for prior in PRIOR_NAMES:
+                with ProgressBar(clip.n_frames - 1, f"{prior:>9} prior", not quiet) as bar:
+                    results[prior] = run_tracking(clip, TrackConfig(prior=prior, particles=particles), seed,
+                                                  progress=bar)
+                save_run(out / prior, results[prior], clip)
+            plot_prior_comparison(results, out / "errors.png",
+                                  title=f"{clip.name} motion, {particles} particles, {clip.n_frames} frames")
+        table = Table(title=f"artrack demo — {clip.name} motion, {particles} particles, {clip.n_frames} frames")
+        for col in ("prior", "error E (cm)", "smoothness S (cm)", "frames/s"):
+            table.add_column(col, justify="right")
+        for prior, res in results.items():
+            m = res.metrics
+            table.add_row(prior, f"{100 * m['error_m']:.2f}", f"{100 * m['smoothness_m']:.3f}", f"{m['fps']:.1f}")
+        console = Console()
+        console.print(table)
+        console.print(f"figure: {out / 'errors.png'}; per-prior runs in {out}/<prior>/")

@@ -1,0 +1,69 @@
+"""The errors artrack raises on bad input, all under one base class.
+
+Every error the library raises because of what it was given — a malformed
+file, an impossible argument, a sweep folder made by other settings —
+derives from :class:`ArtrackError`. It is a :class:`ValueError`, so code that
+catches ``ValueError`` keeps working, and the command line turns it into its
+message and exit code 2 without a traceback. A wrong argument *type* (a list
+where a :class:`~artrack.Skeleton` belongs) is a plain :class:`TypeError`
+everywhere.
+
+Each message names what is wrong: the file and line (:class:`BVHError`), the
+file and frame (:class:`PointCloudError`), the argument or key.
+"""
+
+from __future__ import annotations
+
+__all__ = ["ArtrackError", "ArgumentError", "SkeletonError", "BVHError", "PointCloudError", "RunDirError",
+           "SweepError", "SweepSettingsError", "ConfigError"]
+
+
+class ArtrackError(ValueError):
+    """Base class of every error artrack raises on bad input."""
+
+
+class ArgumentError(ArtrackError):
+    """An impossible argument value: a wrong shape, a non-finite or out-of-range number, an unknown name."""
+
+
+class SkeletonError(ArtrackError):
+    """A skeleton that cannot be built or used: bad topology, limits, or a joint that cannot be matched."""
+
+
+class BVHError(ArtrackError):
+    """A malformed BVH file; the message names the file and the line."""
+
+    def __init__(self, path, line, message):
+        self.path, self.line = str(path), line
+        where = f"{path}:{line}" if line is not None else str(path)
+        super().__init__(f"{where}: {message}")
+
+    def __reduce__(self):  # picklable across Dask workers despite the three-argument constructor
+        return (_rebuild_bvh_error, (self.path, self.line, str(self)))
+
+
+def _rebuild_bvh_error(path, line, text):
+    err = BVHError.__new__(BVHError)
+    err.path, err.line = path, line
+    ValueError.__init__(err, text)
+    return err
+
+
+class PointCloudError(ArtrackError):
+    """A point-cloud file that cannot be used; the message names the file (and the frame)."""
+
+
+class RunDirError(ArtrackError):
+    """A run folder (``artrack track --out``) that is missing, incomplete or corrupt."""
+
+
+class SweepError(ArtrackError):
+    """A sweep that cannot run as asked, or a sweep folder that cannot be trusted."""
+
+
+class SweepSettingsError(SweepError):
+    """A sweep folder made with other settings or other code than the ones asked for."""
+
+
+class ConfigError(ArtrackError):
+    """A configuration file with an unknown key, a wrong type or an impossible value; names the file and key."""

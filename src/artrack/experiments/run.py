@@ -1,0 +1,332 @@
+"""One tracking experiment, end to end: clip -> simulated camera -> filter -> metrics.
+
+This is what ``artrack track``, ``artrack demo`` and every run of a sweep do
+(paper Sec. 5, with real motion capture as ground truth):
+
+1. :func:`prepare_clip` reads the recording (or takes the built-in motion),
+   builds the tracking model, fits its angles to every frame
+   (:func:`artrack.fit_angles`), and simulates the stereo camera's point
+   cloud of every frame from the *recorded* body (the recorded joint
+   positions, dressed in a body surface that is not the tracker's skin). The sensor has its own seed, so
+   every trial of a sweep sees the same data, as in the paper.
+2. :func:`learn_prior` learns the chosen prior's diagonal variances from the
+   clip's ground truth (or another clip's): fitted angles for the angular
+   prior, recorded end-effector positions for the spatial priors.
+3. :func:`run_tracking` starts the filter at the fitted pose of the first
+   frame, tracks every following frame, and measures E and S (Eqs. 10-11)
+   against the recorded end-effector positions over the tracked frames (the
+   first frame, which is given, is excluded).
+
+The prepared clip is plain data (picklable), so a sweep prepares it once and
+sends it to every worker.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from ..filter import Tracker, check_options
+from ..core.humans import LIMB_GROUPS, default_motion, ground_truth_positions
+from ..io.bvh import Motion, read_bvh
+from ..core.kinematics import forward_kinematics
+from ..metrics import evaluate, smoothness
+from ..core.skeleton import Skeleton
+from ..errors import ArgumentError
+
+__all__ = ["Clip", "TrackConfig", "TrackResult", "prepare_clip", "learn_prior", "run_tracking",
+           "PRIOR_NAMES", "DEFAULT_PARTICLES"]
+
+PRIOR_NAMES = ("angular", "projected", "tangent")
+DEFAULT_PARTICLES = 500
+
+
+@dataclass(frozen=True, eq=False)
+class Clip:
+    """A recording made ready for tracking.
+
+    Attributes
+    ----------
+    name : str — the clip's name (file stem, or ``"default"``)
+    model : Skeleton — the tracking model
+    theta : (T, D) — fitted model angles of every frame (the angular ground truth)
+    truth : (T, L, 3) metres — recorded positions of the model's end-effectors
+    fit_residual_m : float — mean distance between the fitted and recorded end-effectors
+    points : list of T arrays (K_t, 3) metres — the simulated camera's point clouds
+    camera : the :class:`artrack.models.sensor.StereoCamera` that saw them (None for recorded data)
+    camera_centre : (3,) metres — the camera's optical centre (the skin's visible side faces it)
+    frame_time : float seconds
+    source : path of the BVH file, or None for the built-in motion
+    recorded : Motion — the recording itself (its full skeleton and angles)
+    """
+
+    name: str
+    model: Skeleton
+    theta: np.ndarray
+    truth: np.ndarray
+    fit_residual_m: float
+    points: list
+    camera: object
+    camera_centre: np.ndarray
+    frame_time: float
+    source: str | None
+    recorded: Motion
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.points) if self.points else self.theta.shape[0]
+
+
+@dataclass(frozen=True)
+class TrackConfig:
+    """Settings of one tracking run (everything but the data and the seed).
+
+    ``scale`` maps end-effector names (spatial priors) or DoF names (angular
+    prior) to factors on their standard deviation — the paper's Sec. 6
+    "motion-specific knowledge", e.g. ``{"l_ankle": 0.1, "r_ankle": 0.1}``.
+
+    ``sigma`` and ``tau`` (metres) are the likelihood's noise scale and
+    threshold *as the filter uses them*: 10 cm and 25 cm, a tempered version
+    of the sensor-level defaults (3 cm, 10 cm of
+    :mod:`artrack.models.likelihood`). The 1000 points of a frame are far from
+    independent — the mismatch between the true body and the cylinder skin is
+    shared by neighbouring points — so the sensor-level σ makes the weights
+    collapse onto one particle (mean ESS 1-3 of 500 particles on the shared
+    clips) and the filter degenerates into a greedy search; a wide τ lets a
+    limb the filter drifted from still pull the particles back. Measured with
+    500 particles, 2 seeds: on wave-both-hands the projected prior's error
+    fell from 6.4 to 2.9 cm (angular 2.4 either way) and the mean ESS rose to
+    ~190; on punch the errors stayed at 6.6-7.3 cm for all priors.
+    """
+
+    prior: str = "projected"
+    particles: int = DEFAULT_PARTICLES
+    solver: str | None = None
+    resampling: str = "systematic"
+    ess_threshold: float = 1.0
+    estimator: str = "angles"
+    sigma: float = 0.10
+    tau: float = 0.25
+    scale: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.prior not in PRIOR_NAMES:
+            raise ArgumentError(f"prior must be one of {', '.join(PRIOR_NAMES)}, got {self.prior!r}")
+        if int(self.particles) != self.particles or self.particles < 1:
+            raise ArgumentError(f"particles must be a positive integer, got {self.particles!r}")
+        for name in ("sigma", "tau"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise ArgumentError(f"{name} must be a positive number of metres, got {v!r}")
+        check_options(self.resampling, self.ess_threshold, self.estimator)
+        if self.solver is not None:
+            from ..models.projection import SOLVERS
+            if self.solver not in SOLVERS:
+                raise ArgumentError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
+        from ..models.priors.learning import _check_factor
+
+        for k, v in self.scale.items():
+            _check_factor(k, v)
+
+
+@dataclass(frozen=True, eq=False)
+class TrackResult:
+    """Everything a run produced; ``metrics`` is JSON-ready."""
+
+    config: TrackConfig
+    clip_name: str
+    seed: int | None
+    metrics: dict
+    theta: np.ndarray          # (T, D) estimates; row 0 is the given initial pose
+    positions: np.ndarray      # (T, J, 3) every model point at the estimate
+    truth: np.ndarray          # (T, L, 3)
+    ess: np.ndarray            # (T-1,)
+    log_likelihood: np.ndarray  # (T-1,)
+    stage_seconds: dict        # stage -> (T-1,) seconds
+    error_per_frame: np.ndarray  # (T-1,) metres
+    per_limb_error_per_frame: dict
+
+
+def _load_motion(bvh) -> Motion:
+    if bvh is None:
+        return default_motion()
+    if isinstance(bvh, Motion):
+        return bvh
+    return read_bvh(bvh)
+
+
+def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sensor_seed: int = 0,
+                 start: int = 0, camera=None, sensor_options: dict | None = None, fit_options: dict | None = None,
+                 simulate: bool = True) -> Clip:
+    """Read, fit and film a clip.
+
+    Parameters
+    ----------
+    bvh : path, Motion or None (the built-in motion)
+    frames : number of frames to use from ``start`` (None: all)
+    points : K, points a frame after subsampling
+    sensor_seed : seed of the simulated camera (noise, drop-outs, outliers)
+    camera : a :class:`artrack.models.sensor.StereoCamera`; default 3 m in front of
+        the subject at chest height, facing it
+    sensor_options : keywords for :func:`artrack.models.sensor.simulate_sequence`
+    fit_options : keywords for :func:`artrack.fit_angles`
+    simulate : False skips the camera (a clip to learn variances from only)
+    """
+    from ..models.fitting import fit_angles, model_for
+    from ..models.sensor import StereoCamera, simulate_sequence
+
+    motion = _load_motion(bvh)
+    if frames is not None and int(frames) < 2:
+        raise ArgumentError(f"frames must be at least 2 (one to start from, one to track), got {frames}")
+    if not 0 <= start < motion.n_frames:
+        raise ArgumentError(f"start frame {start} is outside the clip's {motion.n_frames} frames")
+    stop = motion.n_frames if frames is None else min(motion.n_frames, start + int(frames))
+    motion = motion.slice(start, stop)
+    if motion.n_frames < 2:
+        raise ArgumentError(f"the clip has {motion.n_frames} frame(s); tracking needs at least 2")
+    model = model_for(motion)  # the built-in motion is already on the tracking model
+    truth_all = ground_truth_positions(motion, model)
+    truth = truth_all[:, model.end_effectors]
+    if motion.skeleton is model:
+        theta, residual = motion.theta.copy(), 0.0
+    else:
+        fit = fit_angles(motion, model, **(fit_options or {}))
+        theta, residual = fit.theta, float(fit.residual_m)
+    if simulate:
+        # The camera films the *recorded* body: the recorded positions of the
+        # model's points dressed in the sensor's own surface (capsules thicker
+        # than the tracker's skin, a head sphere, an ellipsoid torso), so the
+        # tracker is never judged against its own skin model.
+        if camera is None:
+            camera = StereoCamera.looking_at(truth_all, model.joint_names)
+        clouds = simulate_sequence(model, None, camera, np.random.SeedSequence(sensor_seed), points,
+                                   positions=truth_all, **(sensor_options or {}))
+        centre = np.asarray(camera.centre, float)
+    else:
+        clouds, camera, centre = [], None, np.zeros(3)
+    name = "default" if motion.source is None else os.path.splitext(os.path.basename(motion.source))[0]
+    return Clip(name=name, model=model, theta=theta, truth=truth, fit_residual_m=residual, points=clouds,
+                camera=camera, camera_centre=centre, frame_time=motion.frame_time, source=motion.source, recorded=motion)
+
+
+def recorded_clip(sequence, init, init_frame: int = 0, camera_centre=None) -> tuple:
+    """A clip of recorded point clouds, started from frame ``init_frame`` of the BVH ``init``.
+
+    Parameters
+    ----------
+    sequence : :class:`artrack.io.pointclouds.PointCloudSequence`
+    init : path or Motion — the recording that gives the model, the initial
+        pose and (by default) the prior's variances
+    camera_centre : (3,) metres; default the sequence's camera, else the origin
+        (point clouds in the camera's own frame)
+
+    Returns ``(clip, learn_clip)``: the clip to track, and the fitted
+    recording to learn the prior from. The clip's ``truth`` is the sequence's
+    recorded joints when it has them under the model's ground-truth names,
+    else None (then only smoothness is measured).
+    """
+    learn = prepare_clip(init, simulate=False)
+    if not 0 <= init_frame < learn.n_frames:
+        raise ArgumentError(f"--init-frame {init_frame} is outside the {learn.n_frames} frames of {init}")
+    if len(sequence) < 2:
+        raise ArgumentError(f"the point-cloud sequence has {len(sequence)} frame(s); tracking needs at least 2")
+    if camera_centre is None:
+        camera_centre = sequence.camera_centre if sequence.camera_centre is not None else np.zeros(3)
+    centre = np.asarray(camera_centre, float).reshape(3)
+    truth = None
+    if sequence.truth is not None and sequence.truth_names is not None:
+        names = list(sequence.truth_names)
+        # the truth may be named after the model's points (as `artrack simulate`
+        # writes it) or after the recorded joints they stand for
+        for wanted in ([learn.model.joint_names[i] for i in learn.model.end_effectors],
+                       [learn.model.ground_truth[i] for i in learn.model.end_effectors]):
+            if all(w in names for w in wanted):
+                truth = np.asarray(sequence.truth)[:, [names.index(w) for w in wanted]]
+                break
+    name = os.path.splitext(os.path.basename(str(sequence.source or "points")))[0]
+    clip = Clip(name=name, model=learn.model, theta=learn.theta[init_frame:init_frame + 1], truth=truth,
+                fit_residual_m=learn.fit_residual_m, points=list(sequence.frames), camera=None,
+                camera_centre=centre, frame_time=sequence.frame_time, source=sequence.source,
+                recorded=learn.recorded)
+    return clip, learn
+
+
+def learn_prior(name: str, clip: Clip, *, solver: str | None = None, scale: dict | None = None,
+                learn_from: Clip | None = None):
+    """The prior ``name`` with variances learned from ``learn_from`` (default: the clip itself)."""
+    from ..models import priors
+
+    src = clip if learn_from is None else learn_from
+    if name not in PRIOR_NAMES:
+        raise ArgumentError(f"prior must be one of {', '.join(PRIOR_NAMES)}, got {name!r}")
+    scale = dict(scale or {})
+    if name == "angular":
+        if src.model.dof_names != clip.model.dof_names:
+            raise ArgumentError("the clip to learn from has a different model")
+        return priors.AngularPrior.from_angles(clip.model, src.theta, scales=scale or None)
+    if src.model.end_effector_names != clip.model.end_effector_names:
+        raise ArgumentError("the clip to learn from has different end-effectors")
+    cls = priors.ProjectedPrior if name == "projected" else priors.TangentPrior
+    kwargs = {"solver": solver} if (name == "projected" and solver) else {}
+    return cls.from_positions(clip.model, src.truth, scales=scale or None, **kwargs)
+
+
+def make_likelihood(clip: Clip, sigma: float = TrackConfig.sigma, tau: float = TrackConfig.tau):
+    """The filter's likelihood for ``clip``: half-cylinders facing its camera, tempered σ and τ (metres)."""
+    from ..models.likelihood import HalfCylinderLikelihood
+
+    return HalfCylinderLikelihood(clip.model, clip.camera_centre, sigma=sigma, tau=tau)
+
+
+def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, learn_from: Clip | None = None,
+                 progress=None) -> TrackResult:
+    """Track ``clip`` with ``config``; ``seed`` (int or SeedSequence) drives the filter alone."""
+    if not isinstance(clip, Clip):
+        raise TypeError("run_tracking takes a Clip from prepare_clip")
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    rng = np.random.default_rng(seq)
+    prior = learn_prior(config.prior, clip, solver=config.solver, scale=config.scale, learn_from=learn_from)
+    likelihood = make_likelihood(clip, config.sigma, config.tau)
+    initial = clip.model.clip(clip.theta[0])
+    tracker = Tracker(clip.model, prior, likelihood, config.particles, rng, initial,
+                      resampling=config.resampling, ess_threshold=config.ess_threshold,
+                      estimator=config.estimator)
+    T = clip.n_frames
+    wall = time.perf_counter()
+    estimates = tracker.run(clip.points[1:T], None if progress is None else (lambda i: progress(i + 1)))
+    wall = time.perf_counter() - wall
+    theta = np.array([initial] + [e.theta for e in estimates])
+    pos = np.array([forward_kinematics(clip.model, initial)] + [e.positions for e in estimates])
+    ee = clip.model.end_effectors
+    tracked = pos[1:, ee]
+    if clip.truth is not None:
+        m = evaluate(tracked, clip.truth[1:], names=clip.model.end_effector_names, groups=LIMB_GROUPS)
+    else:  # recorded points without ground truth: only the estimate's own smoothness
+        m = {"error_m": None, "smoothness_m": smoothness(tracked), "truth_smoothness_m": None,
+             "error_per_frame_m": None, "per_limb": {}}
+    stage = {k: np.array([e.timings[k] for e in estimates]) for k in estimates[0].timings}
+    ess = np.array([e.ess for e in estimates])
+    spf = wall / (T - 1)
+    metrics = {
+        "clip": clip.name, "prior": config.prior, "particles": config.particles, "frames": T,
+        "tracked_frames": T - 1, "seed": None if not isinstance(seed, (int, np.integer)) else int(seed),
+        "error_m": m["error_m"], "smoothness_m": m["smoothness_m"],
+        "truth_smoothness_m": m["truth_smoothness_m"],
+        "max_frame_error_m": None if m["error_per_frame_m"] is None else float(m["error_per_frame_m"].max()),
+        "seconds_per_frame": spf, "fps": 1.0 / spf if spf > 0 else float("inf"),
+        "stage_ms": {k: 1e3 * float(v.mean()) for k, v in stage.items()},
+        "mean_ess": float(ess.mean()),
+        "degenerate_frames": int(sum(e.degenerate for e in estimates)),
+        "fit_residual_m": clip.fit_residual_m,
+        "per_limb": {k: {"error_m": v["error_m"], "smoothness_m": v["smoothness_m"]}
+                     for k, v in m["per_limb"].items()},
+        "config": asdict(config),
+    }
+    return TrackResult(config=config, clip_name=clip.name, seed=metrics["seed"], metrics=metrics, theta=theta,
+                       positions=pos, truth=clip.truth, ess=ess,
+                       log_likelihood=np.array([e.log_likelihood for e in estimates]), stage_seconds=stage,
+                       error_per_frame=m["error_per_frame_m"],
+                       per_limb_error_per_frame={k: v["error_per_frame_m"] for k, v in m["per_limb"].items()})

@@ -1,0 +1,351 @@
+"""Running a sweep: the work of one run on a worker, the Dask client, and the loop that survives dying workers."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ...errors import SweepError
+from ..stats import METRICS
+from .spec import RunKey, SweepSpec, gt_seed, run_seed, tasks
+from .store import RunStore
+from .results import write_results_csv
+from .report import write_outputs
+
+log = logging.getLogger(__name__)
+
+
+_WARM: set = set()
+
+
+def _warm_up(clip, spec: SweepSpec, track_fn) -> None:
+    """Compile/load the Numba kernels before the first timed run of this process (once a clip)."""
+    if clip.name in _WARM:
+        return
+    short = replace(clip, theta=clip.theta[:3], truth=clip.truth[:3], points=list(clip.points[:3]))
+    for prior in spec.priors:
+        track_fn(short, spec.track_config(prior, 4), 0, learn_from=clip)
+    _WARM.add(clip.name)
+
+
+def pseudo_ground_truth(clip, spec: SweepSpec, track_fn: Callable | None = None):
+    """The paper's pseudo-ground-truth: a ``spec.gt_particles`` filter with the projected prior.
+
+    Returns ``(truth (T, L, 3), stats)``; row 0 is the given initial pose, and
+    ``stats`` holds the filter's own E and S against the recording.
+    """
+    if track_fn is None:
+        from ..run import run_tracking as track_fn
+    _warm_up(clip, spec, track_fn)
+    seed = gt_seed(spec.seed, clip.name, spec.gt_particles)
+    res = track_fn(clip, spec.gt_config(), seed)
+    m = res.metrics
+    stats = {"particles": spec.gt_particles, "prior": "projected", "seed": seed,
+             "error_m": float(m["error_m"]), "smoothness_m": float(m["smoothness_m"]),
+             "seconds_per_frame": float(m["seconds_per_frame"]), "mean_ess": float(m["mean_ess"])}
+    # C order, as it will be when read back from the cache (pseudo_truth.npy)
+    truth = np.ascontiguousarray(np.asarray(res.positions)[:, clip.model.end_effectors])
+    return truth, stats
+
+
+def run_one(clip, key: RunKey, spec: SweepSpec, pseudo=None, track_fn: Callable | None = None) -> dict:
+    """One run of the grid (a Dask task): track ``clip`` and return its row (plus a few extras).
+
+    ``pseudo`` is ``(truth, stats)`` from :func:`pseudo_ground_truth` when the
+    ground truth is the pseudo one: the metrics are then measured against it,
+    while the prior's variances are still learned from the recording.
+    ``track_fn`` replaces :func:`artrack.experiments.run.run_tracking` (tests only).
+    """
+    if track_fn is None:
+        from ..run import run_tracking as track_fn
+    _warm_up(clip, spec, track_fn)
+    seed = run_seed(spec.seed, key)
+    target = clip if pseudo is None else replace(clip, truth=np.asarray(pseudo[0]))
+    res = track_fn(target, spec.track_config(key.prior, key.particles), seed,
+                   learn_from=None if pseudo is None else clip)
+    m = res.metrics
+    row = {"clip": key.clip, "prior": key.prior, "particles": int(key.particles), "trial": int(key.trial),
+           "seed": seed}
+    for c in METRICS:
+        row[c] = float(m[c])
+    for extra in ("frames", "tracked_frames", "truth_smoothness_m", "max_frame_error_m", "fps",
+                  "degenerate_frames", "fit_residual_m", "per_limb", "stage_ms"):
+        if extra in m:
+            row[extra] = m[extra]
+    row["ground_truth"] = spec.ground_truth
+    return row
+
+
+# --------------------------------------------------------------------------- Dask
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+@contextmanager
+def open_client(scheduler: str | None = None, n_workers: int | None = None):
+    """A ``distributed.Client``: on ``scheduler`` (``tcp://host:port``), or on an embedded LocalCluster.
+
+    The LocalCluster has ``n_workers`` (default: one a core) single-threaded
+    worker processes with ``NUMBA_NUM_THREADS=1``, so the Numba kernels of
+    parallel runs do not oversubscribe the cores. Both are closed on exit.
+    """
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        client = Client(scheduler, timeout="30s")
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    n = _cores() if n_workers is None else int(n_workers)
+    if n < 1:
+        raise SweepError(f"workers must be a positive integer, got {n_workers!r}")
+    env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+           "MKL_NUM_THREADS": "1"}
+    # ":0": the dashboard on any free port (the default 8787 may be taken by another cluster)
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                           silence_logs=logging.ERROR, env=env)
+    client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+@dataclass
+class SweepOutcome:
+    """What :func:`run_sweep` did."""
+
+    out: Path
+    total: int                 # runs in the grid
+    done: int                  # runs of the grid with a result on disk now
+    ran: int                   # runs finished by this call
+    skipped: int               # runs already done before this call
+    failures: list = field(default_factory=list)  # (RunKey or "gt:<clip>", message)
+    seconds: float = 0.0
+
+    @property
+    def complete(self) -> bool:
+        return self.done == self.total
+
+
+def _prepare(spec: SweepSpec, path: str | None):
+    from ..run import prepare_clip
+
+    return prepare_clip(path, spec.frames, points=spec.points, sensor_seed=spec.sensor_seed)
+
+
+def _clip_info(clip, spec: SweepSpec, path) -> dict:
+    from ...metrics import smoothness
+
+    return {"name": clip.name, "source": path, "frames": int(clip.n_frames), "tracked_frames": int(clip.n_frames - 1),
+            "frame_time": float(clip.frame_time), "fit_residual_m": float(clip.fit_residual_m),
+            "end_effectors": list(clip.model.end_effector_names),
+            "truth_smoothness_m": smoothness(clip.truth[1:]), "points": spec.points}
+
+
+def run_sweep(spec: SweepSpec, out, *, scheduler: str | None = None, n_workers: int | None = None,
+              limit: int | None = None, progress: Callable | None = None, track_fn: Callable | None = None,
+              merge_every: int = 10, on_status: Callable | None = None) -> SweepOutcome:
+    """Run what is not done yet of ``spec``'s grid into ``out``; write ``results.csv`` and ``report.md``.
+
+    Parameters
+    ----------
+    scheduler : address of a running Dask scheduler; None starts a LocalCluster
+    n_workers : LocalCluster size (default one a core)
+    limit : run at most this many of the pending runs (then stop, as if interrupted)
+    progress : ``progress(done_now, pending_total, row)`` after each finished run
+        (also called once with ``row=None`` before the first)
+    track_fn : replaces :func:`artrack.experiments.run.run_tracking` (tests of the
+        resume machinery only; must be importable by the workers)
+    merge_every : rebuild ``results.csv`` after this many finished runs
+    on_status : ``on_status(message)`` for stage messages (preparing a clip …)
+
+    A ``KeyboardInterrupt`` cancels the runs in flight, keeps every finished
+    run file, rewrites the CSV and report from them, and is raised again.
+    Runs that raise are reported in ``failures`` (no file: a rerun retries them).
+    """
+    t_start = time.perf_counter()
+    say = on_status or (lambda msg: None)
+    store = RunStore(out)
+    fingerprint = spec.fingerprint()  # hashes every clip file: once a sweep
+    store.init(spec, fingerprint)
+    keys = tasks(spec)
+    pending = [k for k in keys if not store.done(k)]
+    skipped = len(keys) - len(pending)
+    if limit is not None:
+        if int(limit) < 0:
+            raise SweepError(f"limit must be non-negative, got {limit}")
+        pending = pending[:int(limit)]
+    by_clip = {c: [k for k in pending if k.clip == c] for c in spec.clip_names}
+    paths = dict(zip(spec.clip_names, spec.clips))
+    outcome = SweepOutcome(out=store.out, total=len(keys), done=skipped, ran=0, skipped=skipped)
+    if progress is not None:
+        progress(0, len(pending), None)
+    if pending:
+        _execute(spec, fingerprint, store, by_clip, paths, pending, scheduler, n_workers, progress, track_fn,
+                 merge_every, say, outcome)
+    outcome.done = len(write_outputs(spec, store.out))
+    outcome.seconds = time.perf_counter() - t_start
+    return outcome
+
+
+#: how many times a run whose result was lost with a dead worker is submitted again
+MAX_RESUBMITS = 3
+
+
+def _execute(spec, fingerprint, store, by_clip, paths, pending, scheduler, n_workers, progress, track_fn,
+             merge_every, say, outcome):
+    from distributed import as_completed
+    from distributed.client import CancelledError
+
+    token = hashlib.sha256(json.dumps(fingerprint, sort_keys=True).encode()).hexdigest()[:10]
+    with open_client(scheduler, n_workers) as client:
+        futures = {}  # future -> RunKey, or ("gt", clip name) for a pseudo-ground-truth task
+        finished = 0
+        ac = as_completed()
+        try:
+            # every clip is prepared before the first run starts, so the client's
+            # work does not steal a core from timed runs
+            clips = {}
+            for clip_name_, keys in by_clip.items():
+                if not keys:
+                    continue
+                say(f"preparing {clip_name_} …")
+                clip = _prepare(spec, paths[clip_name_])
+                info = store.load_clip_info(clip_name_) or {}
+                info.update(_clip_info(clip, spec, paths[clip_name_]))
+                store.save_clip_info(clip_name_, info)
+                clips[clip_name_] = clip
+            inputs = {}  # clip -> [clip future, pseudo-truth future or None]
+            attempts = {}  # RunKey or ("gt", clip) -> times submitted again
+
+            def held(f) -> bool:
+                """Whether scattered data still lives on some worker (it dies with the last copy)."""
+                return f.status == "finished" and bool(client.who_has([f]).get(f.key))
+
+            def scatter_one(value):
+                # in a list: scattering a tuple itself would give a tuple of futures
+                return client.scatter([value], broadcast=True, hash=False)[0]
+
+            def submit_gt(name, suffix=""):
+                f = client.submit(pseudo_ground_truth, inputs[name][0], spec, track_fn,
+                                  key=f"gt-{token}-{name}{suffix}", priority=10)
+                futures[f] = ("gt", name)
+                ac.add(f)
+                inputs[name][1] = f
+
+            def provide_pseudo(name, suffix="", announce=False):
+                """The clip's pseudo-truth to the workers: its cached copy, or a filter started for it."""
+                cached = store.load_pseudo_truth(name)
+                if cached is not None:
+                    inputs[name][1] = scatter_one(cached)
+                    return
+                if announce:
+                    say(f"{name}: pseudo-ground-truth filter with {spec.gt_particles} particles "
+                        f"(projected prior) …")
+                submit_gt(name, suffix)
+
+            def scatter_inputs(name, suffix="", announce=False):
+                """Send a clip to every worker, and its pseudo-truth (``provide_pseudo``) with ``--ground-truth pf``."""
+                inputs[name] = [scatter_one(clips[name]), None]
+                if spec.ground_truth == "pf":
+                    provide_pseudo(name, suffix, announce)
+
+            def rescatter_if_lost(name, suffix) -> bool:
+                """Scatter a clip again when the workers that held it all died; whether it had to."""
+                if held(inputs[name][0]):
+                    return False
+                say(f"{name}: the workers holding the clip died; sending it again")
+                scatter_inputs(name, suffix)  # and its pseudo-truth, or the filter for it
+                return True
+
+            def revive_inputs(name, suffix):
+                """Before a run is resubmitted: its clip, and its pseudo-truth if that died too."""
+                pseudo_f = inputs[name][1]
+                if not rescatter_if_lost(name, suffix) and pseudo_f is not None \
+                        and pseudo_f.status in ("lost", "cancelled"):
+                    provide_pseudo(name, suffix)
+
+            def submit(k, suffix=""):
+                clip_f, pseudo_f = inputs[k.clip]
+                f = client.submit(run_one, clip_f, k, spec, pseudo_f, track_fn, retries=1,
+                                  key=f"run-{token}-{k.clip}-{k.prior}-{k.particles}-{k.trial}{suffix}")
+                futures[f] = k
+                ac.add(f)
+
+            def resubmit(what, dead) -> bool:
+                """Run a task again whose result died with a worker; False once it has been tried enough."""
+                if isinstance(what, tuple):
+                    current = inputs[what[1]][1]
+                    if current is not None and current.key != dead.key and current.status != "error":
+                        return True  # started again already, when a run that needed it was resubmitted
+                if attempts.get(what, 0) >= MAX_RESUBMITS:
+                    return False
+                attempts[what] = attempts.get(what, 0) + 1
+                suffix = f"-again{attempts[what]}"
+                if isinstance(what, RunKey):
+                    revive_inputs(what.clip, suffix)
+                    submit(what, suffix)
+                elif not rescatter_if_lost(what[1], suffix):
+                    submit_gt(what[1], suffix)
+                return True
+
+            for clip_name_ in clips:
+                scatter_inputs(clip_name_, announce=True)
+                for k in by_clip[clip_name_]:
+                    submit(k)
+            say(f"running {len(pending)} runs on {len(client.scheduler_info()['workers'])} workers …")
+            for fut in ac:
+                what = futures.pop(fut)
+                result = None
+                if fut.status == "finished":
+                    try:
+                        result = fut.result()
+                    except CancelledError:
+                        # finished, but its worker died before the result was fetched
+                        pass
+                if result is None and fut.status != "error" and resubmit(what, fut):
+                    # lost or cancelled with a dead worker (or the inputs it needed):
+                    # run it again rather than report a failure
+                    fut.release()
+                    continue
+                if result is None:
+                    exc = fut.exception() if fut.status == "error" else fut.status
+                    outcome.failures.append((what if isinstance(what, RunKey) else f"gt:{what[1]}",
+                                             f"{type(exc).__name__}: {exc}"))
+                    if isinstance(what, RunKey):
+                        finished += 1
+                        if progress is not None:
+                            progress(finished, len(pending), None)
+                    fut.release()
+                    continue
+                if isinstance(what, tuple):
+                    store.save_pseudo_truth(what[1], result[0], result[1])
+                    continue
+                store.save(result)
+                fut.release()
+                finished += 1
+                outcome.ran += 1
+                if progress is not None:
+                    progress(finished, len(pending), result)
+                if merge_every and outcome.ran % merge_every == 0:
+                    write_results_csv(spec, store.out)
+        except KeyboardInterrupt:
+            client.cancel(list(futures))
+            write_outputs(spec, store.out)
+            raise

@@ -1,0 +1,134 @@
+"""``report.md``: the sweep's tables, the ordering of the priors and the verdict on each of the paper's findings."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+from ...io._files import write_text_atomic
+from ..paper import _mm, findings
+from ..stats import METRICS, equal_compute, orderings, summarise
+from .spec import SweepSpec, tasks
+from .store import RunStore
+from .results import read_results, write_results_csv
+
+
+_METRIC_TITLES = {"error_m": ("Error E (Eq. 10), metres", 4), "smoothness_m": ("Smoothness S (Eq. 11), metres", 4),
+                  "seconds_per_frame": ("Running time, seconds per frame", 4), "mean_ess": ("Mean effective sample size", 1)}
+
+
+def _fmt(v: float, digits: int, metric: str) -> str:
+    if metric == "seconds_per_frame":
+        return f"{v:.4g}"
+    return f"{v:.{digits}f}"
+
+
+def write_report(spec: SweepSpec, out, rows: list[dict] | None = None) -> Path:
+    """``out/report.md``: settings, ground truth, per clip the tables, orderings, equal compute and findings
+    (``rows``: :func:`read_results`, if already read)."""
+    store = RunStore(out)
+    if rows is None:
+        rows = read_results(spec, out)
+    summary = summarise(rows)
+    n_total = len(tasks(spec))
+    L = ["# Comparison of the priors (Hauberg, Sommer & Pedersen, ECCV 2010, Sec. 5, Figs. 4 and 6)", ""]
+    if spec.ground_truth == "recorded":
+        gt = ("**Ground truth: the recorded motion capture** — the recording's end-effector positions "
+              "(not the paper's pseudo-ground-truth).")
+    else:
+        gt = (f"**Ground truth: a {spec.gt_particles}-particle filter with the projected prior** (the paper's "
+              f"pseudo-ground-truth); its own error against the recording is given per clip.")
+    frames = "whole clips" if spec.frames is None else f"first {spec.frames} frames"
+    L += [gt, "",
+          f"Settings: priors {', '.join(spec.priors)}; particles {', '.join(map(str, spec.particles))}; "
+          f"{spec.trials} trials; {frames}; {spec.points} points a frame; root seed {spec.seed}; sensor seed "
+          f"{spec.sensor_seed}; resampling {spec.resampling} (ESS threshold {spec.ess_threshold}); estimator "
+          f"{spec.estimator}; solver {spec.solver or 'default'}. Variances of each prior learned from the "
+          f"clip's recorded motion. E and S over the tracked frames (the given first frame excluded). "
+          f"Mean ± sd over trials (sd with ddof 1).", "",
+          f"Runs: {len(rows)} of {n_total} done." + ("" if len(rows) == n_total else
+                                                      " **The sweep is incomplete: rerun the command to finish.**"),
+          ""]
+    verdicts = {c: findings(summary[c]) for c in spec.clip_names if c in summary}
+    if verdicts:
+        names = list(verdicts)
+        L += ["## Summary of the paper's findings", "", "| finding | " + " | ".join(names) + " |",
+              "|---|" + "---|" * len(names)]
+        word = {True: "agrees", False: "does not agree", None: "not assessed"}
+        for i, (text, _, _) in enumerate(verdicts[names[0]]):
+            L.append(f"| {text} | " + " | ".join(word[verdicts[c][i][1]] for c in names) + " |")
+        L += ["", "Details, with the numbers, under each clip.", ""]
+    for clip in spec.clip_names:
+        L += [f"## {clip}", ""]
+        info = store.load_clip_info(clip) or {}
+        if info:
+            L.append(f"{info.get('frames')} frames ({info.get('tracked_frames')} tracked) at "
+                     f"{1 / info['frame_time']:.0f} Hz; tracking model fitted to the recording with mean "
+                     f"end-effector residual {_mm(info.get('fit_residual_m', float('nan')))}; the recording's "
+                     f"own S = {_mm(info.get('truth_smoothness_m', float('nan')))}.")
+            pt = info.get("pseudo_truth")
+            if spec.ground_truth == "pf" and pt:
+                L.append(f"Pseudo-ground-truth ({pt['particles']} particles, projected prior, seed {pt['seed']}): "
+                         f"error against the recording E = {pt['error_m']:.4f} m ({_mm(pt['error_m'])}), "
+                         f"S = {pt['smoothness_m']:.4f} m, {pt['seconds_per_frame']:.3g} s/frame.")
+            L.append("")
+        if clip not in summary:
+            L += ["No finished runs yet.", ""]
+            continue
+        sc = summary[clip]
+        priors = list(sc)
+        L += [f"![Fig. 4 for {clip}]({clip}/fig4.png)", ""]
+        for m in METRICS:
+            title, digits = _METRIC_TITLES[m]
+            L += [f"### {title}", "", "| particles | " + " | ".join(priors) + " |",
+                  "|---:|" + "---:|" * len(priors)]
+            for n in sorted(set().union(*(sc[p].keys() for p in priors))):
+                cells = []
+                for p in priors:
+                    if n in sc[p]:
+                        mu, sd, k = sc[p][n][m]
+                        cells.append(f"{_fmt(mu, digits, m)} ± {_fmt(sd, digits, m)}"
+                                     + ("" if k == spec.trials else f" (n={k})"))
+                    else:
+                        cells.append("—")
+                L.append(f"| {n} | " + " | ".join(cells) + " |")
+            L.append("")
+        if len(priors) > 1:
+            oe, os_, ot = orderings(sc, "error_m"), orderings(sc, "smoothness_m"), orderings(sc, "seconds_per_frame")
+            L += ["### Ordering of the priors (by mean; lowest first)", "",
+                  "| particles | error E | smoothness S | time |", "|---:|---|---|---|"]
+            for n in oe:
+                L.append(f"| {n} | {oe[n]} | {os_[n]} | {ot[n]} |")
+            L.append("")
+            eq = equal_compute(sc)
+            if eq["budgets"]:
+                L += ["### Error at equal compute", "",
+                      ("Mean error interpolated linearly in log(time) between particle counts, at budgets "
+                       "spaced over the time range every prior covers." if eq["overlap"] else
+                       "The priors' time ranges do not overlap: each entry is the prior's best mean error "
+                       "among particle counts at or under the budget (— : none that fast)."), "",
+                      "| budget (ms/frame) | " + " | ".join(priors) + " | lowest |", "|---:|" + "---:|" * len(priors) + "---|"]
+                for i, b in enumerate(eq["budgets"]):
+                    vals = {p: eq["error"][p][i] for p in priors}
+                    ok = {p: v for p, v in vals.items() if v is not None}
+                    best = min(ok, key=ok.get) if ok else "—"
+                    L.append(f"| {1e3 * b:.3g} | " + " | ".join("—" if v is None else f"{v:.4f}" for v in vals.values())
+                             + f" | {best} |")
+                L.append("")
+        L += ["### The paper's findings on this clip", ""]
+        for text, agrees, ev in verdicts[clip]:
+            verdict = {True: "**agrees**", False: "**does not agree**", None: "not assessed"}[agrees]
+            L.append(f"- {text}: {verdict} — {ev}.")
+        L.append("")
+    path = store.out / "report.md"
+    write_text_atomic(path, "\n".join(L))
+    return path
+
+
+def write_outputs(spec: SweepSpec, out) -> list[dict]:
+    """``results.csv`` and ``report.md`` from the run files, read once; returns their rows
+    (figures: :mod:`artrack.viz.sweep`)."""
+    rows = read_results(spec, out)
+    write_results_csv(spec, out, rows)
+    write_report(spec, out, rows)
+    return rows

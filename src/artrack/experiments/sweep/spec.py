@@ -1,0 +1,213 @@
+"""What a sweep runs: the grid, every setting that changes a result, and each run's seed.
+
+See :mod:`artrack.experiments.sweep` for the reproducibility contract the seeds keep.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import SweepError
+from ..._version import __version__
+from ..run import PRIOR_NAMES, TrackConfig
+
+
+CSV_COLUMNS = ("clip", "prior", "particles", "trial", "seed", "error_m", "smoothness_m", "seconds_per_frame",
+               "mean_ess")
+GROUND_TRUTHS = ("recorded", "pf")
+PAPER_PARTICLES = (25, 50, 100, 250, 500, 1000, 1500)
+FINGERPRINT_VERSION = 1
+
+def _file_sha256(path: str) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def clip_name(path: str | None) -> str:
+    """The name a clip has in a sweep: the file's stem, or ``"default"`` for the built-in motion."""
+    return "default" if path is None else Path(path).stem
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """What a sweep runs: the grid and every setting that changes a result.
+
+    ``clips`` are BVH paths (``None`` is the built-in motion); ``frames``
+    ``None`` means whole clips. The filter options mirror
+    :class:`artrack.experiments.run.TrackConfig`.
+    """
+
+    clips: tuple = (None,)
+    priors: tuple = PRIOR_NAMES
+    particles: tuple = PAPER_PARTICLES
+    trials: int = 5
+    frames: int | None = None
+    points: int = 1000
+    seed: int = 0
+    sensor_seed: int = 0
+    ground_truth: str = "recorded"
+    gt_particles: int = 10000
+    solver: str | None = None
+    resampling: str = "systematic"
+    ess_threshold: float = 1.0
+    estimator: str = "angles"
+
+    def __post_init__(self):
+        clips = tuple(None if c is None else str(Path(c).expanduser().resolve()) for c in self.clips)
+        if not clips:
+            raise SweepError("a sweep needs at least one clip")
+        names = [clip_name(c) for c in clips]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise SweepError(f"clip names must be unique in a sweep (file stems); repeated: {', '.join(dup)}")
+        for c in clips:
+            if c is not None and not os.path.isfile(c):
+                raise SweepError(f"clip file not found: {c}")
+        priors = tuple(self.priors)
+        bad = [p for p in priors if p not in PRIOR_NAMES]
+        if bad or not priors:
+            raise SweepError(f"priors must be among {', '.join(PRIOR_NAMES)}, got {', '.join(bad) or 'none'}")
+        priors = tuple(p for p in PRIOR_NAMES if p in priors)   # canonical order, no repeats
+        try:
+            particles = tuple(sorted({int(n) for n in self.particles}))
+        except (TypeError, ValueError):
+            raise SweepError(f"particle counts must be integers, got {self.particles!r}") from None
+        if not particles or any(n < 1 for n in particles) or any(int(n) != n for n in self.particles):
+            raise SweepError(f"particle counts must be positive integers, got {self.particles!r}")
+        if int(self.trials) != self.trials or self.trials < 1:
+            raise SweepError(f"trials must be a positive integer, got {self.trials!r}")
+        if self.frames is not None and (int(self.frames) != self.frames or self.frames < 2):
+            raise SweepError(f"frames must be at least 2 (one given, one tracked), got {self.frames!r}")
+        if int(self.points) != self.points or self.points < 1:
+            raise SweepError(f"points must be a positive integer, got {self.points!r}")
+        for name in ("seed", "sensor_seed"):
+            v = getattr(self, name)
+            if int(v) != v or v < 0:
+                raise SweepError(f"{name} must be a non-negative integer, got {v!r}")
+        if self.ground_truth not in GROUND_TRUTHS:
+            raise SweepError(f"ground truth must be one of {', '.join(GROUND_TRUTHS)}, got {self.ground_truth!r}")
+        if int(self.gt_particles) != self.gt_particles or self.gt_particles < 1:
+            raise SweepError(f"gt_particles must be a positive integer, got {self.gt_particles!r}")
+        object.__setattr__(self, "clips", clips)
+        object.__setattr__(self, "priors", priors)
+        object.__setattr__(self, "particles", particles)
+        object.__setattr__(self, "trials", int(self.trials))
+        object.__setattr__(self, "frames", None if self.frames is None else int(self.frames))
+        # the filter options are checked here (by TrackConfig), not in the middle of the sweep
+        self.track_config(priors[0], particles[0])
+
+    @property
+    def clip_names(self) -> tuple:
+        return tuple(clip_name(c) for c in self.clips)
+
+    def track_config(self, prior: str, particles: int) -> TrackConfig:
+        return TrackConfig(prior=prior, particles=int(particles), solver=self.solver, resampling=self.resampling,
+                           ess_threshold=self.ess_threshold, estimator=self.estimator)
+
+    def gt_config(self) -> TrackConfig:
+        return self.track_config("projected", self.gt_particles)
+
+    def fingerprint(self) -> dict:
+        """Every setting a result depends on, except the grid (which may grow between reruns)."""
+        clips = {clip_name(c): ("builtin" if c is None else _file_sha256(c)) for c in self.clips}
+        return {
+            "version": FINGERPRINT_VERSION, "clips": clips, "frames": self.frames, "points": self.points,
+            "seed": self.seed, "sensor_seed": self.sensor_seed, "ground_truth": self.ground_truth,
+            "gt_particles": self.gt_particles if self.ground_truth == "pf" else None,
+            "solver": self.solver, "resampling": self.resampling, "ess_threshold": float(self.ess_threshold),
+            "estimator": self.estimator,
+            # the code's own defaults that shape every run: a folder made by another
+            # version, or with other likelihood settings, is not silently reused
+            "artrack": __version__, "likelihood_sigma": TrackConfig.sigma, "likelihood_tau": TrackConfig.tau,
+            # ... nor one made by edited code that kept the version number
+            "code": code_fingerprint(),
+        }
+
+
+#: parts of the package that cannot change a run's numbers: the command line,
+#: benchmarks, figures and renderings (edits there leave a sweep folder valid)
+_PRESENTATION = ("cli/", "viz/", "bench/", "io/rundir.py")
+
+
+def package_root() -> Path:
+    """The folder of the installed ``artrack`` package."""
+    return Path(__file__).resolve().parents[2]
+
+
+@functools.lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """A hash (16 hex digits) of the package's source that shapes a run's results.
+
+    Every ``.py`` file of the installed ``artrack`` package except the
+    presentation layer (:data:`_PRESENTATION`), by relative path and content.
+    """
+    root = package_root()
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root).as_posix()
+        if any(rel.startswith(p) for p in _PRESENTATION):
+            continue
+        h.update(rel.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
+@dataclass(frozen=True, order=True)
+class RunKey:
+    """One run of a sweep."""
+
+    clip: str
+    prior: str
+    particles: int
+    trial: int
+
+    @property
+    def filename(self) -> str:
+        return f"{self.clip}__{self.prior}__{self.particles}__{self.trial}.json"
+
+    @property
+    def label(self) -> str:
+        return f"{self.clip} {self.prior} N={self.particles} trial {self.trial}"
+
+
+def _clip_index(name: str) -> int:
+    # a fixed 32-bit hash of the name: the clip's place among the root's children
+    return int.from_bytes(hashlib.sha256(name.encode("utf-8")).digest()[:4], "big")
+
+
+def _seed_int(seq: np.random.SeedSequence) -> int:
+    hi, lo = (int(x) for x in seq.generate_state(2, np.uint32))
+    return ((hi << 32) | lo) & (2 ** 63 - 1)
+
+
+def run_seed(root_seed: int, key: RunKey) -> int:
+    """The integer seed of ``key``'s run: a function of the key and the root seed alone."""
+    seq = np.random.SeedSequence(int(root_seed), spawn_key=(0, _clip_index(key.clip),
+                                                            PRIOR_NAMES.index(key.prior), int(key.particles),
+                                                            int(key.trial)))
+    return _seed_int(seq)
+
+
+def gt_seed(root_seed: int, clip: str, particles: int) -> int:
+    """The seed of the pseudo-ground-truth filter of ``clip`` (its own branch of the root)."""
+    return _seed_int(np.random.SeedSequence(int(root_seed), spawn_key=(1, _clip_index(clip), int(particles))))
+
+
+def tasks(spec: SweepSpec) -> list[RunKey]:
+    """Every run of the grid, in the canonical order (clips as given, priors, particles, trials)."""
+    return [RunKey(c, p, n, t) for c in spec.clip_names for p in spec.priors for n in spec.particles
+            for t in range(spec.trials)]
+
+
+def _sort_key(spec: SweepSpec):
+    order = {c: i for i, c in enumerate(spec.clip_names)}
+    return lambda r: (order.get(r["clip"], len(order)), r["clip"], PRIOR_NAMES.index(r["prior"]),
+                      int(r["particles"]), int(r["trial"]))

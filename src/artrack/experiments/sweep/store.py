@@ -1,0 +1,124 @@
+"""The sweep's folder on disk: ``sweep.json`` (the settings' fingerprint), ``runs/*.json`` (one a run), per-clip data."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import SweepSettingsError
+from ...io._files import atomic_path, write_text_atomic
+from ...io._json import _default as _json_default
+from .spec import CSV_COLUMNS, RunKey, SweepSpec, run_seed, tasks
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    # durable: a resumed sweep trusts every run file it finds
+    write_text_atomic(path, text, durable=True)
+
+
+def _dumps(obj) -> str:
+    # NaN stays NaN here (Python's json reads it back), unlike artrack.io._json.dumps
+    return json.dumps(obj, indent=1, default=_json_default) + "\n"
+
+
+class RunStore:
+    """The sweep's folder: ``sweep.json``, ``runs/*.json``, per-clip ``<clip>/clip.json``."""
+
+    def __init__(self, out):
+        self.out = Path(out)
+        self.runs = self.out / "runs"
+
+    @property
+    def settings_path(self) -> Path:
+        return self.out / "sweep.json"
+
+    def clip_dir(self, clip: str) -> Path:
+        return self.out / clip
+
+    def check(self, fingerprint: dict) -> dict:
+        """The stored fingerprint (``{}`` for a new folder); :class:`SweepSettingsError` when the folder
+        holds a sweep with other settings."""
+        if not self.settings_path.exists():
+            return {}
+        try:
+            stored = json.loads(self.settings_path.read_text())["fingerprint"]
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise SweepSettingsError(f"{self.settings_path} is unreadable ({exc}); use another output "
+                                     f"folder or remove it") from None
+        stored_clips = stored.get("clips", {})
+        diffs = [f"{k}: {stored.get(k)!r} there, {v!r} now" for k, v in fingerprint.items()
+                 if k != "clips" and stored.get(k) != v]
+        diffs += [f"clip {c}: file changed (sha256 {stored_clips[c][:12]}… there, {h[:12]}… now)"
+                  for c, h in fingerprint["clips"].items() if c in stored_clips and stored_clips[c] != h]
+        if diffs:
+            raise SweepSettingsError(f"{self.out} holds a sweep made with other settings ("
+                                     + "; ".join(diffs) + "); rerun with the same settings to resume, "
+                                     "or choose another --out")
+        return stored
+
+    def init(self, spec: SweepSpec, fingerprint: dict | None = None) -> dict:
+        """Check the folder against ``spec`` (its ``fingerprint()`` unless given) and record the settings."""
+        fp = spec.fingerprint() if fingerprint is None else fingerprint
+        stored_clips = self.check(fp).get("clips", {})
+        merged = dict(fp)
+        merged["clips"] = {**stored_clips, **fp["clips"]}
+        self.runs.mkdir(parents=True, exist_ok=True)
+        grid = {"clips": list(spec.clips), "priors": list(spec.priors), "particles": list(spec.particles),
+                "trials": spec.trials}
+        _atomic_write(self.settings_path, _dumps({"fingerprint": merged, "last_grid": grid}))
+        return merged
+
+    def path(self, key: RunKey) -> Path:
+        return self.runs / key.filename
+
+    def load(self, key: RunKey) -> dict | None:
+        try:
+            row = json.loads(self.path(key).read_text())
+        except (OSError, ValueError):
+            return None
+        if not isinstance(row, dict) or any(c not in row for c in CSV_COLUMNS):
+            return None
+        return row
+
+    def done(self, key: RunKey) -> bool:
+        return self.load(key) is not None
+
+    def save(self, row: dict) -> None:
+        key = RunKey(row["clip"], row["prior"], int(row["particles"]), int(row["trial"]))
+        _atomic_write(self.path(key), _dumps(row))
+
+    def load_clip_info(self, clip: str) -> dict | None:
+        try:
+            return json.loads((self.clip_dir(clip) / "clip.json").read_text())
+        except (OSError, ValueError):
+            return None
+
+    def save_clip_info(self, clip: str, info: dict) -> None:
+        _atomic_write(self.clip_dir(clip) / "clip.json", _dumps(info))
+
+    def pseudo_truth_path(self, clip: str) -> Path:
+        return self.clip_dir(clip) / "pseudo_truth.npy"
+
+    def load_pseudo_truth(self, clip: str):
+        info = self.load_clip_info(clip) or {}
+        p = self.pseudo_truth_path(clip)
+        if "pseudo_truth" not in info or not p.exists():
+            return None
+        return np.load(p), info["pseudo_truth"]
+
+    def save_pseudo_truth(self, clip: str, truth: np.ndarray, stats: dict) -> None:
+        with atomic_path(self.pseudo_truth_path(clip), durable=True) as tmp:
+            np.save(tmp, np.asarray(truth))
+        info = self.load_clip_info(clip) or {}
+        info["pseudo_truth"] = stats
+        self.save_clip_info(clip, info)
+
+
+def plan(spec: SweepSpec, out) -> list[tuple[RunKey, int, bool]]:
+    """``(key, seed, done)`` of every run of the grid; reads ``out`` but writes nothing."""
+    store = RunStore(out)
+    if store.out.exists():
+        store.check(spec.fingerprint())
+    return [(k, run_seed(spec.seed, k), store.done(k)) for k in tasks(spec)]

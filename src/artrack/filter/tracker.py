@@ -1,0 +1,258 @@
+"""The particle filter that combines a motion prior and a likelihood (paper Sec. 5).
+
+One step, for the points ``Z_t`` of a frame::
+
+    predict    θ_t^i ~ p(θ_t | θ_{t-1}^i)             (the prior's ``sample``)
+    weigh      log w^i += log p(Z_t | θ_t^i)          (log space, log-sum-exp)
+    estimate   the weighted mean of the particles
+    resample   ancestors by systematic (default), stratified, residual or
+               multinomial resampling — every frame, or only when the
+               effective sample size (ESS) falls below ``ess_threshold · N``
+
+The estimate is, as in the paper, the weighted average of the particles'
+angles, mapped through forward kinematics (``estimator="angles"``). The
+alternative ``estimator="positions"`` averages the particles' point positions
+instead: it is the minimum-mean-square spatial estimate, but need not lie on
+the pose manifold (bone lengths shrink when particles disagree); its ``theta``
+is still the angle average. Unbounded angles (the root's yaw) are averaged
+arithmetically, which is right while the particles are concentrated — always
+the case after the first frame of a track.
+
+Degenerate cases, each tested:
+
+* every log-weight −inf or NaN (no particle explains the data at all): the
+  weights are reset to uniform, a :class:`DegenerateWeightsWarning` is issued
+  and the frame's record has ``degenerate=True``; a NaN for only some
+  particles gives those particles weight 0;
+* a frame with no points carries no evidence: the particles are predicted and
+  the weights are left as they were (``Estimate.log_likelihood`` is ``nan``);
+* ``N = 1``: a single particle is a (noisy) prior simulation; ESS is 1.
+
+The filter never sees concrete classes: a *prior* is anything with
+``sample(theta_prev (N, D), rng) -> (N, D)`` and a *likelihood* anything with
+``log_likelihood(theta (N, D), points (K, 3)) -> (N,)`` (see the protocols
+below).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from ..core.kinematics import forward_kinematics
+from .resampling import SCHEMES, effective_sample_size, log_normalise, resample
+from ..core.skeleton import Skeleton
+from ..errors import ArgumentError
+
+__all__ = ["PriorLike", "LikelihoodLike", "Estimate", "Tracker", "DegenerateWeightsWarning",
+           "ESTIMATORS", "check_options"]
+
+ESTIMATORS = ("angles", "positions")
+
+
+class DegenerateWeightsWarning(RuntimeWarning):
+    """No particle had a usable weight; the weights were reset to uniform."""
+
+
+@runtime_checkable
+class PriorLike(Protocol):
+    def sample(self, theta_prev: np.ndarray, rng: np.random.Generator) -> np.ndarray: ...
+
+
+@runtime_checkable
+class LikelihoodLike(Protocol):
+    def log_likelihood(self, theta: np.ndarray, points: np.ndarray) -> np.ndarray: ...
+
+
+def check_options(resampling: str, ess_threshold: float, estimator: str) -> None:
+    """Raise ``ValueError`` for a resampling scheme, ESS threshold or estimator the filter does not take."""
+    if resampling not in SCHEMES:
+        raise ArgumentError(f"unknown resampling scheme {resampling!r}; choose from {', '.join(SCHEMES)}")
+    if not (0.0 < float(ess_threshold) <= 1.0):
+        raise ArgumentError(f"ess_threshold must be in (0, 1], got {ess_threshold}")
+    if estimator not in ESTIMATORS:
+        raise ArgumentError(f"estimator must be one of {ESTIMATORS}, got {estimator!r}")
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The filter's output for one frame.
+
+    Attributes
+    ----------
+    frame : int — index of the step (0 = the first frame after initialisation)
+    theta : (D,) — weighted mean of the particles' angles
+    positions : (J, 3) metres — every point of the model at the estimate
+    ess : float — effective sample size after weighing, in [1, N]
+    log_likelihood : float — log p(Z_t | estimate); nan for a frame without points
+    resampled : bool
+    degenerate : bool — the weights had to be reset
+    n_points : int — points used this frame
+    timings : dict — seconds spent in ``predict``, ``weigh``, ``estimate``, ``resample``
+    """
+
+    frame: int
+    theta: np.ndarray
+    positions: np.ndarray
+    ess: float
+    log_likelihood: float
+    resampled: bool
+    degenerate: bool
+    n_points: int
+    timings: dict = field(default_factory=dict)
+
+
+def _check_points(points) -> np.ndarray:
+    if points is None:
+        return np.zeros((0, 3))
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.size == 0:
+        return np.zeros((0, 3))
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ArgumentError(f"points must have shape (K, 3), got {pts.shape}")
+    finite = np.all(np.isfinite(pts), axis=1)
+    if not finite.all():
+        # NaN/inf points (stereo drop-outs) carry no information: drop them
+        pts = pts[finite]
+    return pts
+
+
+class Tracker:
+    """A sequential importance-resampling particle filter over poses.
+
+    Parameters
+    ----------
+    model : Skeleton — the tracking model
+    prior : PriorLike — ``p(θ_t | θ_{t-1})``
+    likelihood : LikelihoodLike — ``p(Z_t | θ_t)``
+    n_particles : int ≥ 1
+    rng : numpy.random.Generator — the only source of randomness
+    initial_theta : (D,) — the pose the filter starts at (all particles equal)
+    initial_spread : float or (D,) — optional std of Gaussian noise added to the
+        initial particles (clipped into the box); 0 by default
+    resampling : one of :data:`artrack.filter.resampling.SCHEMES`
+    ess_threshold : float in (0, 1] — resample when ESS < threshold · N; 1.0
+        (default) resamples every frame, as the paper's filter
+    estimator : "angles" (default, the paper's) or "positions"
+    keep_history : keep every frame's :class:`Estimate` in ``history`` (off by
+        default so that a live stream's memory stays constant)
+    """
+
+    def __init__(self, model: Skeleton, prior: PriorLike, likelihood: LikelihoodLike, n_particles: int,
+                 rng: np.random.Generator, initial_theta=None, *, initial_spread=0.0,
+                 resampling: str = "systematic", ess_threshold: float = 1.0, estimator: str = "angles",
+                 keep_history: bool = False):
+        if not isinstance(model, Skeleton):
+            raise TypeError(f"model must be a Skeleton, got {type(model).__name__}")
+        if not isinstance(prior, PriorLike):
+            raise TypeError("prior must have a sample(theta_prev, rng) method")
+        if not isinstance(likelihood, LikelihoodLike):
+            raise TypeError("likelihood must have a log_likelihood(theta, points) method")
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError("rng must be a numpy.random.Generator (e.g. numpy.random.default_rng(seed))")
+        n = int(n_particles)
+        if n != n_particles or n < 1:
+            raise ArgumentError(f"n_particles must be a positive integer, got {n_particles!r}")
+        check_options(resampling, ess_threshold, estimator)
+        self.model, self.prior, self.likelihood = model, prior, likelihood
+        self.n_particles, self.rng = n, rng
+        self.resampling, self.ess_threshold, self.estimator = resampling, float(ess_threshold), estimator
+        theta0 = model.zero_pose() if initial_theta is None else initial_theta
+        theta0, single = model.check_theta(theta0, "initial_theta")
+        if not single:
+            raise ArgumentError(f"initial_theta must be one pose of shape ({model.n_dof},)")
+        if not model.within_limits(theta0[0], atol=1e-9):
+            raise ArgumentError("initial_theta lies outside the model's joint limits")
+        particles = np.repeat(model.clip(theta0), n, axis=0)
+        spread = np.broadcast_to(np.asarray(initial_spread, dtype=float), (model.n_dof,))
+        if np.any(spread < 0):
+            raise ArgumentError("initial_spread must be non-negative")
+        if np.any(spread > 0):
+            particles = model.clip(particles + rng.standard_normal(particles.shape) * spread)
+        self.particles = particles
+        self.log_weights = np.full(n, -np.log(n))
+        self.frame = 0
+        self.keep_history = bool(keep_history)
+        self.history: list[Estimate] = []
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def weights(self) -> np.ndarray:
+        """Normalised weights (N,)."""
+        return log_normalise(self.log_weights)[0]
+
+    def _estimate(self, weights: np.ndarray):
+        theta = weights @ self.particles
+        theta = self.model.clip(theta)
+        if self.estimator == "angles":
+            positions = forward_kinematics(self.model, theta)
+        else:
+            positions = np.einsum("n,njk->jk", weights, forward_kinematics(self.model, self.particles))
+        return theta, positions
+
+    # --------------------------------------------------------------------- step
+    def step(self, points) -> Estimate:
+        """Advance one frame with the points ``(K, 3)`` of that frame (metres); returns the estimate."""
+        pts = _check_points(points)
+        t0 = time.perf_counter()
+        predicted = np.asarray(self.prior.sample(self.particles, self.rng), dtype=np.float64)
+        if predicted.shape != self.particles.shape:
+            raise ArgumentError(f"the prior returned shape {predicted.shape}, expected {self.particles.shape}")
+        self.particles = predicted
+        t1 = time.perf_counter()
+        degenerate = False
+        if len(pts):
+            loglik = np.asarray(self.likelihood.log_likelihood(self.particles, pts), dtype=np.float64)
+            log_w = self.log_weights + loglik
+        else:
+            log_w = self.log_weights
+        # a particle whose likelihood is NaN is invalid, not evidence: it gets weight 0
+        log_w = np.where(np.isnan(log_w), -np.inf, log_w)
+        if np.any(log_w == np.inf):
+            raise ArgumentError(f"frame {self.frame}: the likelihood returned +inf for some particle")
+        try:
+            weights, log_sum = log_normalise(log_w)
+            # keep the normalised weights in log space (exp underflows to 0 for hopeless particles)
+            self.log_weights = log_w - log_sum
+        except FloatingPointError:
+            warnings.warn(f"frame {self.frame}: no particle has a usable weight (all -inf or NaN); "
+                          f"weights reset to uniform", DegenerateWeightsWarning, stacklevel=2)
+            weights = np.full(self.n_particles, 1.0 / self.n_particles)
+            self.log_weights = np.log(weights)
+            degenerate = True
+        ess = effective_sample_size(weights)
+        t2 = time.perf_counter()
+        theta, positions = self._estimate(weights)
+        if len(pts):
+            est_ll = float(np.asarray(self.likelihood.log_likelihood(theta[None, :], pts))[0])
+        else:
+            est_ll = float("nan")
+        t3 = time.perf_counter()
+        resampled = False
+        if self.n_particles > 1 and ess < self.ess_threshold * self.n_particles + 1e-9:
+            idx = resample(weights, self.rng, self.resampling)
+            self.particles = self.particles[idx]
+            self.log_weights = np.full(self.n_particles, -np.log(self.n_particles))
+            resampled = True
+        t4 = time.perf_counter()
+        est = Estimate(frame=self.frame, theta=theta, positions=positions, ess=ess, log_likelihood=est_ll,
+                       resampled=resampled, degenerate=degenerate, n_points=len(pts),
+                       timings={"predict": t1 - t0, "weigh": t2 - t1, "estimate": t3 - t2,
+                                "resample": t4 - t3, "total": t4 - t0})
+        if self.keep_history:
+            self.history.append(est)
+        self.frame += 1
+        return est
+
+    def run(self, frames, progress=None) -> list[Estimate]:
+        """Step through an iterable of point clouds; ``progress(i)`` is called after each frame."""
+        out = []
+        for i, pts in enumerate(frames):
+            out.append(self.step(pts))
+            if progress is not None:
+                progress(i)
+        return out

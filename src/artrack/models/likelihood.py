@@ -1,0 +1,272 @@
+"""The half-cylinder skin likelihood p(Z | θ) (paper Sec. 4).
+
+A pose is judged by how close the recorded points lie to the skin it predicts:
+
+    log p(Z | θ) = Σ_k −min(D(θ, z_k), τ)² / (2σ²)        (up to a constant)
+
+with ``D`` the distance from point ``z_k`` to the skin and ``τ`` a threshold that
+caps what any one point (an outlier, a stray background pixel) can cost.
+
+Geometry of the skin
+--------------------
+Every bone ``b`` is a segment from ``a`` (its parent point) to ``e`` (its child
+point), of length ``L = |e − a| > 0``, axis ``u = (e − a) / L`` and skin radius
+``r_b``. Around it lies a cylinder of radius ``r_b`` closed at both ends by flat
+disks. A stereo camera at centre ``c`` sees only the half of it that faces the
+camera, so the skin of a bone is that half:
+
+* **Which half.** Let ``v`` be the unit component of ``c − a`` perpendicular to
+  the axis (it is the same for every point of the axis). A point of the bone's
+  surface is *visible* when its offset from the axis has ``· v ≥ 0``. The skin
+  of the bone is the half-shell ``{a + s u + w : s ∈ [0, L], w ⟂ u, |w| = r_b,
+  w · v ≥ 0}`` together with the two half-disks that close it at
+  ``s = 0`` and ``s = L`` (``w`` of length ≤ r_b, ``w · v ≥ 0``). The flat cut
+  through the axis is *not* skin (it is inside the body). This is the paper's
+  orthographic "half facing the camera"; a perspective camera sees slightly
+  less than a half, which the threshold τ absorbs.
+* **Coordinates of a point.** For a point ``z`` let ``s = (z − a) · u`` (along
+  the axis), ``q = (z − a) − s u`` (across it), ``ρ = |q|``, ``x = q · v``
+  (towards the camera) and ``y = √(ρ² − x²)`` (sideways, unsigned).
+  ``e_ax = max(−s, s − L, 0)`` is how far the point lies beyond an end and
+  ``d_cap = |min(s, L − s)|`` its axial distance to the nearer end plane.
+* **Distance.** ``D² = min(curved², caps²)`` where
+
+  - camera side (``x ≥ 0``): ``curved² = e_ax² + (ρ − r)²`` and
+    ``caps² = d_cap² + max(ρ − r, 0)²``;
+  - hidden side (``x < 0``): the nearest points of the half-shell are on its two
+    silhouette lines ``(x, y) = (0, ±r)``: ``curved² = e_ax² + x² + (y − r)²``
+    and ``caps² = d_cap² + x² + max(y − r, 0)²``.
+
+  Consequences (tested on hand-computed cases): a point *inside* the cylinder
+  on the camera side is ``min(r − ρ, s, L − s)`` from the skin (the wall or an
+  end disk, whichever is nearer); a point *beyond an end* within the radius is
+  ``s − L`` (or ``−s``) away, the end disk; beyond an end and outside the
+  radius it is the distance to the rim; a point on the *hidden side* outside
+  the cylinder is the distance to the nearer silhouette line, so a point behind
+  a limb is *not* explained by that limb.
+* **Union.** The skin is the union over bones, so ``D = min_b D_b``.
+* **Degenerate cases.** A bone of length < 1e-12 m carries no skin (its
+  ``D_b = ∞``). When the camera centre lies on a bone's axis line (``|v| <
+  1e-12``) every direction counts as facing the camera.
+
+Two implementations compute the same numbers: a plain NumPy reference
+(``backend="numpy"``, loops over bones, broadcasts over particles × points) and a
+compiled Numba kernel (``backend="numba"``, vectorised over particles, see
+:mod:`artrack.models._likelihood_numba`) that skips point–bone pairs that cannot be
+nearer than τ: every particle's bone lies within δ of the particles' mean
+bone, so a point farther than ``r_b + τ + δ`` from the mean bone cannot lower
+its capped term through that bone. The pruning is exact.
+
+Units: metres. Shapes: ``starts``, ``ends`` (N, B, 3); ``radii`` (B,);
+``points`` (K, 3); the result (N,) float64. An empty cloud (K = 0) carries no
+evidence: every particle gets log-likelihood 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.kinematics import forward_kinematics
+from ..core.skeleton import Skeleton
+from ..errors import ArgumentError
+
+__all__ = [
+    "DEFAULT_SIGMA",
+    "DEFAULT_TAU",
+    "HalfCylinderLikelihood",
+    "log_likelihood_segments",
+    "skin_distance_squared",
+]
+
+#: Default noise scale σ (m): stereo depth noise of the default camera at 3 m
+#: (~1.5–3 cm) plus the mismatch between the true body and the cylinder skin.
+#: (The particle filter of :mod:`artrack.experiments.run` tempers this: see
+#: ``TrackConfig``.)
+DEFAULT_SIGMA = 0.03
+#: Default threshold τ (m): beyond ~3σ a point is treated as an outlier.
+DEFAULT_TAU = 0.10
+
+_EPS = 1e-12
+
+
+# --------------------------------------------------------------------------- validation
+def _check_inputs(starts, ends, radii, points, camera_centre, sigma, tau):
+    starts = np.asarray(starts, dtype=np.float64)
+    ends = np.asarray(ends, dtype=np.float64)
+    if starts.ndim != 3 or starts.shape[2] != 3:
+        raise ArgumentError(f"starts must have shape (N, B, 3), got {starts.shape}")
+    if ends.shape != starts.shape:
+        raise ArgumentError(f"ends must have the shape of starts {starts.shape}, got {ends.shape}")
+    B = starts.shape[1]
+    radii = np.asarray(radii, dtype=np.float64).reshape(-1)
+    if radii.shape != (B,):
+        raise ArgumentError(f"radii must have shape ({B},) (one per bone), got {radii.shape}")
+    if np.any(~np.isfinite(radii)) or np.any(radii < 0):
+        raise ArgumentError("radii must be finite and non-negative")
+    points = np.asarray(points, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise ArgumentError(f"points must have shape (K, 3), got {points.shape}")
+    if not np.all(np.isfinite(points)):
+        raise ArgumentError("points contain non-finite values (drop NaN points before weighing)")
+    if not (np.all(np.isfinite(starts)) and np.all(np.isfinite(ends))):
+        raise ArgumentError("bone end points contain non-finite values")
+    c = np.asarray(camera_centre, dtype=np.float64).reshape(-1)
+    if c.shape != (3,) or not np.all(np.isfinite(c)):
+        raise ArgumentError(f"camera_centre must be 3 finite numbers, got {camera_centre!r}")
+    if not (np.isfinite(sigma) and sigma > 0):
+        raise ArgumentError(f"sigma must be a positive number of metres, got {sigma}")
+    if not (np.isfinite(tau) and tau > 0):
+        raise ArgumentError(f"tau must be a positive number of metres, got {tau}")
+    return starts, ends, radii, points, c
+
+
+# --------------------------------------------------------------------------- reference
+def skin_distance_squared(starts, ends, radii, points, camera_centre) -> np.ndarray:
+    """Squared distance D² from every point to the half-cylinder skin (NumPy reference).
+
+    Parameters
+    ----------
+    starts, ends : (N, B, 3) bone end points, metres
+    radii : (B,) skin radius per bone, metres
+    points : (K, 3) metres
+    camera_centre : (3,) metres
+
+    Returns
+    -------
+    (N, K) float64, m² (``inf`` where every bone is degenerate).
+    """
+    starts = np.asarray(starts, dtype=np.float64)
+    ends = np.asarray(ends, dtype=np.float64)
+    points = np.asarray(points, dtype=np.float64)
+    c = np.asarray(camera_centre, dtype=np.float64)
+    N, B, _ = starts.shape
+    best = np.full((N, points.shape[0]), np.inf)
+    for b in range(B):
+        a = starts[:, b]                                   # (N, 3)
+        axis = ends[:, b] - a
+        L = np.linalg.norm(axis, axis=1)                   # (N,)
+        ok = L >= _EPS
+        u = np.where(ok[:, None], axis / np.where(ok, L, 1.0)[:, None], 0.0)
+        ca = c - a
+        vp = ca - np.sum(ca * u, axis=1)[:, None] * u
+        vn = np.linalg.norm(vp, axis=1)
+        all_visible = vn < _EPS
+        v = vp / np.where(all_visible, 1.0, vn)[:, None]
+        r = radii[b]
+        d = points[None, :, :] - a[:, None, :]             # (N, K, 3)
+        s = np.einsum("nkj,nj->nk", d, u)
+        q2 = np.maximum(np.einsum("nkj,nkj->nk", d, d) - s * s, 0.0)
+        rho = np.sqrt(q2)
+        x = np.einsum("nkj,nj->nk", d, v)
+        Ln = L[:, None]
+        e_ax = np.maximum(np.maximum(-s, s - Ln), 0.0)
+        d_cap = np.abs(np.minimum(s, Ln - s))
+        front = (x >= 0) | all_visible[:, None]
+        y = np.sqrt(np.maximum(q2 - x * x, 0.0))
+        curved_front = e_ax ** 2 + (rho - r) ** 2
+        caps_front = d_cap ** 2 + np.maximum(rho - r, 0.0) ** 2
+        curved_back = e_ax ** 2 + x * x + (y - r) ** 2
+        caps_back = d_cap ** 2 + x * x + np.maximum(y - r, 0.0) ** 2
+        d2 = np.where(front, np.minimum(curved_front, caps_front), np.minimum(curved_back, caps_back))
+        d2 = np.where(ok[:, None], d2, np.inf)
+        np.minimum(best, d2, out=best)
+    return best
+
+
+def _reference(starts, ends, radii, points, c, sigma, tau):
+    d2 = skin_distance_squared(starts, ends, radii, points, c)
+    return -np.sum(np.minimum(d2, tau * tau), axis=1) / (2.0 * sigma * sigma)
+
+
+# --------------------------------------------------------------------------- functional core
+def log_likelihood_segments(starts, ends, radii, points, camera_centre, sigma: float = DEFAULT_SIGMA,
+                            tau: float = DEFAULT_TAU, backend: str = "numba") -> np.ndarray:
+    """log p(Z | θ) of N skins given as bone segments.
+
+    Parameters
+    ----------
+    starts, ends : (N, B, 3) bone end points (parent point, child point), metres
+    radii : (B,) skin radius per bone, metres
+    points : (K, 3) observed points, metres, all finite
+    camera_centre : (3,) camera centre in world coordinates, metres
+    sigma, tau : noise scale and distance threshold, metres
+    backend : "numba" (default, pruned parallel kernel) or "numpy" (reference)
+
+    Returns
+    -------
+    (N,) float64 log-likelihoods ``Σ_k −min(D, τ)² / (2σ²)``; zeros when K = 0.
+    """
+    starts, ends, radii, points, c = _check_inputs(starts, ends, radii, points, camera_centre, sigma, tau)
+    N = starts.shape[0]
+    if points.shape[0] == 0 or N == 0:
+        return np.zeros(N)
+    if backend == "numpy":
+        return _reference(starts, ends, radii, points, c, float(sigma), float(tau))
+    if backend == "numba":
+        from ._likelihood_numba import log_likelihood_pruned
+        return log_likelihood_pruned(starts, ends, radii, points, c, float(sigma), float(tau))
+    raise ArgumentError(f"backend must be 'numba' or 'numpy', got {backend!r}")
+
+
+# --------------------------------------------------------------------------- skeleton front-end
+class HalfCylinderLikelihood:
+    """The Sec. 4 likelihood of a skeleton seen by a camera at ``camera_centre``.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+        Its ``bones`` give the segments; its ``radii`` the default skin radii
+        (anthropometric proportions of the bone lengths,
+        :func:`artrack.core.skeleton.anthropometric_radii`).
+    camera_centre : (3,) metres, world coordinates
+    sigma, tau : metres (defaults :data:`DEFAULT_SIGMA`, :data:`DEFAULT_TAU`)
+    radii : (B,) metres, optional — overrides ``skeleton.radii``
+    backend : "numba" or "numpy"
+    """
+
+    def __init__(self, skeleton: Skeleton, camera_centre, sigma: float = DEFAULT_SIGMA,
+                 tau: float = DEFAULT_TAU, radii=None, backend: str = "numba"):
+        if not isinstance(skeleton, Skeleton):
+            raise TypeError(f"expected a Skeleton, got {type(skeleton).__name__}")
+        if backend not in ("numba", "numpy"):
+            raise ArgumentError(f"backend must be 'numba' or 'numpy', got {backend!r}")
+        self.skeleton = skeleton
+        self.camera_centre = np.asarray(camera_centre, dtype=np.float64).reshape(-1)
+        self.sigma = float(sigma)
+        self.tau = float(tau)
+        self.radii = np.asarray(skeleton.radii if radii is None else radii, dtype=np.float64).reshape(-1)
+        self.backend = backend
+        if skeleton.n_bones == 0:
+            raise ArgumentError(f"skeleton {skeleton.name!r} has no bones to carry a skin")
+        # Validate once so a bad parameter fails at construction, not mid-filter.
+        _check_inputs(np.zeros((1, skeleton.n_bones, 3)), np.zeros((1, skeleton.n_bones, 3)), self.radii,
+                      np.zeros((0, 3)), self.camera_centre, self.sigma, self.tau)
+
+    def __repr__(self):
+        return (f"HalfCylinderLikelihood({self.skeleton.name!r}, camera_centre={self.camera_centre.tolist()}, "
+                f"sigma={self.sigma}, tau={self.tau}, backend={self.backend!r})")
+
+    def segments(self, positions):
+        """Bone starts and ends (N, B, 3) from point positions (N, J, 3)."""
+        pos = np.asarray(positions, dtype=np.float64)
+        if pos.ndim == 2:
+            pos = pos[None]
+        J = self.skeleton.n_joints
+        if pos.ndim != 3 or pos.shape[1:] != (J, 3):
+            raise ArgumentError(f"positions must have shape (N, {J}, 3), got {np.shape(positions)}")
+        bones = self.skeleton.bones
+        return pos[:, bones[:, 0]], pos[:, bones[:, 1]]
+
+    def log_likelihood_positions(self, positions, points) -> np.ndarray:
+        """(N,) log-likelihoods from positions (N, J, 3) already computed, metres."""
+        a, e = self.segments(positions)
+        return log_likelihood_segments(a, e, self.radii, points, self.camera_centre, self.sigma, self.tau,
+                                       backend=self.backend)
+
+    def log_likelihood(self, theta, points) -> np.ndarray:
+        """(N,) log-likelihoods of poses ``theta`` (N, D) (or (D,) -> (1,)) given points (K, 3)."""
+        arr, _ = self.skeleton.check_theta(theta)
+        pos = forward_kinematics(self.skeleton, arr, backend=self.backend)
+        return self.log_likelihood_positions(pos, points)
+
+    __call__ = log_likelihood

@@ -1,0 +1,1 @@
+"""Figures and videos: every picture artrack draws. Matplotlib is imported lazily by each module."""

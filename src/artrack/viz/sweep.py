@@ -1,0 +1,113 @@
+"""The sweep's figures: the paper's Fig. 4 (and Fig. 6) for one clip.
+
+Three panels against the number of particles — (a) error E, (b) smoothness
+S, (c) running time per frame — one line a prior, the mean over trials with
+the standard deviation as error bars, as in Hauberg et al. (2010), Fig. 4.
+A fourth figure, error against running time, shows the equal-compute
+comparison the paper reads off panels (a) and (c).
+
+Matplotlib with the Agg canvas directly (no pyplot state), so figures can be
+written from any thread or process without a display.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from ..experiments.run import PRIOR_NAMES
+
+__all__ = ["fig4", "error_vs_time", "write_sweep_figures", "PRIOR_STYLE"]
+
+# colours and markers as in the paper's legend order: angular, projected, tangent
+PRIOR_STYLE = {
+    "angular": {"color": "#d62728", "marker": "s", "label": "Angular"},
+    "projected": {"color": "#1f77b4", "marker": "o", "label": "Projected"},
+    "tangent": {"color": "#2ca02c", "marker": "^", "label": "Tangent"},
+}
+
+_PANELS = (
+    ("error_m", "Error E (m)", "(a) error"),
+    ("smoothness_m", "Smoothness S (m)", "(b) smoothness"),
+    ("seconds_per_frame", "Time per frame (s)", "(c) running time"),
+)
+
+
+def _save(fig: Figure, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    FigureCanvasAgg(fig)
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def fig4(summary_clip: dict, path, title: str | None = None) -> Path:
+    """Write the three panels of Fig. 4 for one clip.
+
+    Parameters
+    ----------
+    summary_clip : ``{prior: {particles: {metric: (mean, sd, n)}}}`` — one clip
+        of :func:`artrack.experiments.sweep.summarise`
+    path : where to write the PNG
+    title : the figure's title (e.g. the clip's name)
+    """
+    fig = Figure(figsize=(13, 4.0))
+    axes = fig.subplots(1, 3)
+    for ax, (metric, ylabel, panel) in zip(axes, _PANELS):
+        for prior in [p for p in PRIOR_NAMES if p in summary_clip]:
+            counts = sorted(summary_clip[prior])
+            mean = [summary_clip[prior][n][metric][0] for n in counts]
+            sd = [summary_clip[prior][n][metric][1] for n in counts]
+            st = PRIOR_STYLE[prior]
+            ax.errorbar(counts, mean, yerr=sd, color=st["color"], marker=st["marker"], label=st["label"],
+                        capsize=3, linewidth=1.5, markersize=5)
+        ax.set_xlabel("Number of particles")
+        ax.set_ylabel(ylabel)
+        ax.set_title(panel)
+        ax.grid(True, alpha=0.3)
+        if metric != "seconds_per_frame":
+            ax.set_ylim(bottom=0)
+    axes[0].legend(loc="best")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def error_vs_time(summary_clip: dict, path, title: str | None = None) -> Path:
+    """Mean error against mean time per frame (log time), one line a prior: the equal-compute view."""
+    fig = Figure(figsize=(5.5, 4.2))
+    ax = fig.subplots()
+    for prior in [p for p in PRIOR_NAMES if p in summary_clip]:
+        counts = sorted(summary_clip[prior])
+        t = [summary_clip[prior][n]["seconds_per_frame"][0] for n in counts]
+        e = [summary_clip[prior][n]["error_m"][0] for n in counts]
+        sd = [summary_clip[prior][n]["error_m"][1] for n in counts]
+        st = PRIOR_STYLE[prior]
+        ax.errorbar(t, e, yerr=sd, color=st["color"], marker=st["marker"], label=st["label"], capsize=3)
+        for n, x, y in zip(counts, t, e):
+            ax.annotate(str(n), (x, y), textcoords="offset points", xytext=(3, 3), fontsize=7, color=st["color"])
+    ax.set_xscale("log")
+    ax.set_xlabel("Time per frame (s)")
+    ax.set_ylabel("Error E (m)")
+    ax.set_title(title or "Error at equal compute")
+    ax.grid(True, alpha=0.3, which="both")
+    ax.legend(loc="best")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def write_sweep_figures(spec, out) -> list[Path]:
+    """``out/<clip>/fig4.png`` and ``out/<clip>/error_vs_time.png`` for every clip with finished runs."""
+    from ..experiments.sweep import read_results, summarise
+
+    summary = summarise(read_results(spec, out))
+    written = []
+    for clip in spec.clip_names:
+        if clip not in summary:
+            continue
+        written.append(fig4(summary[clip], Path(out) / clip / "fig4.png", title=clip))
+        written.append(error_vs_time(summary[clip], Path(out) / clip / "error_vs_time.png", title=clip))
+    return written

@@ -1,0 +1,59 @@
+"""``artrack samples`` end to end (Fig. 2)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from artrack.cli import app
+
+from ..conftest import needs_data
+
+runner = CliRunner()
+
+
+def test_samples_all_default_motion(tmp_path):
+    out, js = tmp_path / "fig.png", tmp_path / "fig.json"
+    r = runner.invoke(app, ["samples", "--prior", "all", "--n", "12", "--out", str(out), "--json", str(js)])
+    assert r.exit_code == 0, r.output
+    assert out.stat().st_size > 10_000
+    data = json.loads(js.read_text())
+    assert set(data) == {"angular", "projected", "tangent"}
+    for prior in data.values():
+        chains = prior["chains"]
+        assert set(chains) == {"torso", "left_arm", "right_arm", "left_leg", "right_leg"}
+        assert [e["name"] for e in chains["left_arm"]] == ["pelvis", "l_shoulder", "l_elbow", "l_wrist"]
+        assert all(e["std_m"] >= 0 for c in chains.values() for e in c)
+    arm = data["angular"]["chains"]["right_arm"]
+    assert arm[3]["std_m"] > arm[2]["std_m"] > arm[1]["std_m"]
+
+
+@needs_data
+def test_samples_real_clip_with_scales(tmp_path, data_dir):
+    clip = data_dir / "bandai" / "wave-both-hands_normal_001.bvh"
+    js = tmp_path / "p.json"
+    base = ["samples", "--prior", "projected", "--n", "40", "--bvh", str(clip), "--frame", "100",
+            "--out", str(tmp_path / "p.png"), "--json", str(js)]
+    r = runner.invoke(app, base)
+    assert r.exit_code == 0, r.output
+    free = json.loads(js.read_text())["projected"]["chains"]["left_leg"][-1]["std_m"]
+    r = runner.invoke(app, base + ["--scale", "l_ankle=0.05", "--scale", "r_ankle=0.05"])
+    assert r.exit_code == 0, r.output
+    still = json.loads(js.read_text())["projected"]["chains"]["left_leg"][-1]["std_m"]
+    assert still < free
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--n", "0"], "--n must be at least 1"),
+    (["--prior", "gaussian"], "--prior must be one of"),
+    (["--frame", "100000"], "--frame must be in"),
+    (["--scale", "l_ankle=-2"], "FACTOR must be"),
+    (["--scale", "nose=0.5"], "unknown names"),
+    (["--bvh", "/nonexistent/clip.bvh"], "error"),
+])
+def test_samples_bad_arguments(tmp_path, args, message):
+    r = runner.invoke(app, ["samples", "--out", str(tmp_path / "x.png")] + args)
+    assert r.exit_code == 2
+    assert message in r.output
