@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 
-.PHONY: demo test bench clean
+.PHONY: demo test lint bench clean
 
 $(BIN)/artrack: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -14,8 +14,13 @@ $(BIN)/artrack: pyproject.toml
 demo: $(BIN)/artrack
 	$(BIN)/artrack demo --out demo-output
 
-test: $(BIN)/artrack
+test: lint
 	$(BIN)/python -m pytest -q -n 2
+
+# the architecture (layers import downward only: pyproject.toml's contract) and the lint
+lint: $(BIN)/artrack
+	$(BIN)/lint-imports
+	$(BIN)/ruff check src tests
 
 bench: $(BIN)/artrack
 	$(BIN)/python -m pip install --quiet -e ".[test,bench]"

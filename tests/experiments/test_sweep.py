@@ -312,7 +312,7 @@ def test_the_only_worker_dying_loses_the_scattered_clip_which_is_sent_again(tmp_
     assert (tmp_path / "killed").exists()
     assert out.complete and not out.failures, out.failures
     assert any("sending it again" in line for line in lines)
-    ref = sw.run_sweep(s, tmp_path / "ref", n_workers=1, track_fn=fake_track)
+    sw.run_sweep(s, tmp_path / "ref", n_workers=1, track_fn=fake_track)
     assert _rows(tmp_path / "out" / "results.csv") == _rows(tmp_path / "ref" / "results.csv")
 
 
@@ -336,7 +336,7 @@ def test_the_only_worker_dying_in_the_pseudo_ground_truth_filter(tmp_path, monke
     assert any("sending it again" in line for line in lines), lines
     # started twice: the killed filter and one redo (not one a resubmitted run as well)
     assert (tmp_path / "killed.starts").read_text() == "gt\ngt\n"
-    ref = sw.run_sweep(s, tmp_path / "ref", n_workers=1, track_fn=fake_track)
+    sw.run_sweep(s, tmp_path / "ref", n_workers=1, track_fn=fake_track)
     assert _rows(tmp_path / "out" / "results.csv") == _rows(tmp_path / "ref" / "results.csv")
     np.testing.assert_array_equal(np.load(tmp_path / "out" / "default" / "pseudo_truth.npy"),
                                   np.load(tmp_path / "ref" / "default" / "pseudo_truth.npy"))

@@ -249,7 +249,7 @@ def test_kernel_equals_reference_many_particles(spread):
 
 def test_kernel_degenerate_bone_and_camera_on_axis():
     rng = np.random.default_rng(3)
-    N, B = 200, 3
+    N = 200
     a = np.tile(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.3, 0.0, 0.0]]), (N, 1, 1))
     e = np.tile(np.array([[0.0, 0.0, 1.0], [0.5, 0.0, 0.0], [0.3, 0.5, 0.0]]), (N, 1, 1))
     a[:, 1:] += rng.normal(0, 0.02, (N, 2, 3))

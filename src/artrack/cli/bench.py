@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from typing import List, Optional
 
 import typer
 
@@ -14,7 +13,7 @@ def register(app: typer.Typer) -> None:
     @app.command("bench")
     def bench(
         json_output: bool = typer.Option(False, "--json", help="Print one JSON object keyed by section."),
-        section: Optional[List[str]] = typer.Option(None, "--section", "-s",
+        section: list[str] | None = typer.Option(None, "--section", "-s",
                                                     help="Run only this section (repeatable)."),
     ):
         """Measure the hot kernels against references and outside libraries, in one run."""

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 import typer
@@ -53,8 +52,8 @@ def covariance_report(bvh=None, isotropic_deg: float | None = None, frame: int =
 def register(app: typer.Typer) -> None:
     @app.command("covariance")
     def covariance(
-        bvh: Optional[Path] = typer.Argument(None, help="Clip (default: the built-in motion)."),
-        isotropic: Optional[float] = typer.Option(None, "--isotropic", help="Same angle std (degrees) on "
+        bvh: Path | None = typer.Argument(None, help="Clip (default: the built-in motion)."),
+        isotropic: float | None = typer.Option(None, "--isotropic", help="Same angle std (degrees) on "
                                                                             "every rotation instead."),
         frame: int = typer.Option(0, "--frame", min=0, help="The pose to linearise at."),
         json_output: bool = typer.Option(False, "--json", help="Print JSON."),

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -15,7 +14,7 @@ def register(app: typer.Typer) -> None:
     def render(
         run_dir: Path = typer.Argument(..., help="Output directory of 'artrack track'."),
         out: Path = typer.Option(..., "--out", "-o", help="video.gif or video.mp4"),
-        fps: Optional[float] = typer.Option(None, "--fps", help="Frames per second (default: the clip's)."),
+        fps: float | None = typer.Option(None, "--fps", help="Frames per second (default: the clip's)."),
         every: int = typer.Option(1, "--every", min=1, help="Draw every n-th frame."),
         quiet: bool = typer.Option(False, "--quiet", "-q"),
     ):

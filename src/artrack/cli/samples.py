@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import List, Optional
 
 import typer
 
@@ -16,14 +15,14 @@ PRIOR_CHOICES = ("angular", "projected", "tangent", "all")
 def samples(
     prior: str = typer.Option("all", "--prior", help="angular, projected, tangent or all (three panels)."),
     n: int = typer.Option(50, "--n", help="Samples per prior."),
-    bvh: Optional[Path] = typer.Option(None, "--bvh", help="Clip to learn variances from and take the pose "
+    bvh: Path | None = typer.Option(None, "--bvh", help="Clip to learn variances from and take the pose "
                                        "from (default: the built-in motion)."),
-    frame: Optional[int] = typer.Option(None, "--frame", help="Frame whose pose the samples start from "
+    frame: int | None = typer.Option(None, "--frame", help="Frame whose pose the samples start from "
                                         "(default: the middle frame)."),
     out: Path = typer.Option(..., "--out", help="Figure file (PNG, PDF, SVG)."),
-    json_path: Optional[Path] = typer.Option(None, "--json", help="Write every end-effector's sample "
+    json_path: Path | None = typer.Option(None, "--json", help="Write every end-effector's sample "
                                              "spread, chain by chain, to this JSON file."),
-    scale: List[str] = typer.Option([], "--scale", help="NAME=FACTOR multiplying an end-effector's std "
+    scale: list[str] = typer.Option([], "--scale", help="NAME=FACTOR multiplying an end-effector's std "
                                     "(spatial priors) and/or a DoF's or a point's DoFs' std (angular), e.g. "
                                     "--scale l_ankle=0.1 --scale r_ankle=0.1. Repeatable."),
     solver: str = typer.Option("lm", "--solver", help="Projection solver: lm or steepest."),

@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
-from typing import List, Optional
 
 import typer
 
@@ -25,7 +24,7 @@ def _int_list(text: str, what: str) -> tuple:
     return vals
 
 
-def _clips(bvh: List[str]) -> tuple:
+def _clips(bvh: list[str]) -> tuple:
     out = []
     for b in bvh:
         if b == BUILTIN and not os.path.exists(b):
@@ -85,14 +84,14 @@ class _Reporter:
 def register(app: typer.Typer) -> None:
     @app.command("sweep")
     def sweep(
-        bvh: List[str] = typer.Argument(..., metavar="BVH...",
+        bvh: list[str] = typer.Argument(..., metavar="BVH...",
                                         help="Clips to track (BVH files; 'default' is the built-in motion)."),
         out: Path = typer.Option(..., "--out", "-o", help="Output folder (results, figures, report, run files)."),
         priors: str = typer.Option("angular,projected,tangent", "--priors", help="Comma-separated priors."),
         particles: str = typer.Option("25,50,100,250,500,1000,1500", "--particles",
                                       help="Comma-separated particle counts."),
         trials: int = typer.Option(5, "--trials", help="Trials per clip, prior and particle count."),
-        frames: Optional[int] = typer.Option(None, "--frames", help="Frames from the start of each clip "
+        frames: int | None = typer.Option(None, "--frames", help="Frames from the start of each clip "
                                              "(default: whole clips)."),
         points: int = typer.Option(1000, "--points", help="Points a frame of the simulated camera."),
         seed: int = typer.Option(0, "--seed", help="Root seed of the runs (SeedSequence)."),
@@ -101,14 +100,14 @@ def register(app: typer.Typer) -> None:
                                          help="'recorded' (the motion capture) or 'pf' (the paper's "
                                               "pseudo-ground-truth: a projected-prior filter)."),
         gt_particles: int = typer.Option(10000, "--gt-particles", help="Particles of the pseudo-ground-truth."),
-        solver: Optional[str] = typer.Option(None, "--solver", help="Projection solver of the projected prior."),
+        solver: str | None = typer.Option(None, "--solver", help="Projection solver of the projected prior."),
         resampling: str = typer.Option("systematic", "--resampling", help="Resampling scheme."),
-        scheduler: Optional[str] = typer.Option(None, "--scheduler",
+        scheduler: str | None = typer.Option(None, "--scheduler",
                                                 help="Address of a running Dask scheduler (tcp://HOST:PORT); "
                                                      "default: an embedded LocalCluster."),
-        workers: Optional[int] = typer.Option(None, "--workers", help="LocalCluster workers (default: one a "
+        workers: int | None = typer.Option(None, "--workers", help="LocalCluster workers (default: one a "
                                               "core)."),
-        limit: Optional[int] = typer.Option(None, "--limit", help="Run at most this many pending runs, then "
+        limit: int | None = typer.Option(None, "--limit", help="Run at most this many pending runs, then "
                                             "stop (rerun to go on)."),
         dry_run: bool = typer.Option(False, "--dry-run", help="List the runs (done or pending) and exit."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress output."),

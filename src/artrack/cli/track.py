@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import List, Optional
 
 import typer
 
@@ -40,14 +39,22 @@ def _print_summary(metrics: dict, out: Path) -> None:
     Console(stderr=False).print(t)
 
 
+def _figures(result) -> dict:
+    """The run folder's figures: ``error.png`` when there is a recording to compare with."""
+    if result.truth is None:
+        return {}
+    from ..viz.track import plot_error_curves
+    return {"error.png": lambda path: plot_error_curves(result, path)}
+
+
 def register(app: typer.Typer) -> None:
     @app.command("track")
     def track(
-        bvh: Optional[Path] = typer.Argument(None, help="Motion-capture clip to track (its recorded motion is the "
+        bvh: Path | None = typer.Argument(None, help="Motion-capture clip to track (its recorded motion is the "
                                                         "ground truth). Omit with --points FILE."),
         prior: str = typer.Option("projected", "--prior", help="angular, projected or tangent."),
         particles: int = typer.Option(500, "--particles", "-n", min=1, help="Number of particles."),
-        frames: Optional[int] = typer.Option(None, "--frames", "-t", min=2, help="Track the first T frames."),
+        frames: int | None = typer.Option(None, "--frames", "-t", min=2, help="Track the first T frames."),
         start: int = typer.Option(0, "--start", min=0, help="Start at this frame of the clip (e.g. 1 to skip "
                                                             "the reference T-pose of CMU/cgspeed files)."),
         points: str = typer.Option("1000", "--points",
@@ -55,12 +62,12 @@ def register(app: typer.Typer) -> None:
                                         "or directory to track instead of a simulated camera."),
         seed: int = typer.Option(0, "--seed", help="Seed of the filter."),
         sensor_seed: int = typer.Option(0, "--sensor-seed", help="Seed of the simulated camera."),
-        fit_from: Optional[Path] = typer.Option(None, "--fit-from", help="Learn the prior's variances from "
+        fit_from: Path | None = typer.Option(None, "--fit-from", help="Learn the prior's variances from "
                                                                          "this clip instead."),
-        init: Optional[Path] = typer.Option(None, "--init", help="With --points FILE: the BVH giving the model, "
+        init: Path | None = typer.Option(None, "--init", help="With --points FILE: the BVH giving the model, "
                                                                  "the initial pose and the variances."),
         init_frame: int = typer.Option(0, "--init-frame", min=0, help="With --init: the frame to start from."),
-        solver: Optional[str] = typer.Option(None, "--solver", help="Projection solver of the projected prior "
+        solver: str | None = typer.Option(None, "--solver", help="Projection solver of the projected prior "
                                                                    "(default: the fast one; 'steepest' = "
                                                                    "the paper's)."),
         resampling: str = typer.Option("systematic", "--resampling",
@@ -68,7 +75,7 @@ def register(app: typer.Typer) -> None:
         ess_threshold: float = typer.Option(1.0, "--ess-threshold",
                                             help="Resample when ESS < threshold·N (1 = every frame)."),
         estimator: str = typer.Option("angles", "--estimator", help="angles (the paper's) or positions."),
-        scale: Optional[List[str]] = typer.Option(None, "--scale", help="Motion-specific std factors, "
+        scale: list[str] | None = typer.Option(None, "--scale", help="Motion-specific std factors, "
                                                                         "e.g. l_ankle=0.1,r_ankle=0.1."),
         sigma: float = typer.Option(0.10, "--sigma", help="Likelihood noise scale σ, metres (tempered; "
                                                           "see TrackConfig)."),
@@ -108,7 +115,7 @@ def register(app: typer.Typer) -> None:
             learn_from = prepare_clip(fit_from, simulate=False) if fit_from is not None else learn
             with ProgressBar(clip.n_frames - 1, f"tracking {clip.name}", not quiet) as bar:
                 result = run_tracking(clip, config, seed, learn_from=learn_from, progress=bar)
-            save_run(out, result, clip)
+            save_run(out, result, clip, extras=_figures(result))
         if not quiet:
             _print_summary(result.metrics, out)
 
@@ -117,7 +124,7 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(Path("demo-output"), "--out", "-o", help="Output directory."),
         particles: int = typer.Option(200, "--particles", "-n", min=1),
         frames: int = typer.Option(120, "--frames", "-t", min=2),
-        bvh: Optional[Path] = typer.Option(None, "--bvh", help="A clip instead of the built-in motion."),
+        bvh: Path | None = typer.Option(None, "--bvh", help="A clip instead of the built-in motion."),
         seed: int = typer.Option(0, "--seed"),
         quiet: bool = typer.Option(False, "--quiet", "-q"),
     ):
@@ -137,7 +144,7 @@ def register(app: typer.Typer) -> None:
                 with ProgressBar(clip.n_frames - 1, f"{prior:>9} prior", not quiet) as bar:
                     results[prior] = run_tracking(clip, TrackConfig(prior=prior, particles=particles), seed,
                                                   progress=bar)
-                save_run(out / prior, results[prior], clip)
+                save_run(out / prior, results[prior], clip, extras=_figures(results[prior]))
             plot_prior_comparison(results, out / "errors.png",
                                   title=f"{clip.name} motion, {particles} particles, {clip.n_frames} frames")
         table = Table(title=f"artrack demo — {clip.name} motion, {particles} particles, {clip.n_frames} frames")

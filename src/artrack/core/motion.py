@@ -65,7 +65,7 @@ class Motion:
         from .kinematics import forward_kinematics
         return forward_kinematics(self.skeleton, self.theta, backend=backend)
 
-    def slice(self, start: int = 0, stop: int | None = None, step: int = 1) -> "Motion":
+    def slice(self, start: int = 0, stop: int | None = None, step: int = 1) -> Motion:
         """A motion of frames ``start:stop:step`` (frame time scaled by ``step``)."""
         th = self.theta[start:stop:step]
         if th.shape[0] == 0:

@@ -271,17 +271,17 @@ class Skeleton:
         theta = np.asarray(theta)
         return np.all((theta >= self.lower - atol) & (theta <= self.upper + atol), axis=-1)
 
-    def replace(self, **changes) -> "Skeleton":
+    def replace(self, **changes) -> Skeleton:
         """A copy with some fields replaced (the skeleton itself never changes)."""
         fields = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "_cache"}
         fields.update(changes)
         return Skeleton(**fields)
 
-    def with_limits(self, lower=None, upper=None) -> "Skeleton":
+    def with_limits(self, lower=None, upper=None) -> Skeleton:
         return self.replace(lower=self.lower if lower is None else lower,
                             upper=self.upper if upper is None else upper)
 
-    def with_radii(self, radii) -> "Skeleton":
+    def with_radii(self, radii) -> Skeleton:
         return self.replace(radii=radii)
 
     def check_theta(self, theta, name: str = "theta") -> tuple[np.ndarray, bool]:

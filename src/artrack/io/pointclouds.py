@@ -83,7 +83,7 @@ class PointCloudSequence:
     def counts(self) -> np.ndarray:
         return np.array([len(f) for f in self.frames], dtype=np.int64)
 
-    def cropped(self, crop) -> "PointCloudSequence":
+    def cropped(self, crop) -> PointCloudSequence:
         lo, hi = _crop_box(crop)
         frames = [f[np.all((f >= lo) & (f <= hi), axis=1)] for f in self.frames]
         return PointCloudSequence(frames, self.camera, self.truth, self.truth_names, self.frame_time, self.source,

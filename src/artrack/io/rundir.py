@@ -34,8 +34,13 @@ from ..errors import RunDirError
 __all__ = ["save_run", "load_run", "RunOutput"]
 
 
-def save_run(out_dir, result, clip, *, figure: bool = True) -> Path:
-    """Write a run's files into ``out_dir`` (created if needed); returns the directory."""
+def save_run(out_dir, result, clip, *, extras: dict | None = None) -> Path:
+    """Write a run's files into ``out_dir`` (created if needed); returns the directory.
+
+    ``extras`` maps a file name to a function ``write(path)`` that writes it
+    (the command line passes the error figure this way: this module knows
+    nothing of plotting); each is written to a temporary name and moved into place.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     metrics = dict(result.metrics)
@@ -53,9 +58,9 @@ def save_run(out_dir, result, clip, *, figure: bool = True) -> Path:
     with atomic_path(out / "estimate.npz") as tmp:
         np.savez_compressed(tmp, **arrays)
     write_bvh(out / "estimate.bvh", Motion(clip.model, result.theta, clip.frame_time))
-    if figure and result.truth is not None:
-        from ..viz.track import plot_error_curves
-        plot_error_curves(result, out / "error.png")
+    for name, write in (extras or {}).items():
+        with atomic_path(out / name) as tmp:
+            write(tmp)
     return out
 
 

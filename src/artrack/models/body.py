@@ -100,7 +100,7 @@ class BodySurface:
             raise ArgumentError("the body surface has no primitives")
         return np.concatenate(los).min(axis=0), np.concatenate(his).max(axis=0)
 
-    def with_floor(self, height: float) -> "BodySurface":
+    def with_floor(self, height: float) -> BodySurface:
         """A copy with a horizontal floor plane at world Y = ``height``."""
         return BodySurface(self.capsule_a, self.capsule_b, self.capsule_r, self.sphere_c, self.sphere_r,
                            self.ellipsoid_c, self.ellipsoid_R, self.ellipsoid_s,

@@ -125,7 +125,7 @@ class StereoCamera:
 
     # ---------------------------------------------------------------- constructors
     @classmethod
-    def bumblebee2(cls, downsample: int = 2, **kw) -> "StereoCamera":
+    def bumblebee2(cls, downsample: int = 2, **kw) -> StereoCamera:
         """A Bumblebee2-class camera, its 640×480 images downsampled by ``downsample``."""
         if downsample < 1:
             raise ArgumentError("downsample must be at least 1")
@@ -134,14 +134,14 @@ class StereoCamera:
         return cls(width=w, height=h, fx=f, fy=f, cx=(w - 1) / 2, cy=(h - 1) / 2, **kw)
 
     @classmethod
-    def from_look_at(cls, eye, target, up=(0.0, 1.0, 0.0), **kw) -> "StereoCamera":
+    def from_look_at(cls, eye, target, up=(0.0, 1.0, 0.0), **kw) -> StereoCamera:
         """A camera at ``eye`` looking at ``target`` with ``up`` pointing up in the image."""
         eye = np.asarray(eye, float)
         return cls(rotation=_look_rotation(np.asarray(target, float) - eye, up), position=eye, **kw)
 
     @classmethod
     def looking_at(cls, subject_positions, joint_names=None, distance: float = 3.0, height=None,
-                   **kw) -> "StereoCamera":
+                   **kw) -> StereoCamera:
         """Place the camera ``distance`` m in front of the subject at chest height, facing it.
 
         ``subject_positions`` (J, 3) or (T, J, 3) metres (the first frame is used);
@@ -155,7 +155,7 @@ class StereoCamera:
         target = np.array([centre[0], eye_h, centre[2]])
         return cls.from_look_at(eye, target, **kw)
 
-    def replace(self, **changes) -> "StereoCamera":
+    def replace(self, **changes) -> StereoCamera:
         fields = {k: getattr(self, k) for k in self.__dataclass_fields__}
         fields.update(changes)
         return StereoCamera(**fields)
@@ -204,7 +204,7 @@ class StereoCamera:
                     rotation=self.rotation.tolist(), position=self.position.tolist())
 
     @classmethod
-    def from_dict(cls, d: dict) -> "StereoCamera":
+    def from_dict(cls, d: dict) -> StereoCamera:
         known = set(cls.__dataclass_fields__)
         unknown = set(d) - known
         if unknown:

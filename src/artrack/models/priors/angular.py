@@ -71,7 +71,7 @@ class AngularPrior:
     # ------------------------------------------------------------------ learning
     @classmethod
     def from_angles(cls, skeleton: Skeleton, theta, scales: dict | None = None,
-                    floor: float = ANGLE_FLOOR) -> "AngularPrior":
+                    floor: float = ANGLE_FLOOR) -> AngularPrior:
         """Variances of the frame-to-frame changes of ``theta`` (T, D) angles of ``skeleton``.
 
         ``scales``: ``{DoF or point name: factor}`` multiplying those DoFs' standard deviations.
@@ -84,7 +84,7 @@ class AngularPrior:
 
     @classmethod
     def from_motion(cls, motion: Motion, model: Skeleton | None = None, scales: dict | None = None,
-                    floor: float = ANGLE_FLOOR, fit=None) -> "AngularPrior":
+                    floor: float = ANGLE_FLOOR, fit=None) -> AngularPrior:
         """Learn from a recording: fit the tracking skeleton's angles (:func:`artrack.fit_angles`),
         then take the variances of their frame-to-frame changes. ``fit``: a precomputed FitResult."""
         from ..fitting import fit_angles
@@ -93,7 +93,7 @@ class AngularPrior:
             fit = fit_angles(motion, model)
         return cls.from_angles(fit.model, fit.theta, scales=scales, floor=floor)
 
-    def with_scales(self, scales: dict) -> "AngularPrior":
+    def with_scales(self, scales: dict) -> AngularPrior:
         """A copy with the std of some DoFs (or all DoFs of some points) multiplied by factors."""
         return type(self)(self.skeleton, np.maximum(self.variances * dof_scales(self.skeleton, scales) ** 2,
                                                     ANGLE_FLOOR))

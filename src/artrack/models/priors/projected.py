@@ -68,7 +68,7 @@ class ProjectedPrior(SpatialLearning):
     def _replace(self, variances):
         return type(self)(self.skeleton, variances, self.solver, self.backend, **self.solver_options)
 
-    def with_solver(self, solver: str, **solver_options) -> "ProjectedPrior":
+    def with_solver(self, solver: str, **solver_options) -> ProjectedPrior:
         return type(self)(self.skeleton, self.variances, solver, self.backend, **solver_options)
 
     def draw_targets(self, theta_prev, rng: np.random.Generator) -> np.ndarray:
