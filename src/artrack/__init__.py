@@ -1,11 +1,22 @@
 """artrack — articulated human-motion tracking with Gaussian-like spatial priors.
 
 An implementation of Hauberg, Sommer & Pedersen, "Gaussian-like Spatial Priors
-for Articulated Tracking" (ECCV 2010).
+for Articulated Tracking" (ECCV 2010). The package is layered (imports point
+downward only, enforced by the import-linter contract in ``pyproject.toml``):
+
+``cli`` (the command line) · ``viz`` (figures, videos) · ``bench``
+    → ``experiments`` (one run, the sweep, the paper's claims)
+    → ``filter`` (the particle filter) · ``metrics`` (E and S)
+    → ``models`` (priors, projection, fitting, likelihood, simulated sensor)
+    → ``io`` (BVH, point clouds, run folders)
+    → ``core`` (skeleton, kinematics, the built-in human) → ``errors``
+
+This module is the public API: everything a user needs, importable as ``artrack.<name>``.
 """
 
 from ._version import __version__
-from .io import BVHError, Motion, read_bvh, write_bvh
+from .core.builder import SkeletonBuilder
+from .core.humans import default_human, default_motion, ground_truth_positions, tracking_skeleton
 from .core.kinematics import (
     end_effector_jacobian,
     end_effector_positions,
@@ -15,23 +26,40 @@ from .core.kinematics import (
     jacobian,
     spatial_covariance,
 )
+from .core.motion import Motion
 from .core.skeleton import Skeleton
-from .core.humans import default_human, default_motion, ground_truth_positions, tracking_skeleton
+from .errors import (
+    ArgumentError,
+    ArtrackError,
+    BVHError,
+    ConfigError,
+    PointCloudError,
+    RunDirError,
+    SkeletonError,
+    SweepError,
+    SweepSettingsError,
+)
 from .filter import Estimate, Tracker
+from .io import read_bvh, write_bvh
 from .metrics import error, evaluate, smoothness
+from .models.fitting import FitResult, fit_angles
+from .models.priors import PRIORS, AngularPrior, ProjectedPrior, TangentPrior, make_prior
+from .models.projection import ProjectionResult, project
 
 __all__ = [
-    "__version__", "BVHError", "Motion", "Skeleton", "read_bvh", "write_bvh",
-    "forward_kinematics", "forward_kinematics_and_jacobian", "jacobian",
+    "__version__",
+    # core
+    "Skeleton", "SkeletonBuilder", "Motion", "forward_kinematics", "forward_kinematics_and_jacobian", "jacobian",
     "end_effector_positions", "end_effector_jacobian", "spatial_covariance", "end_effector_spread",
     "default_human", "default_motion", "ground_truth_positions", "tracking_skeleton",
+    # errors
+    "ArtrackError", "ArgumentError", "SkeletonError", "BVHError", "PointCloudError", "RunDirError", "SweepError",
+    "SweepSettingsError", "ConfigError",
+    # io
+    "read_bvh", "write_bvh",
+    # models
+    "fit_angles", "FitResult", "AngularPrior", "ProjectedPrior", "TangentPrior", "PRIORS", "make_prior",
+    "project", "ProjectionResult",
+    # tracking
     "Tracker", "Estimate", "error", "smoothness", "evaluate",
 ]
-
-# --- priors and projection (paper Secs. 2-3) ---
-from .models.fitting import FitResult, fit_angles  # noqa: E402
-from .models.priors import PRIORS, AngularPrior, ProjectedPrior, TangentPrior, make_prior  # noqa: E402
-from .models.projection import ProjectionResult, project  # noqa: E402
-
-__all__ += ["fit_angles", "FitResult", "AngularPrior", "ProjectedPrior", "TangentPrior", "PRIORS",
-            "make_prior", "project", "ProjectionResult"]

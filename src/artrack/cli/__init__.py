@@ -4,6 +4,6 @@ Each command module exposes ``register(app)``. Modules import their heavy
 dependencies inside the command functions so that ``artrack --help`` stays fast.
 """
 
-from .app import app
+from .app import app, run
 
-__all__ = ["app"]
+__all__ = ["app", "run"]

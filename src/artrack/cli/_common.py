@@ -8,12 +8,32 @@ from contextlib import contextmanager
 import typer
 
 
+_DEBUG = False
+
+
+def set_debug(on: bool) -> None:
+    """``artrack --debug``: let every error through with its traceback."""
+    global _DEBUG
+    _DEBUG = bool(on)
+
+
+def debug_enabled() -> bool:
+    return _DEBUG
+
+
 @contextmanager
 def user_errors():
-    """Turn ValueError/OSError/KeyError into a one-line message and exit code 2."""
+    """Turn bad input into a one-line message and exit code 2 (the traceback only with --debug).
+
+    Bad input is an :class:`~artrack.errors.ArtrackError` (and any other
+    ``ValueError``), an ``OSError`` (a missing or unreadable file) or a
+    ``KeyError`` (an unknown name).
+    """
     try:
         yield
     except (ValueError, OSError, KeyError) as exc:
+        if _DEBUG:
+            raise
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         typer.secho(f"error: {msg}", fg=typer.colors.RED, err=True)
         raise typer.Exit(2) from None

@@ -46,7 +46,7 @@ def _frozen(a, dtype) -> np.ndarray:
     return arr
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class Skeleton:
     """Immutable kinematic tree.
 
@@ -157,6 +157,54 @@ class Skeleton:
             order = np.argsort(self.dof_joint, kind="stable")
             if not np.array_equal(order, np.arange(D)):
                 raise SkeletonError(f"invalid skeleton {self.name!r}: DoFs must be grouped by point in point order")
+
+    # ------------------------------------------------------------- building
+    @staticmethod
+    def builder(name: str = "skeleton"):
+        """A :class:`~artrack.core.builder.SkeletonBuilder`: describe a body joint by joint."""
+        from .builder import SkeletonBuilder
+        return SkeletonBuilder(name)
+
+    # ------------------------------------------------------------- printing
+    def __repr__(self) -> str:
+        return (f"Skeleton({self.name!r}: {self.n_joints} points, {self.n_dof} DoF, {self.n_bones} bones, "
+                f"{self.n_end_effectors} end-effectors)")
+
+    def __str__(self) -> str:
+        return self.tree()
+
+    def tree(self) -> str:
+        """The skeleton as an indented tree: each point with its kind, DoFs and offset (metres).
+
+        One line a point, children below their parent; a DoF with finite limits
+        shows them in degrees (rotations) or metres.
+        """
+        lines = [repr(self)]
+
+        def dofs(j: int) -> str:
+            out = []
+            for d in range(self.dof_slices[j].start, self.dof_slices[j].stop):
+                label = self.dof_names[d].rsplit(".", 1)[-1]
+                lo, hi = self.lower[d], self.upper[d]
+                if np.isfinite(lo) or np.isfinite(hi):
+                    f = np.degrees if self.dof_kind[d] == ROTATION else (lambda v: v)
+                    label += f"[{f(lo):.0f},{f(hi):.0f}]"
+                out.append(label)
+            return " ".join(out)
+
+        def walk(j: int, prefix: str, last: bool, top: bool) -> None:
+            head = "" if top else prefix + ("└─ " if last else "├─ ")
+            off = self.offsets[j]
+            mark = " *" if j in set(self.end_effectors.tolist()) else ""
+            lines.append(f"{head}{self.joint_names[j]}{mark}  {self.joint_types[j]}  "
+                         f"({off[0]:+.3f}, {off[1]:+.3f}, {off[2]:+.3f})  {dofs(j)}".rstrip())
+            kids = self.children[j]
+            for i, k in enumerate(kids):
+                walk(k, "" if top else prefix + ("   " if last else "│  "), i == len(kids) - 1, False)
+
+        walk(0, "", True, True)
+        lines.append("(* end-effector; offsets in metres; limits in degrees or metres)")
+        return "\n".join(lines)
 
     # ------------------------------------------------------------------ sizes
     @property

@@ -1,9 +1,8 @@
-"""Input and output: BVH motion capture and recorded point clouds."""
+"""Input and output: BVH motion capture, recorded point clouds, run folders."""
 
-from .bvh import BVHError, Motion, UNITS, detect_scale, read_bvh, write_bvh
+from ..errors import BVHError, PointCloudError
+from .bvh import UNITS, Motion, detect_scale, read_bvh, write_bvh
+from .pointclouds import PointCloudSequence, load_point_clouds, read_ply, save_npz, write_ply
 
-__all__ = ["BVHError", "Motion", "UNITS", "detect_scale", "read_bvh", "write_bvh"]
-from .pointclouds import (PointCloudError, PointCloudSequence, load_point_clouds, read_ply, save_npz,  # noqa: E402
-                          write_ply)
-
-__all__ += ["PointCloudError", "PointCloudSequence", "load_point_clouds", "read_ply", "save_npz", "write_ply"]
+__all__ = ["BVHError", "Motion", "UNITS", "detect_scale", "read_bvh", "write_bvh",
+           "PointCloudError", "PointCloudSequence", "load_point_clouds", "read_ply", "save_npz", "write_ply"]
