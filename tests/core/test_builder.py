@@ -115,3 +115,29 @@ def test_tree_printout_is_short_and_exact():
     human = default_human()
     assert len(repr(human)) < 100
     assert len(str(human).splitlines()) == human.n_joints + 2
+
+
+def test_a_wrong_argument_type_is_a_type_error_everywhere():
+    """Not a Skeleton (or not a Motion) where one belongs: TypeError, from every public entry point."""
+    import artrack
+    from artrack.models.likelihood import HalfCylinderLikelihood
+    from artrack.models.priors import AngularPrior, ProjectedPrior, TangentPrior
+    from artrack.models.sensor import StereoCamera, simulate_points, simulate_points_from_positions
+
+    bad, sk = [1, 2, 3], default_human()
+    th = sk.zero_pose()[None]
+    calls = [
+        lambda: artrack.forward_kinematics(bad, th), lambda: artrack.jacobian(bad, th),
+        lambda: artrack.spatial_covariance(bad, th, np.ones(28)), lambda: artrack.end_effector_positions(bad, th),
+        lambda: artrack.project(bad, th, np.zeros((1, 45))), lambda: artrack.fit_angles(bad, np.zeros((3, 16, 3))),
+        lambda: artrack.tracking_skeleton(bad), lambda: artrack.ground_truth_positions(bad, sk),
+        lambda: AngularPrior(bad, np.ones(28)), lambda: ProjectedPrior(bad, np.ones(45)),
+        lambda: TangentPrior(bad, np.ones(45)), lambda: HalfCylinderLikelihood(bad, np.zeros(3)),
+        lambda: artrack.Tracker(bad, None, None, 10, np.random.default_rng(), th[0]),
+        lambda: simulate_points(bad, th[0], StereoCamera(), np.random.default_rng()),
+        lambda: simulate_points_from_positions(bad, np.zeros((16, 3)), StereoCamera(), np.random.default_rng()),
+        lambda: artrack.write_bvh("unused.bvh", bad),
+    ]
+    for i, call in enumerate(calls):
+        with pytest.raises(TypeError):
+            call()

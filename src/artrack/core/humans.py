@@ -261,6 +261,8 @@ def tracking_skeleton(full: Skeleton | Motion, motion: Motion | None = None) -> 
         motion, skel = full, full.skeleton
     else:
         skel = full
+        if not isinstance(skel, Skeleton):
+            raise TypeError(f"tracking_skeleton takes a Motion or a Skeleton, got {type(full).__name__}")
         if motion is None:
             raise SkeletonError("tracking_skeleton needs the recorded motion to measure the model's bones")
     names = {p[0]: find_joint(skel, p[0]) for p in MODEL_POINTS if p[0] != "spine"}
@@ -301,6 +303,10 @@ def ground_truth_positions(motion: Motion, model: Skeleton) -> np.ndarray:
     Uses ``model.ground_truth`` (the recorded joint name of each point). Take
     ``[:, model.end_effectors]`` for the end-effectors.
     """
+    if not isinstance(motion, Motion):
+        raise TypeError(f"motion must be a Motion, got {type(motion).__name__}")
+    if not isinstance(model, Skeleton):
+        raise TypeError(f"model must be a Skeleton, got {type(model).__name__}")
     if model.ground_truth is None:
         raise SkeletonError(f"model {model.name!r} has no ground-truth map (build it with tracking_skeleton)")
     missing = [g for g in model.ground_truth if g not in motion.joint_names]

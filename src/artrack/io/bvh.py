@@ -372,6 +372,8 @@ def write_bvh(path, motion: Motion, units: str | float | None = None, precision:
     is a JOINT listing its translation channels first, then its rotations in
     order. Reading the file back gives the same joint positions.
     """
+    if not isinstance(motion, Motion):
+        raise TypeError(f"write_bvh writes a Motion, got {type(motion).__name__}")
     sk = motion.skeleton
     if units is None:
         scale = motion.scale

@@ -155,7 +155,7 @@ def fit_angles(motion: Motion, model: Skeleton | None = None, *, max_iter: int =
     :class:`FitResult`
     """
     if not isinstance(motion, Motion):
-        raise ArgumentError(f"motion must be a Motion, got {type(motion).__name__}")
+        raise TypeError(f"motion must be a Motion, got {type(motion).__name__}")
     if model is None:
         model = model_for(motion)
     if int(max_iter) < 1 or int(first_max_iter) < 1:

@@ -305,6 +305,8 @@ def simulate_points(skeleton: Skeleton, theta, camera: StereoCamera, rng: np.ran
     Forward kinematics, then :func:`simulate_points_from_positions` (which
     documents the keywords).
     """
+    if not isinstance(skeleton, Skeleton):
+        raise TypeError(f"expected a Skeleton, got {type(skeleton).__name__}")
     th, _ = skeleton.check_theta(theta)
     if th.shape[0] != 1:
         raise ArgumentError(f"simulate_points takes one pose (D,), got {np.shape(theta)}")
@@ -336,6 +338,8 @@ def simulate_points_from_positions(skeleton: Skeleton, positions, camera: Stereo
     radius_scale, torso : the body's shape (see :func:`body_surface`)
     noise : add stereo depth noise
     """
+    if not isinstance(skeleton, Skeleton):
+        raise TypeError(f"expected a Skeleton, got {type(skeleton).__name__}")
     if not isinstance(rng, np.random.Generator):
         raise TypeError("rng must be a numpy.random.Generator")
     if not 0.0 <= outliers < 1.0:
@@ -381,6 +385,8 @@ def simulate_sequence(skeleton: Skeleton, thetas, camera: StereoCamera, rng=0, n
     ``SeedSequence.spawn``, so frame t does not depend on the frames before it.
     Keywords go to :func:`simulate_points_from_positions`.
     """
+    if not isinstance(skeleton, Skeleton):
+        raise TypeError(f"expected a Skeleton, got {type(skeleton).__name__}")
     if thetas is not None:
         th, _ = skeleton.check_theta(thetas, "thetas")
         pos = forward_kinematics(skeleton, th)
