@@ -59,7 +59,7 @@ def test_real_clip_fits_within_two_centimetres(data_dir, clip):
 
 
 def test_bad_input():
-    with pytest.raises(ValueError, match="motion must be a Motion"):
+    with pytest.raises(TypeError, match="motion must be a Motion"):
         fit_angles(np.zeros((3, 28)))
     with pytest.raises(ValueError, match="max_iter"):
         fit_angles(default_motion(5), max_iter=0)
