@@ -15,7 +15,7 @@ file and frame (:class:`PointCloudError`), the argument or key.
 from __future__ import annotations
 
 __all__ = ["ArtrackError", "ArgumentError", "SkeletonError", "BVHError", "PointCloudError", "RunDirError",
-           "SweepError", "SweepSettingsError", "ConfigError"]
+           "SweepError", "SweepSettingsError", "ConfigError", "BVHWarning"]
 
 
 class ArtrackError(ValueError):
@@ -47,6 +47,10 @@ def _rebuild_bvh_error(path, line, text):
     err.path, err.line = path, line
     ValueError.__init__(err, text)
     return err
+
+
+class BVHWarning(UserWarning):
+    """A BVH file read leniently (frame lines beyond the declared count) or whose unit is a guess; names the file."""
 
 
 class PointCloudError(ArtrackError):

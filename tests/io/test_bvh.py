@@ -91,7 +91,7 @@ def test_crlf_and_tabs_and_detected_units(tmp_path):
 def test_malformed_files_name_file_and_line(tmp_path, case, message):
     p = write(tmp_path, case(MINIMAL), "bad.bvh")
     with pytest.raises(BVHError) as info:
-        read_bvh(p)
+        read_bvh(p, strict=True)  # strict: extra frame lines are errors too
     text = str(info.value)
     assert message in text
     assert str(p) in text

@@ -35,6 +35,7 @@ import re
 import numpy as np
 
 from ..errors import SkeletonError
+from .joint_map import JointMapping, aliases, map_joints, match_joint
 from .motion import Motion
 from .skeleton import ROTATION, TRANSLATION, Skeleton
 
@@ -46,6 +47,8 @@ __all__ = [
     "ground_truth_positions",
     "find_joint",
     "match_joint",
+    "map_joints",
+    "JointMapping",
     "LIMB_GROUPS",
 ]
 
@@ -115,45 +118,8 @@ _LIMITS = {
 
 _AXIS = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
-# Names a recording may use for each model point, most specific first (compared
-# without case, spaces, dots, dashes and underscores, after any "namespace:"
-# prefix). "{l}" stands for the side letter (l/r) and "{left}" for the side word
-# (left/right). Covers the Bandai-Namco and CMU (cgspeed) sets of the shared
-# data, Mixamo-style names and a few common variants.
-_ALIASES = {
-    "pelvis": ["hips", "pelvis", "hip", "root"],
-    "neck": ["neck", "lowerneck", "neck1", "upperchest"],
-    "head": ["head"],
-    "shoulder": ["upperarm{l}", "{left}upperarm", "{left}arm", "{l}upperarm", "{l}shoulder", "{left}shoulder"],
-    "elbow": ["lowerarm{l}", "{left}lowerarm", "{left}forearm", "{l}forearm", "{left}elbow", "{l}elbow"],
-    "wrist": ["hand{l}", "{left}hand", "{left}wrist", "{l}wrist", "{l}hand"],
-    "hip": ["upperleg{l}", "{left}upleg", "{left}upperleg", "{l}thigh", "{left}hip", "{l}hip", "{l}upleg"],
-    "knee": ["lowerleg{l}", "{left}leg", "{left}lowerleg", "{l}shin", "{left}knee", "{l}knee"],
-    "ankle": ["foot{l}", "{left}foot", "{left}ankle", "{l}ankle", "{l}foot"],
-}
-
-
 def _aliases(point: str) -> list:
-    if point[:2] in ("l_", "r_"):
-        side = point[0]
-        word = "left" if side == "l" else "right"
-        return [a.format(l=side, left=word) for a in _ALIASES[point[2:]]]
-    return list(_ALIASES[point])
-
-
-def _norm(name: str) -> str:
-    return re.sub(r"[\s._\-]", "", name.rsplit(":", 1)[-1].lower())
-
-
-def match_joint(joint_names, point: str) -> str | None:
-    """The name among ``joint_names`` that stands for model point ``point``, or None."""
-    normalized = {}
-    for n in joint_names:
-        normalized.setdefault(_norm(n), n)
-    for alias in _aliases(point):
-        if alias in normalized:
-            return normalized[alias]
-    return None
+    return aliases("pelvis" if point == "spine" else point)
 
 
 def find_joint(skeleton: Skeleton, point: str) -> str:
@@ -161,9 +127,8 @@ def find_joint(skeleton: Skeleton, point: str) -> str:
     found = match_joint(skeleton.joint_names, point)
     if found is not None:
         return found
-    aliases = _aliases(point)
     raise SkeletonError(f"cannot find a joint for the model's {point!r} in skeleton {skeleton.name!r}; "
-                     f"tried names {aliases} among {list(skeleton.joint_names)}")
+                        f"tried names {_aliases(point)} among {list(skeleton.joint_names)[:120]}")
 
 
 def _build(lengths: dict, shoulder_offset, hip_offset, name: str, ground_truth=None) -> Skeleton:
@@ -241,7 +206,38 @@ def _frame(lateral: np.ndarray, up: np.ndarray) -> np.ndarray:
     return np.stack([l, u, f], axis=-1)
 
 
-def tracking_skeleton(full: Skeleton | Motion, motion: Motion | None = None) -> Skeleton:
+def _synthesised_fraction(P: dict, pos, skel: Skeleton, bone) -> float:
+    """Where on the bone (from, to) a missing neck sits: level with the shoulders, in [0.2, 0.9]."""
+    a, b = (pos[:, skel.index(n)] for n in bone)
+    d = b - a
+    if "l_shoulder" in P and "r_shoulder" in P:
+        mid = 0.5 * (P["l_shoulder"] + P["r_shoulder"])
+        with np.errstate(all="ignore"):
+            t = np.sum((mid - a) * d, axis=-1) / np.sum(d * d, axis=-1)
+        t = t[np.isfinite(t)]
+        if len(t):
+            return float(np.clip(np.median(t), 0.2, 0.9))
+    return 0.5
+
+
+_LERP = re.compile(r"^lerp\((.+),(.+),([-+0-9.eE]+)\)$")
+
+
+def _recorded_point(motion: Motion, entry: str, pos: np.ndarray) -> np.ndarray:
+    """(T, 3) the recorded point a ``ground_truth`` entry names: a joint, or ``lerp(a,b,t)`` on a bone."""
+    names = motion.joint_names
+    if entry in names:
+        return pos[:, names.index(entry)]
+    m = _LERP.match(entry)
+    if m and m.group(1) in names and m.group(2) in names:
+        t = float(m.group(3))
+        a, b = pos[:, names.index(m.group(1))], pos[:, names.index(m.group(2))]
+        return a + t * (b - a)
+    raise SkeletonError(f"the motion's skeleton {motion.skeleton.name!r} lacks joint {entry!r}")
+
+
+def tracking_skeleton(full: Skeleton | Motion, motion: Motion | None = None, *,
+                      joint_map: dict | None = None) -> Skeleton:
     """The paper's tracking model fitted to a recording's skeleton.
 
     Parameters
@@ -250,12 +246,21 @@ def tracking_skeleton(full: Skeleton | Motion, motion: Motion | None = None) -> 
     motion : the recording, when ``full`` is a skeleton (needed to measure the
         model's bone lengths and the girdles' shape, since BVH offsets alone
         may not describe the rest pose).
+    joint_map : ``{model point: joint name}`` for joints the aliases do not
+        recognise (default: the motion's own ``joint_map``, if any); it wins
+        over the aliases (see :mod:`artrack.core.joint_map`).
 
-    Segment lengths are the median distances between the recorded joints over
-    all frames (constant for rigid bones); the shoulders' and hips' offsets are
-    the medians of their positions in the torso and pelvis frames, made
-    left-right symmetric. ``ground_truth`` names, for each model point, the
-    recorded joint it stands for (see :func:`ground_truth_positions`).
+    The recording's joints are matched with :func:`map_joints`; a missing
+    neck is synthesised on the bone into the head, level with the shoulders.
+    Positions are measured with the file's up axis turned to +Y
+    (:meth:`Motion.upright_positions`), so Z-up files give the same Y-up
+    model. Segment lengths are the median distances between the recorded
+    joints over all frames (constant for rigid bones); the shoulders' and
+    hips' offsets are the medians of their positions in the torso and pelvis
+    frames, made left-right symmetric. ``ground_truth`` names, for each model
+    point, the recorded joint it stands for, or ``lerp(a,b,t)`` for a point
+    synthesised at fraction t of the bone a -> b (see
+    :func:`ground_truth_positions`).
     """
     if isinstance(full, Motion):
         motion, skel = full, full.skeleton
@@ -263,10 +268,21 @@ def tracking_skeleton(full: Skeleton | Motion, motion: Motion | None = None) -> 
         skel = full
         if motion is None:
             raise SkeletonError("tracking_skeleton needs the recorded motion to measure the model's bones")
-    names = {p[0]: find_joint(skel, p[0]) for p in MODEL_POINTS if p[0] != "spine"}
+    if joint_map is None:
+        joint_map = motion.joint_map
+    mapping = map_joints(skel.joint_names, joint_map, parents=skel.parents)
+    if not mapping.complete:
+        raise mapping.error(skel.name)
+    pos = motion.upright_positions()
+    P = {k: pos[:, skel.index(v)] for k, v in mapping.joints.items() if v is not None}
+    names = dict(mapping.joints)
+    if "neck" in mapping.synthesised:
+        bone = mapping.synthesised["neck"]
+        t = _synthesised_fraction(P, pos, skel, bone)
+        names["neck"] = f"lerp({bone[0]},{bone[1]},{t:.6f})"
+        P["neck"] = _recorded_point(motion, names["neck"], pos)
     names["spine"] = names["pelvis"]
-    pos = motion.positions()
-    P = {k: pos[:, skel.index(v)] for k, v in names.items()}
+    P["spine"] = P["pelvis"]
 
     def seg(a, b):
         return float(np.median(np.linalg.norm(P[a] - P[b], axis=-1)))
@@ -279,7 +295,8 @@ def tracking_skeleton(full: Skeleton | Motion, motion: Motion | None = None) -> 
                    thigh=both("hip", "knee"), shank=both("knee", "ankle"))
     for k, v in lengths.items():
         if not v > 1e-3:
-            raise SkeletonError(f"the recording's {k} segment has zero length; cannot build a tracking model")
+            raise SkeletonError(f"the recording's {k} segment has zero length; cannot build a tracking model "
+                                f"(mapping: {names})")
     up = P["neck"] - P["pelvis"]
     torso = _frame(P["l_shoulder"] - P["r_shoulder"], up)
     pelvis = _frame(P["l_hip"] - P["r_hip"], up)
@@ -296,18 +313,24 @@ def tracking_skeleton(full: Skeleton | Motion, motion: Motion | None = None) -> 
 
 
 def ground_truth_positions(motion: Motion, model: Skeleton) -> np.ndarray:
-    """Recorded positions of the model's points, (T, J_model, 3) metres.
+    """Recorded positions of the model's points, (T, J_model, 3) metres, up along +Y.
 
-    Uses ``model.ground_truth`` (the recorded joint name of each point). Take
+    Uses ``model.ground_truth`` (the recorded joint of each point, or a
+    ``lerp(a,b,t)`` point on a bone). Positions are turned by the motion's
+    :attr:`~Motion.up_rotation`, as the model was built. Take
     ``[:, model.end_effectors]`` for the end-effectors.
     """
     if model.ground_truth is None:
         raise SkeletonError(f"model {model.name!r} has no ground-truth map (build it with tracking_skeleton)")
-    missing = [g for g in model.ground_truth if g not in motion.joint_names]
+    names = set(motion.joint_names)
+    missing = [g for g in model.ground_truth
+               if g not in names and not ((m := _LERP.match(g)) and m.group(1) in names and m.group(2) in names)]
     if missing:
         raise SkeletonError(f"the motion's skeleton {motion.skeleton.name!r} lacks joints {missing}")
-    pos = motion.positions()
-    return pos[:, [motion.skeleton.index(g) for g in model.ground_truth]]
+    pos = motion.upright_positions()
+    if all(g in names for g in model.ground_truth):
+        return pos[:, [motion.skeleton.index(g) for g in model.ground_truth]]
+    return np.stack([_recorded_point(motion, g, pos) for g in model.ground_truth], axis=1)
 
 
 def default_motion(n_frames: int = 150, frame_rate: float = 30.0) -> Motion:

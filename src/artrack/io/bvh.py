@@ -14,12 +14,21 @@ Conventions followed (those of most BVH tools):
 * Position channels replace the joint's OFFSET along their axis (the offset
   component is kept only where no channel overrides it) and are applied before
   the rotations, for the root and for any other joint alike.
-* End Sites become points named ``<parent>_end``.
+* End Sites become points named ``<parent>_end`` (``_end2``, ... for a joint
+  with several). Joint names may contain spaces (``Bip01 L Thigh``).
 * Lengths are converted to metres, by an explicit ``scale`` (metres per file
-  unit) or by detecting the unit from the skeleton's standing height (see
-  :func:`detect_scale`).
+  unit) or by detecting the unit from the body's proportions
+  (:mod:`artrack.io.bvh_units`), with a confidence; the up axis is detected
+  too (``Motion.up_axis``), the skeleton itself is left in the file's frame.
 
-Malformed input raises :class:`BVHError` naming the file and the line.
+Lenient where other readers are: more frame lines than ``Frames:`` declares,
+or trailing records that are not frames, give a :class:`BVHWarning` naming
+the file and line and the declared frames are kept (``strict=True`` makes
+them errors). Strict where it matters: every other defect — fewer frames than
+declared, a JOINT without CHANNELS, ``End`` without ``Site``, duplicate joint
+names, a root without children, a bone longer than 100 m once converted — is
+a :class:`BVHError` naming the file and the line. The parser is iterative
+(any nesting depth) and the frame block is parsed in one vectorised pass.
 """
 
 from __future__ import annotations
@@ -27,51 +36,49 @@ from __future__ import annotations
 import math
 import os
 import re
+import warnings
+from itertools import chain
 
 import numpy as np
 
 from ._files import atomic_path
+from .bvh_units import UNITS, detect_scale, detect_up_axis, guess_units
+from ..core.joint_map import map_joints
 from ..core.motion import Motion
 from ..core.skeleton import ROTATION, TRANSLATION, Skeleton, anthropometric_radii, default_bones
-from ..errors import ArgumentError, BVHError
+from ..errors import ArgumentError, ArtrackError, BVHError, BVHWarning
 
-__all__ = ["BVHError", "Motion", "read_bvh", "write_bvh", "detect_scale", "UNITS"]
-
-#: metres per file unit for the units :func:`detect_scale` recognises.
-UNITS = {
-    "m": 1.0,
-    "cm": 0.01,
-    "mm": 0.001,
-    "inch": 0.0254,
-    "cmu": 0.0254 / 0.45,  # CMU mocap: 1 unit = 1/0.45 inch
-}
+__all__ = ["BVHError", "BVHWarning", "Motion", "read_bvh", "write_bvh", "detect_scale", "UNITS",
+           "parse_units"]
 
 _CHANNELS = {
     "Xposition": (TRANSLATION, 0), "Yposition": (TRANSLATION, 1), "Zposition": (TRANSLATION, 2),
     "Xrotation": (ROTATION, 0), "Yrotation": (ROTATION, 1), "Zrotation": (ROTATION, 2),
 }
+#: a bone longer than this once converted to metres is not a body (nor a room): the file is broken
+MAX_BONE_M = 100.0
+#: position channels beyond this many metres from the origin are absurd
+MAX_POSITION_M = 1e5
+#: rotation channels beyond this many degrees (about 2,800 turns) are absurd
+MAX_ROTATION_DEG = 1e6
+#: the CHANNELS count a joint may declare
+MAX_CHANNELS = 64
 
 
 # --------------------------------------------------------------------------- reading
-class _Tokens:
-    def __init__(self, path, lines):
-        self.path = path
-        self.items = []  # (token, line_no)
-        self.lines = lines
-
-    def error(self, line, msg):
-        raise BVHError(self.path, line, msg)
-
-
 def _tokenize_hierarchy(path, lines):
+    """Tokens (text, line number) up to the MOTION keyword; returns (tokens, index of the line after it)."""
     toks = []
     for no, line in enumerate(lines, start=1):
-        if line.strip().upper() == "MOTION":
-            return toks, no
-        for t in line.replace("{", " { ").replace("}", " } ").split():
+        parts = line.replace("{", " { ").replace("}", " } ").split()
+        for k, t in enumerate(parts):
+            if t.upper() == "MOTION":
+                if k + 1 < len(parts):
+                    raise BVHError(path, no, f"unexpected {parts[k + 1]!r} after MOTION on the same line")
+                return toks, no
             toks.append((t, no))
-    last = len(lines)
-    raise BVHError(path, last, "no MOTION section: the file ends inside the HIERARCHY (truncated file?)")
+    raise BVHError(path, max(len(lines), 1), "no MOTION section: the file ends inside the HIERARCHY "
+                                             "(truncated file?)")
 
 
 def _float(path, tok, line, what):
@@ -85,193 +92,250 @@ def _float(path, tok, line, what):
 
 
 def _parse_hierarchy(path, toks):
-    """Returns a list of joints: dict(name, parent, offset, channels, end, line)."""
-    joints = []
-    pos = 0
+    """The joints, depth-first: dicts (name, parent, offset, channels, end, line, offset_line).
 
-    def take(expect=None):
+    Iterative: an explicit stack of open joints, so any nesting depth parses.
+    """
+    n_tok = len(toks)
+    pos = 0
+    last_line = toks[-1][1] if toks else 1
+
+    def take(what):
         nonlocal pos
-        if pos >= len(toks):
-            line = toks[-1][1] if toks else 1
-            raise BVHError(path, line, "unexpected end of the HIERARCHY (truncated file?)")
+        if pos >= n_tok:
+            raise BVHError(path, last_line, f"the HIERARCHY ends before {what} (truncated file?)")
         tok, line = toks[pos]
         pos += 1
-        if expect is not None and tok.upper() != expect.upper():
-            raise BVHError(path, line, f"expected {expect!r}, got {tok!r}")
         return tok, line
 
-    tok, line = take()
+    def name_after(keyword_line, what):
+        nonlocal pos
+        parts = []
+        while pos < n_tok and toks[pos][1] == keyword_line and toks[pos][0] != "{":
+            parts.append(toks[pos][0])
+            pos += 1
+        if not parts:
+            raise BVHError(path, keyword_line, f"{what} without a name")
+        return " ".join(parts)
+
+    def open_brace(name):
+        tok, line = take(f"the '{{' of {name!r}")
+        if tok != "{":
+            raise BVHError(path, line, f"expected '{{' to open {name!r}, got {tok!r}")
+
+    tok, line = take("HIERARCHY")
     if tok.upper() != "HIERARCHY":
         raise BVHError(path, line, f"a BVH file must start with HIERARCHY, got {tok!r}")
-    tok, line = take()
+    tok, line = take("ROOT")
     if tok.upper() != "ROOT":
         raise BVHError(path, line, f"expected ROOT, got {tok!r}")
+    joints = []
+    seen = {}
+    end_count = {}
 
-    def parse_joint(parent, is_end, name_line):
-        name, line = (f"{joints[parent]['name']}_end", name_line) if is_end else take()
+    def new_joint(name, parent, is_end, line):
         if is_end:
-            take("Site") if toks[pos][0].lower() == "site" else None
-        take("{")
-        joint = dict(name=name, parent=parent, offset=None, channels=[], end=is_end, line=line)
-        index = len(joints)
-        joints.append(joint)
-        while True:
-            tok, tline = take()
-            key = tok.upper()
-            if key == "OFFSET":
-                vals = [take() for _ in range(3)]
-                joint["offset"] = [_float(path, t, l, "OFFSET") for t, l in vals]
-            elif key == "CHANNELS":
-                if is_end:
-                    raise BVHError(path, tline, "an End Site cannot have CHANNELS")
-                ntok, nline = take()
-                try:
-                    n = int(ntok)
-                except ValueError:
-                    raise BVHError(path, nline, f"CHANNELS count must be an integer, got {ntok!r}") from None
-                if n < 0 or n > 64:
-                    raise BVHError(path, nline, f"implausible CHANNELS count {n}")
-                chans = []
-                for _ in range(n):
-                    ctok, cline = take()
-                    if ctok not in _CHANNELS:
-                        # accept any capitalisation, reject anything else
-                        fixed = ctok[:1].upper() + ctok[1:].lower()
-                        if fixed not in _CHANNELS:
-                            raise BVHError(path, cline, f"unknown channel name {ctok!r} for joint {name!r}")
-                        ctok = fixed
-                    chans.append(ctok)
-                if len(set(chans)) != len(chans):
-                    raise BVHError(path, nline, f"repeated channel in {chans} for joint {name!r}")
-                joint["channels"] = chans
-            elif key == "JOINT":
-                if is_end:
-                    raise BVHError(path, tline, "an End Site cannot have children")
-                parse_joint(index, False, tline)
-            elif key == "END":
-                if is_end:
-                    raise BVHError(path, tline, "an End Site cannot have children")
-                parse_joint(index, True, tline)
-            elif key == "}":
-                break
-            else:
-                raise BVHError(path, tline, f"unexpected token {tok!r} in joint {name!r}")
-        if joint["offset"] is None:
-            raise BVHError(path, line, f"joint {name!r} has no OFFSET")
+            base = f"{joints[parent]['name']}_end"
+            k = end_count.get(parent, 0) + 1
+            end_count[parent] = k
+            name = base if k == 1 else f"{base}{k}"
+            while name in seen:  # a real joint already has that name
+                name += "_"
+        elif name in seen:
+            raise BVHError(path, line, f"duplicate joint name {name!r} (first defined on line {seen[name]})")
+        seen[name] = line
+        joints.append(dict(name=name, parent=parent, offset=None, channels=None, end=is_end, line=line,
+                           offset_line=line, n_children=0))
+        if parent >= 0:
+            joints[parent]["n_children"] += 1
+        return len(joints) - 1
 
-    parse_joint(-1, False, line)
-    if pos != len(toks):
+    root_name = name_after(line, "ROOT")
+    stack = [new_joint(root_name, -1, False, line)]
+    open_brace(root_name)
+    while stack:
+        j = joints[stack[-1]]
+        tok, tline = take(f"the '}}' closing {j['name']!r}")
+        key = tok.upper()
+        if key == "OFFSET":
+            if j["offset"] is not None:
+                raise BVHError(path, tline, f"joint {j['name']!r} has a second OFFSET")
+            vals = [take(f"the OFFSET of {j['name']!r}") for _ in range(3)]
+            j["offset"] = [_float(path, t, ln, "OFFSET") for t, ln in vals]
+            j["offset_line"] = tline
+        elif key == "CHANNELS":
+            if j["end"]:
+                raise BVHError(path, tline, "an End Site cannot have CHANNELS")
+            if j["channels"] is not None:
+                raise BVHError(path, tline, f"joint {j['name']!r} has a second CHANNELS line")
+            ntok, nline = take(f"the CHANNELS count of {j['name']!r}")
+            try:
+                n = int(ntok)
+            except ValueError:
+                raise BVHError(path, nline, f"CHANNELS count must be an integer, got {ntok!r}") from None
+            if n < 0 or n > MAX_CHANNELS:
+                raise BVHError(path, nline, f"implausible CHANNELS count {n}")
+            chans = []
+            for _ in range(n):
+                ctok, cline = take(f"the channels of {j['name']!r}")
+                if ctok not in _CHANNELS:
+                    fixed = ctok[:1].upper() + ctok[1:].lower()  # accept any capitalisation
+                    if fixed not in _CHANNELS:
+                        raise BVHError(path, cline, f"unknown channel name {ctok!r} for joint {j['name']!r}")
+                    ctok = fixed
+                chans.append(ctok)
+            if len(set(chans)) != len(chans):
+                raise BVHError(path, nline, f"repeated channel in {chans} for joint {j['name']!r}")
+            j["channels"] = chans
+        elif key == "JOINT":
+            if j["end"]:
+                raise BVHError(path, tline, "an End Site cannot have children")
+            name = name_after(tline, "JOINT")
+            stack.append(new_joint(name, stack[-1], False, tline))
+            open_brace(name)
+        elif key == "END":
+            if j["end"]:
+                raise BVHError(path, tline, "an End Site cannot have children")
+            site, sline = take("'Site' after 'End'")
+            if site.upper() != "SITE":
+                raise BVHError(path, sline, f"'End' without 'Site' (got {site!r}) in joint {j['name']!r}")
+            stack.append(new_joint(None, stack[-1], True, tline))
+            open_brace(joints[-1]["name"])
+        elif key == "}":
+            if j["offset"] is None:
+                raise BVHError(path, j["line"], f"joint {j['name']!r} has no OFFSET")
+            if not j["end"] and j["channels"] is None:
+                raise BVHError(path, j["line"], f"joint {j['name']!r} has no CHANNELS line "
+                                                f"(write 'CHANNELS 0' for a joint that does not move)")
+            stack.pop()
+        elif key == "ROOT":
+            raise BVHError(path, tline, f"ROOT inside joint {j['name']!r} (unclosed '{{' above?)")
+        else:
+            raise BVHError(path, tline, f"unexpected token {tok!r} in joint {j['name']!r}")
+    if pos != n_tok:
         tok, line = toks[pos]
         raise BVHError(path, line, f"unexpected {tok!r} after the root joint (only one ROOT is supported)")
+    if joints[0]["n_children"] == 0:
+        raise BVHError(path, joints[0]["line"], f"the root {joints[0]['name']!r} has no children (no JOINT, "
+                                                f"no End Site): there is no skeleton")
     return joints
 
 
-def _parse_motion(path, lines, start, n_channels):
-    """Parse MOTION starting at 1-based line ``start`` (the MOTION line)."""
-    i = start  # index of the line after MOTION (0-based == start)
-
-    def next_nonempty(i):
-        while i < len(lines) and not lines[i].strip():
-            i += 1
-        return i
-
-    i = next_nonempty(i)
+def _header(path, lines, i, pattern, what):
+    while i < len(lines) and not lines[i].strip():
+        i += 1
     if i >= len(lines):
-        raise BVHError(path, len(lines), "missing 'Frames:' line after MOTION")
-    m = re.match(r"\s*Frames\s*:\s*(\S+)\s*$", lines[i], re.I)
+        raise BVHError(path, max(len(lines), 1), f"missing '{what}' line after MOTION (truncated file?)")
+    m = re.match(pattern, lines[i], re.I)
     if not m:
-        raise BVHError(path, i + 1, f"expected 'Frames: <count>', got {lines[i].strip()!r}")
+        raise BVHError(path, i + 1, f"expected '{what} <value>', got {lines[i].strip()[:80]!r}")
+    return m.group(1), i
+
+
+def _parse_motion(path, lines, start, n_channels, strict):
+    """The frames after the MOTION line (0-based index ``start`` of the line after it).
+
+    Returns ``(data (T, C), frame_time, first, frames)``: ``first + frames[k]`` is the
+    0-based line of frame k (for error messages).
+    """
+    count, i = _header(path, lines, start, r"\s*Frames\s*:\s*(\S+)\s*$", "Frames:")
     try:
-        n_frames = int(m.group(1))
+        n_frames = int(count)
     except ValueError:
-        raise BVHError(path, i + 1, f"frame count must be an integer, got {m.group(1)!r}") from None
+        raise BVHError(path, i + 1, f"frame count must be an integer, got {count!r}") from None
     if n_frames < 0:
         raise BVHError(path, i + 1, f"negative frame count {n_frames}")
-    i = next_nonempty(i + 1)
-    if i >= len(lines):
-        raise BVHError(path, len(lines), "missing 'Frame Time:' line")
-    m = re.match(r"\s*Frame\s+Time\s*:\s*(\S+)\s*$", lines[i], re.I)
-    if not m:
-        raise BVHError(path, i + 1, f"expected 'Frame Time: <seconds>', got {lines[i].strip()!r}")
-    frame_time = _float(path, m.group(1), i + 1, "Frame Time")
+    ft, i = _header(path, lines, i + 1, r"\s*Frame\s+Time\s*:\s*(\S+)\s*$", "Frame Time:")
+    frame_time = _float(path, ft, i + 1, "Frame Time")
     if frame_time <= 0:
         raise BVHError(path, i + 1, f"Frame Time must be positive, got {frame_time}")
-    data_start = i + 1
-    rows = []
-    for k in range(data_start, len(lines)):
-        text = lines[k].strip()
-        if not text:
-            continue
-        parts = text.split()
-        if len(rows) >= n_frames:
-            raise BVHError(path, k + 1, f"more frame lines than the {n_frames} declared by 'Frames:'")
-        if len(parts) != n_channels:
-            raise BVHError(path, k + 1, f"frame {len(rows)} has {len(parts)} values, expected {n_channels} "
-                                        f"(one per channel)")
-        try:
-            row = np.array(parts, dtype=np.float64)
-        except ValueError:
-            bad = next(p for p in parts if not _is_number(p))
-            raise BVHError(path, k + 1, f"frame {len(rows)}: non-numeric value {bad!r}") from None
-        if not np.all(np.isfinite(row)):
-            raise BVHError(path, k + 1, f"frame {len(rows)}: non-finite value")
-        rows.append(row)
-    if len(rows) != n_frames:
-        raise BVHError(path, len(lines), f"'Frames:' declares {n_frames} frames but the file has {len(rows)} "
-                                         f"frame lines (truncated file?)")
-    data = np.array(rows).reshape(n_frames, n_channels)
-    return data, frame_time
-
-
-def _is_number(s):
-    try:
-        float(s)
-        return True
+    first = i + 1
+    split = [line.split() for line in lines[first:]]
+    counts = np.fromiter(map(len, split), dtype=np.int64, count=len(split))
+    rows = np.flatnonzero(counts)  # non-empty lines, relative to `first`
+    if n_channels == 0:
+        rows = rows[:0]
+    if len(rows) < n_frames and n_channels > 0:
+        raise BVHError(path, max(len(lines), 1), f"'Frames:' declares {n_frames} frames but the file has "
+                                                 f"{len(rows)} frame lines (truncated file?)")
+    frames, extra = rows[:n_frames], rows[n_frames:]
+    bad = np.flatnonzero(counts[frames] != n_channels)
+    if len(bad):
+        k = int(bad[0])
+        raise BVHError(path, first + int(frames[k]) + 1, f"frame {k} has {counts[frames[k]]} values, expected "
+                                                          f"{n_channels} (one per channel)")
+    if len(extra):
+        line = first + int(extra[0]) + 1
+        full = int(np.sum(counts[extra] == n_channels))
+        what = (f"more frame lines than the {n_frames} declared by 'Frames:': {len(extra)} line(s) after them "
+                f"({full} with one value per channel); the declared frames are kept")
+        if strict:
+            raise BVHError(path, line, f"{what} (strict reading)")
+        warnings.warn(f"{path}:{line}: {what}", BVHWarning, stacklevel=3)
+    if n_frames == 0 or n_channels == 0:
+        return np.zeros((n_frames, n_channels)), frame_time, first, np.zeros(n_frames, dtype=np.int64)
+    try:  # one conversion of every value at once
+        data = np.array(list(chain.from_iterable(split[r] for r in frames)), dtype=np.float64)
     except ValueError:
-        return False
+        for k, r in enumerate(frames):
+            for tok in split[r]:
+                try:
+                    float(tok)
+                except ValueError:
+                    raise BVHError(path, first + int(r) + 1, f"frame {k}: non-numeric value {tok!r}") from None
+        raise  # pragma: no cover  (numpy refused a value that float() accepts)
+    data = data.reshape(n_frames, n_channels)
+    finite = np.isfinite(data)
+    if not finite.all():
+        k = int(np.flatnonzero(~finite.all(axis=1))[0])
+        raise BVHError(path, first + int(frames[k]) + 1, f"frame {k}: non-finite value")
+    return data, frame_time, first, frames
 
 
-def detect_scale(offsets_file_units: np.ndarray, parents: np.ndarray, positions_file_units=None):
-    """Guess the file's length unit from the skeleton's standing height.
-
-    The height is the vertical extent of the joints (largest bounding-box side
-    of the first frame's positions, or of the rest pose when no positions are
-    given). A person's joints span 1.2-2.0 m; each candidate unit of
-    :data:`UNITS` turns the height into metres, and the one closest (in log
-    scale) to 1.6 m wins.
-
-    Returns ``(scale, unit_name, height_in_file_units)``.
-    """
-    if positions_file_units is None:
-        J = len(parents)
-        rest = np.zeros((J, 3))
-        for j in range(1, J):
-            rest[j] = rest[parents[j]] + offsets_file_units[j]
-        positions_file_units = rest
-    extent = np.ptp(np.asarray(positions_file_units).reshape(-1, 3), axis=0)
-    height = float(np.max(extent))
-    if not height > 0:
-        raise ArgumentError("cannot detect units: the skeleton has zero size")
-    best = min(UNITS.items(), key=lambda kv: abs(math.log(height * kv[1] / 1.6)))
-    return best[1], best[0], height
+def parse_units(value) -> float:
+    """Metres per file unit from a unit name of :data:`UNITS` or a positive number (``--scale-units``)."""
+    if isinstance(value, str):
+        if value in UNITS:
+            return UNITS[value]
+        try:
+            value = float(value)
+        except ValueError:
+            raise ArgumentError(f"scale must be one of {sorted(UNITS)} or a number of metres per file unit, "
+                                f"got {value!r}") from None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise TypeError(f"scale must be a number or a unit name, got {type(value).__name__}")
+    scale = float(value)
+    if not (scale > 0 and math.isfinite(scale)):
+        raise ArgumentError(f"scale must be a positive number of metres per file unit, got {scale}")
+    return scale
 
 
-def read_bvh(path, scale: float | None = None) -> Motion:
+def read_bvh(path, scale: float | str | None = None, *, strict: bool = False,
+             joint_map: dict | None = None) -> Motion:
     """Read a BVH file.
 
     Parameters
     ----------
     path : str or path-like
-    scale : float, optional
-        Metres per file unit. By default detected from the standing height
-        (:func:`detect_scale`); ``Motion.units`` reports the choice.
+    scale : float or unit name, optional
+        Metres per file unit (or a name of :data:`UNITS`). By default detected
+        from the body's proportions (:func:`artrack.io.bvh_units.guess_units`);
+        ``Motion.units`` and ``Motion.units_confidence`` report the choice,
+        and a :class:`BVHWarning` says so where the file cannot tell.
+    strict : bool
+        Make the lenient cases (frame lines beyond the declared count) errors.
+    joint_map : dict, optional
+        ``{model point: joint name}`` kept on the motion for
+        :func:`artrack.tracking_skeleton` (names the aliases do not know).
 
     Returns
     -------
-    Motion with ``.skeleton`` (the file's full skeleton), ``.theta`` (T, D),
-    ``.frame_time``, ``.joint_names``.
+    Motion with ``.skeleton`` (the file's full skeleton, in the file's frame),
+    ``.theta`` (T, D), ``.frame_time``, ``.joint_names``, ``.up_axis``.
     """
     path = os.fspath(path)
+    if scale is not None:
+        scale = parse_units(scale)
     try:
         with open(path, "rb") as fh:
             raw = fh.read()
@@ -281,16 +345,24 @@ def read_bvh(path, scale: float | None = None) -> Motion:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
         text = raw.decode("latin-1")
-    lines = text.splitlines()
+    lines = text.splitlines()  # LF, CRLF and CR-only alike
     if not lines:
         raise BVHError(path, 1, "empty file")
     toks, motion_line = _tokenize_hierarchy(path, lines)
     joints = _parse_hierarchy(path, toks)
-    n_channels = sum(len(j["channels"]) for j in joints)
-    data, frame_time = _parse_motion(path, lines, motion_line, n_channels)
+    n_channels = sum(len(j["channels"] or ()) for j in joints)
+    data, frame_time, first, frames = _parse_motion(path, lines, motion_line, n_channels, strict)
     if data.shape[0] == 0:
         raise BVHError(path, motion_line, "the file has no frames")
+    try:
+        return _build_motion(path, joints, data, frame_time, scale, joint_map, first, frames)
+    except BVHError:
+        raise
+    except ArtrackError as exc:  # a skeleton the file describes but artrack cannot hold
+        raise BVHError(path, None, str(exc)) from None
 
+
+def _build_motion(path, joints, data, frame_time, scale, joint_map, first, frames):
     J = len(joints)
     parents = np.array([j["parent"] for j in joints])
     file_offsets = np.array([j["offset"] for j in joints], dtype=float)
@@ -299,7 +371,7 @@ def read_bvh(path, scale: float | None = None) -> Motion:
     types = []
     for index, j in enumerate(joints):
         nrot = ntr = 0
-        for ch in j["channels"]:
+        for ch in j["channels"] or ():
             kind, ax = _CHANNELS[ch]
             axis = np.zeros(3)
             axis[ax] = 1.0
@@ -329,27 +401,59 @@ def read_bvh(path, scale: float | None = None) -> Motion:
     structure = dict(joint_names=names, parents=parents, joint_types=types, dof_joint=dof_joint,
                      dof_kind=dof_kind, dof_axis=np.array(dof_axis).reshape(-1, 3), dof_names=dof_names,
                      lower=np.full(D, -np.inf), upper=np.full(D, np.inf), end_effectors=np.arange(J))
-    rot = np.array(dof_kind) == ROTATION
+    rot = np.array(dof_kind, dtype=np.int64).reshape(-1) == ROTATION
+    tr = ~rot
+    if rot.any():
+        big = np.abs(data[:, rot]).max(axis=1) > MAX_ROTATION_DEG
+        if big.any():
+            k = int(np.flatnonzero(big)[0])
+            raise BVHError(path, first + int(frames[k]) + 1, f"frame {k}: a rotation beyond "
+                                                              f"{MAX_ROTATION_DEG:g} degrees")
     theta = data.copy()
     theta[:, rot] = np.deg2rad(theta[:, rot])
+    from ..core.kinematics import forward_kinematics
+
+    probe = Skeleton(**structure, offsets=offsets, bones=np.zeros((0, 2)), radii=np.zeros(0), name="probe")
+    n = len(theta)
+    sample = np.unique(np.linspace(0, n - 1, min(n, 8)).astype(int))
+    with np.errstate(all="ignore"):
+        probe_pos = forward_kinematics(probe, theta[sample], backend="numpy")  # file units
+    mapping = map_joints(names)
     if scale is None:
-        # the unit from the first frame's joint positions, in file units
-        from ..core.kinematics import forward_kinematics
-        probe = Skeleton(**structure, offsets=offsets, bones=np.zeros((0, 2)), radii=np.zeros(0), name="probe")
-        first = forward_kinematics(probe, theta[0], backend="numpy")
-        scale, units, _ = detect_scale(file_offsets, parents, first)
+        try:
+            guess = guess_units(names, parents, probe_pos[0], mapping)
+        except ArgumentError as exc:
+            raise BVHError(path, joints[0]["line"], f"{exc}") from None
+        scale, units, confidence = guess.scale, guess.unit, guess.confidence
+        if not guess.can_tell:
+            warnings.warn(f"{path}: cannot tell the length unit from the skeleton (best guess {units!r}, "
+                          f"confidence {confidence:.2f}, from {', '.join(guess.basis)}); pass scale= "
+                          f"(--scale-units on the command line) with metres per file unit or one of "
+                          f"{sorted(UNITS)}", BVHWarning, stacklevel=3)
     else:
-        scale = float(scale)
-        if not (scale > 0 and math.isfinite(scale)):
-            raise ArgumentError(f"scale must be a positive number of metres per file unit, got {scale}")
         units = next((k for k, v in UNITS.items() if abs(v - scale) < 1e-12 * v), f"{scale:g} m")
-    theta[:, ~rot] *= scale
+        confidence = 1.0
+    lengths = np.linalg.norm(file_offsets, axis=1) * scale
+    if np.any(~(lengths <= MAX_BONE_M)):
+        k = int(np.flatnonzero(~(lengths <= MAX_BONE_M))[0])
+        raise BVHError(path, joints[k]["offset_line"], f"the bone into {names[k]!r} is {lengths[k]:.3g} m long "
+                                                       f"in {units} (over {MAX_BONE_M:g} m): absurd offsets, "
+                                                       f"or the wrong unit (give scale=)")
+    if tr.any():
+        far = np.abs(data[:, tr]).max(axis=1) * scale > MAX_POSITION_M
+        if far.any():
+            k = int(np.flatnonzero(far)[0])
+            raise BVHError(path, first + int(frames[k]) + 1, f"frame {k}: a position beyond "
+                                                              f"{MAX_POSITION_M:g} m in {units}")
+    up_axis, _ = detect_up_axis(names, probe_pos, mapping)
+    theta[:, tr] *= scale
     rest_offsets = file_offsets * scale  # bones are the non-zero OFFSETs, whatever the channels say
     bones = default_bones(parents, rest_offsets)
     radii = anthropometric_radii(np.linalg.norm(rest_offsets[bones[:, 1]], axis=1), names, bones)
     skeleton = Skeleton(**structure, offsets=offsets * scale, bones=bones, radii=radii,
                         name=os.path.splitext(os.path.basename(path))[0])
-    return Motion(skeleton, theta, frame_time, scale, units, path, tuple(channel_names))
+    return Motion(skeleton, theta, frame_time, scale, units, path, tuple(channel_names), up_axis,
+                  float(confidence), joint_map)
 
 
 # --------------------------------------------------------------------------- writing

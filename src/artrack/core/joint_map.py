@@ -1,0 +1,212 @@
+"""Which joint of a recording stands for each point of the tracking model.
+
+Every exporter names a human's joints its own way. A name is compared after
+normalisation — the part after any ``namespace:``, lower case, without
+spaces, dots, dashes and underscores, and also without a known rig prefix
+(``mixamorig``, ``CC_Base_``, ``Bip01``, ``joint_``, Second Life's ``m`` in
+``mShoulderLeft``) or a prefix every joint of the file shares (``Skeleton1_``)
+— against each model point's words in order, with the side written as a
+letter or a word, before or after (``LeftArm``, ``lShldr``, ``upperarm_l``,
+``ShoulderLeft``). The families covered:
+
+=============================  ==============================================================
+Bandai-Namco, Unreal, Blender   ``UpperArm_L``, ``upperarm_l``, ``thigh_l``, ``calf_l``, ``upper_arm.L``
+CMU (cgspeed 3dsMax / Daz)      ``LeftShoulder/LeftElbow/LeftWrist``, ``LeftArm/LeftForeArm/LeftHand``
+CMU ASF-style                   ``root, lfemur, ltibia, lfoot, thorax, lowerneck, lhumerus, lradius, lwrist``
+Mixamo                          ``mixamorig:LeftArm``, ``mixamorig:LeftUpLeg``, ``mixamorig:LeftLeg``
+Second Life / QAvimator /       ``hip, abdomen, chest, neck, head, lCollar, lShldr, lForeArm, lHand,
+MocapNET / MakeHuman            lThigh, lShin, lFoot``; the avatar's ``mPelvis, mShoulderLeft, ...``
+Reallusion (CC3/CC4)            ``CC_Base_Hip, CC_Base_L_Upperarm, CC_Base_L_Forearm, CC_Base_L_Calf``
+3ds Max Biped                   ``Bip01 L UpperArm``, ``Bip01 L Calf``
+Xsens MVN                       ``Pelvis, LeftUpperArm, LeftForeArm, LeftUpperLeg, LeftLowerLeg``
+Rokoko                          ``Hips, LeftArm, LeftForeArm, LeftThigh, LeftShin, LeftFoot``
+OptiTrack Motive                ``Hip, LUArm, LFArm, LHand, LThigh, LShin, LFoot``
+Kinect-style                    ``SpineBase, ShoulderLeft, ElbowLeft, WristLeft, HipLeft, KneeLeft``
+=============================  ==============================================================
+
+Words are ordered so that a clavicle never stands for the shoulder when the
+file also has an upper arm (Mixamo's and Xsens' ``LeftShoulder`` is a
+clavicle, CMU 3dsMax's is the shoulder joint). A skeleton without a neck
+(``Hips-Spine-Head``, ASF files from ``thorax`` to ``head``) gets one
+synthesised on the bone into the head (see
+:func:`artrack.core.humans.tracking_skeleton`). Anything else is given by a
+user mapping, ``joint_map={"l_shoulder": "LeftArm", ...}``, which wins over
+the aliases.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass, field
+
+from ..errors import SkeletonError
+
+__all__ = ["MAPPED_POINTS", "JointMapping", "map_joints", "match_joint", "aliases", "normalise"]
+
+#: the tracking model's points that a recording's joints stand for (the zero-length spine helper excluded)
+MAPPED_POINTS = ("pelvis", "neck", "head", "l_shoulder", "l_elbow", "l_wrist", "r_shoulder", "r_elbow",
+                 "r_wrist", "l_hip", "l_knee", "l_ankle", "r_hip", "r_knee", "r_ankle")
+
+# Unsided points: whole normalised names, most specific first.
+_CENTRAL = {
+    "pelvis": ["hips", "pelvis", "hip", "root", "hipcenter", "spinebase", "hipsroot"],
+    "neck": ["neck", "lowerneck", "neck1", "neck01", "necktwist01", "neckbase", "neck0", "shouldercenter",
+             "spineshoulder", "upperchest"],
+    "head": ["head"],
+}
+# Sided points: words, most specific first; each is tried with the side before or after, as a letter or a word.
+_SIDED = {
+    "shoulder": ["upperarm", "uparm", "uarm", "arm", "shldr", "humerus", "shoulder"],
+    "elbow": ["lowerarm", "forearm", "farm", "loarm", "lowarm", "radius", "elbow"],
+    "wrist": ["wrist", "hand"],
+    "hip": ["upleg", "upperleg", "thigh", "femur", "hip"],
+    "knee": ["lowerleg", "knee", "shin", "calf", "tibia", "loleg", "lowleg", "leg"],
+    "ankle": ["ankle", "foot"],
+}
+_FORMS = ("{s}{w}", "{side}{w}", "{w}{s}", "{w}{side}")
+_RIG_PREFIXES = re.compile(r"^(?:mixamorig|ccbase|bip0*1|joint|jnt|def)\d*")
+_NOT_ALNUM = re.compile(r"[^0-9a-z]")
+_SL_BONE = re.compile(r"^m[A-Z][a-z]")
+
+
+def aliases(point: str) -> list:
+    """The normalised names model point ``point`` is matched against, in order."""
+    if point in _CENTRAL:
+        return list(_CENTRAL[point])
+    if point[:2] not in ("l_", "r_") or point[2:] not in _SIDED:
+        raise SkeletonError(f"unknown model point {point!r}; the model's points are {list(MAPPED_POINTS)}")
+    s = point[0]
+    side = "left" if s == "l" else "right"
+    return [f.format(s=s, side=side, w=w) for w in _SIDED[point[2:]] for f in _FORMS]
+
+
+def _flat(text: str) -> str:
+    return _NOT_ALNUM.sub("", text.lower())
+
+
+def normalise(name: str, shared_prefix: str = "") -> list:
+    """The keys a joint name is known by (its normalised forms, most literal first)."""
+    base = name.rsplit(":", 1)[-1]
+    keys = [_flat(base)]
+    if shared_prefix and name.startswith(shared_prefix) and len(name) > len(shared_prefix):
+        keys.append(_flat(name[len(shared_prefix):].rsplit(":", 1)[-1]))
+    if _SL_BONE.match(base):  # Second Life avatar bones: mPelvis, mShoulderLeft
+        keys.append(_flat(base[1:]))
+    m = _RIG_PREFIXES.match(keys[0])
+    if m and len(keys[0]) > m.end():
+        keys.append(keys[0][m.end():])
+    return list(dict.fromkeys(x for x in keys if x))
+
+
+def _shared_prefix(names) -> str:
+    """A prefix every name shares that ends at a separator (``Skeleton1_``), else ''."""
+    if len(names) < 2:
+        return ""
+    common = os.path.commonprefix(list(names))
+    cut = max(common.rfind(c) for c in " _.:-|")
+    return common[:cut + 1] if cut >= 0 else ""
+
+
+@dataclass(frozen=True)
+class JointMapping:
+    """Model point -> the recording's joint.
+
+    Attributes
+    ----------
+    joints : dict point -> joint name, or None where nothing matched
+    how : dict point -> "alias", "user", "synthesised" or "missing"
+    synthesised : dict point -> (from_joint, to_joint): a point made on that bone
+        (the neck, between the chest and the head, where a skeleton has none)
+    file_joints : tuple of the recording's joint names
+    """
+
+    joints: dict
+    how: dict
+    synthesised: dict = field(default_factory=dict)
+    file_joints: tuple = ()
+
+    @property
+    def missing(self) -> list:
+        return [p for p in MAPPED_POINTS if self.how[p] == "missing"]
+
+    @property
+    def complete(self) -> bool:
+        return not self.missing
+
+    def error(self, skeleton_name: str = "") -> SkeletonError:
+        """The error to raise when the mapping is incomplete: model points, file joints, what did not match."""
+        shown = list(self.file_joints[:120])
+        more = f" ... ({len(self.file_joints) - 120} more)" if len(self.file_joints) > 120 else ""
+        matched = {p: j for p, j in self.joints.items() if j is not None}
+        return SkeletonError(
+            f"cannot map skeleton {skeleton_name!r} onto the tracking model: no joint matched the model's "
+            f"points {self.missing}. Model points: {list(MAPPED_POINTS)}. Matched: {matched}. "
+            f"The file's joints: {shown}{more}. Name them with joint_map={{'{self.missing[0]}': '<joint>', ...}} "
+            f"(on the command line: --joint-map FILE.toml with lines like {self.missing[0]} = \"<joint>\").")
+
+
+def map_joints(joint_names, joint_map: dict | None = None, parents=None) -> JointMapping:
+    """Map a recording's joints onto the tracking model's points.
+
+    Parameters
+    ----------
+    joint_names : the recording's joint names (sequence of str)
+    joint_map : optional ``{model point: joint name}`` that wins over the aliases
+    parents : optional parent index of each joint; with it a missing neck is
+        synthesised on the bone into the head
+
+    Never raises for an incomplete mapping: see :attr:`JointMapping.missing`
+    and :meth:`JointMapping.error`. A ``joint_map`` naming an unknown model
+    point or a joint the recording lacks is a :class:`SkeletonError`.
+    """
+    names = [str(n) for n in joint_names]
+    user = {}
+    for point, joint in (joint_map or {}).items():
+        if point not in MAPPED_POINTS:
+            raise SkeletonError(f"joint_map: {point!r} is not a point of the tracking model; its points are "
+                                f"{list(MAPPED_POINTS)}")
+        if joint not in names:
+            folded = [n for n in names if n.lower() == str(joint).lower()]
+            if len(folded) != 1:
+                raise SkeletonError(f"joint_map: {point!r} = {joint!r}, but the file has no joint {joint!r}; "
+                                    f"its joints are {names[:120]}")
+            joint = folded[0]
+        user[point] = joint
+    prefix = _shared_prefix(names)
+    index = {}
+    for rank in range(3):  # literal names first, then with prefixes stripped
+        for n in names:
+            keys = normalise(n, prefix)
+            if rank < len(keys):
+                index.setdefault(keys[rank], n)
+            if rank == 2:
+                for k in keys[3:]:
+                    index.setdefault(k, n)
+    used = set(user.values())
+    joints, how = {}, {}
+    for point in MAPPED_POINTS:
+        if point in user:
+            joints[point], how[point] = user[point], "user"
+            continue
+        joints[point], how[point] = None, "missing"
+        for alias in aliases(point):
+            found = index.get(alias)
+            if found is not None and found not in used:
+                joints[point], how[point] = found, "alias"
+                used.add(found)
+                break
+    synthesised = {}
+    if joints["neck"] is None and joints["head"] is not None and parents is not None:
+        parent = int(parents[names.index(joints["head"])])
+        if parent >= 0:
+            synthesised["neck"] = (names[parent], joints["head"])
+            how["neck"] = "synthesised"
+    return JointMapping(joints=joints, how=how, synthesised=synthesised, file_joints=tuple(names))
+
+
+def match_joint(joint_names, point: str) -> str | None:
+    """The name among ``joint_names`` that stands for model point ``point``, or None."""
+    if point == "spine":
+        point = "pelvis"
+    return map_joints(joint_names).joints.get(point)
