@@ -46,4 +46,53 @@ class ProgressBar:
         return False
 
 
-from ..io._json import dumps, write_json  # noqa: F401  (re-exported for the command modules)
+def joint_map_option():
+    """``--joint-map FILE.toml``: the model points' joints, for BVH names the aliases do not know."""
+    return typer.Option(None, "--joint-map", help="TOML file naming the BVH joint of tracking-model points the "
+                                                  "aliases do not recognise, e.g. l_shoulder = \"LeftArm\" "
+                                                  "(see `artrack inspect`).")
+
+
+def scale_units_option():
+    """``--scale-units``: metres per BVH file unit, for files whose unit cannot be told."""
+    return typer.Option(None, "--scale-units", help="The BVH file's length unit: m, cm, mm, inch, cmu or metres "
+                                                    "per file unit (default: detected from the body).")
+
+
+def load_joint_map(path) -> dict | None:
+    """``{model point: joint name}`` from a TOML file (top-level keys or a ``[joint_map]`` table)."""
+    if path is None:
+        return None
+    import tomllib
+
+    from ..core.joint_map import MAPPED_POINTS
+    from ..errors import ConfigError
+
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the joint map: {exc.strerror or exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not a TOML file: {exc}") from None
+    if set(data) == {"joint_map"} and isinstance(data["joint_map"], dict):
+        data = data["joint_map"]
+    for key, value in data.items():
+        if key not in MAPPED_POINTS:
+            raise ConfigError(f"{path}: key {key!r} is not a point of the tracking model; its points are "
+                              f"{list(MAPPED_POINTS)}")
+        if not isinstance(value, str):
+            raise ConfigError(f"{path}: {key} must be a joint name (a string), got {value!r}")
+    return dict(data)
+
+
+def read_motion(bvh, joint_map=None, scale_units=None, strict: bool = False):
+    """The clip a command was given, read with its --joint-map, --scale-units (None stays None)."""
+    if bvh is None:
+        return None
+    from ..io.bvh import read_bvh
+
+    return read_bvh(bvh, scale=scale_units, strict=strict, joint_map=load_joint_map(joint_map))
+
+
+from ..io._json import dumps, write_json  # noqa: F401, E402  (re-exported for the command modules)

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from ._common import dumps, user_errors
+from ._common import dumps, joint_map_option, read_motion, scale_units_option, user_errors
 from ..errors import ArgumentError
 
 #: readable names of the tracking model's chains, keyed by their leaf
@@ -57,10 +57,13 @@ def register(app: typer.Typer) -> None:
                                                                             "every rotation instead."),
         frame: int = typer.Option(0, "--frame", min=0, help="The pose to linearise at."),
         json_output: bool = typer.Option(False, "--json", help="Print JSON."),
+        joint_map: Path | None = joint_map_option(),
+        scale_units: str | None = scale_units_option(),
     ):
         """Each end-effector's spatial std under an angular prior, chain by chain from the pelvis outward."""
         with user_errors():
-            report = covariance_report(bvh, isotropic, frame)
+            motion = read_motion(bvh, joint_map, scale_units)
+            report = covariance_report(motion, isotropic, frame)
         if json_output:
             typer.echo(dumps(report))
             return

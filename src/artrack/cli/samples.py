@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from ._common import user_errors, write_json
+from ._common import joint_map_option, read_motion, scale_units_option, user_errors, write_json
 from ..errors import ArgumentError
 
 PRIOR_CHOICES = ("angular", "projected", "tangent", "all")
@@ -27,13 +27,14 @@ def samples(
                                     "--scale l_ankle=0.1 --scale r_ankle=0.1. Repeatable."),
     solver: str = typer.Option("lm", "--solver", help="Projection solver: lm or steepest."),
     seed: int = typer.Option(0, "--seed", help="Random seed."),
+    joint_map: Path | None = joint_map_option(),
+    scale_units: str | None = scale_units_option(),
 ):
     """Draw N samples of each prior from the pose at FRAME, variances learned from the clip (Fig. 2)."""
     import numpy as np
 
     from ..models.fitting import fit_angles, model_for
     from ..core.humans import default_motion
-    from ..io.bvh import read_bvh
     from ..viz.samples import chain_spreads, draw_samples, hand_spread, plot_samples
     from ..models.priors import make_prior, parse_scales
 
@@ -43,7 +44,7 @@ def samples(
         if n < 1:
             raise ArgumentError(f"--n must be at least 1, got {n}")
         scales = parse_scales(scale)
-        motion = read_bvh(bvh) if bvh is not None else default_motion()
+        motion = read_motion(bvh, joint_map, scale_units) if bvh is not None else default_motion()
         T = motion.n_frames
         f = T // 2 if frame is None else frame
         if not 0 <= f < T:

@@ -6,18 +6,17 @@ from pathlib import Path
 
 import typer
 
-from ._common import user_errors
+from ._common import joint_map_option, read_motion, scale_units_option, user_errors
 from ..errors import ArgumentError
 
 
-def _setup(bvh: Path):
+def _setup(bvh: Path, joint_map: Path | None = None, scale_units: str | None = None):
     import numpy as np
 
     from ..core import humans
-    from ..io import read_bvh
     from ..models.sensor import StereoCamera
 
-    motion = read_bvh(bvh)
+    motion = read_motion(bvh, joint_map, scale_units)
     model = humans.tracking_skeleton(motion)
     truth = humans.ground_truth_positions(motion, model)
     camera = StereoCamera.looking_at(truth[0], model.joint_names)
@@ -29,7 +28,9 @@ def simulate(bvh: Path = typer.Argument(..., help="Motion-capture clip (BVH)."),
              points: int = typer.Option(1000, "--points", "-K", help="Points kept a frame."),
              seed: int = typer.Option(0, "--seed", help="Random seed (the output depends only on it)."),
              method: str = typer.Option("random", "--subsample", help="'random' or 'voxel'."),
-             out: Path = typer.Option(..., "--out", "-o", help="Output .npz.")):
+             out: Path = typer.Option(..., "--out", "-o", help="Output .npz."),
+             joint_map: Path | None = joint_map_option(),
+             scale_units: str | None = scale_units_option()):
     """Simulate the stereo camera's point clouds of a recording and write them as .npz."""
     with user_errors():
         from ..io import save_npz
@@ -39,7 +40,7 @@ def simulate(bvh: Path = typer.Argument(..., help="Motion-capture clip (BVH)."),
             raise ArgumentError(f"--points must be non-negative, got {points}")
         if frames is not None and frames < 1:
             raise ArgumentError(f"--frames must be at least 1, got {frames}")
-        motion, model, truth, camera = _setup(bvh)
+        motion, model, truth, camera = _setup(bvh, joint_map, scale_units)
         T = len(truth) if frames is None else min(frames, len(truth))
         clouds = simulate_sequence(model, None, camera, seed, points, positions=truth[:T], method=method)
         save_npz(out, clouds, camera=camera, truth=truth[:T], truth_names=model.joint_names,
@@ -51,7 +52,9 @@ def show_frame(bvh: Path = typer.Argument(..., help="Motion-capture clip (BVH)."
                frame: int = typer.Option(0, "--frame", "-f", help="Frame index."),
                points: int = typer.Option(1000, "--points", "-K"),
                seed: int = typer.Option(0, "--seed"),
-               out: Path = typer.Option(..., "--out", "-o", help="Output image (.png).")):
+               out: Path = typer.Option(..., "--out", "-o", help="Output image (.png)."),
+               joint_map: Path | None = joint_map_option(),
+               scale_units: str | None = scale_units_option()):
     """Draw one simulated frame: points, true skeleton and visible half-cylinders."""
     with user_errors():
         import numpy as np
@@ -59,7 +62,7 @@ def show_frame(bvh: Path = typer.Argument(..., help="Motion-capture clip (BVH)."
         from ..viz.frame import frame_figure
         from ..models.sensor import simulate_points_from_positions
 
-        motion, model, truth, camera = _setup(bvh)
+        motion, model, truth, camera = _setup(bvh, joint_map, scale_units)
         if not 0 <= frame < len(truth):
             raise ArgumentError(f"--frame must be in [0, {len(truth) - 1}], got {frame}")
         rng = np.random.default_rng(seed)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from ._common import ProgressBar, user_errors
+from ._common import ProgressBar, joint_map_option, read_motion, scale_units_option, user_errors
 from ..errors import ArgumentError
 
 
@@ -82,6 +82,8 @@ def register(app: typer.Typer) -> None:
         tau: float = typer.Option(0.25, "--tau", help="Likelihood distance threshold τ, metres."),
         out: Path = typer.Option(..., "--out", "-o", help="Output directory."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar, no summary."),
+        joint_map: Path | None = joint_map_option(),
+        scale_units: str | None = scale_units_option(),
     ):
         """Track a clip (simulated stereo camera) or a recorded point-cloud sequence; write DIR/metrics.json,
         estimate.npz, estimate.bvh and error.png."""
@@ -90,6 +92,7 @@ def register(app: typer.Typer) -> None:
         from ..models.priors.learning import parse_scales
 
         with user_errors():
+            bvh, fit_from, init = (read_motion(p, joint_map, scale_units) for p in (bvh, fit_from, init))
             k, points_path = _parse_points_option(points)
             config = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
                                  ess_threshold=ess_threshold, estimator=estimator, scale=parse_scales(scale),
@@ -127,6 +130,8 @@ def register(app: typer.Typer) -> None:
         bvh: Path | None = typer.Option(None, "--bvh", help="A clip instead of the built-in motion."),
         seed: int = typer.Option(0, "--seed"),
         quiet: bool = typer.Option(False, "--quiet", "-q"),
+        joint_map: Path | None = joint_map_option(),
+        scale_units: str | None = scale_units_option(),
     ):
         """Track the built-in motion with each of the three priors; print E, S and speed; plot the errors."""
         from rich.console import Console
@@ -138,6 +143,7 @@ def register(app: typer.Typer) -> None:
 
         with user_errors():
             out.mkdir(parents=True, exist_ok=True)
+            bvh = read_motion(bvh, joint_map, scale_units)
             clip = prepare_clip(bvh, frames, points=1000, sensor_seed=seed)
             results = {}
             for prior in PRIOR_NAMES:

@@ -76,6 +76,11 @@ class Motion:
                                     f"got {self.joint_map!r}")
             object.__setattr__(self, "joint_map", dict(self.joint_map))
 
+    def __repr__(self) -> str:
+        where = self.source if self.source is not None else "in memory"
+        return (f"Motion({where!r}, {self.n_frames} frames at {self.frame_rate:g} Hz, "
+                f"{self.skeleton.n_joints} joints, units={self.units!r}, up_axis={self.up_axis!r})")
+
     @property
     def joint_names(self) -> tuple:
         return self.skeleton.joint_names

@@ -433,7 +433,8 @@ def _build_motion(path, joints, data, frame_time, scale, joint_map, first, frame
     else:
         units = next((k for k, v in UNITS.items() if abs(v - scale) < 1e-12 * v), f"{scale:g} m")
         confidence = 1.0
-    lengths = np.linalg.norm(file_offsets, axis=1) * scale
+    with np.errstate(over="ignore", invalid="ignore"):
+        lengths = np.linalg.norm(file_offsets, axis=1) * scale
     if np.any(~(lengths <= MAX_BONE_M)):
         k = int(np.flatnonzero(~(lengths <= MAX_BONE_M))[0])
         raise BVHError(path, joints[k]["offset_line"], f"the bone into {names[k]!r} is {lengths[k]:.3g} m long "
