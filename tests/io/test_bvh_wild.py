@@ -358,3 +358,33 @@ def test_motion_defaults_keep_old_constructors():
 
 def test_all_families_are_in_the_corpus():
     assert {c[1] for c in CORPUS} == set(FAMILIES)
+
+
+def test_round_trip_is_exact_names_channels_and_text(tmp_path):
+    from artrack import default_motion
+
+    for k, m in enumerate([read_bvh(write(tmp_path, make_bvh("biped", frames=3), "a.bvh")), default_motion(4)]):
+        first, second = tmp_path / f"first{k}.bvh", tmp_path / f"second{k}.bvh"
+        write_bvh(first, m)
+        back = read_bvh(first, scale=m.scale)
+        assert back.joint_names == m.joint_names  # the tracking model's leaves keep their names
+        for field in ("dof_joint", "dof_kind", "dof_axis", "parents"):
+            np.testing.assert_array_equal(getattr(back.skeleton, field), getattr(m.skeleton, field))
+        np.testing.assert_allclose(back.positions(), m.positions(), atol=1e-7)
+        write_bvh(second, back)
+        assert second.read_text() == first.read_text()  # writing what was read changes nothing
+
+
+def test_writing_a_deep_chain_does_not_recurse(tmp_path):
+    depth = 3000
+    lines = ["HIERARCHY", "ROOT j0", "{", "OFFSET 0 0 0", "CHANNELS 3 Xposition Yposition Zposition"]
+    for k in range(1, depth):
+        lines += [f"JOINT j{k}", "{", "OFFSET 0 0.01 0", "CHANNELS 1 Zrotation"]
+    lines += ["End Site", "{", "OFFSET 0 0.01 0", "}"] + ["}"] * depth
+    lines += ["MOTION", "Frames: 1", "Frame Time: 0.1", " ".join(["0.5"] * (3 + depth - 1))]
+    m, _ = _read(write(tmp_path, "\n".join(lines) + "\n"), scale=1.0)
+    out = tmp_path / "deep_out.bvh"
+    write_bvh(out, m)
+    back, _ = _read(out, scale=1.0)
+    assert back.joint_names == m.joint_names
+    np.testing.assert_array_equal(back.theta, m.theta)

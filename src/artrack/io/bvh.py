@@ -473,9 +473,12 @@ def write_bvh(path, motion: Motion, units: str | float | None = None, precision:
 
     Lengths are written in ``units`` (a name of :data:`UNITS` or metres per
     unit; default: the unit the motion was read in, metres otherwise) and
-    angles in degrees. Leaves without DoFs become End Sites; every other point
-    is a JOINT listing its translation channels first, then its rotations in
-    order. Reading the file back gives the same joint positions.
+    angles in degrees. Leaves without DoFs named as :func:`read_bvh` names End
+    Sites (``<parent>_end``) become End Sites, other leaves JOINTs with
+    ``CHANNELS 0``; every other point is a JOINT listing its translation
+    channels first, then its rotations in order. Reading the file back gives
+    the same joint names, channels and positions (to ``precision``
+    significant digits); the output opens in other readers (bvhio, tested).
     """
     sk = motion.skeleton
     if units is None:
@@ -485,7 +488,7 @@ def write_bvh(path, motion: Motion, units: str | float | None = None, precision:
             raise ArgumentError(f"units must be one of {sorted(UNITS)} or metres per unit, got {units!r}")
         scale = UNITS[units]
     else:
-        scale = float(units)
+        scale = parse_units(units)
     fmt = f"{{:.{precision}g}}"
     chan_of_point = []
     order_of_point = []
@@ -497,38 +500,43 @@ def write_bvh(path, motion: Motion, units: str | float | None = None, precision:
         order_of_point.append(trans + rots)
         chan_of_point.append([_channel_name(sk, n) for n in trans + rots])
     out = ["HIERARCHY"]
+    # a leaf without DoFs is an End Site when it bears the name the reader gives End Sites,
+    # otherwise a JOINT with CHANNELS 0, so that reading the file back gives the same names
+    end_site = [j > 0 and not sk.children[j] and not chan_of_point[j]
+                and re.fullmatch(re.escape(sk.joint_names[sk.parents[j]]) + r"_end\d*_*", sk.joint_names[j])
+                is not None for j in range(sk.n_joints)]
 
-    def emit(j, depth):
+    # iteratively: a deep chain must not hit the recursion limit
+    stack = [(0, 0, False)]
+    emitted = []
+    while stack:
+        j, depth, closing = stack.pop()
         ind = "\t" * depth
-        leaf = not sk.children[j]
+        if closing:
+            emitted.append(f"{ind}}}")
+            continue
         if j == 0:
-            out.append(f"ROOT {sk.joint_names[j]}")
-        elif leaf and not chan_of_point[j]:
-            out.append(f"{ind}End Site")
+            emitted.append(f"ROOT {sk.joint_names[j]}")
+        elif end_site[j]:
+            emitted.append(f"{ind}End Site")
         else:
-            out.append(f"{ind}JOINT {sk.joint_names[j]}")
-        out.append(f"{ind}{{")
-        off = " ".join(fmt.format(v / scale) for v in sk.offsets[j])
-        out.append(f"{ind}\tOFFSET {off}")
-        if not (leaf and not chan_of_point[j]) or j == 0:
-            out.append(f"{ind}\tCHANNELS {len(chan_of_point[j])} " + " ".join(chan_of_point[j]))
-        for c in sk.children[j]:
-            emit(c, depth + 1)
-        out.append(f"{ind}}}")
-
-    emit(0, 0)
+            emitted.append(f"{ind}JOINT {sk.joint_names[j]}")
+        emitted.append(f"{ind}{{")
+        emitted.append(f"{ind}\tOFFSET " + " ".join(fmt.format(v / scale) for v in sk.offsets[j]))
+        if not end_site[j]:
+            emitted.append(f"{ind}\tCHANNELS {' '.join([str(len(chan_of_point[j]))] + chan_of_point[j])}")
+        stack.append((j, depth, True))
+        stack.extend((c, depth + 1, False) for c in reversed(sk.children[j]))
+    out.extend(emitted)
     # BVH lists children depth-first: our points are topologically but not
     # necessarily depth-first ordered, so the frame values follow the file.
     written = []
+    stack = [0]
+    while stack:
+        j = stack.pop()
+        written.extend(order_of_point[j])
+        stack.extend(reversed(sk.children[j]))
 
-    def walk(j):
-        leaf = not sk.children[j]
-        if not (leaf and not chan_of_point[j]) or j == 0:
-            written.extend(order_of_point[j])
-        for c in sk.children[j]:
-            walk(c)
-
-    walk(0)
     values = motion.theta[:, written].copy()
     kinds = sk.dof_kind[written]
     values[:, kinds == ROTATION] = np.rad2deg(values[:, kinds == ROTATION])
