@@ -37,7 +37,6 @@ import math
 import os
 import re
 import warnings
-from itertools import chain
 
 import numpy as np
 
@@ -250,23 +249,17 @@ def _parse_motion(path, lines, start, n_channels, strict):
     if frame_time <= 0:
         raise BVHError(path, i + 1, f"Frame Time must be positive, got {frame_time}")
     first = i + 1
-    split = [line.split() for line in lines[first:]]
-    counts = np.fromiter(map(len, split), dtype=np.int64, count=len(split))
-    rows = np.flatnonzero(counts)  # non-empty lines, relative to `first`
+    rest = lines[first:]
+    rows = [k for k, line in enumerate(rest) if line and not line.isspace()]  # relative to `first`
     if n_channels == 0:
-        rows = rows[:0]
-    if len(rows) < n_frames and n_channels > 0:
+        rows = []
+    if len(rows) < n_frames:
         raise BVHError(path, max(len(lines), 1), f"'Frames:' declares {n_frames} frames but the file has "
                                                  f"{len(rows)} frame lines (truncated file?)")
-    frames, extra = rows[:n_frames], rows[n_frames:]
-    bad = np.flatnonzero(counts[frames] != n_channels)
-    if len(bad):
-        k = int(bad[0])
-        raise BVHError(path, first + int(frames[k]) + 1, f"frame {k} has {counts[frames[k]]} values, expected "
-                                                          f"{n_channels} (one per channel)")
-    if len(extra):
-        line = first + int(extra[0]) + 1
-        full = int(np.sum(counts[extra] == n_channels))
+    frames, extra = np.array(rows[:n_frames], dtype=np.int64), rows[n_frames:]
+    if extra:
+        line = first + extra[0] + 1
+        full = sum(len(rest[r].split()) == n_channels for r in extra)
         what = (f"more frame lines than the {n_frames} declared by 'Frames:': {len(extra)} line(s) after them "
                 f"({full} with one value per channel); the declared frames are kept")
         if strict:
@@ -274,16 +267,25 @@ def _parse_motion(path, lines, start, n_channels, strict):
         warnings.warn(f"{path}:{line}: {what}", BVHWarning, stacklevel=3)
     if n_frames == 0 or n_channels == 0:
         return np.zeros((n_frames, n_channels)), frame_time, first, np.zeros(n_frames, dtype=np.int64)
-    try:  # one conversion of every value at once
-        data = np.array(list(chain.from_iterable(split[r] for r in frames)), dtype=np.float64)
+    frame_lines = [rest[r] for r in frames]
+    try:  # numpy's C parser reads every value at once
+        data = np.loadtxt(frame_lines, dtype=np.float64, ndmin=2, comments=None)
+        ok = data.shape == (n_frames, n_channels)
     except ValueError:
-        for k, r in enumerate(frames):
-            for tok in split[r]:
+        ok = False
+    if not ok:  # find the first bad line, as exactly as a reader by hand would
+        for k, line in enumerate(frame_lines):
+            parts = line.split()
+            if len(parts) != n_channels:
+                raise BVHError(path, first + int(frames[k]) + 1, f"frame {k} has {len(parts)} values, expected "
+                                                                  f"{n_channels} (one per channel)")
+            for tok in parts:
                 try:
                     float(tok)
                 except ValueError:
-                    raise BVHError(path, first + int(r) + 1, f"frame {k}: non-numeric value {tok!r}") from None
-        raise  # pragma: no cover  (numpy refused a value that float() accepts)
+                    raise BVHError(path, first + int(frames[k]) + 1,
+                                   f"frame {k}: non-numeric value {tok!r}") from None
+        data = np.array(" ".join(frame_lines).split(), dtype=np.float64)  # numpy's parser is stricter than float()
     data = data.reshape(n_frames, n_channels)
     finite = np.isfinite(data)
     if not finite.all():
