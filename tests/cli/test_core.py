@@ -19,7 +19,8 @@ runner = CliRunner()
 def test_help_and_version():
     r = runner.invoke(app, ["--help"])
     assert r.exit_code == 0
-    for command in ("track", "demo", "render", "sweep", "samples", "covariance", "simulate", "show-frame", "bench"):
+    for command in ("track", "demo", "render", "sweep", "samples", "covariance", "simulate", "show-frame", "bench",
+                    "inspect"):
         assert command in r.output
     r = runner.invoke(app, ["--version"])
     assert r.exit_code == 0 and r.output.strip() == f"artrack {__version__}"

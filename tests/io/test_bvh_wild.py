@@ -388,3 +388,14 @@ def test_writing_a_deep_chain_does_not_recurse(tmp_path):
     back, _ = _read(out, scale=1.0)
     assert back.joint_names == m.joint_names
     np.testing.assert_array_equal(back.theta, m.theta)
+
+
+def test_an_end_site_never_takes_a_real_joints_name(tmp_path):
+    text = SMALL.replace("    End Site\n    {\n      OFFSET 0 10 0\n    }\n",
+                         "    End Site\n    {\n      OFFSET 0 10 0\n    }\n    JOINT Spine_end\n    {\n"
+                         "      OFFSET 1 0 0\n      CHANNELS 0\n    }\n")
+    m = read_bvh(write(tmp_path, text), scale=0.01)
+    assert m.joint_names == ("Hips", "Spine", "Spine_end_", "Spine_end")
+    out = tmp_path / "names.bvh"
+    write_bvh(out, m)
+    assert read_bvh(out, scale=0.01).joint_names == m.joint_names

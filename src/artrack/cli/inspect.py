@@ -11,6 +11,7 @@ as one JSON object.
 
 from __future__ import annotations
 
+import re
 import warnings
 from pathlib import Path
 
@@ -44,11 +45,13 @@ def inspect_report(path, joint_map: dict | None = None, scale_units=None, strict
     tree = []
     for j, name in enumerate(sk.joint_names):
         sl = sk.dof_slices[j]
-        tree.append({"name": name, "parent": None if j == 0 else sk.joint_names[sk.parents[j]],
-                     "depth": int(depth[j]), "channels": list(motion.channel_names[sl]) if motion.channel_names
-                     else [], "length_m": float(bone[j]), "end_site": bool(name.endswith("_end")
-                                                                            and not sk.children[j]
-                                                                            and sl.stop == sl.start)})
+        parent = None if j == 0 else sk.joint_names[sk.parents[j]]
+        # the reader names End Sites <parent>_end (_end2, ... ; "_" added against a clash)
+        end_site = (parent is not None and not sk.children[j] and sl.stop == sl.start
+                    and re.fullmatch(re.escape(parent) + r"_end\d*_*", name) is not None)
+        tree.append({"name": name, "parent": parent, "depth": int(depth[j]),
+                     "channels": list(motion.channel_names[sl]) if motion.channel_names else [],
+                     "length_m": float(bone[j]), "end_site": end_site})
     mapping = map_joints(sk.joint_names, motion.joint_map, parents=sk.parents)
     sample = np.unique(np.linspace(0, motion.n_frames - 1, min(motion.n_frames, 8)).astype(int))
     up_axis, up_basis = detect_up_axis(sk.joint_names, pos[sample] / motion.scale, mapping)

@@ -137,12 +137,11 @@ def _parse_hierarchy(path, toks):
             base = f"{joints[parent]['name']}_end"
             k = end_count.get(parent, 0) + 1
             end_count[parent] = k
-            name = base if k == 1 else f"{base}{k}"
-            while name in seen:  # a real joint already has that name
-                name += "_"
+            name = base if k == 1 else f"{base}{k}"  # provisional: see the renaming below
         elif name in seen:
             raise BVHError(path, line, f"duplicate joint name {name!r} (first defined on line {seen[name]})")
-        seen[name] = line
+        else:
+            seen[name] = line
         joints.append(dict(name=name, parent=parent, offset=None, channels=None, end=is_end, line=line,
                            offset_line=line, n_children=0))
         if parent >= 0:
@@ -217,6 +216,13 @@ def _parse_hierarchy(path, toks):
     if joints[0]["n_children"] == 0:
         raise BVHError(path, joints[0]["line"], f"the root {joints[0]['name']!r} has no children (no JOINT, "
                                                 f"no End Site): there is no skeleton")
+    # an End Site's name must not take a real joint's, wherever in the file that joint comes
+    taken = set(seen)
+    for j in joints:
+        if j["end"]:
+            while j["name"] in taken:
+                j["name"] += "_"
+            taken.add(j["name"])
     return joints
 
 
@@ -502,11 +508,19 @@ def write_bvh(path, motion: Motion, units: str | float | None = None, precision:
         order_of_point.append(trans + rots)
         chan_of_point.append([_channel_name(sk, n) for n in trans + rots])
     out = ["HIERARCHY"]
-    # a leaf without DoFs is an End Site when it bears the name the reader gives End Sites,
-    # otherwise a JOINT with CHANNELS 0, so that reading the file back gives the same names
-    end_site = [j > 0 and not sk.children[j] and not chan_of_point[j]
-                and re.fullmatch(re.escape(sk.joint_names[sk.parents[j]]) + r"_end\d*_*", sk.joint_names[j])
-                is not None for j in range(sk.n_joints)]
+    # a leaf without DoFs is an End Site when it bears the name the reader would give it
+    # (<parent>_end, <parent>_end2, ... in order), otherwise a JOINT with CHANNELS 0: reading
+    # the file back gives the same names
+    end_site = [False] * sk.n_joints
+    ends_of = {}
+    for j in range(1, sk.n_joints):
+        if sk.children[j] or chan_of_point[j]:
+            continue
+        p = int(sk.parents[j])
+        k = ends_of.get(p, 0) + 1
+        if sk.joint_names[j] == f"{sk.joint_names[p]}_end" + ("" if k == 1 else str(k)):
+            end_site[j] = True
+            ends_of[p] = k
 
     # iteratively: a deep chain must not hit the recursion limit
     stack = [(0, 0, False)]
