@@ -112,3 +112,12 @@ def test_inspect_malformed_file_is_a_clean_error(tmp_path):
     p = write(tmp_path, make_bvh("mixamo", frames=1).replace("End Site", "End"))
     r = runner.invoke(app, ["inspect", str(p)])
     assert r.exit_code == 2 and "'End' without 'Site'" in r.output and "Traceback" not in r.output
+
+
+def test_commands_print_bvh_warnings_as_lines(tmp_path):
+    p = write(tmp_path, make_bvh("secondlife", unit="inch", frames=2, trailing=("3 1 9 99",)))
+    out = tmp_path / "pts.npz"
+    r = runner.invoke(app, ["simulate", str(p), "--frames", "1", "--points", "30", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    assert f"warning: {p}:" in r.output and "more frame lines than the 2 declared" in r.output
+    assert "BVHWarning" not in r.output

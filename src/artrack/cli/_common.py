@@ -10,9 +10,23 @@ import typer
 
 @contextmanager
 def user_errors():
-    """Turn ValueError/OSError/KeyError into a one-line message and exit code 2."""
+    """Turn ValueError/OSError/KeyError into a one-line message and exit code 2; BVH warnings into lines."""
+    import warnings
+
+    from ..errors import BVHWarning
+
+    original = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, BVHWarning):  # the file's problem, not the code's: no source line
+            typer.secho(f"warning: {message}", fg=typer.colors.YELLOW, err=True)
+        else:
+            original(message, category, filename, lineno, file, line)
+
     try:
-        yield
+        with warnings.catch_warnings():
+            warnings.showwarning = show
+            yield
     except (ValueError, OSError, KeyError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         typer.secho(f"error: {msg}", fg=typer.colors.RED, err=True)
