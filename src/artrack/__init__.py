@@ -32,6 +32,7 @@ from .errors import (
     ArgumentError,
     ArtrackError,
     BVHError,
+    BVHWarning,
     ConfigError,
     PointCloudError,
     RunDirError,
@@ -53,7 +54,7 @@ __all__ = [
     "end_effector_positions", "end_effector_jacobian", "spatial_covariance", "end_effector_spread",
     "default_human", "default_motion", "ground_truth_positions", "tracking_skeleton",
     # errors
-    "ArtrackError", "ArgumentError", "SkeletonError", "BVHError", "PointCloudError", "RunDirError", "SweepError",
+    "ArtrackError", "ArgumentError", "SkeletonError", "BVHError", "BVHWarning", "PointCloudError", "RunDirError", "SweepError",
     "SweepSettingsError", "ConfigError",
     # io
     "read_bvh", "write_bvh",
