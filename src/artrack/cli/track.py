@@ -6,6 +6,7 @@ from pathlib import Path
 
 import typer
 
+from . import _checks
 from ._common import ProgressBar, user_errors
 from ..errors import ArgumentError
 
@@ -82,6 +83,8 @@ def register(app: typer.Typer) -> None:
         tau: float = typer.Option(0.25, "--tau", help="Likelihood distance threshold τ, metres."),
         out: Path = typer.Option(..., "--out", "-o", help="Output directory."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar, no summary."),
+        force: bool = typer.Option(False, "--force", help="Run even when the memory estimate exceeds what the "
+                                                          "machine has."),
     ):
         """Track a clip (simulated stereo camera) or a recorded point-cloud sequence; write DIR/metrics.json,
         estimate.npz, estimate.bvh and error.png."""
@@ -94,6 +97,7 @@ def register(app: typer.Typer) -> None:
             config = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
                                  ess_threshold=ess_threshold, estimator=estimator, scale=parse_scales(scale),
                                  sigma=sigma, tau=tau)
+            _checks.before_tracking(out, particles, k, frames, bvh, force)  # before any work: --out, memory
             if points_path is not None:
                 from ..io.pointclouds import load_point_clouds
                 if init is None:
@@ -113,6 +117,7 @@ def register(app: typer.Typer) -> None:
                 clip = prepare_clip(bvh, frames, points=k, sensor_seed=sensor_seed, start=start)
                 learn = None
             learn_from = prepare_clip(fit_from, simulate=False) if fit_from is not None else learn
+            _checks.before_run(clip, particles, force)  # frame time, camera, memory with the real sizes
             with ProgressBar(clip.n_frames - 1, f"tracking {clip.name}", not quiet) as bar:
                 result = run_tracking(clip, config, seed, learn_from=learn_from, progress=bar)
             save_run(out, result, clip, extras=_figures(result))

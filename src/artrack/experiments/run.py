@@ -115,12 +115,10 @@ class TrackConfig:
     def __post_init__(self):
         if self.prior not in PRIOR_NAMES:
             raise ArgumentError(f"prior must be one of {', '.join(PRIOR_NAMES)}, got {self.prior!r}")
-        if int(self.particles) != self.particles or self.particles < 1:
-            raise ArgumentError(f"particles must be a positive integer, got {self.particles!r}")
-        for name in ("sigma", "tau"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
-                raise ArgumentError(f"{name} must be a positive number of metres, got {v!r}")
+        from .resources import MAX_PARTICLES, check_count, check_sigma_tau  # physical ranges, in one place
+
+        check_count(self.particles, "particles", MAX_PARTICLES)
+        check_sigma_tau(self.sigma, self.tau)
         check_options(self.resampling, self.ess_threshold, self.estimator)
         if self.solver is not None:
             from ..models.projection import SOLVERS

@@ -34,6 +34,9 @@ from pathlib import Path
 
 import numpy as np
 from ..errors import PointCloudError
+from ._files import atomic_path
+from ._npz import read_npy, read_npz
+from .validate import check_camera_record, check_frame_time, check_intrinsics, parse_ply_header
 
 __all__ = ["PointCloudError", "PointCloudSequence", "load_point_clouds", "save_npz", "pack_frames", "unpack_frames", "read_ply", "write_ply",
            "read_depth_image", "natural_key"]
@@ -113,7 +116,7 @@ def _clean(arr, where: str) -> np.ndarray:
         a = a.reshape(0, 3)
     if a.ndim != 2 or a.shape[1] != 3:
         raise PointCloudError(f"{where}: points must have shape (K, 3), got {a.shape}")
-    if not np.issubdtype(a.dtype, np.number):
+    if a.dtype.kind not in "iuf":
         raise PointCloudError(f"{where}: points must be numbers, got dtype {a.dtype}")
     a = a.astype(np.float64)
     a = a[~np.any(np.isnan(a), axis=1)]
@@ -123,11 +126,6 @@ def _clean(arr, where: str) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- PLY
-_PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
-              "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
-              "float": "f4", "float32": "f4", "double": "f8", "float64": "f8"}
-
-
 def read_ply(path) -> np.ndarray:
     """The vertices (K, 3) of a PLY file (ASCII or binary), metres as stored."""
     path = Path(path)
@@ -135,30 +133,7 @@ def read_ply(path) -> np.ndarray:
         raw = path.read_bytes()
     except OSError as exc:
         raise PointCloudError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    end = raw.find(b"end_header")
-    if not raw.startswith(b"ply") or end < 0:
-        raise PointCloudError(f"{path}: not a PLY file (no 'ply' magic / 'end_header')")
-    nl = raw.find(b"\n", end)
-    header = raw[:end].decode("ascii", "replace").splitlines()
-    body = raw[nl + 1:] if nl >= 0 else b""
-    fmt, elements = None, []
-    for line in header:
-        tok = line.split()
-        if not tok:
-            continue
-        if tok[0] == "format":
-            fmt = tok[1] if len(tok) > 1 else None
-        elif tok[0] == "element" and len(tok) == 3:
-            elements.append([tok[1], int(tok[2]), []])
-        elif tok[0] == "property" and elements:
-            if tok[1] == "list":
-                elements[-1][2].append((tok[-1], None))
-            elif len(tok) == 3 and tok[1] in _PLY_TYPES:
-                elements[-1][2].append((tok[2], _PLY_TYPES[tok[1]]))
-            else:
-                raise PointCloudError(f"{path}: unsupported PLY property line {line!r}")
-    if fmt not in ("ascii", "binary_little_endian", "binary_big_endian"):
-        raise PointCloudError(f"{path}: unsupported PLY format {fmt!r}")
+    fmt, elements, body = parse_ply_header(raw, str(path))
     if not elements or elements[0][0] != "vertex":
         raise PointCloudError(f"{path}: the first PLY element must be 'vertex'")
     _, n, props = elements[0]
@@ -168,7 +143,9 @@ def read_ply(path) -> np.ndarray:
     cols = [names.index(c) for c in "xyz"]
     try:
         if fmt == "ascii":
-            rows = body.decode("ascii").split("\n")[:n]
+            rows = body.decode("ascii").split("\n", n)[:n]
+            if len(rows) < n or (n and not rows[-1].strip()):
+                raise PointCloudError(f"{path}: PLY body holds fewer than the {n} vertices its header declares")
             data = np.array([r.split()[:len(props)] for r in rows], dtype=float).reshape(n, len(props))
         else:
             order = "<" if fmt == "binary_little_endian" else ">"
@@ -189,7 +166,7 @@ def write_ply(path, points, binary: bool = True) -> None:
     P = np.asarray(points, dtype="<f4").reshape(-1, 3)
     head = (f"ply\nformat {'binary_little_endian' if binary else 'ascii'} 1.0\nelement vertex {len(P)}\n"
             "property float x\nproperty float y\nproperty float z\nend_header\n")
-    with open(path, "wb") as fh:
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         fh.write(head.encode("ascii"))
         if binary:
             fh.write(P.tobytes())
@@ -203,17 +180,12 @@ def _read_intrinsics(path: Path) -> dict:
         d = json.loads(path.read_text())
     except OSError as exc:
         raise PointCloudError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    except json.JSONDecodeError as exc:
-        raise PointCloudError(f"{path}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
-    missing = [k for k in ("fx", "fy", "cx", "cy") if k not in d]
-    if missing:
-        raise PointCloudError(f"{path}: intrinsics lack {missing}")
-    for k in ("fx", "fy", "cx", "cy", "depth_scale"):
-        if k in d and not (isinstance(d[k], (int, float)) and np.isfinite(d[k])):
-            raise PointCloudError(f"{path}: intrinsics {k} must be a finite number, got {d[k]!r}")
-    if not (d["fx"] > 0 and d["fy"] > 0):
-        raise PointCloudError(f"{path}: fx and fy must be positive")
-    return d
+    except UnicodeDecodeError:
+        raise PointCloudError(f"{path}: not a text (UTF-8) JSON file") from None
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise PointCloudError(f"{path}: not valid JSON ({getattr(exc, 'msg', exc)}, line "
+                              f"{getattr(exc, 'lineno', '?')})") from None
+    return check_intrinsics(d, str(path))
 
 
 def read_depth_image(path, intrinsics: dict) -> np.ndarray:
@@ -221,12 +193,15 @@ def read_depth_image(path, intrinsics: dict) -> np.ndarray:
     import imageio.v3 as iio
 
     path = Path(path)
+    intrinsics = check_intrinsics(intrinsics, "intrinsics")
     try:
         img = np.asarray(iio.imread(path))
     except Exception as exc:  # imageio raises many types for a bad image
         raise PointCloudError(f"{path}: cannot read the depth image ({exc})") from None
     if img.ndim != 2 or img.dtype not in (np.uint16, np.uint8, np.int32, np.uint32):
         raise PointCloudError(f"{path}: depth images must be single-channel 16-bit, got {img.dtype} {img.shape}")
+    if img.size and img.min() < 0:
+        raise PointCloudError(f"{path}: depth images cannot hold negative depths (min {img.min()})")
     scale = float(intrinsics.get("depth_scale", 0.001))
     v, u = np.nonzero(img)
     z = img[v, u].astype(float) * scale
@@ -282,18 +257,19 @@ def save_npz(path, frames, camera=None, truth=None, truth_names=None, frame_time
         out["truth_names"] = np.array([str(n) for n in truth_names])
     if meta:
         out["meta"] = np.array(json.dumps(meta))
-    np.savez_compressed(path, **out)
+    # atomic (a killed `artrack simulate` leaves no truncated file), written through a file object so
+    # that NumPy does not append '.npz' to the temporary name
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        np.savez_compressed(fh, **out)
 
 
 def _load_npz(path: Path) -> PointCloudSequence:
-    try:
-        z = np.load(path, allow_pickle=False)
-        data = {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError) as exc:
-        raise PointCloudError(f"{path}: cannot read the .npz ({exc})") from None
+    data = read_npz(path, PointCloudError)
     if "points" not in data:
         raise PointCloudError(f"{path}: no 'points' array")
     pts = data["points"]
+    if pts.dtype.kind not in "iuf":
+        raise PointCloudError(f"{path}: 'points' must be real numbers, got dtype {pts.dtype}")
     counts = data.get("counts", np.array([len(pts)]) if pts.ndim == 2 else np.zeros(0, np.int64))
     try:
         raw = unpack_frames(pts, counts)
@@ -303,18 +279,40 @@ def _load_npz(path: Path) -> PointCloudSequence:
     camera = None
     if "camera" in data:
         try:
-            camera = json.loads(str(data["camera"]))
-            if not isinstance(camera, dict):
-                raise PointCloudError("not a JSON object")
-        except (json.JSONDecodeError, ValueError) as exc:
+            camera = json.loads(_text(data["camera"], path, "camera"))
+        except (json.JSONDecodeError, RecursionError) as exc:
             raise PointCloudError(f"{path}: bad 'camera' entry ({exc})") from None
+        check_camera_record(camera, str(path))
     truth = data.get("truth")
-    if truth is not None and (truth.ndim != 3 or truth.shape[0] != len(frames) or truth.shape[2] != 3):
-        raise PointCloudError(f"{path}: 'truth' must have shape ({len(frames)}, J, 3), got {truth.shape}")
-    names = tuple(str(n) for n in data["truth_names"]) if "truth_names" in data else None
-    ft = float(data["frame_time"]) if "frame_time" in data else 1.0 / 30.0
-    meta = json.loads(str(data["meta"])) if "meta" in data else {}
+    if truth is not None and (truth.ndim != 3 or truth.shape[0] != len(frames) or truth.shape[2] != 3
+                              or truth.dtype.kind not in "iuf"):
+        raise PointCloudError(f"{path}: 'truth' must be numbers of shape ({len(frames)}, J, 3), got "
+                              f"{truth.shape} {truth.dtype}")
+    if truth is not None and not np.all(np.isfinite(truth)):
+        raise PointCloudError(f"{path}: 'truth' holds non-finite joint positions")
+    names = None
+    if "truth_names" in data:
+        tn = data["truth_names"]
+        if tn.ndim != 1 or tn.dtype.kind != "U" or (truth is not None and len(tn) != truth.shape[1]):
+            raise PointCloudError(f"{path}: 'truth_names' must be one string a truth column, got {tn.shape} "
+                                  f"{tn.dtype}")
+        names = tuple(str(n) for n in tn)
+    ft = check_frame_time(data["frame_time"], str(path)) if "frame_time" in data else 1.0 / 30.0
+    meta = {}
+    if "meta" in data:
+        try:
+            meta = json.loads(_text(data["meta"], path, "meta"))
+        except (json.JSONDecodeError, RecursionError) as exc:
+            raise PointCloudError(f"{path}: bad 'meta' entry ({exc})") from None
+        if not isinstance(meta, dict):
+            raise PointCloudError(f"{path}: 'meta' must be a JSON object")
     return PointCloudSequence(frames, camera, truth, names, ft, str(path), meta)
+
+
+def _text(arr: np.ndarray, path, key: str) -> str:
+    if arr.shape != () or arr.dtype.kind != "U":
+        raise PointCloudError(f"{path}: {key!r} must be one string (JSON), got shape {arr.shape}, dtype {arr.dtype}")
+    return str(arr)
 
 
 # --------------------------------------------------------------------------- entry point
@@ -359,8 +357,4 @@ def load_point_clouds(path, crop=None, frame_time: float = 1.0 / 30.0) -> PointC
 def _read_frame(p: Path) -> np.ndarray:
     if p.suffix.lower() == ".ply":
         return read_ply(p)
-    try:
-        arr = np.load(p, allow_pickle=False)
-    except (OSError, ValueError, EOFError) as exc:
-        raise PointCloudError(f"{p}: cannot read the .npy ({exc})") from None
-    return _clean(arr, str(p))
+    return _clean(read_npy(p, PointCloudError), str(p))

@@ -15,6 +15,17 @@
     the tracked motion on the tracking skeleton, playable in any BVH viewer.
 ``DIR/error.png``
     the error per frame, per limb.
+``DIR/.artrack-run``
+    the marker that makes ``DIR`` a run folder: JSON with the version and the files.
+
+A run folder is written whole or not at all (:mod:`artrack.io._rundir_atomic`):
+it is assembled in a hidden sibling ``.DIR.partial-<pid>-<random>`` and renamed
+into place. When ``DIR`` already exists, it is replaced only if it is empty or a
+run folder (it has the marker, or — from before the marker — nothing but the
+files above); anything else is refused with :class:`RunDirError` before any
+work, so ``--out ~`` never wipes a home folder. The replacement is one atomic
+``renameat2(RENAME_EXCHANGE)`` on Linux (two renames elsewhere), so an
+interruption leaves the old run folder or the new one, never a mix.
 """
 
 from __future__ import annotations
@@ -25,13 +36,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ._files import atomic_path
 from ._json import write_json
+from ._npz import read_npz
+from ._rundir_atomic import check_out_dir, staged_dir
 from .bvh import Motion, write_bvh
 from .pointclouds import pack_frames, unpack_frames
 from ..errors import RunDirError
 
-__all__ = ["save_run", "load_run", "RunOutput"]
+__all__ = ["save_run", "load_run", "RunOutput", "check_out_dir"]
 
 
 def save_run(out_dir, result, clip, *, extras: dict | None = None) -> Path:
@@ -39,10 +51,14 @@ def save_run(out_dir, result, clip, *, extras: dict | None = None) -> Path:
 
     ``extras`` maps a file name to a function ``write(path)`` that writes it
     (the command line passes the error figure this way: this module knows
-    nothing of plotting); each is written to a temporary name and moved into place.
+    nothing of plotting). The folder appears whole or not at all (see the module docstring).
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    with staged_dir(out_dir) as out:
+        _write_run(out, result, clip, extras)
+    return Path(out_dir)
+
+
+def _write_run(out: Path, result, clip, extras) -> None:
     metrics = dict(result.metrics)
     metrics["frame_time"] = clip.frame_time
     write_json(out / "metrics.json", metrics)
@@ -55,13 +71,10 @@ def save_run(out_dir, result, clip, *, extras: dict | None = None) -> Path:
     if result.truth is not None:
         arrays["truth"] = result.truth
         arrays["error_per_frame"] = result.error_per_frame
-    with atomic_path(out / "estimate.npz") as tmp:
-        np.savez_compressed(tmp, **arrays)
+    np.savez_compressed(out / "estimate.npz", **arrays)
     write_bvh(out / "estimate.bvh", Motion(clip.model, result.theta, clip.frame_time))
     for name, write in (extras or {}).items():
-        with atomic_path(out / name) as tmp:
-            write(tmp)
-    return out
+        write(out / name)
 
 
 @dataclass(frozen=True)
@@ -81,26 +94,76 @@ class RunOutput:
 
 
 def load_run(run_dir) -> RunOutput:
+    """Read a run folder back; :class:`RunDirError` naming the file when one is missing, truncated or corrupt."""
     d = Path(run_dir)
     npz, mj = d / "estimate.npz", d / "metrics.json"
+    if not d.is_dir():
+        raise RunDirError(f"{d}: no such run folder (the output directory of 'artrack track')")
     for f in (npz, mj):
         if not f.is_file():
-            raise FileNotFoundError(f"{f} not found: is {d} the output directory of 'artrack track'?")
-    try:
-        with np.load(npz, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except (OSError, ValueError) as exc:
-        raise RunDirError(f"{npz}: not a readable estimate file ({exc})") from None
+            raise RunDirError(f"{f} not found: is {d} the output directory of 'artrack track'?")
+    data = read_npz(npz, RunDirError)
     need = ["theta", "positions", "end_effectors", "joint_names", "bones", "points", "counts"]
     missing = [k for k in need if k not in data]
     if missing:
         raise RunDirError(f"{npz}: missing arrays {missing}")
+    _check_estimate(data, npz)
     try:
         clouds = unpack_frames(data["points"], data["counts"])
     except ValueError as exc:
         raise RunDirError(f"{npz}: {exc}") from None
-    return RunOutput(metrics=json.loads(mj.read_text()), theta=data["theta"], positions=data["positions"],
+    try:
+        metrics = json.loads(mj.read_text())
+    except (OSError, UnicodeDecodeError, RecursionError) as exc:
+        raise RunDirError(f"{mj}: cannot read ({exc})") from None
+    except json.JSONDecodeError as exc:
+        raise RunDirError(f"{mj}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    if not isinstance(metrics, dict):
+        raise RunDirError(f"{mj}: must hold a JSON object, got {type(metrics).__name__}")
+    return RunOutput(metrics=metrics, theta=data["theta"], positions=data["positions"],
                      truth=data.get("truth"), end_effectors=data["end_effectors"],
                      joint_names=tuple(str(n) for n in data["joint_names"]), bones=data["bones"],
                      points=clouds, camera_centre=data.get("camera_centre", np.zeros(3)),
                      frame_time=float(data.get("frame_time", 1 / 30)))
+
+
+def _check_estimate(data: dict, npz: Path) -> None:
+    """Shapes, dtypes and finiteness of an ``estimate.npz`` (what the renderer indexes with)."""
+    def bad(msg):
+        raise RunDirError(f"{npz}: {msg}")
+
+    def real(k):
+        a = data[k]
+        if a.dtype.kind not in "iuf":
+            bad(f"{k!r} must be numbers, got dtype {a.dtype}")
+        if not np.all(np.isfinite(a)):
+            bad(f"{k!r} holds non-finite values")
+        return a
+
+    theta, pos = real("theta"), real("positions")
+    if theta.ndim != 2 or len(theta) < 1:
+        bad(f"'theta' must have shape (T, D), got {theta.shape}")
+    T = len(theta)
+    if pos.ndim != 3 or pos.shape[0] != T or pos.shape[2] != 3:
+        bad(f"'positions' must have shape ({T}, J, 3), got {pos.shape}")
+    J = pos.shape[1]
+    for k, shape in (("end_effectors", None), ("bones", 2)):
+        a = data[k]
+        if a.dtype.kind not in "iu" or (a.ndim != (1 if shape is None else 2)) or (shape and a.shape[1] != 2):
+            bad(f"{k!r} must be integer point indices ({'L,' if shape is None else 'B, 2'}), got {a.shape} {a.dtype}")
+        if a.size and (a.min() < 0 or a.max() >= J):
+            bad(f"{k!r} indexes points outside the {J} of 'positions'")
+    names = data["joint_names"]
+    if names.dtype.kind != "U" or names.shape != (J,):
+        bad(f"'joint_names' must be {J} strings, got {names.shape} {names.dtype}")
+    if "truth" in data:
+        tr = real("truth")
+        if tr.shape != (T, len(data["end_effectors"]), 3):
+            bad(f"'truth' must have shape ({T}, {len(data['end_effectors'])}, 3), got {tr.shape}")
+    if "camera_centre" in data and real("camera_centre").shape != (3,):
+        bad(f"'camera_centre' must have shape (3,), got {data['camera_centre'].shape}")
+    if "frame_time" in data:
+        ft = real("frame_time")
+        if ft.shape != () or not ft > 0:
+            bad(f"'frame_time' must be one positive number of seconds, got {ft!r}")
+    real("points")
