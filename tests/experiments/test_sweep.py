@@ -152,7 +152,9 @@ def test_store_fingerprint_check_and_atomic_files(tmp_path):
         store.init(_spec(frames=7))
     with pytest.raises(sw.SweepSettingsError, match="points"):
         sw.plan(_spec(points=101), tmp_path / "out")
-    row = {"clip": "default", "prior": "angular", "particles": 10, "trial": 0, "seed": 5, "error_m": 0.1,
+    # a run file is trusted only with the seed its key gives (issue 15: edited seeds are recomputed)
+    seed = sw.run_seed(0, sw.RunKey("default", "angular", 10, 0))
+    row = {"clip": "default", "prior": "angular", "particles": 10, "trial": 0, "seed": seed, "error_m": 0.1,
            "smoothness_m": 0.01, "seconds_per_frame": 0.001, "mean_ess": 3.0}
     store.save(row)
     assert store.load(sw.RunKey("default", "angular", 10, 0)) == row

@@ -105,3 +105,23 @@ def before_run(clip, particles: int, force: bool) -> None:
     """``artrack track``'s checks once the clip is prepared, before the filter starts."""
     check_clip(clip)
     check_track_memory(particles, largest_frame(clip), clip.n_frames, force)
+
+
+def before_sweep(spec, out: Path, scheduler: str | None, workers: int | None, force: bool) -> None:
+    """``artrack sweep``'s checks before any work: the folder is a folder, and the embedded cluster's memory.
+
+    With ``--scheduler`` the workers' memory is the remote cluster's (not checked here)."""
+    if out.exists() and not out.is_dir():
+        raise ArgumentError(f"--out {out} exists and is not a folder")
+    if scheduler:
+        return
+    from ..experiments.sweep.execute import _cores
+
+    n = _cores() if workers is None else int(workers)
+    if n < 1:
+        raise ArgumentError(f"--workers must be a positive integer, got {workers}")
+    particles = max(spec.particles)
+    if spec.ground_truth == "pf":
+        particles = max(particles, spec.gt_particles)
+    frames = max(spec.frames if spec.frames is not None else bvh_frames(c) for c in spec.clips)
+    check_track_memory(particles, spec.points, frames, force, workers=n)

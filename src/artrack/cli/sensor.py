@@ -6,6 +6,7 @@ from pathlib import Path
 
 import typer
 
+from . import _checks
 from ._common import user_errors
 from ..errors import ArgumentError
 
@@ -29,7 +30,9 @@ def simulate(bvh: Path = typer.Argument(..., help="Motion-capture clip (BVH)."),
              points: int = typer.Option(1000, "--points", "-K", help="Points kept a frame."),
              seed: int = typer.Option(0, "--seed", help="Random seed (the output depends only on it)."),
              method: str = typer.Option("random", "--subsample", help="'random' or 'voxel'."),
-             out: Path = typer.Option(..., "--out", "-o", help="Output .npz.")):
+             out: Path = typer.Option(..., "--out", "-o", help="Output .npz (written whole or not at all)."),
+             force: bool = typer.Option(False, "--force", help="Run even when the memory estimate exceeds what "
+                                                               "the machine has.")):
     """Simulate the stereo camera's point clouds of a recording and write them as .npz."""
     with user_errors():
         from ..io import save_npz
@@ -39,6 +42,9 @@ def simulate(bvh: Path = typer.Argument(..., help="Motion-capture clip (BVH)."),
             raise ArgumentError(f"--points must be non-negative, got {points}")
         if frames is not None and frames < 1:
             raise ArgumentError(f"--frames must be at least 1, got {frames}")
+        _checks.check_npz_out(out)
+        if points:
+            _checks.check_track_memory(1, points, frames if frames is not None else _checks.bvh_frames(bvh), force)
         motion, model, truth, camera = _setup(bvh)
         T = len(truth) if frames is None else min(frames, len(truth))
         clouds = simulate_sequence(model, None, camera, seed, points, positions=truth[:T], method=method)
@@ -56,6 +62,7 @@ def show_frame(bvh: Path = typer.Argument(..., help="Motion-capture clip (BVH)."
     with user_errors():
         import numpy as np
 
+        _checks.check_writable_file(out)
         from ..viz.frame import frame_figure
         from ..models.sensor import simulate_points_from_positions
 
@@ -65,7 +72,10 @@ def show_frame(bvh: Path = typer.Argument(..., help="Motion-capture clip (BVH)."
         rng = np.random.default_rng(seed)
         pts = simulate_points_from_positions(model, truth[frame], camera, rng, points)
         fig = frame_figure(model, truth[frame], pts, camera, title=f"{bvh.name} frame {frame}")
-        fig.savefig(out, dpi=100)
+        from ..io._files import atomic_path
+
+        with atomic_path(out) as tmp:  # keeps the suffix: matplotlib picks the format by it
+            fig.savefig(tmp, dpi=100)
         typer.echo(f"wrote {out}")
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import typer
 
+from . import _checks
 from ._common import user_errors
 from ..errors import ArgumentError
 
@@ -111,6 +112,12 @@ def register(app: typer.Typer) -> None:
                                             "stop (rerun to go on)."),
         dry_run: bool = typer.Option(False, "--dry-run", help="List the runs (done or pending) and exit."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress output."),
+        adopt: bool = typer.Option(False, "--adopt", help="Accept a folder with run files but no sweep.json "
+                                                          "(runs sealed with other settings are run again)."),
+        force: bool = typer.Option(False, "--force", help="Run even when the memory estimate exceeds what the "
+                                                          "machine has."),
+        scheduler_timeout: float = typer.Option(30.0, "--scheduler-timeout", min=0.1,
+                                                help="Seconds to connect to --scheduler and get its handshake."),
     ):
         """Compare the priors: error, smoothness and running time against particles (paper Figs. 4, 6).
 
@@ -128,7 +135,7 @@ def register(app: typer.Typer) -> None:
             if scheduler and workers is not None:
                 raise ArgumentError("--workers sizes the embedded LocalCluster; it cannot be used with --scheduler")
             if dry_run:
-                rows = sw.plan(spec, out)
+                rows = sw.plan(spec, out, adopt=adopt)
                 n_done = sum(d for _, _, d in rows)
                 for key, s, done in rows:
                     typer.echo(f"{key.clip}\t{key.prior}\t{key.particles}\t{key.trial}\t{s}\t"
@@ -137,10 +144,12 @@ def register(app: typer.Typer) -> None:
                          if spec.ground_truth == "pf" else "")
                 typer.echo(f"{len(rows)} runs: {n_done} done, {len(rows) - n_done} pending{extra}", err=True)
                 return
+            _checks.before_sweep(spec, out, scheduler, workers, force)
             reporter = _Reporter(quiet)
             try:
                 outcome = sw.run_sweep(spec, out, scheduler=scheduler, n_workers=workers, limit=limit,
-                                       progress=reporter, on_status=reporter.status)
+                                       progress=reporter, on_status=reporter.status, adopt=adopt,
+                                       timeout=scheduler_timeout)
             except KeyboardInterrupt:
                 reporter.close()
                 _figures(spec, out)
@@ -151,6 +160,9 @@ def register(app: typer.Typer) -> None:
             finally:
                 reporter.close()
             _figures(spec, out)
+        if outcome.rejected:
+            typer.secho(f"{len(outcome.rejected)} run files failed their check (edited, damaged or made with other "
+                        f"settings) and were run again", fg=typer.colors.YELLOW, err=True)
         if not quiet:
             typer.echo(f"{outcome.ran} runs done now, {outcome.skipped} already done, {outcome.done} of "
                        f"{outcome.total} in all ({outcome.seconds:.1f} s)", err=True)

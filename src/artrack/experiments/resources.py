@@ -12,10 +12,12 @@ the likelihood kernel's structure-of-arrays copy of every particle's bones
 (N, B, 10); ``PER_POINT`` the likelihood's candidate lists (K, B) and the
 simulated camera's per-frame buffers; ``PER_STORED_POINT`` the point clouds
 kept for the whole sequence ((T, K, 3) float64, in the client and in every
-worker of a sweep). The constants were measured with ``tracemalloc`` (peak of
-one tracking run of the shared wave clip, each prior, N = 500 … 8000, K = 300 …
-4000: see ``tests/experiments/test_resources.py``) and rounded up by about half,
-so the estimate is an upper bound for the built-in and BVH skeletons.
+worker of a sweep). The constants come from the growth of the peak resident
+memory (``ru_maxrss``) of one run of the built-in motion after a warm-up run:
+the tangent prior, the hungriest, took 21.5 KiB a particle (337 MiB for 16,000
+particles; the angular and projected priors 2.6-3.3 KiB), and 20,000 points a
+frame took under 0.4 KiB a point; the constants round these up by half, so
+the estimate is an upper bound for the human skeletons artrack builds.
 
 The machine's memory is what ``/proc/meminfo`` calls ``MemAvailable``, lowered
 to what a cgroup (a container's ``memory.max``) still allows, else
@@ -47,7 +49,7 @@ MAX_PARTICLES = 10 ** 9
 MAX_POINTS = 10 ** 9
 
 BASE = 64 * 2 ** 20          # bytes: the clip, the model, Numba's buffers (beyond the interpreter itself)
-PER_PARTICLE = 24 * 2 ** 10  # bytes a particle at the peak of one step
+PER_PARTICLE = 32 * 2 ** 10  # bytes a particle at the peak of one step
 PER_POINT = 1 * 2 ** 10      # bytes a point of the current frame (candidate lists, sensor buffers)
 PER_STORED_POINT = 3 * 8 * 2  # bytes a point kept for the whole sequence (float64 xyz, and one copy)
 

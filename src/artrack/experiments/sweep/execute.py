@@ -94,8 +94,12 @@ def _cores() -> int:
 
 
 @contextmanager
-def open_client(scheduler: str | None = None, n_workers: int | None = None):
+def open_client(scheduler: str | None = None, n_workers: int | None = None, timeout: float = 30.0):
     """A ``distributed.Client``: on ``scheduler`` (``tcp://host:port``), or on an embedded LocalCluster.
+
+    A ``scheduler`` is first probed (:func:`~artrack.experiments.sweep.guard.probe_scheduler`: connect and
+    handshake within ``timeout`` seconds), and the client's own connection is bounded by the same time,
+    so a silent or foreign endpoint is a :class:`SweepError` in seconds, never a hang or a huge allocation.
 
     The LocalCluster has ``n_workers`` (default: one a core) single-threaded
     worker processes with ``NUMBA_NUM_THREADS=1``, so the Numba kernels of
@@ -104,7 +108,9 @@ def open_client(scheduler: str | None = None, n_workers: int | None = None):
     from distributed import Client, LocalCluster
 
     if scheduler:
-        client = Client(scheduler, timeout="30s")
+        from .guard import connect_client
+
+        client = connect_client(Client, scheduler, timeout)
         try:
             yield client
         finally:
@@ -136,6 +142,7 @@ class SweepOutcome:
     ran: int                   # runs finished by this call
     skipped: int               # runs already done before this call
     failures: list = field(default_factory=list)  # (RunKey or "gt:<clip>", message)
+    rejected: list = field(default_factory=list)  # (RunKey, why): run files not trusted, so run again
     seconds: float = 0.0
 
     @property
@@ -160,7 +167,8 @@ def _clip_info(clip, spec: SweepSpec, path) -> dict:
 
 def run_sweep(spec: SweepSpec, out, *, scheduler: str | None = None, n_workers: int | None = None,
               limit: int | None = None, progress: Callable | None = None, track_fn: Callable | None = None,
-              merge_every: int = 10, on_status: Callable | None = None) -> SweepOutcome:
+              merge_every: int = 10, on_status: Callable | None = None, adopt: bool = False,
+              timeout: float = 30.0) -> SweepOutcome:
     """Run what is not done yet of ``spec``'s grid into ``out``; write ``results.csv`` and ``report.md``.
 
     Parameters
@@ -174,31 +182,46 @@ def run_sweep(spec: SweepSpec, out, *, scheduler: str | None = None, n_workers: 
         resume machinery only; must be importable by the workers)
     merge_every : rebuild ``results.csv`` after this many finished runs
     on_status : ``on_status(message)`` for stage messages (preparing a clip …)
+    adopt : accept a folder with run files but no ``sweep.json`` (keeping the runs sealed with these settings)
+    timeout : seconds to connect to ``scheduler`` and get its handshake
 
     A ``KeyboardInterrupt`` cancels the runs in flight, keeps every finished
     run file, rewrites the CSV and report from them, and is raised again.
     Runs that raise are reported in ``failures`` (no file: a rerun retries them).
     """
+    from .guard import SweepLock
+
+    with SweepLock(out):  # one sweep a folder at a time
+        return _run_sweep(spec, out, scheduler, n_workers, limit, progress, track_fn, merge_every, on_status,
+                          adopt, timeout)
+
+
+def _run_sweep(spec, out, scheduler, n_workers, limit, progress, track_fn, merge_every, on_status, adopt,
+               timeout) -> SweepOutcome:
     t_start = time.perf_counter()
     say = on_status or (lambda msg: None)
     store = RunStore(out)
     fingerprint = spec.fingerprint()  # hashes every clip file: once a sweep
-    store.init(spec, fingerprint)
+    store.init(spec, fingerprint, adopt=adopt)
     keys = tasks(spec)
     pending = [k for k in keys if not store.done(k)]
     skipped = len(keys) - len(pending)
+    rejected = sorted(store.rejected.items())
+    if rejected:
+        say(f"{len(rejected)} run files failed their check and are run again: "
+            + "; ".join(f"{k.filename}: {why}" for k, why in rejected[:5]) + (" …" if len(rejected) > 5 else ""))
     if limit is not None:
         if int(limit) < 0:
             raise SweepError(f"limit must be non-negative, got {limit}")
         pending = pending[:int(limit)]
     by_clip = {c: [k for k in pending if k.clip == c] for c in spec.clip_names}
     paths = dict(zip(spec.clip_names, spec.clips))
-    outcome = SweepOutcome(out=store.out, total=len(keys), done=skipped, ran=0, skipped=skipped)
+    outcome = SweepOutcome(out=store.out, total=len(keys), done=skipped, ran=0, skipped=skipped, rejected=rejected)
     if progress is not None:
         progress(0, len(pending), None)
     if pending:
         _execute(spec, fingerprint, store, by_clip, paths, pending, scheduler, n_workers, progress, track_fn,
-                 merge_every, say, outcome)
+                 merge_every, say, outcome, timeout)
     outcome.done = len(write_outputs(spec, store.out))
     outcome.seconds = time.perf_counter() - t_start
     return outcome
@@ -209,12 +232,12 @@ MAX_RESUBMITS = 3
 
 
 def _execute(spec, fingerprint, store, by_clip, paths, pending, scheduler, n_workers, progress, track_fn,
-             merge_every, say, outcome):
+             merge_every, say, outcome, timeout=30.0):
     from distributed import as_completed
     from distributed.client import CancelledError
 
     token = hashlib.sha256(json.dumps(fingerprint, sort_keys=True).encode()).hexdigest()[:10]
-    with open_client(scheduler, n_workers) as client:
+    with open_client(scheduler, n_workers, timeout) as client:
         futures = {}  # future -> RunKey, or ("gt", clip name) for a pseudo-ground-truth task
         finished = 0
         ac = as_completed()

@@ -1,4 +1,12 @@
-"""The sweep's folder on disk: ``sweep.json`` (the settings' fingerprint), ``runs/*.json`` (one a run), per-clip data."""
+"""The sweep's folder on disk: ``sweep.json`` (the settings' fingerprint), ``runs/*.json`` (one a run), per-clip data.
+
+Nothing read back is trusted: a run file counts as done only when it passes
+:func:`artrack.experiments.sweep.guard.verify` (its checksum, its settings, its
+key and seed, finite metrics) against the folder's ``sweep.json``; the
+others are listed in :attr:`RunStore.rejected` and run again. A folder with
+run files but no ``sweep.json`` is refused (their settings are unknown) unless
+``adopt=True``, which keeps the runs whose sealed settings match the new ones.
+"""
 
 from __future__ import annotations
 
@@ -7,10 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import SweepSettingsError
+from ...errors import ArtrackError, SweepSettingsError
+from ...io._npz import read_npy
+from . import guard
 from ...io._files import atomic_path, write_text_atomic
 from ...io._json import _default as _json_default
-from .spec import CSV_COLUMNS, RunKey, SweepSpec, run_seed, tasks
+from .spec import RunKey, SweepSpec, run_seed, tasks
 
 
 def _atomic_write(path: Path, text: str) -> None:
@@ -29,6 +39,32 @@ class RunStore:
     def __init__(self, out):
         self.out = Path(out)
         self.runs = self.out / "runs"
+        self._fp = None       # the folder's fingerprint, read from sweep.json once
+        self.rejected = {}    # RunKey -> why its run file was not trusted
+
+    def fingerprint(self) -> dict | None:
+        """The fingerprint recorded in ``sweep.json`` (None without a readable one)."""
+        if self._fp is None:
+            try:
+                fp = json.loads(self.settings_path.read_text())["fingerprint"]
+            except (OSError, ValueError, KeyError, TypeError):
+                return None
+            self._fp = fp if isinstance(fp, dict) else None
+        return self._fp
+
+    def orphan_runs(self) -> int:
+        """Run files in a folder that has no ``sweep.json`` (0 when it has one)."""
+        if self.settings_path.exists() or not self.runs.is_dir():
+            return 0
+        return sum(1 for _ in self.runs.glob("*.json"))
+
+    def check_adoption(self, adopt: bool) -> None:
+        """Refuse a folder holding run files but no ``sweep.json``, unless ``adopt``."""
+        n = self.orphan_runs()
+        if n and not adopt:
+            raise SweepSettingsError(f"{self.out} holds {n} run files but no sweep.json, so the settings they were "
+                                     "made with are unknown; rerun with --adopt to keep those whose recorded "
+                                     "settings match these (the others are run again), or choose another --out")
 
     @property
     def settings_path(self) -> Path:
@@ -44,6 +80,8 @@ class RunStore:
             return {}
         try:
             stored = json.loads(self.settings_path.read_text())["fingerprint"]
+            if not isinstance(stored, dict) or not isinstance(stored.get("clips", {}), dict):
+                raise TypeError("the fingerprint is not a JSON object")
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise SweepSettingsError(f"{self.settings_path} is unreadable ({exc}); use another output "
                                      f"folder or remove it") from None
@@ -58,9 +96,12 @@ class RunStore:
                                      "or choose another --out")
         return stored
 
-    def init(self, spec: SweepSpec, fingerprint: dict | None = None) -> dict:
-        """Check the folder against ``spec`` (its ``fingerprint()`` unless given) and record the settings."""
+    def init(self, spec: SweepSpec, fingerprint: dict | None = None, adopt: bool = False) -> dict:
+        """Check the folder against ``spec`` (its ``fingerprint()`` unless given) and record the settings.
+
+        A folder with run files but no ``sweep.json`` is refused unless ``adopt``."""
         fp = spec.fingerprint() if fingerprint is None else fingerprint
+        self.check_adoption(adopt)
         stored_clips = self.check(fp).get("clips", {})
         merged = dict(fp)
         merged["clips"] = {**stored_clips, **fp["clips"]}
@@ -68,32 +109,47 @@ class RunStore:
         grid = {"clips": list(spec.clips), "priors": list(spec.priors), "particles": list(spec.particles),
                 "trials": spec.trials}
         _atomic_write(self.settings_path, _dumps({"fingerprint": merged, "last_grid": grid}))
+        self._fp = merged
         return merged
 
     def path(self, key: RunKey) -> Path:
         return self.runs / key.filename
 
     def load(self, key: RunKey) -> dict | None:
+        """``key``'s row when its run file exists and passes every check, else None (and the reason in
+        :attr:`rejected` when a file was there)."""
+        path = self.path(key)
         try:
-            row = json.loads(self.path(key).read_text())
-        except (OSError, ValueError):
+            row = json.loads(path.read_text())
+        except FileNotFoundError:
             return None
-        if not isinstance(row, dict) or any(c not in row for c in CSV_COLUMNS):
+        except (OSError, ValueError, RecursionError) as exc:
+            self.rejected[key] = f"unreadable ({type(exc).__name__})"
             return None
-        return row
+        fp = self.fingerprint()
+        why = "the folder has no readable sweep.json" if fp is None else guard.verify(row, key, fp)
+        if why is not None:
+            self.rejected[key] = why
+            return None
+        self.rejected.pop(key, None)
+        return {k: v for k, v in row.items() if k not in ("settings", "checksum")}
 
     def done(self, key: RunKey) -> bool:
         return self.load(key) is not None
 
     def save(self, row: dict) -> None:
         key = RunKey(row["clip"], row["prior"], int(row["particles"]), int(row["trial"]))
-        _atomic_write(self.path(key), _dumps(row))
+        fp = self.fingerprint()
+        if fp is None:
+            raise SweepSettingsError(f"{self.settings_path} is missing: init() the folder before saving runs")
+        _atomic_write(self.path(key), _dumps(guard.seal(row, fp)))
 
     def load_clip_info(self, clip: str) -> dict | None:
         try:
-            return json.loads((self.clip_dir(clip) / "clip.json").read_text())
-        except (OSError, ValueError):
+            info = json.loads((self.clip_dir(clip) / "clip.json").read_text())
+        except (OSError, ValueError, RecursionError):
             return None
+        return info if isinstance(info, dict) else None
 
     def save_clip_info(self, clip: str, info: dict) -> None:
         _atomic_write(self.clip_dir(clip) / "clip.json", _dumps(info))
@@ -104,9 +160,15 @@ class RunStore:
     def load_pseudo_truth(self, clip: str):
         info = self.load_clip_info(clip) or {}
         p = self.pseudo_truth_path(clip)
-        if "pseudo_truth" not in info or not p.exists():
+        if not isinstance(info.get("pseudo_truth"), dict) or not p.exists():
             return None
-        return np.load(p), info["pseudo_truth"]
+        try:
+            truth = read_npy(p, SweepSettingsError)
+        except ArtrackError:
+            return None  # damaged: the filter runs again
+        if truth.ndim != 3 or truth.shape[2] != 3 or truth.dtype.kind != "f" or not np.all(np.isfinite(truth)):
+            return None
+        return truth, info["pseudo_truth"]
 
     def save_pseudo_truth(self, clip: str, truth: np.ndarray, stats: dict) -> None:
         with atomic_path(self.pseudo_truth_path(clip), durable=True) as tmp:
@@ -116,9 +178,13 @@ class RunStore:
         self.save_clip_info(clip, info)
 
 
-def plan(spec: SweepSpec, out) -> list[tuple[RunKey, int, bool]]:
+def plan(spec: SweepSpec, out, adopt: bool = False) -> list[tuple[RunKey, int, bool]]:
     """``(key, seed, done)`` of every run of the grid; reads ``out`` but writes nothing."""
     store = RunStore(out)
     if store.out.exists():
-        store.check(spec.fingerprint())
+        fp = spec.fingerprint()
+        store.check(fp)
+        store.check_adoption(adopt)
+        if store.fingerprint() is None:
+            store._fp = fp  # adopting: the runs that would be kept are those sealed with these settings
     return [(k, run_seed(spec.seed, k), store.done(k)) for k in tasks(spec)]
