@@ -67,8 +67,11 @@ def check_frame_time(value, where: str) -> float:
 
 def check_position(value, where: str, key: str = "position") -> np.ndarray:
     """(3,) finite float array from a JSON list, or :class:`PointCloudError`."""
-    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != 3 \
-            or not all(_is_number(v) for v in np.asarray(value, dtype=object).reshape(-1)):
+    try:
+        obj = np.asarray(value, dtype=object) if isinstance(value, (list, tuple, np.ndarray)) else None
+    except ValueError:  # ragged nesting
+        obj = None
+    if obj is None or obj.shape != (3,) or not all(_is_number(v) for v in obj):
         raise PointCloudError(f"{where}: {key!r} must be 3 numbers (metres), got {value!r}")
     p = np.asarray(value, dtype=float).reshape(3)
     if not np.all(np.isfinite(p)):
