@@ -136,4 +136,4 @@ def check_sigma_tau(sigma, tau) -> None:
     """σ and τ (metres) numbers within :data:`SIGMA_RANGE` and :data:`TAU_RANGE`."""
     for name, v, (lo, hi) in (("sigma", sigma, SIGMA_RANGE), ("tau", tau, TAU_RANGE)):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
-            raise ArgumentError(f"{name} must be a number of metres in [{lo:g}, {hi:g}], got {v!r}")
+            raise ArgumentError(f"{name} must be a positive number of metres in [{lo:g}, {hi:g}], got {v!r}")
