@@ -114,6 +114,9 @@ def before_sweep(spec, out: Path, scheduler: str | None, workers: int | None, fo
     if out.exists() and not out.is_dir():
         raise ArgumentError(f"--out {out} exists and is not a folder")
     if scheduler:
+        from ..experiments.sweep.guard import _host_port
+
+        _host_port(scheduler)  # a malformed address fails here, before the folder is touched
         return
     from ..experiments.sweep.execute import _cores
 

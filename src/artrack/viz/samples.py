@@ -14,6 +14,7 @@ import numpy as np
 from ..core.kinematics import forward_kinematics
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
+from ..io._files import atomic_path
 
 __all__ = ["draw_samples", "sample_spread", "chain_spreads", "plot_samples", "hand_spread"]
 
@@ -105,6 +106,7 @@ def plot_samples(skeleton: Skeleton, theta_mean, samples: dict, path=None, title
         fig.suptitle(title)
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=110)
+        with atomic_path(path) as tmp:  # whole or not at all
+            fig.savefig(tmp, dpi=110)
         plt.close(fig)
     return fig

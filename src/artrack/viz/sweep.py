@@ -18,6 +18,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..experiments.run import PRIOR_NAMES
+from ..io._files import atomic_path
 
 __all__ = ["fig4", "error_vs_time", "write_sweep_figures", "PRIOR_STYLE"]
 
@@ -39,7 +40,8 @@ def _save(fig: Figure, path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:  # whole or not at all
+        fig.savefig(tmp, dpi=110)
     return path
 
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..io._files import atomic_path
+
 
 def _pyplot():
     import matplotlib
@@ -32,7 +34,8 @@ def plot_error_curves(result, path, title: str | None = None) -> None:
     ax.legend(fontsize=8, ncol=3, loc="upper left")
     ax.set_ylim(bottom=0)
     fig.tight_layout()
-    fig.savefig(path)
+    with atomic_path(path) as tmp:  # whole or not at all
+        fig.savefig(tmp)
     plt.close(fig)
 
 
@@ -54,5 +57,6 @@ def plot_prior_comparison(results: dict, path, title: str = "") -> None:
     ax.legend(fontsize=8)
     ax.set_ylim(bottom=0)
     fig.tight_layout()
-    fig.savefig(path)
+    with atomic_path(path) as tmp:  # whole or not at all
+        fig.savefig(tmp)
     plt.close(fig)
