@@ -171,6 +171,8 @@ def register(app: typer.Typer) -> None:
         if outcome.failures:
             for what, msg in outcome.failures:
                 label = what.label if hasattr(what, "label") else what
+                if "KilledWorker" in msg or msg.endswith("cancelled") or msg.endswith("lost"):
+                    msg += " (its worker died: out of memory? fewer particles or --workers may help)"
                 typer.secho(f"failed: {label}: {msg}", fg=typer.colors.RED, err=True)
             typer.secho(f"{len(outcome.failures)} runs failed; rerun the command to retry them",
                         fg=typer.colors.RED, err=True)

@@ -81,7 +81,9 @@ def register(app: typer.Typer) -> None:
         sigma: float = typer.Option(0.10, "--sigma", help="Likelihood noise scale σ, metres (tempered; "
                                                           "see TrackConfig)."),
         tau: float = typer.Option(0.25, "--tau", help="Likelihood distance threshold τ, metres."),
-        out: Path = typer.Option(..., "--out", "-o", help="Output directory."),
+        out: Path = typer.Option(..., "--out", "-o", help="Output run folder: created, or replaced whole when it "
+                                                         "is empty or a previous run folder (anything else is "
+                                                         "refused)."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar, no summary."),
         force: bool = typer.Option(False, "--force", help="Run even when the memory estimate exceeds what the "
                                                           "machine has."),

@@ -113,8 +113,9 @@ def _check_inputs(starts, ends, radii, points, camera_centre, sigma, tau):
     c = np.asarray(camera_centre, dtype=np.float64).reshape(-1)
     if c.shape != (3,) or not np.all(np.isfinite(c)):
         raise ArgumentError(f"camera_centre must be 3 finite numbers, got {camera_centre!r}")
-    if not (np.isfinite(sigma) and sigma > 0):
-        raise ArgumentError(f"sigma must be a positive number of metres, got {sigma}")
+    # σ = 1e-300 squares to 0: the kernel's 1/(2σ²) would divide by zero
+    if not (np.isfinite(sigma) and sigma > 0 and float(sigma) ** 2 > 0 and np.isfinite(0.5 / float(sigma) ** 2)):
+        raise ArgumentError(f"sigma must be a positive number of metres whose square is a normal float, got {sigma}")
     if not (np.isfinite(tau) and tau > 0):
         raise ArgumentError(f"tau must be a positive number of metres, got {tau}")
     return starts, ends, radii, points, c
