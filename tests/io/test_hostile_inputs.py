@@ -173,7 +173,7 @@ def test_npy_frame_declaring_more_than_the_file(tmp_path):
     d.mkdir()
     raw = _npy_bytes(np.zeros((2, 3)))
     (d / "f0.npy").write_bytes(raw.replace(b"(2, 3)", b"(9999999999, 3)")[:len(raw) - 48])
-    assert "f0.npy" in _refused(d, "declares shape")
+    assert "f0.npy" in _refused(d, "declares")
 
 
 # --------------------------------------------------------------------------- PLY
@@ -275,3 +275,9 @@ def test_nan_in_json_is_not_a_number(tmp_path):
 
 def test_every_error_is_an_artrack_error():
     assert issubclass(PointCloudError, ArtrackError) and issubclass(PointCloudError, ValueError)
+
+
+def test_arrays_larger_than_the_memory_limit_are_refused(tmp_path):
+    p = _good(tmp_path)
+    with pytest.raises(PointCloudError, match="more than the 100 bytes of memory available"):
+        read_npz(p, max_bytes=100)

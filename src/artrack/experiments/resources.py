@@ -33,10 +33,9 @@ and τ ≥ σ / 100 is not required — any pair in range is a valid likelihood.
 from __future__ import annotations
 
 import math
-import os
-from pathlib import Path
 
 from ..errors import ArgumentError
+from ..io._memory import available_memory
 
 __all__ = ["SIGMA_RANGE", "TAU_RANGE", "MAX_PARTICLES", "MAX_POINTS", "run_bytes", "available_memory",
            "check_memory", "check_sigma_tau", "format_bytes"]
@@ -57,47 +56,6 @@ PER_STORED_POINT = 3 * 8 * 2  # bytes a point kept for the whole sequence (float
 def run_bytes(particles: int, points: int, frames: int) -> int:
     """Upper bound of one tracking run's peak memory, bytes (see the module docstring)."""
     return int(BASE + particles * PER_PARTICLE + points * PER_POINT + frames * points * PER_STORED_POINT)
-
-
-def _meminfo() -> int | None:
-    try:
-        text = Path("/proc/meminfo").read_text()
-    except OSError:
-        return None
-    for line in text.splitlines():
-        if line.startswith("MemAvailable:"):
-            return int(line.split()[1]) * 1024
-    return None
-
-
-def _cgroup_left() -> int | None:
-    """What the cgroup (v2, else v1) still allows, bytes; None without a limit."""
-    for limit_f, usage_f in (("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory.current"),
-                             ("/sys/fs/cgroup/memory/memory.limit_in_bytes",
-                              "/sys/fs/cgroup/memory/memory.usage_in_bytes")):
-        try:
-            limit = Path(limit_f).read_text().strip()
-            usage = int(Path(usage_f).read_text().strip())
-        except (OSError, ValueError):
-            continue
-        if limit == "max" or not limit.isdigit() or int(limit) >= 2 ** 60:
-            return None
-        return max(0, int(limit) - usage)
-    return None
-
-
-def available_memory() -> int | None:
-    """Bytes this process can still take: ``MemAvailable``, capped by a cgroup limit; None when unknown."""
-    avail = _meminfo()
-    if avail is None:
-        try:
-            avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-        except (ValueError, OSError, AttributeError):
-            avail = None
-    left = _cgroup_left()
-    if left is not None:
-        avail = left if avail is None else min(avail, left)
-    return avail
 
 
 def format_bytes(n: float) -> str:

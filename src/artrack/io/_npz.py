@@ -29,6 +29,7 @@ import numpy as np
 from numpy.lib import format as npformat
 
 from ..errors import ArtrackError, PointCloudError
+from ._memory import available_memory
 
 __all__ = ["read_npz", "read_npy", "MAX_DEFLATE_RATIO"]
 
@@ -62,13 +63,16 @@ def read_npz(path, error_cls: type[ArtrackError] = PointCloudError, max_bytes: i
     ----------
     path : the file
     error_cls : the :class:`~artrack.errors.ArtrackError` subclass to raise
-    max_bytes : refuse a file whose arrays would take more than this many bytes in all
+    max_bytes : refuse a file whose arrays would take more than this many bytes in all (default: the
+        memory this process can still take, :func:`artrack.io._memory.available_memory`)
 
     Returns
     -------
     dict mapping each member's name (without ``.npy``) to its array.
     """
     path = Path(path)
+    if max_bytes is None:
+        max_bytes = available_memory()
     try:
         zf = zipfile.ZipFile(path)
     except FileNotFoundError:
@@ -109,7 +113,8 @@ def read_npz(path, error_cls: type[ArtrackError] = PointCloudError, max_bytes: i
                                         "truncated file)")
                     total += nbytes
                     if max_bytes is not None and total > max_bytes:
-                        raise error_cls(f"{path}: its arrays take more than {max_bytes} bytes")
+                        raise error_cls(f"{path}: its arrays declare {total} bytes, more than the {max_bytes} "
+                                        "bytes of memory available")
                     data = fh.read(nbytes)
                     if len(data) != nbytes:
                         raise error_cls(f"{where} is truncated ({len(data)} of {nbytes} bytes)")
@@ -134,6 +139,10 @@ def read_npy(path, error_cls: type[ArtrackError] = PointCloudError) -> np.ndarra
             n = int(np.prod(shape, dtype=object)) if shape else 1
             nbytes = n * dtype.itemsize
             size = path.stat().st_size
+            have = available_memory()
+            if have is not None and nbytes > have:
+                raise error_cls(f"{path}: its array declares {nbytes} bytes, more than the {have} bytes of memory "
+                                "available")
             if hlen + nbytes != size:
                 raise error_cls(f"{path}: its header declares shape {shape} of {dtype} ({nbytes} bytes) but the "
                                 f"file holds {size - hlen} bytes (corrupt or truncated file)")

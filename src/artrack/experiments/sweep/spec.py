@@ -104,6 +104,11 @@ class SweepSpec:
         object.__setattr__(self, "frames", None if self.frames is None else int(self.frames))
         # the filter options are checked here (by TrackConfig), not in the middle of the sweep
         self.track_config(priors[0], particles[0])
+        from ..resources import MAX_PARTICLES, MAX_POINTS, check_count  # the hard size limits (issue 15)
+
+        check_count(particles[-1], "particles", MAX_PARTICLES)
+        check_count(self.gt_particles, "gt_particles", MAX_PARTICLES)
+        check_count(self.points, "points", MAX_POINTS)
 
     @property
     def clip_names(self) -> tuple:
