@@ -154,3 +154,31 @@ def test_sweep_refuses_orphan_runs_and_memory(tmp_path):
     assert not out2.exists()
     _fails(["sweep", "default", "--out", str(out2), "--particles", "10", "--trials", "1", "--frames", "3",
             "--scheduler", "tcp://nohost", "-q"], "address like")
+
+
+SWEEP = ["--particles", "10", "--trials", "1", "--frames", "3", "-q"]
+
+
+def test_sweep_refuses_a_locked_folder(tmp_path):
+    from artrack.experiments.sweep.guard import SweepLock
+
+    out = tmp_path / "sw"
+    with SweepLock(out):
+        _fails(["sweep", "default", "--out", str(out), "--workers", "1", *SWEEP], "in use by another sweep")
+
+
+def test_sweep_on_a_silent_scheduler_fails_in_seconds(tmp_path):
+    import socket
+    import time
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(4)  # accepts (the kernel completes the handshake) and never answers
+    try:
+        t = time.monotonic()
+        _fails(["sweep", "default", "--out", str(tmp_path / "sw"), "--scheduler",
+                f"tcp://127.0.0.1:{srv.getsockname()[1]}", "--scheduler-timeout", "1", *SWEEP], "no Dask handshake")
+        assert time.monotonic() - t < 30
+    finally:
+        srv.close()
+    assert not (tmp_path / "sw" / ".sweep.lock").exists()
