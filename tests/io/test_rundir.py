@@ -169,3 +169,32 @@ def test_render_on_a_truncated_run_prints_one_line(tmp_path, run):
     assert r.returncode == 2, r.stderr
     assert "estimate.npz" in r.stderr and "Traceback" not in r.stderr + r.stdout
     assert not video.exists() and [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_a_killed_writer_leaves_the_old_run_and_its_leftovers_are_cleaned(tmp_path, run):
+    """SIGKILL while the run folder is being written: the old folder stays whole; the next save removes the rest."""
+    import signal
+    import time
+
+    clip, res = run
+    out = tmp_path / "run"
+    rundir.save_run(out, res, clip)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    code = ("import sys, time, pickle; from artrack.io import rundir; clip, res = pickle.load(open(sys.argv[1], 'rb'));"
+            "rundir.save_run(sys.argv[2], res, clip, extras={'slow.png': lambda p: (print('writing', flush=True),"
+            " p.write_text('half'), time.sleep(60))})")
+    import pickle
+
+    blob = tmp_path / "run.pkl"
+    blob.write_bytes(pickle.dumps((clip, res)))
+    p = subprocess.Popen([sys.executable, "-c", code, str(blob), str(out)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert p.stdout.readline().strip() == "writing"
+        time.sleep(0.2)
+    finally:
+        p.send_signal(signal.SIGKILL)
+        p.wait()
+    assert {q.name: q.read_bytes() for q in out.iterdir()} == before
+    assert any(n.startswith(".run.partial-") for n in _siblings(out))  # what the killed process left
+    rundir.save_run(out, res, clip)
+    assert [n for n in _siblings(out) if n.startswith(".")] == []
