@@ -97,7 +97,6 @@ def register(app: typer.Typer) -> None:
         from ..models.priors.learning import parse_scales
 
         with user_errors():
-            bvh, fit_from, init = (read_motion(p, joint_map, scale_units) for p in (bvh, fit_from, init))
             k, points_path = _parse_points_option(points)
             config = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
                                  ess_threshold=ess_threshold, estimator=estimator, scale=parse_scales(scale),
@@ -110,7 +109,8 @@ def register(app: typer.Typer) -> None:
                                      "and the initial pose")
                 if bvh is not None:
                     raise ArgumentError("give either a BVH clip to simulate or --points FILE, not both")
-                seq = load_point_clouds(points_path)
+                seq = load_point_clouds(points_path)  # the points first: a bad file is found before any BVH is read
+                init = read_motion(init, joint_map, scale_units)
                 if frames is not None:
                     seq.frames = seq.frames[:frames]
                     if seq.truth is not None:
@@ -119,8 +119,10 @@ def register(app: typer.Typer) -> None:
             else:
                 if init is not None:
                     raise ArgumentError("--init is for recorded points (--points FILE)")
+                bvh = read_motion(bvh, joint_map, scale_units)
                 clip = prepare_clip(bvh, frames, points=k, sensor_seed=sensor_seed, start=start)
                 learn = None
+            fit_from = read_motion(fit_from, joint_map, scale_units)
             learn_from = prepare_clip(fit_from, simulate=False) if fit_from is not None else learn
             _checks.before_run(clip, particles, force)  # frame time, camera, memory with the real sizes
             with ProgressBar(clip.n_frames - 1, f"tracking {clip.name}", not quiet) as bar:
