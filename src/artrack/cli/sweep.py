@@ -9,6 +9,7 @@ from pathlib import Path
 import typer
 
 from ._common import user_errors
+from ._config import config_option, write_resolved_config
 from ..errors import ArgumentError
 
 BUILTIN = "default"
@@ -111,6 +112,7 @@ def register(app: typer.Typer) -> None:
                                             "stop (rerun to go on)."),
         dry_run: bool = typer.Option(False, "--dry-run", help="List the runs (done or pending) and exit."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress output."),
+        config: Path | None = config_option(),
     ):
         """Compare the priors: error, smoothness and running time against particles (paper Figs. 4, 6).
 
@@ -143,6 +145,7 @@ def register(app: typer.Typer) -> None:
                                        progress=reporter, on_status=reporter.status)
             except KeyboardInterrupt:
                 reporter.close()
+                write_resolved_config(out)
                 _figures(spec, out)
                 done = sum(sw.RunStore(out).done(k) for k in sw.tasks(spec))  # no re-hashing of the clips
                 typer.secho(f"interrupted: {done} of {len(sw.tasks(spec))} runs are saved in {out}; rerun the "
@@ -150,6 +153,7 @@ def register(app: typer.Typer) -> None:
                 raise typer.Exit(130) from None
             finally:
                 reporter.close()
+            write_resolved_config(out)  # beside sweep.json: --config OUT/config.toml repeats the sweep
             _figures(spec, out)
         if not quiet:
             typer.echo(f"{outcome.ran} runs done now, {outcome.skipped} already done, {outcome.done} of "

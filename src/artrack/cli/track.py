@@ -7,6 +7,7 @@ from pathlib import Path
 import typer
 
 from ._common import ProgressBar, user_errors
+from ._config import config_extras, config_option
 from ..errors import ArgumentError
 
 
@@ -82,9 +83,10 @@ def register(app: typer.Typer) -> None:
         tau: float = typer.Option(0.25, "--tau", help="Likelihood distance threshold τ, metres."),
         out: Path = typer.Option(..., "--out", "-o", help="Output directory."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar, no summary."),
+        config: Path | None = config_option(),
     ):
         """Track a clip (simulated stereo camera) or a recorded point-cloud sequence; write DIR/metrics.json,
-        estimate.npz, estimate.bvh and error.png."""
+        estimate.npz, estimate.bvh, error.png and config.toml (repeat the run with --config DIR/config.toml)."""
         from ..experiments.run import TrackConfig, prepare_clip, recorded_clip, run_tracking
         from ..io.rundir import save_run
         from ..models.priors.learning import parse_scales
@@ -115,7 +117,7 @@ def register(app: typer.Typer) -> None:
             learn_from = prepare_clip(fit_from, simulate=False) if fit_from is not None else learn
             with ProgressBar(clip.n_frames - 1, f"tracking {clip.name}", not quiet) as bar:
                 result = run_tracking(clip, config, seed, learn_from=learn_from, progress=bar)
-            save_run(out, result, clip, extras=_figures(result))
+            save_run(out, result, clip, extras={**_figures(result), **config_extras()})
         if not quiet:
             _print_summary(result.metrics, out)
 

@@ -10,7 +10,11 @@
     ``bones`` (B, 2), ``ess`` and ``log_likelihood`` per tracked frame, the point
     clouds concatenated as ``points`` (ΣK, 3) with ``counts`` (T,) (as
     :func:`artrack.io.pointclouds.pack_frames` lays them out, like ``artrack simulate``),
-    and ``camera_centre`` (3,). Metres and radians.
+    ``camera_centre`` (3,), ``radii`` (B,) the skin radius of every bone, and
+    ``truth_positions`` (T, J, 3) the recorded positions of every model point
+    (when the truth is the clip's own recording). Metres and radians. Folders
+    written before ``radii`` and ``truth_positions`` existed read back with
+    those fields None.
 ``DIR/estimate.bvh``
     the tracked motion on the tracking skeleton, playable in any BVH viewer.
 ``DIR/error.png``
@@ -51,10 +55,13 @@ def save_run(out_dir, result, clip, *, extras: dict | None = None) -> Path:
                   joint_names=np.array(clip.model.joint_names), dof_names=np.array(clip.model.dof_names),
                   bones=clip.model.bones, ess=result.ess, log_likelihood=result.log_likelihood,
                   points=pts, counts=counts, camera_centre=np.asarray(clip.camera_centre, float),
-                  frame_time=np.array(clip.frame_time))
+                  frame_time=np.array(clip.frame_time), radii=np.asarray(clip.model.radii, float))
     if result.truth is not None:
         arrays["truth"] = result.truth
         arrays["error_per_frame"] = result.error_per_frame
+        full = _recorded_positions(clip, result.truth)
+        if full is not None:
+            arrays["truth_positions"] = full
     with atomic_path(out / "estimate.npz") as tmp:
         np.savez_compressed(tmp, **arrays)
     write_bvh(out / "estimate.bvh", Motion(clip.model, result.theta, clip.frame_time))
@@ -62,6 +69,24 @@ def save_run(out_dir, result, clip, *, extras: dict | None = None) -> Path:
         with atomic_path(out / name) as tmp:
             write(tmp)
     return out
+
+
+def _recorded_positions(clip, truth) -> np.ndarray | None:
+    """Every model point's recorded position (T, J, 3), when ``truth`` is the clip's own recording."""
+    from ..core.humans import ground_truth_positions
+    from ..errors import SkeletonError
+
+    recorded = getattr(clip, "recorded", None)
+    if recorded is None or clip.model.ground_truth is None:
+        return None
+    try:
+        full = ground_truth_positions(recorded, clip.model)
+    except SkeletonError:
+        return None
+    # a recorded point-cloud sequence carries its own truth and starts from another recording
+    if full.shape[0] != len(truth) or not np.allclose(full[:, clip.model.end_effectors], truth, atol=1e-9):
+        return None
+    return full
 
 
 @dataclass(frozen=True)
@@ -78,6 +103,9 @@ class RunOutput:
     points: list
     camera_centre: np.ndarray
     frame_time: float
+    radii: np.ndarray | None = None            # (B,) metres; None in folders of older versions
+    truth_positions: np.ndarray | None = None  # (T, J, 3) metres, when the truth is the clip's recording
+    error_per_frame: np.ndarray | None = None  # (T-1,) metres, the tracked frames' error
 
 
 def load_run(run_dir) -> RunOutput:
@@ -103,4 +131,5 @@ def load_run(run_dir) -> RunOutput:
                      truth=data.get("truth"), end_effectors=data["end_effectors"],
                      joint_names=tuple(str(n) for n in data["joint_names"]), bones=data["bones"],
                      points=clouds, camera_centre=data.get("camera_centre", np.zeros(3)),
-                     frame_time=float(data.get("frame_time", 1 / 30)))
+                     frame_time=float(data.get("frame_time", 1 / 30)), radii=data.get("radii"),
+                     truth_positions=data.get("truth_positions"), error_per_frame=data.get("error_per_frame"))
