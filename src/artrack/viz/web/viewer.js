@@ -53,8 +53,8 @@
   function decode(meta, buffer) {
     var A = meta.arrays, o = meta.origin, q = meta.quantum;
     function coords(entry) {            // int16 units -> metres, Float32Array (n·3)
-      var src = view(buffer, entry), out = new Float32Array(src.length);
-      for (var i = 0; i < src.length; i++) out[i] = o[i % 3] + q * src[i];
+      var raw = view(buffer, entry), out = new Float32Array(raw.length);
+      for (var i = 0; i < raw.length; i++) out[i] = o[i % 3] + q * raw[i];
       return out;
     }
     var d = { T: meta.frames, J: meta.joint_names.length, positions: coords(A.positions) };
@@ -253,8 +253,8 @@
       });
       if (show.estimate) for (var j = 0; j < J; j++) dotAt(joint(j), "#cfe3ff", 2.5, prims);
       if (show.truth && d.truth) {
-        var src = d.truthFull || d.truth, n = d.truthFull ? J : d.L, tb = 3 * n * t;
-        var tj = function (i) { return [src[tb + 3 * i], src[tb + 3 * i + 1], src[tb + 3 * i + 2]]; };
+        var tsrc = d.truthFull || d.truth, n = d.truthFull ? J : d.L, tb = 3 * n * t;
+        var tj = function (i) { return [tsrc[tb + 3 * i], tsrc[tb + 3 * i + 1], tsrc[tb + 3 * i + 2]]; };
         truthBones.forEach(function (b) { segment(tj(b[0]), tj(b[1]), "#ff6b5e", 2, [6, 4], prims); });
         for (var m = 0; m < d.L; m++) dotAt(at(d.truth, d.L * t + m), "#ff6b5e", 3.5, prims);
       }
