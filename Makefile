@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench clean browser
 
 $(BIN)/artrack: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -14,8 +14,20 @@ $(BIN)/artrack: pyproject.toml
 demo: $(BIN)/artrack
 	$(BIN)/artrack demo --out demo-output
 
-test: lint
+test: lint browser
 	$(BIN)/python -m pytest -q -n 2
+
+# headless Chromium for the browser tests of the viewer (tests/viz): installed from the Debian package when it
+# is missing and this runs as root with apt-get; never fails the build (the tests then skip, saying why)
+browser:
+	-@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || \
+	  { if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	      echo "installing chromium (apt-get) for the browser tests"; \
+	      export DEBIAN_FRONTEND=noninteractive; \
+	      apt-get install -y --no-install-recommends chromium >/dev/null 2>&1 || \
+	      { apt-get update >/dev/null 2>&1 && apt-get install -y --no-install-recommends chromium >/dev/null 2>&1; } || \
+	      echo "could not install chromium: the browser tests will skip"; \
+	  else echo "chromium not found (and not root with apt-get): the browser tests will skip"; fi; }
 
 # the architecture (layers import downward only: pyproject.toml's contract) and the lint
 lint: $(BIN)/artrack

@@ -282,10 +282,18 @@ def make_likelihood(clip: Clip, sigma: float = TrackConfig.sigma, tau: float = T
 
 
 def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, learn_from: Clip | None = None,
-                 progress=None) -> TrackResult:
-    """Track ``clip`` with ``config``; ``seed`` (int or SeedSequence) drives the filter alone."""
+                 progress=None, warm_up: bool = True) -> TrackResult:
+    """Track ``clip`` with ``config``; ``seed`` (int or SeedSequence) drives the filter alone.
+
+    ``warm_up`` first compiles (or loads) the Numba kernels on a three-frame
+    slice (:mod:`artrack.experiments.warmup`), so that no reported speed
+    includes the compiler; it changes no result.
+    """
     if not isinstance(clip, Clip):
         raise TypeError("run_tracking takes a Clip from prepare_clip")
+    if warm_up:
+        from .warmup import warm_up as _warm
+        _warm(clip, config, learn_from, track=run_tracking)
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     rng = np.random.default_rng(seq)
     prior = learn_prior(config.prior, clip, solver=config.solver, scale=config.scale, learn_from=learn_from)
