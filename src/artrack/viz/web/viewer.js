@@ -129,7 +129,11 @@
     function home() {
       var toCam = sub(meta.camera_centre, centre);
       var yaw = norm(toCam) > 1e-6 ? Math.atan2(toCam[0], toCam[2]) : 0;
-      cam = { target: centre.slice(), yaw: yaw + 0.6, pitch: 0.25, dist: 1.25 * extent / Math.tan(FOV / 2) };
+      // far enough that the whole motion fits the canvas, whatever its aspect
+      var aspect = Math.max(0.2, canvas.clientWidth / Math.max(1, canvas.clientHeight));
+      var halfH = 0.5 * (hi[1] - lo[1]), halfW = 0.5 * Math.max(hi[0] - lo[0], hi[2] - lo[2]);
+      var dist = 1.15 * Math.max(halfH, halfW / aspect, 0.3) / Math.tan(FOV / 2) + halfW;
+      cam = { target: centre.slice(), yaw: yaw + 0.6, pitch: 0.2, dist: dist };
     }
     home();
     var W = 1, H = 1, eye, R, U, F, focal;
