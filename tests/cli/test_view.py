@@ -38,6 +38,12 @@ def test_view_of_a_folder_that_is_no_run_is_a_clear_error(tmp_path):
     assert res.exit_code == 2 and "error:" in res.output and "estimate.npz" in res.output
 
 
+def test_view_of_a_sweep_folder_says_how_to_see_one_of_its_runs(tmp_path):
+    (tmp_path / "sweep.json").write_text("{}")
+    res = runner.invoke(app, ["view", str(tmp_path)])
+    assert res.exit_code == 2 and "sweep folder" in res.output and "artrack track" in res.output
+
+
 def test_the_server_serves_the_page(run_dir, monkeypatch):
     """The command without --out: a server on 127.0.0.1 (a free port) that a browser can fetch the page from."""
     started = {}

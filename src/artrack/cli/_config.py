@@ -271,7 +271,7 @@ def write_toml(path, mapping: dict, header: str = "") -> None:
 
 
 def _header(ctx) -> str:
-    return (f"artrack {ctx.command.name}: every option of this run, resolved. Repeat it with\n"
+    return (f"artrack {ctx.command.name}: every option, resolved (paths absolute). Repeat it with\n"
             f"  artrack {ctx.command.name} --config THIS_FILE --out NEW_FOLDER")
 
 

@@ -50,6 +50,18 @@ def serve(server, on_ready=None) -> None:
         server.server_close()
 
 
+def _refuse_sweep_folder(folder: Path) -> None:
+    """A sweep keeps each run's metrics, not its motion: say how to look at one of its runs instead."""
+    from ..errors import ArgumentError
+
+    if (folder / "sweep.json").is_file() and not (folder / "estimate.npz").is_file():
+        raise ArgumentError(
+            f"{folder} is a sweep folder: its runs keep their metrics only, not the tracked motion. To look at "
+            f"one, track it again into a run folder — 'artrack track CLIP --prior P --particles N --seed SEED "
+            f"--frames F --points K --sensor-seed S [--solver, --resampling] --out RUN' with the run's 'seed' from "
+            f"{folder}/runs/*.json and the sweep's settings from {folder}/config.toml gives the same run — then 'artrack view RUN'")
+
+
 def register(app: typer.Typer) -> None:
     @app.command("view")
     def view(
@@ -71,6 +83,7 @@ def register(app: typer.Typer) -> None:
         from ..viz.viewer import viewer_html, write_viewer
 
         with user_errors():
+            _refuse_sweep_folder(run_dir)
             if out is not None:
                 path = write_viewer(run_dir, out, max_points=max_points)
                 typer.echo(f"wrote {path} ({path.stat().st_size / 1024:.0f} kB); open it in a browser "
