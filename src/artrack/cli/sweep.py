@@ -10,6 +10,7 @@ import typer
 
 from . import _checks
 from ._common import user_errors
+from ._config import config_option, write_resolved_config
 from ..errors import ArgumentError
 
 BUILTIN = "default"
@@ -118,6 +119,7 @@ def register(app: typer.Typer) -> None:
                                                           "machine has."),
         scheduler_timeout: float = typer.Option(30.0, "--scheduler-timeout", min=0.1,
                                                 help="Seconds to connect to --scheduler and get its handshake."),
+        config: Path | None = config_option(),
     ):
         """Compare the priors: error, smoothness and running time against particles (paper Figs. 4, 6).
 
@@ -152,6 +154,7 @@ def register(app: typer.Typer) -> None:
                                        timeout=scheduler_timeout)
             except KeyboardInterrupt:
                 reporter.close()
+                write_resolved_config(out)
                 _figures(spec, out)
                 done = sum(sw.RunStore(out).done(k) for k in sw.tasks(spec))  # no re-hashing of the clips
                 typer.secho(f"interrupted: {done} of {len(sw.tasks(spec))} runs are saved in {out}; rerun the "
@@ -159,6 +162,7 @@ def register(app: typer.Typer) -> None:
                 raise typer.Exit(130) from None
             finally:
                 reporter.close()
+            write_resolved_config(out)  # beside sweep.json: --config OUT/config.toml repeats the sweep
             _figures(spec, out)
         if outcome.rejected:
             typer.secho(f"{len(outcome.rejected)} run files failed their check (edited, damaged or made with other "

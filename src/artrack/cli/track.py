@@ -8,6 +8,7 @@ import typer
 
 from . import _checks
 from ._common import ProgressBar, joint_map_option, read_motion, scale_units_option, user_errors
+from ._config import config_extras, config_option
 from ..errors import ArgumentError
 
 
@@ -89,9 +90,10 @@ def register(app: typer.Typer) -> None:
         scale_units: str | None = scale_units_option(),
         force: bool = typer.Option(False, "--force", help="Run even when the memory estimate exceeds what the "
                                                           "machine has."),
+        config: Path | None = config_option(),
     ):
         """Track a clip (simulated stereo camera) or a recorded point-cloud sequence; write DIR/metrics.json,
-        estimate.npz, estimate.bvh and error.png."""
+        estimate.npz, estimate.bvh, error.png and config.toml (repeat the run with --config DIR/config.toml)."""
         from ..experiments.run import TrackConfig, prepare_clip, recorded_clip, run_tracking
         from ..io.rundir import save_run
         from ..models.priors.learning import parse_scales
@@ -127,7 +129,7 @@ def register(app: typer.Typer) -> None:
             _checks.before_run(clip, particles, force)  # frame time, camera, memory with the real sizes
             with ProgressBar(clip.n_frames - 1, f"tracking {clip.name}", not quiet) as bar:
                 result = run_tracking(clip, config, seed, learn_from=learn_from, progress=bar)
-            save_run(out, result, clip, extras=_figures(result))
+            save_run(out, result, clip, extras={**_figures(result), **config_extras()})
         if not quiet:
             _print_summary(result.metrics, out)
 
