@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench clean library
 
 $(BIN)/artrack: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -28,3 +28,10 @@ bench: $(BIN)/artrack
 
 clean:
 	rm -rf $(VENV) demo-output .pytest_cache
+
+# the bundled prior library (package data), learned from every shared clip (see README: attribution)
+DATA ?= ../shared/data
+library: $(BIN)/artrack
+	$(BIN)/artrack learn $(DATA)/bandai/*.bvh $(DATA)/cmu/*.bvh --out src/artrack/models/priors/data/default-library.json \
+	  --attribution "Bandai Namco Research Motion Dataset (Bandai Namco Research Inc., datasets 1 and 2), CC BY-NC 4.0: non-commercial use, attribution required" \
+	  --attribution "CMU Graphics Lab Motion Capture Database, mocap.cs.cmu.edu (BVH by B. Hahne, cgspeed). The data used in this project was obtained from mocap.cs.cmu.edu. The database was created with funding from NSF EIA-0196217."

@@ -15,7 +15,7 @@ file and frame (:class:`PointCloudError`), the argument or key.
 from __future__ import annotations
 
 __all__ = ["ArtrackError", "ArgumentError", "SkeletonError", "BVHError", "PointCloudError", "RunDirError",
-           "SweepError", "SweepSettingsError", "ConfigError"]
+           "SweepError", "SweepSettingsError", "ConfigError", "LibraryError"]
 
 
 class ArtrackError(ValueError):
@@ -67,3 +67,8 @@ class SweepSettingsError(SweepError):
 
 class ConfigError(ArtrackError):
     """A configuration file with an unknown key, a wrong type or an impossible value; names the file and key."""
+
+
+class LibraryError(ArtrackError):
+    """A prior-library file (``artrack learn --out``) that is malformed, of another format version, or made for
+    another tracking skeleton's names; the message names the file."""

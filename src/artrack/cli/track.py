@@ -28,7 +28,9 @@ def _print_summary(metrics: dict, out: Path) -> None:
     t = Table(title=f"artrack track: {metrics['clip']}", show_header=False)
     t.add_column("metric")
     t.add_column("value", justify="right")
-    rows = [("prior", metrics["prior"]), ("particles", metrics["particles"]), ("frames", metrics["frames"])]
+    rows = [("prior", metrics["prior"]), ("prior source", f"{metrics.get('prior_source')} "
+                                                          f"({metrics.get('dynamics')})"),
+            ("particles", metrics["particles"]), ("frames", metrics["frames"])]
     if metrics.get("error_m") is not None:
         rows.append(("error E", f"{100 * metrics['error_m']:.2f} cm"))
     rows += [("smoothness S", f"{100 * metrics['smoothness_m']:.3f} cm"),
@@ -63,7 +65,15 @@ def register(app: typer.Typer) -> None:
         seed: int = typer.Option(0, "--seed", help="Seed of the filter."),
         sensor_seed: int = typer.Option(0, "--sensor-seed", help="Seed of the simulated camera."),
         fit_from: Path | None = typer.Option(None, "--fit-from", help="Learn the prior's variances from "
-                                                                         "this clip instead."),
+                                                                         "this clip instead of the library."),
+        learn_from_clip: bool = typer.Option(False, "--learn-from-clip",
+                                             help="The paper's protocol: learn the variances from the tracked "
+                                                  "clip itself (the --init clip with --points FILE)."),
+        priors_file: Path | None = typer.Option(None, "--priors", help="A prior library (artrack learn) "
+                                                                         "instead of the bundled one."),
+        dynamics: str | None = typer.Option(None, "--dynamics",
+                                            help="random-walk or constant-velocity (library priors; default: "
+                                                 "the library's default, constant-velocity)."),
         init: Path | None = typer.Option(None, "--init", help="With --points FILE: the BVH giving the model, "
                                                                  "the initial pose and the variances."),
         init_frame: int = typer.Option(0, "--init-frame", min=0, help="With --init: the frame to start from."),
@@ -112,9 +122,22 @@ def register(app: typer.Typer) -> None:
                     raise ArgumentError("--init is for recorded points (--points FILE)")
                 clip = prepare_clip(bvh, frames, points=k, sensor_seed=sensor_seed, start=start)
                 learn = None
-            learn_from = prepare_clip(fit_from, simulate=False) if fit_from is not None else learn
+            if sum([fit_from is not None, learn_from_clip, priors_file is not None]) > 1:
+                raise ArgumentError("give at most one of --fit-from, --learn-from-clip and --priors")
+            if fit_from is not None or learn_from_clip:
+                if dynamics not in (None, "random-walk"):
+                    raise ArgumentError("--dynamics constant-velocity needs a prior library (not --fit-from or "
+                                        "--learn-from-clip, which learn the paper's random walk)")
+                learn_from = prepare_clip(fit_from, simulate=False) if fit_from is not None else learn
+                library, dyn = None, "random-walk"
+            else:
+                from ..models.priors.library import DEFAULT_DYNAMICS, default_library, load_library
+                learn_from = None
+                library = load_library(priors_file) if priors_file is not None else default_library()
+                dyn = DEFAULT_DYNAMICS if dynamics is None else dynamics
             with ProgressBar(clip.n_frames - 1, f"tracking {clip.name}", not quiet) as bar:
-                result = run_tracking(clip, config, seed, learn_from=learn_from, progress=bar)
+                result = run_tracking(clip, config, seed, learn_from=learn_from, library=library, dynamics=dyn,
+                                      progress=bar)
             save_run(out, result, clip, extras=_figures(result))
         if not quiet:
             _print_summary(result.metrics, out)

@@ -37,7 +37,7 @@ from ..metrics import evaluate, smoothness
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
 
-__all__ = ["Clip", "TrackConfig", "TrackResult", "prepare_clip", "learn_prior", "run_tracking",
+__all__ = ["Clip", "TrackConfig", "TrackResult", "prepare_clip", "learn_prior", "run_tracking", "resolve_library",
            "PRIOR_NAMES", "DEFAULT_PARTICLES"]
 
 PRIOR_NAMES = ("angular", "projected", "tangent")
@@ -254,11 +254,37 @@ def recorded_clip(sequence, init, init_frame: int = 0, camera_centre=None) -> tu
     return clip, learn
 
 
+def resolve_library(library):
+    """A :class:`~artrack.models.priors.library.PriorLibrary` from a library, a path, or ``"default"``."""
+    from ..models.priors.library import PriorLibrary, default_library, load_library
+
+    if isinstance(library, PriorLibrary):
+        return library
+    if isinstance(library, str) and library == "default":
+        return default_library()
+    if isinstance(library, (str, os.PathLike)):
+        return load_library(library)
+    raise TypeError(f"library must be a PriorLibrary, a path or 'default', got {type(library).__name__}")
+
+
 def learn_prior(name: str, clip: Clip, *, solver: str | None = None, scale: dict | None = None,
-                learn_from: Clip | None = None):
-    """The prior ``name`` with variances learned from ``learn_from`` (default: the clip itself)."""
+                learn_from: Clip | None = None, library=None, dynamics: str = "random-walk"):
+    """The prior ``name`` with variances learned from ``learn_from`` (default: the clip itself).
+
+    With ``library`` (a :class:`~artrack.models.priors.library.PriorLibrary`, a path, or ``"default"`` for
+    the bundled one) the prior comes from the library instead, for the clip's model and frame time, with
+    ``dynamics`` "random-walk" or "constant-velocity". Learning from a clip is always the random walk.
+    """
     from ..models import priors
 
+    if library is not None:
+        if learn_from is not None:
+            raise ArgumentError("give either a library or a clip to learn from, not both")
+        return resolve_library(library).make_prior(name, clip.model, solver=solver, scale=scale or None,
+                                                   dynamics=dynamics, frame_time=clip.frame_time)
+    if dynamics != "random-walk":
+        raise ArgumentError(f"dynamics {dynamics!r} needs a prior library (learning from a clip gives the "
+                            f"paper's random walk)")
     src = clip if learn_from is None else learn_from
     if name not in PRIOR_NAMES:
         raise ArgumentError(f"prior must be one of {', '.join(PRIOR_NAMES)}, got {name!r}")
@@ -282,13 +308,25 @@ def make_likelihood(clip: Clip, sigma: float = TrackConfig.sigma, tau: float = T
 
 
 def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, learn_from: Clip | None = None,
-                 progress=None) -> TrackResult:
-    """Track ``clip`` with ``config``; ``seed`` (int or SeedSequence) drives the filter alone."""
+                 library=None, dynamics: str = "random-walk", progress=None) -> TrackResult:
+    """Track ``clip`` with ``config``; ``seed`` (int or SeedSequence) drives the filter alone.
+
+    The prior is learned from ``learn_from`` (default: the clip itself, the paper's protocol), or taken from
+    ``library`` (see :func:`learn_prior`) with ``dynamics``; ``metrics["prior_source"]`` says which.
+    """
     if not isinstance(clip, Clip):
         raise TypeError("run_tracking takes a Clip from prepare_clip")
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     rng = np.random.default_rng(seq)
-    prior = learn_prior(config.prior, clip, solver=config.solver, scale=config.scale, learn_from=learn_from)
+    if library is not None:
+        library = resolve_library(library)
+    prior = learn_prior(config.prior, clip, solver=config.solver, scale=config.scale, learn_from=learn_from,
+                        library=library, dynamics=dynamics)
+    if library is not None:
+        prior_source = library.source
+    else:
+        src = clip if learn_from is None else learn_from
+        prior_source = "clip:" + (src.source or src.name)
     likelihood = make_likelihood(clip, config.sigma, config.tau)
     initial = clip.model.clip(clip.theta[0])
     tracker = Tracker(clip.model, prior, likelihood, config.particles, rng, initial,
@@ -324,6 +362,7 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
         "per_limb": {k: {"error_m": v["error_m"], "smoothness_m": v["smoothness_m"]}
                      for k, v in m["per_limb"].items()},
         "config": asdict(config),
+        "prior_source": prior_source, "dynamics": dynamics,
     }
     return TrackResult(config=config, clip_name=clip.name, seed=metrics["seed"], metrics=metrics, theta=theta,
                        positions=pos, truth=clip.truth, ess=ess,

@@ -31,7 +31,10 @@ Degenerate cases, each tested:
 The filter never sees concrete classes: a *prior* is anything with
 ``sample(theta_prev (N, D), rng) -> (N, D)`` and a *likelihood* anything with
 ``log_likelihood(theta (N, D), points (K, 3)) -> (N,)`` (see the protocols
-below).
+below). A second-order prior also has ``init_state(particles, rng) -> (N, S)``
+and ``sample_state(theta_prev, state, rng) -> (theta, state)``: the filter
+then keeps that per-particle state (``Tracker.state``, e.g. velocities) and
+resamples it with its particles.
 """
 
 from __future__ import annotations
@@ -174,6 +177,8 @@ class Tracker:
         if np.any(spread > 0):
             particles = model.clip(particles + rng.standard_normal(particles.shape) * spread)
         self.particles = particles
+        # a second-order prior (models/priors/dynamics.py) carries a state per particle, e.g. its velocity
+        self.state = prior.init_state(particles, rng) if hasattr(prior, "init_state") else None
         self.log_weights = np.full(n, -np.log(n))
         self.frame = 0
         self.keep_history = bool(keep_history)
@@ -199,7 +204,11 @@ class Tracker:
         """Advance one frame with the points ``(K, 3)`` of that frame (metres); returns the estimate."""
         pts = _check_points(points)
         t0 = time.perf_counter()
-        predicted = np.asarray(self.prior.sample(self.particles, self.rng), dtype=np.float64)
+        if self.state is None:
+            predicted = np.asarray(self.prior.sample(self.particles, self.rng), dtype=np.float64)
+        else:
+            predicted, self.state = self.prior.sample_state(self.particles, self.state, self.rng)
+            predicted = np.asarray(predicted, dtype=np.float64)
         if predicted.shape != self.particles.shape:
             raise ArgumentError(f"the prior returned shape {predicted.shape}, expected {self.particles.shape}")
         self.particles = predicted
@@ -236,6 +245,8 @@ class Tracker:
         if self.n_particles > 1 and ess < self.ess_threshold * self.n_particles + 1e-9:
             idx = resample(weights, self.rng, self.resampling)
             self.particles = self.particles[idx]
+            if self.state is not None:  # a particle's velocity goes with it
+                self.state = self.state[idx]
             self.log_weights = np.full(self.n_particles, -np.log(self.n_particles))
             resampled = True
         t4 = time.perf_counter()

@@ -4,6 +4,10 @@
 * :class:`ProjectedPrior` (Eqs. 4–6): a spatial Gaussian projected onto the reachable poses.
 * :class:`TangentPrior` (Eqs. 7–8): a spatial Gaussian in the tangent space, mapped by J⁺.
 
+:mod:`.library` holds their variances learned from many recordings (the bundled
+:func:`default_library`), :mod:`.calibration` matches their one-frame spread to
+the data's, and :mod:`.dynamics` gives any of them a per-particle velocity.
+
 All follow :class:`~.base.Prior`: ``sample(theta_prev (N, D), rng) -> (N, D)``.
 :data:`PRIORS` and :func:`make_prior` pick one by name, as the filter and the
 command line do.
@@ -13,12 +17,17 @@ from __future__ import annotations
 
 from .angular import AngularPrior
 from .base import Prior
+from .dynamics import DYNAMICS, ConstantVelocityPrior
 from .learning import parse_scales
 from .projected import ProjectedPrior
 from .tangent import TangentPrior
 from ...errors import ArgumentError
 
-__all__ = ["Prior", "AngularPrior", "ProjectedPrior", "TangentPrior", "PRIORS", "make_prior", "parse_scales"]
+__all__ = ["Prior", "AngularPrior", "ProjectedPrior", "TangentPrior", "PRIORS", "make_prior", "parse_scales",
+           "ConstantVelocityPrior", "DYNAMICS", "PriorLibrary", "fit_library", "save_library", "load_library",
+           "default_library"]
+
+from .library import PriorLibrary, default_library, fit_library, load_library, save_library  # noqa: E402
 
 PRIORS = {"angular": AngularPrior, "projected": ProjectedPrior, "tangent": TangentPrior}
 

@@ -1,0 +1,64 @@
+"""``artrack learn``: build a prior library (priors.json) from the user's own recordings."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from ._common import user_errors
+
+
+def _print_summary(lib, out: Path) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    t = Table(title=f"artrack learn: {lib.n_clips} clips, {lib.provenance['frames']} frames -> {out}")
+    for col in ("prior", "dynamics", "global factor", "largest point corrections"):
+        t.add_column(col)
+    for prior, per in lib.calibration.items():
+        for dyn, cal in per.items():
+            pts = sorted(cal["points"].items(), key=lambda kv: -abs(__import__("math").log(kv[1])))[:4]
+            t.add_row(prior, dyn, f"{cal['factor']:g}", ", ".join(f"{k} ×{v:.2f}" for k, v in pts))
+    Console().print(t)
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("learn")
+    def learn(
+        clips: list[Path] = typer.Argument(..., help="BVH recordings to learn from (any rate; decimated to "
+                                                     "--rate). PATH@N starts that clip at frame N (e.g. @1 to "
+                                                     "skip a reference pose)."),
+        out: Path = typer.Option(..., "--out", "-o", help="The library file to write (JSON)."),
+        calibrate: bool = typer.Option(True, "--calibrate/--no-calibrate",
+                                       help="Fit each prior's std factors on these recordings."),
+        attribution: list[str] | None = typer.Option(None, "--attribution",
+                                                     help="Dataset/licence text to record in the file."),
+        rate: float = typer.Option(30.0, "--rate", min=1.0, help="Frames per second of the library."),
+        seed: int = typer.Option(0, "--seed", help="Seed of the calibration's sampling."),
+        quiet: bool = typer.Option(False, "--quiet", "-q"),
+    ):
+        """Learn the priors' variances, velocity model and calibration from CLIPS; write a library for
+        ``artrack track --priors FILE``."""
+        from ..io.bvh import read_bvh
+        from ..models.priors.library import fit_library, prepare_training, save_library
+
+        with user_errors():
+            training = []
+            for spec in clips:
+                path, _, start = str(spec).partition("@")
+                motion = read_bvh(path)
+                if start:
+                    try:
+                        n = int(start)
+                    except ValueError:
+                        raise ValueError(f"{spec}: the start frame after '@' must be an integer") from None
+                    motion = motion.slice(n)
+                if not quiet:
+                    typer.echo(f"fitting {path} ({motion.n_frames} frames, {motion.frame_rate:g} Hz)", err=True)
+                training.append(prepare_training(motion, rate=rate))
+            lib = fit_library(training, calibrate=calibrate, attribution=attribution or (), rate=rate, seed=seed,
+                              progress=None if quiet else (lambda msg: typer.echo(msg, err=True)))
+            save_library(lib, out)
+        if not quiet:
+            _print_summary(lib, out)

@@ -1,0 +1,114 @@
+"""Second-order ("constant-velocity") motion: any prior plus a damped, per-particle velocity of some DoFs.
+
+The paper's priors are zero-mean random walks, p(θ_t | θ_{t-1}): a person who
+walks 1.2 m/s moves 4 cm a frame at 30 Hz, always in the same direction, and a
+random walk whose spread is a few millimetres falls behind within a second.
+:class:`ConstantVelocityPrior` wraps any prior and gives a chosen set of DoFs
+``C`` (the root's position and heading by default) an autoregressive
+second-order model, per particle::
+
+    θ'_{t-1} = clip(θ_{t-1} + ρ ⊙ v_{t-1})           on the DoFs C, ρ (|C|,) in [0, 1]
+    θ_t      ~ p_base(θ_t | θ'_{t-1})                 the wrapped prior, centred on the prediction
+    v_t      = θ_t[C] − θ_{t-1}[C]                    the displacement the particle just made
+
+so that θ_t − θ_{t-1} = ρ (θ_{t-1} − θ_{t-2}) + ε: an AR(2) process whose
+damping ρ and noise ε (the base prior's variance on ``C``) are learned from
+recordings (:mod:`.library`: ρ by least squares on consecutive first
+differences, ε's variance from the residual second differences). A particle's
+velocity is the displacement it made, so resampling selects velocities along
+with poses: the particles that moved the right way survive and keep moving.
+
+State. The particles now carry velocities (N, |C|), per-frame units (radians
+or metres a frame). The filter asks the prior for them through
+:meth:`init_state` (velocities drawn from their learned stationary spread, so
+a subject already walking at the first frame is caught) and moves them with
+:meth:`sample_state`; it resamples them with their particles (see
+:class:`artrack.filter.Tracker`). :meth:`sample` alone (the first-order
+interface) predicts with zero velocity.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import check_rng, check_theta_prev
+from ...errors import ArgumentError
+
+__all__ = ["ConstantVelocityPrior", "DYNAMICS", "root_dofs"]
+
+#: the dynamics a library prior can have
+DYNAMICS = ("random-walk", "constant-velocity")
+
+
+def root_dofs(skeleton) -> np.ndarray:
+    """Indices of the DoFs of the skeleton's root point (its position and orientation)."""
+    root = int(np.flatnonzero(np.asarray(skeleton.parents) < 0)[0])
+    return np.flatnonzero(np.asarray(skeleton.dof_joint) == root)
+
+
+class ConstantVelocityPrior:
+    """A prior with a damped per-particle velocity on the DoFs ``dofs``.
+
+    Parameters
+    ----------
+    base : any prior with ``skeleton`` and ``sample(theta_prev, rng)`` (its noise is the model's ε)
+    dofs : (|C|,) DoF indices that carry a velocity
+    damping : (|C|,) ρ in [0, 1] per frame (1: constant velocity; 0: the base random walk)
+    spread : (|C|,) standard deviation of the initial velocities, per frame (radians or metres)
+    """
+
+    def __init__(self, base, dofs, damping, spread):
+        self.base = base
+        self.skeleton = base.skeleton
+        self.name = base.name
+        self.dofs = np.asarray(dofs, dtype=np.int64).reshape(-1)
+        D = self.skeleton.n_dof
+        if self.dofs.size == 0 or self.dofs.min() < 0 or self.dofs.max() >= D or \
+                len(set(self.dofs.tolist())) != self.dofs.size:
+            raise ArgumentError(f"dofs must be distinct DoF indices in [0, {D}), got {self.dofs.tolist()}")
+        self.damping = np.broadcast_to(np.asarray(damping, dtype=np.float64), self.dofs.shape).copy()
+        self.spread = np.broadcast_to(np.asarray(spread, dtype=np.float64), self.dofs.shape).copy()
+        if not (np.all(np.isfinite(self.damping)) and np.all((self.damping >= 0) & (self.damping <= 1))):
+            raise ArgumentError(f"damping must lie in [0, 1], got {self.damping.tolist()}")
+        if not (np.all(np.isfinite(self.spread)) and np.all(self.spread >= 0)):
+            raise ArgumentError(f"spread must be finite and >= 0, got {self.spread.tolist()}")
+        self.state_dim = int(self.dofs.size)
+        self.last_info = None
+
+    def __repr__(self):
+        names = [self.skeleton.dof_names[i] for i in self.dofs]
+        return f"ConstantVelocityPrior({self.base!r}, dofs={names})"
+
+    @property
+    def variances(self):
+        return self.base.variances
+
+    def init_state(self, particles, rng: np.random.Generator) -> np.ndarray:
+        """Initial velocities (N, |C|) for ``particles`` (N, D): N(0, spread²) per DoF."""
+        rng = check_rng(rng)
+        n = np.asarray(particles).reshape(-1, self.skeleton.n_dof).shape[0]
+        return rng.standard_normal((n, self.state_dim)) * self.spread
+
+    def predict_mean(self, theta_prev, velocity) -> np.ndarray:
+        """θ_{t-1} + ρ ⊙ v on the DoFs C, clipped to the limits: (N, D)."""
+        th = np.array(theta_prev, dtype=np.float64, copy=True)
+        th[:, self.dofs] += self.damping * velocity
+        return self.skeleton.clip(th)
+
+    def sample_state(self, theta_prev, velocity, rng: np.random.Generator):
+        """One step of every particle: ``(theta_prev (N, D), velocity (N, |C|)) -> (theta (N, D), velocity)``."""
+        rng = check_rng(rng)
+        th, single = check_theta_prev(self.skeleton, theta_prev)
+        v = np.asarray(velocity, dtype=np.float64).reshape(len(th), -1)
+        if v.shape != (len(th), self.state_dim):
+            raise ArgumentError(f"velocity must have shape ({len(th)}, {self.state_dim}), got {np.shape(velocity)}")
+        theta = np.asarray(self.base.sample(self.predict_mean(th, v), rng), dtype=np.float64)
+        self.last_info = getattr(self.base, "last_info", None)
+        new_v = theta[:, self.dofs] - th[:, self.dofs]
+        return (theta[0], new_v[0]) if single else (theta, new_v)
+
+    def sample(self, theta_prev, rng: np.random.Generator, return_info: bool = False):
+        """The first-order interface: one step with zero velocity (the base prior's draw)."""
+        out = self.base.sample(theta_prev, rng)
+        self.last_info = getattr(self.base, "last_info", None)
+        return (out, self.last_info) if return_info else out
