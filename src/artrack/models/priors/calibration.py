@@ -105,13 +105,17 @@ def one_step_spread(lib, name: str, dynamics: str, data, samples: int, rng: np.r
     es = []
     for c, prev, prev2, nxt in data:
         prior = lib.make_prior(name, c.model, dynamics=dynamics)
-        base = getattr(prior, "base", prior)
         centre = _centres(lib, c, prev, prev2)
         ee = list(c.model.end_effectors)
         F0 = forward_kinematics(c.model, centre)[:, ee] / c.stature            # (M, L, 3)
         Y = forward_kinematics(c.model, nxt)[:, ee] / c.stature
         M, L = F0.shape[:2]
-        draws = base.sample(np.repeat(centre, samples, axis=0), rng)
+        if prev2 is None:
+            draws = prior.sample(np.repeat(centre, samples, axis=0), rng)
+        else:  # the whole second-order step, from the true previous velocity (its noise included)
+            C = prior.dofs
+            v = np.repeat(prev[:, C] - prev2[:, C], samples, axis=0)
+            draws = prior.sample_state(np.repeat(prev, samples, axis=0), v, rng)[0]
         X = forward_kinematics(c.model, draws)[:, ee].reshape(M, samples, L, 3) / c.stature
         if emp_sum is None:
             emp_sum, pred_sum = np.zeros(L), np.zeros(L)

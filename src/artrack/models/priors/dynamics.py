@@ -4,19 +4,27 @@ The paper's priors are zero-mean random walks, p(θ_t | θ_{t-1}): a person who
 walks 1.2 m/s moves 4 cm a frame at 30 Hz, always in the same direction, and a
 random walk whose spread is a few millimetres falls behind within a second.
 :class:`ConstantVelocityPrior` wraps any prior and gives a chosen set of DoFs
-``C`` (the root's position and heading by default) an autoregressive
+``C`` (the root's position and heading, :func:`root_dofs`) an autoregressive
 second-order model, per particle::
 
     θ'_{t-1} = clip(θ_{t-1} + ρ ⊙ v_{t-1})           on the DoFs C, ρ (|C|,) in [0, 1]
     θ_t      ~ p_base(θ_t | θ'_{t-1})                 the wrapped prior, centred on the prediction
     v_t      = θ_t[C] − θ_{t-1}[C]                    the displacement the particle just made
 
-so that θ_t − θ_{t-1} = ρ (θ_{t-1} − θ_{t-2}) + ε: an AR(2) process whose
-damping ρ and noise ε (the base prior's variance on ``C``) are learned from
-recordings (:mod:`.library`: ρ by least squares on consecutive first
-differences, ε's variance from the residual second differences). A particle's
-velocity is the displacement it made, so resampling selects velocities along
-with poses: the particles that moved the right way survive and keep moving.
+The velocity is part of each particle's state, not the
+displacement it happened to make: a particle whose limbs' noise pulled its
+root sideways does not keep drifting that way. Per step
+
+    v_t      = ρ ⊙ v_{t-1} + a,  a ~ N(0, diag(noise))   (the velocity's own noise, "acceleration")
+    θ'_{t-1} = clip(θ_{t-1} + v_t)                       on the DoFs C
+    θ_t      ~ p_base(θ_t | θ'_{t-1})                     the wrapped prior, centred on the prediction
+
+a local-linear-trend model per DoF whose damping ρ, velocity noise and the
+base prior's noise on ``C`` are learned from recordings (:mod:`.library`: ρ by
+least squares on consecutive first differences, the two noises from the
+variance and lag-1 autocovariance of the residual Δ_t − ρ Δ_{t-1}).
+Resampling selects velocities along with poses: the particles that moved
+the right way survive and keep moving.
 
 State. The particles now carry velocities (N, |C|), per-frame units (radians
 or metres a frame). The filter asks the prior for them through
@@ -40,10 +48,20 @@ __all__ = ["ConstantVelocityPrior", "DYNAMICS", "root_dofs"]
 DYNAMICS = ("random-walk", "constant-velocity")
 
 
-def root_dofs(skeleton) -> np.ndarray:
-    """Indices of the DoFs of the skeleton's root point (its position and orientation)."""
+def root_dofs(skeleton, up=(0.0, 1.0, 0.0)) -> np.ndarray:
+    """Indices of the root's position DoFs and of its heading (the root rotation about the ``up`` axis).
+
+    The root's tilts (about the horizontal axes) oscillate with the gait rather than persist, so they
+    keep the base prior's random walk.
+    """
     root = int(np.flatnonzero(np.asarray(skeleton.parents) < 0)[0])
-    return np.flatnonzero(np.asarray(skeleton.dof_joint) == root)
+    from ...core.skeleton import TRANSLATION
+
+    kind = np.asarray(skeleton.dof_kind)
+    axis = np.asarray(skeleton.dof_axis, dtype=float)
+    on_root = np.asarray(skeleton.dof_joint) == root
+    heading = np.abs(axis @ np.asarray(up, float)) > 0.999
+    return np.flatnonzero(on_root & ((kind == TRANSLATION) | heading))
 
 
 class ConstantVelocityPrior:
@@ -55,9 +73,10 @@ class ConstantVelocityPrior:
     dofs : (|C|,) DoF indices that carry a velocity
     damping : (|C|,) ρ in [0, 1] per frame (1: constant velocity; 0: the base random walk)
     spread : (|C|,) standard deviation of the initial velocities, per frame (radians or metres)
+    noise : (|C|,) standard deviation of the velocity's change per frame (0: a constant velocity)
     """
 
-    def __init__(self, base, dofs, damping, spread):
+    def __init__(self, base, dofs, damping, spread, noise=0.0):
         self.base = base
         self.skeleton = base.skeleton
         self.name = base.name
@@ -70,8 +89,11 @@ class ConstantVelocityPrior:
         self.spread = np.broadcast_to(np.asarray(spread, dtype=np.float64), self.dofs.shape).copy()
         if not (np.all(np.isfinite(self.damping)) and np.all((self.damping >= 0) & (self.damping <= 1))):
             raise ArgumentError(f"damping must lie in [0, 1], got {self.damping.tolist()}")
-        if not (np.all(np.isfinite(self.spread)) and np.all(self.spread >= 0)):
-            raise ArgumentError(f"spread must be finite and >= 0, got {self.spread.tolist()}")
+        self.noise = np.broadcast_to(np.asarray(noise, dtype=np.float64), self.dofs.shape).copy()
+        for key in ("spread", "noise"):
+            v = getattr(self, key)
+            if not (np.all(np.isfinite(v)) and np.all(v >= 0)):
+                raise ArgumentError(f"{key} must be finite and >= 0, got {v.tolist()}")
         self.state_dim = int(self.dofs.size)
         self.last_info = None
 
@@ -90,9 +112,9 @@ class ConstantVelocityPrior:
         return rng.standard_normal((n, self.state_dim)) * self.spread
 
     def predict_mean(self, theta_prev, velocity) -> np.ndarray:
-        """θ_{t-1} + ρ ⊙ v on the DoFs C, clipped to the limits: (N, D)."""
+        """θ_{t-1} + v on the DoFs C, clipped to the limits: (N, D)."""
         th = np.array(theta_prev, dtype=np.float64, copy=True)
-        th[:, self.dofs] += self.damping * velocity
+        th[:, self.dofs] += velocity
         return self.skeleton.clip(th)
 
     def sample_state(self, theta_prev, velocity, rng: np.random.Generator):
@@ -102,10 +124,10 @@ class ConstantVelocityPrior:
         v = np.asarray(velocity, dtype=np.float64).reshape(len(th), -1)
         if v.shape != (len(th), self.state_dim):
             raise ArgumentError(f"velocity must have shape ({len(th)}, {self.state_dim}), got {np.shape(velocity)}")
+        v = self.damping * v + self.noise * rng.standard_normal(v.shape)
         theta = np.asarray(self.base.sample(self.predict_mean(th, v), rng), dtype=np.float64)
         self.last_info = getattr(self.base, "last_info", None)
-        new_v = theta[:, self.dofs] - th[:, self.dofs]
-        return (theta[0], new_v[0]) if single else (theta, new_v)
+        return (theta[0], v[0]) if single else (theta, v)
 
     def sample(self, theta_prev, rng: np.random.Generator, return_info: bool = False):
         """The first-order interface: one step with zero velocity (the base prior's draw)."""

@@ -11,7 +11,7 @@ applies to any tracking skeleton with those names (:data:`artrack.core.humans.MO
   change of the fitted angles (angular prior), rad²;
 * ``variances[dynamics]["points"]``: ``{end-effector name: [vx, vy, vz]}`` of the
   one-frame change of the recorded end-effector (spatial priors);
-* ``velocity``: ``{root DoF name: {"damping": ρ, "spread": variance}}`` of the
+* ``velocity``: ``{root DoF name: {"damping": ρ, "spread": var, "noise": var, "pose_noise": var}}`` of the
   constant-velocity model (:class:`~.dynamics.ConstantVelocityPrior`);
 * ``calibration[prior][dynamics]``: ``{"factor": g, "points": {name: c}}`` —
   std factors found by :mod:`.calibration`;
@@ -38,8 +38,10 @@ recording says nothing about the heading of the next person.
 
 Dynamics. For the constant-velocity model the root DoFs C get, per DoF (x and
 z pooled), the damping ρ = Σ Δ_t Δ_{t-1} / Σ Δ_{t-1}² (least squares, clipped
-to [0, 1]), the residual variance E[(Δ_t − ρ Δ_{t-1})²] as their noise and
-E[Δ²] as the spread of the initial velocities; the spatial priors' point
+to [0, 1]), the residual r_t = Δ_t − ρ Δ_{t-1} split into the velocity's noise
+("noise") and the pose's ("pose_noise", the base prior's variance on C) by its
+variance and lag-1 autocovariance (see :mod:`.dynamics`), and E[Δ²] as the
+spread of the initial velocities; the spatial priors' point
 variances become the second moments of F(θ_t) − F(θ'_t), the end-effectors'
 motion left once the root's predicted motion θ'_t is applied.
 
@@ -191,8 +193,10 @@ class PriorLibrary:
         kind = np.asarray(model.dof_kind)[dofs]
         damping = np.array([self.velocity[n]["damping"] for n in names]) ** r
         spread = np.array([self.velocity[n]["spread"] for n in names]) * r * r
+        noise = np.array([self.velocity[n].get("noise", 0.0) for n in names]) * r
         spread = np.where(kind == TRANSLATION, spread * h2, spread)
-        return ConstantVelocityPrior(prior, dofs, damping, np.sqrt(spread))
+        noise = np.where(kind == TRANSLATION, noise * h2, noise)
+        return ConstantVelocityPrior(prior, dofs, damping, np.sqrt(spread), np.sqrt(noise))
 
 
 # ---------------------------------------------------------------------------------------------- learning
@@ -329,16 +333,23 @@ def fit_library(motions, *, names=None, calibrate: bool = True, attribution=(), 
         n = dnames[j]
         partner = {"Tx": "Tz", "Tz": "Tx"}.get(n.rsplit(".", 1)[-1])
         keys = [n] if partner is None else [n, n.rsplit(".", 1)[0] + "." + partner]
-        pairs = np.concatenate([np.concatenate(vel_num[k]) for k in keys])
-        rho = float(np.clip(np.sum(pairs[:, 0] * pairs[:, 1]) / max(np.sum(pairs[:, 1] ** 2), 1e-300), 0.0, 1.0))
-        velocity[n] = {"damping": rho, "spread": float(np.mean(pairs[:, 1] ** 2))}
+        pairs = [p for k in keys for p in vel_num[k]]
+        a = np.concatenate(pairs)
+        rho = float(np.clip(np.sum(a[:, 0] * a[:, 1]) / max(np.sum(a[:, 1] ** 2), 1e-300), 0.0, 1.0))
+        # residual r_t = Δ_t − ρ Δ_{t-1} = a_t + e_t − ρ e_{t-1}: Var r = σ_a² + (1 + ρ²) σ_e², and
+        # Cov(r_t, r_{t-1}) = −ρ σ_e² (within each clip) separates the velocity's noise a from the pose's e
+        res = [p[:, 0] - rho * p[:, 1] for p in pairs]
+        var_r = float(np.mean(np.concatenate(res) ** 2))
+        lag = np.concatenate([r[1:] * r[:-1] for r in res if len(r) > 1])
+        e2 = float(np.clip(-lag.mean() / rho, 0.0, var_r / (1 + rho * rho))) if rho > 0 else var_r
+        velocity[n] = {"damping": rho, "spread": float(np.mean(a[:, 1] ** 2)),
+                       "noise": max(var_r - (1 + rho * rho) * e2, ANGLE_FLOOR), "pose_noise": max(e2, ANGLE_FLOOR)}
     for c in clips:
         d = _dof_differences(c) * c.weight
         rho = np.array([velocity[dnames[j]]["damping"] for j in C])
-        res = d[1:].copy()
-        res[:, C] = d[1:, C] - rho * d[:-1, C]
         for j, n in enumerate(dnames):
-            cv_d[n].append(res[:, j] if j in C else d[1:, j] * np.sqrt(c.weight) / c.weight)
+            if j not in C:
+                cv_d[n].append(d[1:, j] * np.sqrt(c.weight) / c.weight)
         # end-effectors' motion left once the root's predicted motion is applied (model positions)
         prev = c.theta[1:-1].copy()
         step = np.diff(c.theta, axis=0)[:-1, C]
@@ -350,10 +361,12 @@ def fit_library(motions, *, names=None, calibrate: bool = True, attribution=(), 
         r = r / c.stature * np.sqrt(c.weight)
         cv_p += np.sum(r * r, axis=0)
         n_cv += len(r)
+    cv_dofs = _pool_dofs([n for j, n in enumerate(dnames) if j not in C], cv_d)
+    cv_dofs.update({dnames[j]: velocity[dnames[j]]["pose_noise"] for j in C})
     variances = {
         "random-walk": {"dofs": _pool_dofs(dnames, rw_d),
                         "points": {n: v.tolist() for n, v in zip(enames, _horizontal_pool(rw_p, n_rw))}},
-        "constant-velocity": {"dofs": _pool_dofs(dnames, cv_d),
+        "constant-velocity": {"dofs": {n: cv_dofs[n] for n in dnames},
                               "points": {n: v.tolist() for n, v in zip(enames, _horizontal_pool(cv_p, n_cv))}},
     }
     for table in variances.values():
