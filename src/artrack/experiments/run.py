@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -38,10 +39,14 @@ from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
 
 __all__ = ["Clip", "TrackConfig", "TrackResult", "prepare_clip", "learn_prior", "run_tracking", "resolve_library",
-           "PRIOR_NAMES", "DEFAULT_PARTICLES"]
+           "PRIOR_NAMES", "DEFAULT_PARTICLES", "OutOfViewWarning"]
 
 PRIOR_NAMES = ("angular", "projected", "tangent")
 DEFAULT_PARTICLES = 500
+
+
+class OutOfViewWarning(UserWarning):
+    """Some of the subject's recorded points lie outside the simulated camera's image."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,6 +66,8 @@ class Clip:
     frame_time : float seconds
     source : path of the BVH file, or None for the built-in motion
     recorded : Motion — the recording itself (its full skeleton and angles)
+    placement : where the simulated camera stands (:func:`artrack.models.framing.frame_path`), or None
+    visible : (T,) fraction of the recorded points inside the camera's image per frame, or None
     """
 
     name: str
@@ -74,6 +81,8 @@ class Clip:
     frame_time: float
     source: str | None
     recorded: Motion
+    placement: dict | None = None
+    visible: np.ndarray | None = None
 
     @property
     def n_frames(self) -> int:
@@ -170,7 +179,8 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
     points : K, points a frame after subsampling
     sensor_seed : seed of the simulated camera (noise, drop-outs, outliers)
     camera : a :class:`artrack.models.sensor.StereoCamera`; default 3 m in front of
-        the subject at chest height, facing it
+        the subject at chest height, facing it, or beside the path when that camera would not see
+        every frame (:func:`artrack.models.framing.frame_path`; ``clip.placement`` says where)
     sensor_options : keywords for :func:`artrack.models.sensor.simulate_sequence`
     fit_options : keywords for :func:`artrack.fit_angles`
     simulate : False skips the camera (a clip to learn variances from only)
@@ -200,16 +210,23 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
         # model's points dressed in the sensor's own surface (capsules thicker
         # than the tracker's skin, a head sphere, an ellipsoid torso), so the
         # tracker is never judged against its own skin model.
+        from ..models.framing import frame_path, visible_fraction
+
         if camera is None:
-            camera = StereoCamera.looking_at(truth_all, model.joint_names)
+            # in front of the subject, or beside the path when that camera would lose it
+            camera, placement = frame_path(truth_all, model.joint_names)
+        else:
+            placement = {"mode": "given", "position": np.asarray(camera.centre, float).tolist()}
+        visible = visible_fraction(camera, truth_all)
         clouds = simulate_sequence(model, None, camera, np.random.SeedSequence(sensor_seed), points,
                                    positions=truth_all, **(sensor_options or {}))
         centre = np.asarray(camera.centre, float)
     else:
-        clouds, camera, centre = [], None, np.zeros(3)
+        clouds, camera, centre, placement, visible = [], None, np.zeros(3), None, None
     name = "default" if motion.source is None else os.path.splitext(os.path.basename(motion.source))[0]
     return Clip(name=name, model=model, theta=theta, truth=truth, fit_residual_m=residual, points=clouds,
-                camera=camera, camera_centre=centre, frame_time=motion.frame_time, source=motion.source, recorded=motion)
+                camera=camera, camera_centre=centre, frame_time=motion.frame_time, source=motion.source, recorded=motion,
+                placement=placement, visible=visible)
 
 
 def recorded_clip(sequence, init, init_frame: int = 0, camera_centre=None) -> tuple:
@@ -364,6 +381,15 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
         "config": asdict(config),
         "prior_source": prior_source, "dynamics": dynamics,
     }
+    if clip.placement is not None:
+        metrics["camera_placement"] = clip.placement
+    if clip.visible is not None:
+        out = np.flatnonzero(clip.visible[:T] < 1.0)
+        metrics["out_of_view_frames"] = out.tolist()
+        if len(out):
+            warnings.warn(f"{clip.name}: the subject is partly outside the camera's view in {len(out)} of {T} "
+                          f"frames (first: frame {int(out[0])}); see metrics['out_of_view_frames']",
+                          OutOfViewWarning, stacklevel=2)
     return TrackResult(config=config, clip_name=clip.name, seed=metrics["seed"], metrics=metrics, theta=theta,
                        positions=pos, truth=clip.truth, ess=ess,
                        log_likelihood=np.array([e.log_likelihood for e in estimates]), stage_seconds=stage,
