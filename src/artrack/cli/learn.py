@@ -36,6 +36,17 @@ def register(app: typer.Typer) -> None:
                                                      help="Dataset/licence text to record in the file."),
         rate: float = typer.Option(30.0, "--rate", min=1.0, help="Frames per second of the library."),
         seed: int = typer.Option(0, "--seed", help="Seed of the calibration's sampling."),
+        evaluate: str | None = typer.Option(None, "--evaluate",
+                                            help="Instead of writing a library: a study (loo, calibration, "
+                                                 "seeds, dynamics) of priors learned without each clip; "
+                                                 "--out gets the rows (JSON)."),
+        priors: str = typer.Option("angular,projected,tangent", "--priors", help="With --evaluate."),
+        particles: str = typer.Option("250", "--particles", "-n", help="With --evaluate: e.g. 50,250."),
+        seeds: str = typer.Option("0", "--seeds", help="With --evaluate: e.g. 0,1,2,3,4."),
+        frames: int | None = typer.Option(60, "--frames", "-t", help="With --evaluate: frames a run."),
+        only: list[str] | None = typer.Option(None, "--only", help="With --evaluate: track only these clips."),
+        dynamics: str | None = typer.Option(None, "--dynamics", help="With --evaluate: the library priors' "
+                                                                       "dynamics."),
         quiet: bool = typer.Option(False, "--quiet", "-q"),
     ):
         """Learn the priors' variances, velocity model and calibration from CLIPS; write a library for
@@ -43,6 +54,19 @@ def register(app: typer.Typer) -> None:
         from ..io.bvh import read_bvh
         from ..models.priors.library import fit_library, prepare_training, save_library
 
+        if evaluate is not None:
+            from ..experiments.generalise import run_study, summary
+            from ._common import write_json
+
+            with user_errors():
+                ints = [[int(x) for x in v.split(",") if x] for v in (particles, seeds)]
+                rows = run_study(evaluate, [str(c) for c in clips], priors=tuple(priors.split(",")),
+                                 particles=ints[0], seeds=ints[1], frames=frames, dynamics=dynamics, clips=only,
+                                 progress=None if quiet else (lambda msg: typer.echo(msg, err=True)))
+                write_json(out, {"study": evaluate, "frames": frames, "rows": rows})
+            for key in summary(rows):
+                typer.echo(" ".join(str(k) for k in key[:5]) + f" E={100 * key[5]:.2f}cm max={100 * key[6]:.1f}cm")
+            return
         with user_errors():
             training = []
             for spec in clips:

@@ -186,7 +186,7 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
     simulate : False skips the camera (a clip to learn variances from only)
     """
     from ..models.fitting import fit_angles, model_for
-    from ..models.sensor import StereoCamera, simulate_sequence
+    from ..models.sensor import simulate_sequence
 
     motion = _load_motion(bvh)
     if frames is not None and int(frames) < 2:

@@ -77,7 +77,7 @@ FORMAT_VERSION = 1
 LIBRARY_RATE = 30.0
 PRIOR_NAMES = ("angular", "projected", "tangent")
 #: the dynamics ``artrack track`` uses with a library (the one that tracked the library's clips better)
-DEFAULT_DYNAMICS = "random-walk"
+DEFAULT_DYNAMICS = "constant-velocity"
 DEFAULT_LIBRARY_PATH = Path(__file__).with_name("data") / "default-library.json"
 _UP = 1  # world y is up (see DESIGN.md)
 
