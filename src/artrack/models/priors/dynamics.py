@@ -48,7 +48,11 @@ __all__ = ["ConstantVelocityPrior", "DYNAMICS", "root_dofs"]
 DYNAMICS = ("random-walk", "constant-velocity")
 
 
-def root_dofs(skeleton, up=(0.0, 1.0, 0.0)) -> np.ndarray:
+#: whether the root's heading carries a velocity too (see :func:`root_dofs`)
+HEADING_VELOCITY = True
+
+
+def root_dofs(skeleton, up=(0.0, 1.0, 0.0), heading: bool | None = None) -> np.ndarray:
     """Indices of the root's position DoFs and of its heading (the root rotation about the ``up`` axis).
 
     The root's tilts (about the horizontal axes) oscillate with the gait rather than persist, so they
@@ -60,8 +64,10 @@ def root_dofs(skeleton, up=(0.0, 1.0, 0.0)) -> np.ndarray:
     kind = np.asarray(skeleton.dof_kind)
     axis = np.asarray(skeleton.dof_axis, dtype=float)
     on_root = np.asarray(skeleton.dof_joint) == root
-    heading = np.abs(axis @ np.asarray(up, float)) > 0.999
-    return np.flatnonzero(on_root & ((kind == TRANSLATION) | heading))
+    about_up = np.abs(axis @ np.asarray(up, float)) > 0.999
+    if not (HEADING_VELOCITY if heading is None else heading):
+        about_up[:] = False
+    return np.flatnonzero(on_root & ((kind == TRANSLATION) | about_up))
 
 
 class ConstantVelocityPrior:

@@ -258,21 +258,27 @@ def _dof_differences(clip: TrainingClip) -> np.ndarray:
     return d
 
 
-def _horizontal_pool(sums: np.ndarray, counts: np.ndarray) -> np.ndarray:
+def _combine(sums, counts, pooling: str) -> np.ndarray:
+    """Pool per-clip sums of squares (lists of (...) arrays, counts): frame-weighted or the median clip's."""
+    if pooling == "median":
+        return np.median(np.stack([s / n for s, n in zip(sums, counts)]), axis=0)
+    return np.sum(sums, axis=0) / np.sum(counts)
+
+
+def _horizontal_pool(sums, counts, pooling: str = "frames") -> np.ndarray:
     """Second moments per (L, 3) with x and z pooled: (L, 3)."""
-    m = sums / counts
-    xz = 0.5 * (m[:, 0] + m[:, 2])
-    return np.stack([xz, m[:, 1], xz], axis=1)
+    sums = [np.stack([0.5 * (q[:, 0] + q[:, 2]), q[:, 1], 0.5 * (q[:, 0] + q[:, 2])], axis=1) for q in sums]
+    return _combine(sums, counts, pooling)
 
 
-def _pool_dofs(names, values: dict) -> dict:
-    """Pool {name: list of arrays} into second moments, root x and z together."""
+def _pool_dofs(names, values: dict, pooling: str = "frames") -> dict:
+    """Pool {name: list of per-clip arrays} into second moments, root x and z together."""
     out = {}
     for n in names:
         partner = {"Tx": "Tz", "Tz": "Tx"}.get(n.rsplit(".", 1)[-1])
         keys = [n] if partner is None else [n, n.rsplit(".", 1)[0] + "." + partner]
-        a = np.concatenate([np.concatenate(values[k]) for k in keys])
-        out[n] = float(np.mean(a * a))
+        per_clip = [np.concatenate([values[k][i] for k in keys]) for i in range(len(values[n]))]
+        out[n] = float(_combine([np.sum(a * a) for a in per_clip], [len(a) for a in per_clip], pooling))
     return out
 
 
@@ -292,7 +298,7 @@ def _clip_list(motions, names):
 
 def fit_library(motions, *, names=None, calibrate: bool = True, attribution=(), rate: float = LIBRARY_RATE,
                 seed: int = 0, calibration_frames: int = 240, calibration_samples: int = 8,
-                progress=None) -> PriorLibrary:
+                pooling: str = "frames", progress=None) -> PriorLibrary:
     """Learn a :class:`PriorLibrary` from several recordings (see the module docstring for how).
 
     Parameters
@@ -303,7 +309,11 @@ def fit_library(motions, *, names=None, calibrate: bool = True, attribution=(), 
     attribution : strings recorded in the provenance (dataset, licence, acknowledgement)
     rate : frames per second of the library
     seed, calibration_frames, calibration_samples : the calibration's Monte Carlo (deterministic by seed)
+    pooling : "frames" (every frame of every clip counts the same) or "median" (the median over clips of
+        each clip's second moment: a typical recording's spread, not the most active ones')
     """
+    if pooling not in ("frames", "median"):
+        raise ArgumentError(f"pooling must be 'frames' or 'median', got {pooling!r}")
     if names is not None and len(names) != len(motions):
         raise ArgumentError(f"names has {len(names)} entries for {len(motions)} motions")
     clips = _clip_list(motions, names)
@@ -314,16 +324,15 @@ def fit_library(motions, *, names=None, calibrate: bool = True, attribution=(), 
     rw_d = {n: [] for n in dnames}
     cv_d = {n: [] for n in dnames}
     vel_num = {n: [] for n in dnames}
-    rw_p, cv_p = np.zeros((L, 3)), np.zeros((L, 3))
-    n_rw, n_cv = 0, 0
+    rw_p, cv_p, n_rw, n_cv = [], [], [], []
     for c in clips:
         s = np.sqrt(c.weight)
         d = _dof_differences(c)
         for j, n in enumerate(dnames):
             rw_d[n].append(d[:, j] * s)
         dp = np.diff(c.truth, axis=0) / c.stature * s
-        rw_p += np.sum(dp * dp, axis=0)
-        n_rw += len(dp)
+        rw_p.append(np.sum(dp * dp, axis=0))
+        n_rw.append(len(dp))
         # the constant-velocity statistics (velocity scaled linearly: smooth motion)
         dv = d * c.weight
         for j in C:
@@ -359,15 +368,15 @@ def fit_library(motions, *, names=None, calibrate: bool = True, attribution=(), 
         ee = list(c.model.end_effectors)
         r = (forward_kinematics(c.model, c.theta[2:])[:, ee] - forward_kinematics(c.model, pred)[:, ee])
         r = r / c.stature * np.sqrt(c.weight)
-        cv_p += np.sum(r * r, axis=0)
-        n_cv += len(r)
-    cv_dofs = _pool_dofs([n for j, n in enumerate(dnames) if j not in C], cv_d)
+        cv_p.append(np.sum(r * r, axis=0))
+        n_cv.append(len(r))
+    cv_dofs = _pool_dofs([n for j, n in enumerate(dnames) if j not in C], cv_d, pooling)
     cv_dofs.update({dnames[j]: velocity[dnames[j]]["pose_noise"] for j in C})
     variances = {
-        "random-walk": {"dofs": _pool_dofs(dnames, rw_d),
-                        "points": {n: v.tolist() for n, v in zip(enames, _horizontal_pool(rw_p, n_rw))}},
+        "random-walk": {"dofs": _pool_dofs(dnames, rw_d, pooling),
+                        "points": {n: v.tolist() for n, v in zip(enames, _horizontal_pool(rw_p, n_rw, pooling))}},
         "constant-velocity": {"dofs": {n: cv_dofs[n] for n in dnames},
-                              "points": {n: v.tolist() for n, v in zip(enames, _horizontal_pool(cv_p, n_cv))}},
+                              "points": {n: v.tolist() for n, v in zip(enames, _horizontal_pool(cv_p, n_cv, pooling))}},
     }
     for table in variances.values():
         table["dofs"] = {k: max(v, ANGLE_FLOOR) for k, v in table["dofs"].items()}
@@ -377,7 +386,7 @@ def fit_library(motions, *, names=None, calibrate: bool = True, attribution=(), 
         "clips": [{"name": c.name, "source": None if c.source is None else os.path.basename(c.source),
                    "frames": c.original_frames, "frames_used": c.n_frames, "frame_rate": c.original_rate}
                   for c in clips],
-        "frames": int(sum(c.n_frames for c in clips)),
+        "frames": int(sum(c.n_frames for c in clips)), "pooling": pooling,
         "attribution": [str(a) for a in attribution],
         "units": "angles in rad per frame (variances rad^2); lengths in statures (the tracking skeleton's "
                  "standing height), variances in statures^2",
