@@ -57,7 +57,7 @@ def test_same_seed_bit_identical_and_seed_matters(short_clip):
 def test_streaming_api_equals_track_command(tmp_path, wave_path):
     out = tmp_path / "run"
     r = runner.invoke(app, ["track", str(wave_path), "--prior", "projected", "--particles", "64", "--frames", "12",
-                            "--points", "400", "--seed", "3", "--out", str(out), "--quiet"])
+                            "--points", "400", "--seed", "3", "--out", str(out), "--quiet", "--learn-from-clip"])
     assert r.exit_code == 0, r.output
     saved = np.load(out / "estimate.npz")
     # the same run by hand, one frame at a time
