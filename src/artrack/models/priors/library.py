@@ -318,7 +318,6 @@ def fit_library(motions, *, names=None, calibrate: bool = True, attribution=(), 
         raise ArgumentError(f"names has {len(names)} entries for {len(motions)} motions")
     clips = _clip_list(motions, names)
     model = clips[0].model
-    L = model.n_end_effectors
     C = root_dofs(model)
     dnames, enames = model.dof_names, model.end_effector_names
     rw_d = {n: [] for n in dnames}
