@@ -101,7 +101,7 @@ class PriorLibrary:
     frame_time : seconds between the frames the variances describe
     dof_names, end_effector_names : the names the library was learned on (its "skeleton")
     variances : ``{dynamics: {"dofs": {name: var}, "points": {name: [vx, vy, vz]}}}`` (statures² for lengths)
-    velocity : ``{root DoF name: {"damping": ρ, "spread": var}}``
+    velocity : ``{root DoF name: {"damping": ρ, "spread": var, "noise": var, "pose_noise": var}}``
     calibration : ``{prior: {dynamics: {"factor": g, "points": {name: c}, ...}}}`` ({} = uncalibrated)
     provenance : ``{"clips": [...], "frames": n, "attribution": [...], "artrack_version": ..., ...}``
     path : the file it was read from (not part of its value)
