@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -37,11 +38,15 @@ from ..metrics import evaluate, smoothness
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
 
-__all__ = ["Clip", "TrackConfig", "TrackResult", "prepare_clip", "learn_prior", "run_tracking",
-           "PRIOR_NAMES", "DEFAULT_PARTICLES"]
+__all__ = ["Clip", "TrackConfig", "TrackResult", "prepare_clip", "learn_prior", "run_tracking", "resolve_library",
+           "PRIOR_NAMES", "DEFAULT_PARTICLES", "OutOfViewWarning"]
 
 PRIOR_NAMES = ("angular", "projected", "tangent")
 DEFAULT_PARTICLES = 500
+
+
+class OutOfViewWarning(UserWarning):
+    """Some of the subject's recorded points lie outside the simulated camera's image."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,6 +66,8 @@ class Clip:
     frame_time : float seconds
     source : path of the BVH file, or None for the built-in motion
     recorded : Motion — the recording itself (its full skeleton and angles)
+    placement : where the simulated camera stands (:func:`artrack.models.framing.frame_path`), or None
+    visible : (T,) fraction of the recorded points inside the camera's image per frame, or None
     """
 
     name: str
@@ -74,6 +81,8 @@ class Clip:
     frame_time: float
     source: str | None
     recorded: Motion
+    placement: dict | None = None
+    visible: np.ndarray | None = None
 
     @property
     def n_frames(self) -> int:
@@ -168,13 +177,14 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
     points : K, points a frame after subsampling
     sensor_seed : seed of the simulated camera (noise, drop-outs, outliers)
     camera : a :class:`artrack.models.sensor.StereoCamera`; default 3 m in front of
-        the subject at chest height, facing it
+        the subject at chest height, facing it, or beside the path when that camera would not see
+        every frame (:func:`artrack.models.framing.frame_path`; ``clip.placement`` says where)
     sensor_options : keywords for :func:`artrack.models.sensor.simulate_sequence`
     fit_options : keywords for :func:`artrack.fit_angles`
     simulate : False skips the camera (a clip to learn variances from only)
     """
     from ..models.fitting import fit_angles, model_for
-    from ..models.sensor import StereoCamera, simulate_sequence
+    from ..models.sensor import simulate_sequence
 
     motion = _load_motion(bvh)
     if frames is not None and int(frames) < 2:
@@ -198,16 +208,23 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
         # model's points dressed in the sensor's own surface (capsules thicker
         # than the tracker's skin, a head sphere, an ellipsoid torso), so the
         # tracker is never judged against its own skin model.
+        from ..models.framing import frame_path, visible_fraction
+
         if camera is None:
-            camera = StereoCamera.looking_at(truth_all, model.joint_names)
+            # in front of the subject, or beside the path when that camera would lose it
+            camera, placement = frame_path(truth_all, model.joint_names)
+        else:
+            placement = {"mode": "given", "position": np.asarray(camera.centre, float).tolist()}
+        visible = visible_fraction(camera, truth_all)
         clouds = simulate_sequence(model, None, camera, np.random.SeedSequence(sensor_seed), points,
                                    positions=truth_all, **(sensor_options or {}))
         centre = np.asarray(camera.centre, float)
     else:
-        clouds, camera, centre = [], None, np.zeros(3)
+        clouds, camera, centre, placement, visible = [], None, np.zeros(3), None, None
     name = "default" if motion.source is None else os.path.splitext(os.path.basename(motion.source))[0]
     return Clip(name=name, model=model, theta=theta, truth=truth, fit_residual_m=residual, points=clouds,
-                camera=camera, camera_centre=centre, frame_time=motion.frame_time, source=motion.source, recorded=motion)
+                camera=camera, camera_centre=centre, frame_time=motion.frame_time, source=motion.source, recorded=motion,
+                placement=placement, visible=visible)
 
 
 def recorded_clip(sequence, init, init_frame: int = 0, camera_centre=None) -> tuple:
@@ -252,11 +269,37 @@ def recorded_clip(sequence, init, init_frame: int = 0, camera_centre=None) -> tu
     return clip, learn
 
 
+def resolve_library(library):
+    """A :class:`~artrack.models.priors.library.PriorLibrary` from a library, a path, or ``"default"``."""
+    from ..models.priors.library import PriorLibrary, default_library, load_library
+
+    if isinstance(library, PriorLibrary):
+        return library
+    if isinstance(library, str) and library == "default":
+        return default_library()
+    if isinstance(library, (str, os.PathLike)):
+        return load_library(library)
+    raise TypeError(f"library must be a PriorLibrary, a path or 'default', got {type(library).__name__}")
+
+
 def learn_prior(name: str, clip: Clip, *, solver: str | None = None, scale: dict | None = None,
-                learn_from: Clip | None = None):
-    """The prior ``name`` with variances learned from ``learn_from`` (default: the clip itself)."""
+                learn_from: Clip | None = None, library=None, dynamics: str = "random-walk"):
+    """The prior ``name`` with variances learned from ``learn_from`` (default: the clip itself).
+
+    With ``library`` (a :class:`~artrack.models.priors.library.PriorLibrary`, a path, or ``"default"`` for
+    the bundled one) the prior comes from the library instead, for the clip's model and frame time, with
+    ``dynamics`` "random-walk" or "constant-velocity". Learning from a clip is always the random walk.
+    """
     from ..models import priors
 
+    if library is not None:
+        if learn_from is not None:
+            raise ArgumentError("give either a library or a clip to learn from, not both")
+        return resolve_library(library).make_prior(name, clip.model, solver=solver, scale=scale or None,
+                                                   dynamics=dynamics, frame_time=clip.frame_time)
+    if dynamics != "random-walk":
+        raise ArgumentError(f"dynamics {dynamics!r} needs a prior library (learning from a clip gives the "
+                            f"paper's random walk)")
     src = clip if learn_from is None else learn_from
     if name not in PRIOR_NAMES:
         raise ArgumentError(f"prior must be one of {', '.join(PRIOR_NAMES)}, got {name!r}")
@@ -280,9 +323,11 @@ def make_likelihood(clip: Clip, sigma: float = TrackConfig.sigma, tau: float = T
 
 
 def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, learn_from: Clip | None = None,
-                 progress=None, warm_up: bool = True) -> TrackResult:
+                 library=None, dynamics: str = "random-walk", progress=None, warm_up: bool = True) -> TrackResult:
     """Track ``clip`` with ``config``; ``seed`` (int or SeedSequence) drives the filter alone.
 
+    The prior is learned from ``learn_from`` (default: the clip itself, the paper's protocol), or taken from
+    ``library`` (see :func:`learn_prior`) with ``dynamics``; ``metrics["prior_source"]`` says which.
     ``warm_up`` first compiles (or loads) the Numba kernels on a three-frame
     slice (:mod:`artrack.experiments.warmup`), so that no reported speed
     includes the compiler; it changes no result.
@@ -294,7 +339,15 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
         _warm(clip, config, learn_from, track=run_tracking)
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     rng = np.random.default_rng(seq)
-    prior = learn_prior(config.prior, clip, solver=config.solver, scale=config.scale, learn_from=learn_from)
+    if library is not None:
+        library = resolve_library(library)
+    prior = learn_prior(config.prior, clip, solver=config.solver, scale=config.scale, learn_from=learn_from,
+                        library=library, dynamics=dynamics)
+    if library is not None:
+        prior_source = library.source
+    else:
+        src = clip if learn_from is None else learn_from
+        prior_source = "clip:" + (src.source or src.name)
     likelihood = make_likelihood(clip, config.sigma, config.tau)
     initial = clip.model.clip(clip.theta[0])
     tracker = Tracker(clip.model, prior, likelihood, config.particles, rng, initial,
@@ -330,7 +383,17 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
         "per_limb": {k: {"error_m": v["error_m"], "smoothness_m": v["smoothness_m"]}
                      for k, v in m["per_limb"].items()},
         "config": asdict(config),
+        "prior_source": prior_source, "dynamics": dynamics,
     }
+    if clip.placement is not None:
+        metrics["camera_placement"] = clip.placement
+    if clip.visible is not None:
+        out = np.flatnonzero(clip.visible[:T] < 1.0)
+        metrics["out_of_view_frames"] = out.tolist()
+        if len(out):
+            warnings.warn(f"{clip.name}: the subject is partly outside the camera's view in {len(out)} of {T} "
+                          f"frames (first: frame {int(out[0])}); see metrics['out_of_view_frames']",
+                          OutOfViewWarning, stacklevel=2)
     return TrackResult(config=config, clip_name=clip.name, seed=metrics["seed"], metrics=metrics, theta=theta,
                        positions=pos, truth=clip.truth, ess=ess,
                        log_likelihood=np.array([e.log_likelihood for e in estimates]), stage_seconds=stage,
