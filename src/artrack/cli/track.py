@@ -52,7 +52,7 @@ def register(app: typer.Typer) -> None:
     def track(
         bvh: Path | None = typer.Argument(None, help="Motion-capture clip to track (its recorded motion is the "
                                                         "ground truth). Omit with --points FILE."),
-        prior: str = typer.Option("projected", "--prior", help="angular, projected or tangent."),
+        prior: str = typer.Option("projected", "--prior", help="angular, projected, tangent or brownian."),
         particles: int = typer.Option(500, "--particles", "-n", min=1, help="Number of particles."),
         frames: int | None = typer.Option(None, "--frames", "-t", min=2, help="Track the first T frames."),
         start: int = typer.Option(0, "--start", min=0, help="Start at this frame of the clip (e.g. 1 to skip "
@@ -132,7 +132,7 @@ def register(app: typer.Typer) -> None:
         from rich.console import Console
         from rich.table import Table
 
-        from ..experiments.run import PRIOR_NAMES, TrackConfig, prepare_clip, run_tracking
+        from ..experiments.run import PAPER_PRIORS, TrackConfig, prepare_clip, run_tracking
         from ..io.rundir import save_run
         from ..viz.track import plot_prior_comparison
 
@@ -140,7 +140,7 @@ def register(app: typer.Typer) -> None:
             out.mkdir(parents=True, exist_ok=True)
             clip = prepare_clip(bvh, frames, points=1000, sensor_seed=seed)
             results = {}
-            for prior in PRIOR_NAMES:
+            for prior in PAPER_PRIORS:
                 with ProgressBar(clip.n_frames - 1, f"{prior:>9} prior", not quiet) as bar:
                     results[prior] = run_tracking(clip, TrackConfig(prior=prior, particles=particles), seed,
                                                   progress=bar)

@@ -11,7 +11,7 @@ one clip of a sweep; the generic sweep machinery knows none of it.
 
 from __future__ import annotations
 
-from .run import PRIOR_NAMES
+from .run import PAPER_PRIORS as PRIOR_NAMES
 from .stats import equal_compute, orderings
 
 
@@ -26,6 +26,8 @@ def _mm(v: float) -> str:
 def findings(summary_clip: dict) -> list[tuple[str, bool | None, str]]:
     """The paper's findings, checked on one clip: ``(finding, agrees, evidence)``; agrees None = not assessable."""
     out = []
+    # the claims are about the paper's three priors; others in the sweep (brownian) are left out here
+    summary_clip = {p: v for p, v in summary_clip.items() if p in PRIOR_NAMES}
     have = set(summary_clip)
     counts = sorted(set.intersection(*(set(summary_clip[p]) for p in have))) if have else []
 

@@ -38,9 +38,13 @@ from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
 
 __all__ = ["Clip", "TrackConfig", "TrackResult", "prepare_clip", "learn_prior", "run_tracking",
-           "PRIOR_NAMES", "DEFAULT_PARTICLES"]
+           "PRIOR_NAMES", "PAPER_PRIORS", "DEFAULT_PARTICLES"]
 
-PRIOR_NAMES = ("angular", "projected", "tangent")
+#: every prior a run can use; a sweep's seeds use the index here, so new priors go at the END
+#: (the seeds of every existing run stay as they were)
+PRIOR_NAMES = ("angular", "projected", "tangent", "brownian")
+#: the paper's three priors (its claims compare these; a sweep runs them by default)
+PAPER_PRIORS = PRIOR_NAMES[:3]
 DEFAULT_PARTICLES = 500
 
 
@@ -160,7 +164,7 @@ def _load_motion(bvh) -> Motion:
 
 def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sensor_seed: int = 0,
                  start: int = 0, camera=None, sensor_options: dict | None = None, fit_options: dict | None = None,
-                 simulate: bool = True) -> Clip:
+                 simulate: bool = True, frame_step: int = 1, depth_noise: float = 1.0, occlusion=None) -> Clip:
     """Read, fit and film a clip.
 
     Parameters
@@ -174,7 +178,12 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
     sensor_options : keywords for :func:`artrack.models.sensor.simulate_sequence`
     fit_options : keywords for :func:`artrack.fit_angles`
     simulate : False skips the camera (a clip to learn variances from only)
+    frame_step, depth_noise, occlusion : the regimes of :mod:`artrack.experiments.regimes` — keep
+        every ``frame_step``-th frame (``frames`` counts the frames kept), multiply the camera's
+        disparity noise by ``depth_noise``, hide half the body over the ``(start, stop)`` fractions
+        of the clip given as ``occlusion``
     """
+    from .regimes import occlude, parse_occlusion
     from ..models.fitting import fit_angles, model_for
     from ..models.sensor import StereoCamera, simulate_sequence
 
@@ -183,8 +192,14 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
         raise ArgumentError(f"frames must be at least 2 (one to start from, one to track), got {frames}")
     if not 0 <= start < motion.n_frames:
         raise ArgumentError(f"start frame {start} is outside the clip's {motion.n_frames} frames")
-    stop = motion.n_frames if frames is None else min(motion.n_frames, start + int(frames))
-    motion = motion.slice(start, stop)
+    if int(frame_step) != frame_step or frame_step < 1:
+        raise ArgumentError(f"frame_step must be a positive integer, got {frame_step!r}")
+    if not (np.isfinite(depth_noise) and depth_noise >= 0):
+        raise ArgumentError(f"depth_noise must be a finite factor >= 0, got {depth_noise!r}")
+    window = parse_occlusion(occlusion)
+    step = int(frame_step)
+    stop = motion.n_frames if frames is None else min(motion.n_frames, start + step * (int(frames) - 1) + 1)
+    motion = motion.slice(start, stop, step)
     if motion.n_frames < 2:
         raise ArgumentError(f"the clip has {motion.n_frames} frame(s); tracking needs at least 2")
     model = model_for(motion)  # the built-in motion is already on the tracking model
@@ -202,8 +217,11 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
         # tracker is never judged against its own skin model.
         if camera is None:
             camera = StereoCamera.looking_at(truth_all, model.joint_names)
+        if depth_noise != 1.0:
+            camera = camera.replace(sigma_disparity=camera.sigma_disparity * float(depth_noise))
         clouds = simulate_sequence(model, None, camera, np.random.SeedSequence(sensor_seed), points,
                                    positions=truth_all, **(sensor_options or {}))
+        clouds = occlude(clouds, camera, truth_all, window)
         centre = np.asarray(camera.centre, float)
     else:
         clouds, camera, centre = [], None, np.zeros(3)
@@ -269,8 +287,8 @@ def learn_prior(name: str, clip: Clip, *, solver: str | None = None, scale: dict
         return priors.AngularPrior.from_angles(clip.model, src.theta, scales=scale or None)
     if src.model.end_effector_names != clip.model.end_effector_names:
         raise ArgumentError("the clip to learn from has different end-effectors")
-    cls = priors.ProjectedPrior if name == "projected" else priors.TangentPrior
-    kwargs = {"solver": solver} if (name == "projected" and solver) else {}
+    cls = priors.PRIORS[name]
+    kwargs = {"solver": solver} if (name in ("projected", "brownian") and solver) else {}
     return cls.from_positions(clip.model, src.truth, scales=scale or None, **kwargs)
 
 
@@ -282,13 +300,17 @@ def make_likelihood(clip: Clip, sigma: float = TrackConfig.sigma, tau: float = T
 
 
 def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, learn_from: Clip | None = None,
-                 progress=None) -> TrackResult:
-    """Track ``clip`` with ``config``; ``seed`` (int or SeedSequence) drives the filter alone."""
+                 progress=None, prior=None) -> TrackResult:
+    """Track ``clip`` with ``config``; ``seed`` (int or SeedSequence) drives the filter alone.
+
+    ``prior``: a prior made elsewhere (the fair protocol's, learned on other clips); by default it is
+    learned from ``learn_from`` (or the clip) by :func:`learn_prior`."""
     if not isinstance(clip, Clip):
         raise TypeError("run_tracking takes a Clip from prepare_clip")
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     rng = np.random.default_rng(seq)
-    prior = learn_prior(config.prior, clip, solver=config.solver, scale=config.scale, learn_from=learn_from)
+    if prior is None:
+        prior = learn_prior(config.prior, clip, solver=config.solver, scale=config.scale, learn_from=learn_from)
     likelihood = make_likelihood(clip, config.sigma, config.tau)
     initial = clip.model.clip(clip.theta[0])
     tracker = Tracker(clip.model, prior, likelihood, config.particles, rng, initial,

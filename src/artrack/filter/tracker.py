@@ -121,6 +121,18 @@ def _check_points(points) -> np.ndarray:
     return pts
 
 
+def _predict(prior, likelihood, particles, rng):
+    """``(θ_t (N, D), positions (N, J, 3) or None)``: the prior's draw, with the positions of every
+    point when the prior computed them anyway (``sample_positions``, the projection-based priors) and
+    the likelihood can weigh positions (``log_likelihood_positions``) — forward kinematics is then
+    not run twice. Both paths draw the same poses from the same ``rng``."""
+    sample_positions = getattr(prior, "sample_positions", None)
+    if sample_positions is not None and hasattr(likelihood, "log_likelihood_positions"):
+        theta, positions = sample_positions(particles, rng)
+        return np.asarray(theta, dtype=np.float64), positions
+    return np.asarray(prior.sample(particles, rng), dtype=np.float64), None
+
+
 class Tracker:
     """A sequential importance-resampling particle filter over poses.
 
@@ -199,14 +211,15 @@ class Tracker:
         """Advance one frame with the points ``(K, 3)`` of that frame (metres); returns the estimate."""
         pts = _check_points(points)
         t0 = time.perf_counter()
-        predicted = np.asarray(self.prior.sample(self.particles, self.rng), dtype=np.float64)
+        predicted, positions = _predict(self.prior, self.likelihood, self.particles, self.rng)
         if predicted.shape != self.particles.shape:
             raise ArgumentError(f"the prior returned shape {predicted.shape}, expected {self.particles.shape}")
         self.particles = predicted
         t1 = time.perf_counter()
         degenerate = False
         if len(pts):
-            loglik = np.asarray(self.likelihood.log_likelihood(self.particles, pts), dtype=np.float64)
+            loglik = np.asarray(self.likelihood.log_likelihood(self.particles, pts) if positions is None
+                                else self.likelihood.log_likelihood_positions(positions, pts), dtype=np.float64)
             log_w = self.log_weights + loglik
         else:
             log_w = self.log_weights

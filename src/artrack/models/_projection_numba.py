@@ -35,6 +35,12 @@ def _fk_scratch(J, D):
     return np.empty((J, 3)), np.empty((J, 3, 3)), np.empty((D, 3))
 
 
+@njit(cache=True, boundscheck=False, fastmath=False)
+def _fk_exact(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis):
+    """:func:`fk_one` compiled without fast-math (as :func:`artrack.forward_kinematics` is)."""
+    fk_one(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis)
+
+
 @njit(cache=True, boundscheck=False, inline="always")
 def _start(theta0_k, lo, hi, th):
     """th <- the starting pose θ0 clamped into the box."""
@@ -177,10 +183,13 @@ def _bounded_step(th, H, g, active, lo, hi, lam, dmin, fixed, dfix, A, y, out):
 @njit(parallel=True, cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
 def lm_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr,
               ee_dofs, kmax, max_iter, gtol, ftol, lam0, dmin, eps_active,
-              theta_out, f_out, it_out, conv_out):
+              theta_out, f_out, it_out, conv_out, want_pos, pos_out):
     """Bound-constrained Levenberg–Marquardt, one particle per prange iteration.
 
-    See :func:`artrack.models.projection._lm_reference` for the algorithm.
+    See :func:`artrack.models.projection._lm_reference` for the algorithm. With ``want_pos`` the
+    positions (J, 3) of every point at the solution go to ``pos_out[k]``: the forward kinematics of
+    the last accepted iterate, which the solve computed already (a final rejected trial overwrote
+    the scratch buffer, and only then is the FK redone).
     """
     N = theta0.shape[0]
     D = theta0.shape[1]
@@ -256,6 +265,14 @@ def lm_kernel(x, theta0, lo, hi, parents, offsets, starts, stops, kind, axis, do
                     conv = True  # no descent left at any step length: a stationary point to rounding
                     break
         _store(k, th, f, it, conv, theta_out, f_out, it_out, conv_out)
+        if want_pos:
+            # exact (no fast-math) forward kinematics at the solution, so that the filter's weights
+            # equal those of forward_kinematics bit for bit (the fast-math FK of the solve differs in
+            # the last bits); it costs one FK a particle, in cache, instead of a separate pass
+            _fk_exact(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis)
+            for j in range(J):
+                for c in range(3):
+                    pos_out[k, j, c] = pos[j, c]
 
 
 @njit(parallel=True, cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)

@@ -71,12 +71,15 @@ class ProjectionResult:
     objective : (N,) final ‖x − F(θ)‖², m²
     iterations : (N,) int, trials (linear solves or line searches) used
     converged : (N,) bool, stopped by a tolerance rather than ``max_iter``
+    positions : (N, J, 3) metres, every point of the skeleton at ``theta`` — only when
+        :func:`project` was asked ``want_positions=True`` (else None)
     """
 
     theta: np.ndarray
     objective: np.ndarray
     iterations: np.ndarray
     converged: np.ndarray
+    positions: np.ndarray | None = None
 
 
 def _structure(skeleton: Skeleton):
@@ -133,7 +136,7 @@ def solver_options(method: str, overrides: dict) -> dict:
 
 
 def project(skeleton: Skeleton, x, theta0, method: str = "lm", *, backend: str = "numba",
-            **options) -> ProjectionResult:
+            want_positions: bool = False, **options) -> ProjectionResult:
     """Project points x onto the skeleton's reachable end-effector positions.
 
     Solves θ = argmin ‖x − F(θ)‖² subject to ``skeleton.lower`` ≤ θ ≤ ``skeleton.upper``
@@ -145,6 +148,9 @@ def project(skeleton: Skeleton, x, theta0, method: str = "lm", *, backend: str =
     theta0 : (N, D) starting poses (θ_{t-1} for the projected prior)
     method : "lm" (bounded Levenberg–Marquardt, default) or "steepest" (the paper's)
     backend : "numba" (fused kernel, default) or "numpy" (batched reference)
+    want_positions : also return every point's position (N, J, 3) at the solution. The LM kernel
+        keeps the forward kinematics of its last accepted iterate, so the particle filter can weigh
+        the particles without computing it again; the other paths compute it afterwards.
     options : override :data:`DEFAULTS` (``max_iter``, ``gtol``, ``ftol``, ...)
 
     Returns
@@ -160,7 +166,7 @@ def project(skeleton: Skeleton, x, theta0, method: str = "lm", *, backend: str =
     th0 = np.ascontiguousarray(np.clip(th0, skeleton.lower, skeleton.upper))
     if backend == "numpy":
         fn = _lm_reference if method == "lm" else _steepest_reference
-        return fn(skeleton, xx, th0, **opts)
+        return _with_positions(skeleton, fn(skeleton, xx, th0, **opts), want_positions, "numpy")
     if backend != "numba":
         raise ArgumentError(f"backend must be 'numba' or 'numpy', got {backend!r}")
     from . import _projection_numba as kern
@@ -173,14 +179,26 @@ def project(skeleton: Skeleton, x, theta0, method: str = "lm", *, backend: str =
     it = np.empty(N, dtype=np.int64)
     conv = np.empty(N, dtype=np.bool_)
     if method == "lm":
+        pos = np.empty((N if want_positions else 1, skeleton.n_joints, 3))
         kern.lm_kernel(xx, th0, lo, hi, *s, int(opts["max_iter"]), float(opts["gtol"]), float(opts["ftol"]),
                        float(opts["lam0"]), float(opts["dmin"]), float(opts["eps_active"]),
-                       theta, f, it, conv)
-    else:
-        kern.steepest_kernel(xx, th0, lo, hi, *s, int(opts["max_iter"]), float(opts["gtol"]),
-                             float(opts["ftol"]), float(opts["alpha0"]), float(opts["sigma"]),
-                             int(opts["max_backtrack"]), theta, f, it, conv)
-    return ProjectionResult(theta, f, it, conv)
+                       theta, f, it, conv, bool(want_positions), pos)
+        return ProjectionResult(theta, f, it, conv, pos if want_positions else None)
+    kern.steepest_kernel(xx, th0, lo, hi, *s, int(opts["max_iter"]), float(opts["gtol"]),
+                         float(opts["ftol"]), float(opts["alpha0"]), float(opts["sigma"]),
+                         int(opts["max_backtrack"]), theta, f, it, conv)
+    return _with_positions(skeleton, ProjectionResult(theta, f, it, conv), want_positions, "numba")
+
+
+def _with_positions(skeleton, res: ProjectionResult, want: bool, backend: str) -> ProjectionResult:
+    """``res`` with the forward kinematics of its poses when ``want`` (the plain reference path)."""
+    if not want:
+        return res
+    from dataclasses import replace
+
+    from ..core.kinematics import forward_kinematics
+
+    return replace(res, positions=forward_kinematics(skeleton, res.theta, backend=backend))
 
 
 def projected_gradient(skeleton: Skeleton, x, theta) -> np.ndarray:

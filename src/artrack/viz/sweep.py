@@ -26,6 +26,7 @@ PRIOR_STYLE = {
     "angular": {"color": "#d62728", "marker": "s", "label": "Angular"},
     "projected": {"color": "#1f77b4", "marker": "o", "label": "Projected"},
     "tangent": {"color": "#2ca02c", "marker": "^", "label": "Tangent"},
+    "brownian": {"color": "#9467bd", "marker": "D", "label": "Brownian"},
 }
 
 _PANELS = (

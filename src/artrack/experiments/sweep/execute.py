@@ -57,24 +57,56 @@ def pseudo_ground_truth(clip, spec: SweepSpec, track_fn: Callable | None = None)
     return truth, stats
 
 
-def run_one(clip, key: RunKey, spec: SweepSpec, pseudo=None, track_fn: Callable | None = None) -> dict:
+def _prior_for(clip, key: RunKey, spec: SweepSpec, training):
+    """The prior a run uses when it is not the paper's own (learned on the scored clip at factor 1):
+    the fair protocol's (trained elsewhere, at its calibrated factor), or a sensitivity run's; None
+    for the paper protocol's own run, which ``run_tracking`` learns as it always did."""
+    from .. import fair
+
+    if spec.protocol == "fair":
+        if training is None or key.prior not in training:
+            raise SweepError(f"{key.label}: the fair protocol's training of the prior is missing")
+        tr = training[key.prior]
+        tr = tr if isinstance(tr, fair.Training) else fair.Training.from_json(tr)
+        return fair.make_prior(key.prior, clip.model, tr.variances, key.factor or tr.factor, spec.solver)
+    if key.factor:
+        from ..run import learn_prior
+
+        return fair.scaled_prior(learn_prior(key.prior, clip, solver=spec.solver), key.factor)
+    return None
+
+
+def run_one(clip, key: RunKey, spec: SweepSpec, pseudo=None, track_fn: Callable | None = None,
+            training: dict | None = None) -> dict:
     """One run of the grid (a Dask task): track ``clip`` and return its row (plus a few extras).
 
     ``pseudo`` is ``(truth, stats)`` from :func:`pseudo_ground_truth` when the
     ground truth is the pseudo one: the metrics are then measured against it,
     while the prior's variances are still learned from the recording.
     ``track_fn`` replaces :func:`artrack.experiments.run.run_tracking` (tests only).
+    ``training`` (fair protocol): ``{prior: Training}`` learned without this clip; the clip's own
+    motion then gives only the initial pose (frame 0) and, as ground truth, the score.
     """
     if track_fn is None:
         from ..run import run_tracking as track_fn
     _warm_up(clip, spec, track_fn)
     seed = run_seed(spec.seed, key)
     target = clip if pseudo is None else replace(clip, truth=np.asarray(pseudo[0]))
+    prior = _prior_for(clip, key, spec, training)
+    extra = {} if prior is None else {"prior": prior}
     res = track_fn(target, spec.track_config(key.prior, key.particles), seed,
-                   learn_from=None if pseudo is None else clip)
+                   learn_from=None if pseudo is None else clip, **extra)
     m = res.metrics
     row = {"clip": key.clip, "prior": key.prior, "particles": int(key.particles), "trial": int(key.trial),
            "seed": seed}
+    if key.factor:
+        row["factor"] = float(key.factor)
+    if spec.protocol != "paper":
+        from .. import fair
+
+        tr = training[key.prior]
+        row["protocol"] = spec.protocol
+        row["std_factor"] = float(key.factor or (tr.factor if isinstance(tr, fair.Training) else tr["factor"]))
     for c in METRICS:
         row[c] = float(m[c])
     for extra in ("frames", "tracked_frames", "truth_smoothness_m", "max_frame_error_m", "fps",
@@ -146,7 +178,50 @@ class SweepOutcome:
 def _prepare(spec: SweepSpec, path: str | None):
     from ..run import prepare_clip
 
-    return prepare_clip(path, spec.frames, points=spec.points, sensor_seed=spec.sensor_seed)
+    return prepare_clip(path, spec.frames, **spec.clip_options())
+
+
+def _train_fair(spec: SweepSpec, store, client, clips: dict, paths: dict, by_clip: dict, say) -> dict:
+    """``{clip: {prior: Training}}`` of the fair protocol for every clip with pending runs.
+
+    Read from ``<clip>/clip.json`` when a former call trained it, else trained on the cluster (one
+    task a clip and prior) on the ``--train`` clips, or the sweep's other clips — never the scored one.
+    """
+    from .. import fair
+
+    out, todo = {}, []
+    for name, keys in by_clip.items():
+        if not keys:
+            continue
+        stored = store.load_training(name) or {}
+        if all(p in stored for p in spec.priors):
+            out[name] = {p: fair.Training.from_json(stored[p]) for p in spec.priors}
+        else:
+            todo.append(name)
+    if not todo:
+        return out
+    if spec.train:
+        pool = [_prepare(spec, c) for c in spec.train]
+    else:
+        for name, path in paths.items():
+            if name not in clips:
+                say(f"preparing {name} (to train on) …")
+                clips[name] = _prepare(spec, path)
+        pool = [clips[n] for n in spec.clip_names]
+    futures = {}
+    for name in todo:
+        train_clips = fair.training_set(name, pool)
+        if not train_clips:
+            raise SweepError(f"{name}: no clip to train on other than itself; give --train clips")
+        say(f"{name}: training the priors on {', '.join(c.name for c in train_clips)} …")
+        for p in spec.priors:
+            futures[(name, p)] = client.submit(fair.train, p, train_clips, particles=spec.calib_particles,
+                                               seed=spec.seed, solver=spec.solver, pure=False, priority=20)
+    for (name, p), f in futures.items():
+        out.setdefault(name, {})[p] = f.result()
+    for name in todo:
+        store.save_training(name, {p: t.to_json() for p, t in out[name].items()})
+    return out
 
 
 def _clip_info(clip, spec: SweepSpec, path) -> dict:
@@ -231,6 +306,8 @@ def _execute(spec, fingerprint, store, by_clip, paths, pending, scheduler, n_wor
                 info.update(_clip_info(clip, spec, paths[clip_name_]))
                 store.save_clip_info(clip_name_, info)
                 clips[clip_name_] = clip
+            training = (_train_fair(spec, store, client, clips, paths, by_clip, say)
+                        if spec.protocol == "fair" else {})
             inputs = {}  # clip -> [clip future, pseudo-truth future or None]
             attempts = {}  # RunKey or ("gt", clip) -> times submitted again
 
@@ -283,8 +360,9 @@ def _execute(spec, fingerprint, store, by_clip, paths, pending, scheduler, n_wor
 
             def submit(k, suffix=""):
                 clip_f, pseudo_f = inputs[k.clip]
-                f = client.submit(run_one, clip_f, k, spec, pseudo_f, track_fn, retries=1,
-                                  key=f"run-{token}-{k.clip}-{k.prior}-{k.particles}-{k.trial}{suffix}")
+                f = client.submit(run_one, clip_f, k, spec, pseudo_f, track_fn, training.get(k.clip), retries=1,
+                                  key=f"run-{token}-{k.clip}-{k.prior}-{k.particles}-{k.trial}"
+                                      f"{f'-x{k.factor:g}' if k.factor else ''}{suffix}")
                 futures[f] = k
                 ac.add(f)
 
@@ -305,7 +383,7 @@ def _execute(spec, fingerprint, store, by_clip, paths, pending, scheduler, n_wor
                     submit_gt(what[1], suffix)
                 return True
 
-            for clip_name_ in clips:
+            for clip_name_ in [c for c in clips if by_clip.get(c)]:
                 scatter_inputs(clip_name_, announce=True)
                 for k in by_clip[clip_name_]:
                     submit(k)

@@ -30,7 +30,7 @@ def write_report(spec: SweepSpec, out, rows: list[dict] | None = None) -> Path:
     if rows is None:
         rows = read_results(spec, out)
     summary = summarise(rows)
-    n_total = len(tasks(spec))
+    n_total = len([k for k in tasks(spec) if not k.factor])
     L = ["# Comparison of the priors (Hauberg, Sommer & Pedersen, ECCV 2010, Sec. 5, Figs. 4 and 6)", ""]
     if spec.ground_truth == "recorded":
         gt = ("**Ground truth: the recorded motion capture** — the recording's end-effector positions "

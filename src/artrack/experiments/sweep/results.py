@@ -12,10 +12,12 @@ from .spec import CSV_COLUMNS, SweepSpec, _sort_key, tasks
 from .store import RunStore
 
 
-def read_results(spec: SweepSpec, out) -> list[dict]:
-    """Rows (with extras) of the grid's finished runs, in canonical order."""
+def read_results(spec: SweepSpec, out, sensitivity: bool = False) -> list[dict]:
+    """Rows (with extras) of the grid's finished runs, in canonical order: the protocol's own runs,
+    or with ``sensitivity`` the runs at the std factors (rows with a ``factor``)."""
     store = RunStore(out)
-    rows = [r for r in (store.load(k) for k in tasks(spec)) if r is not None]
+    keys = [k for k in tasks(spec) if bool(k.factor) == sensitivity]
+    rows = [r for r in (store.load(k) for k in keys) if r is not None]
     return sorted(rows, key=_sort_key(spec))
 
 

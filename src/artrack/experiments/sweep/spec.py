@@ -15,12 +15,13 @@ import numpy as np
 
 from ...errors import SweepError
 from ..._version import __version__
-from ..run import PRIOR_NAMES, TrackConfig
+from ..run import PAPER_PRIORS, PRIOR_NAMES, TrackConfig
 
 
 CSV_COLUMNS = ("clip", "prior", "particles", "trial", "seed", "error_m", "smoothness_m", "seconds_per_frame",
                "mean_ess")
 GROUND_TRUTHS = ("recorded", "pf")
+PROTOCOLS = ("paper", "fair")
 PAPER_PARTICLES = (25, 50, 100, 250, 500, 1000, 1500)
 FINGERPRINT_VERSION = 1
 
@@ -47,7 +48,7 @@ class SweepSpec:
     """
 
     clips: tuple = (None,)
-    priors: tuple = PRIOR_NAMES
+    priors: tuple = PAPER_PRIORS
     particles: tuple = PAPER_PARTICLES
     trials: int = 5
     frames: int | None = None
@@ -60,6 +61,19 @@ class SweepSpec:
     resampling: str = "systematic"
     ess_threshold: float = 1.0
     estimator: str = "angles"
+    # the protocol (see artrack.experiments.fair): "paper" learns each prior on the scored clip,
+    # "fair" on ``train`` (or, without it, the sweep's other clips) and calibrates a std factor
+    protocol: str = "paper"
+    train: tuple = ()
+    calib_particles: int = 100
+    # sensitivity: extra runs with every std × each factor, at ``sensitivity_particles``
+    # (default: the grid's smallest and largest count)
+    std_factors: tuple = ()
+    sensitivity_particles: tuple = ()
+    # regimes (artrack.experiments.regimes)
+    frame_step: int = 1
+    depth_noise: float = 1.0
+    occlusion: tuple | None = None
 
     def __post_init__(self):
         clips = tuple(None if c is None else str(Path(c).expanduser().resolve()) for c in self.clips)
@@ -97,6 +111,42 @@ class SweepSpec:
             raise SweepError(f"ground truth must be one of {', '.join(GROUND_TRUTHS)}, got {self.ground_truth!r}")
         if int(self.gt_particles) != self.gt_particles or self.gt_particles < 1:
             raise SweepError(f"gt_particles must be a positive integer, got {self.gt_particles!r}")
+        if self.protocol not in PROTOCOLS:
+            raise SweepError(f"protocol must be one of {', '.join(PROTOCOLS)}, got {self.protocol!r}")
+        train = tuple(str(Path(c).expanduser().resolve()) for c in self.train)
+        for c in train:
+            if not os.path.isfile(c):
+                raise SweepError(f"training clip file not found: {c}")
+        if train and self.protocol != "fair":
+            raise SweepError("--train is for the fair protocol (--protocol fair)")
+        if self.protocol == "fair" and len(clips) < 2 and not train:
+            raise SweepError("the fair protocol learns each prior on other clips: give two clips or more "
+                             "(leave-one-clip-out) or training clips (--train)")
+        if int(self.calib_particles) != self.calib_particles or self.calib_particles < 1:
+            raise SweepError(f"calib_particles must be a positive integer, got {self.calib_particles!r}")
+        try:
+            factors = tuple(sorted({float(f) for f in self.std_factors}))
+            sens = tuple(sorted({int(n) for n in self.sensitivity_particles}))
+        except (TypeError, ValueError):
+            raise SweepError("std factors must be numbers and sensitivity particle counts integers") from None
+        if any(not (np.isfinite(f) and f > 0) for f in factors):
+            raise SweepError(f"std factors must be positive, got {self.std_factors!r}")
+        if factors and not sens:
+            sens = (particles[0], particles[-1]) if len(particles) > 1 else particles
+        if any(n < 1 for n in sens):
+            raise SweepError(f"sensitivity particle counts must be positive, got {self.sensitivity_particles!r}")
+        if int(self.frame_step) != self.frame_step or self.frame_step < 1:
+            raise SweepError(f"frame step must be a positive integer, got {self.frame_step!r}")
+        if not (np.isfinite(self.depth_noise) and self.depth_noise >= 0):
+            raise SweepError(f"depth noise factor must be >= 0, got {self.depth_noise!r}")
+        from ..regimes import parse_occlusion
+
+        object.__setattr__(self, "occlusion", parse_occlusion(self.occlusion))
+        object.__setattr__(self, "train", train)
+        object.__setattr__(self, "std_factors", factors if factors else ())
+        object.__setattr__(self, "sensitivity_particles", sens if factors else ())
+        object.__setattr__(self, "frame_step", int(self.frame_step))
+        object.__setattr__(self, "depth_noise", float(self.depth_noise))
         object.__setattr__(self, "clips", clips)
         object.__setattr__(self, "priors", priors)
         object.__setattr__(self, "particles", particles)
@@ -112,6 +162,11 @@ class SweepSpec:
     def track_config(self, prior: str, particles: int) -> TrackConfig:
         return TrackConfig(prior=prior, particles=int(particles), solver=self.solver, resampling=self.resampling,
                            ess_threshold=self.ess_threshold, estimator=self.estimator)
+
+    def clip_options(self) -> dict:
+        """The keywords of :func:`artrack.experiments.run.prepare_clip` this sweep films its clips with."""
+        return {"points": self.points, "sensor_seed": self.sensor_seed, "frame_step": self.frame_step,
+                "depth_noise": self.depth_noise, "occlusion": self.occlusion}
 
     def gt_config(self) -> TrackConfig:
         return self.track_config("projected", self.gt_particles)
@@ -130,7 +185,25 @@ class SweepSpec:
             "artrack": __version__, "likelihood_sigma": TrackConfig.sigma, "likelihood_tau": TrackConfig.tau,
             # ... nor one made by edited code that kept the version number
             "code": code_fingerprint(),
-        }
+        } | self._protocol_fingerprint()
+
+    def _protocol_fingerprint(self) -> dict:
+        """The protocol, its training set and the regime — only where they differ from the paper's
+        defaults, so a paper-protocol folder's fingerprint keeps its old keys."""
+        out = {}
+        if self.protocol != "paper":
+            out["protocol"] = self.protocol
+            out["train"] = {clip_name(c): _file_sha256(c) for c in self.train}
+            out["calib_particles"] = int(self.calib_particles)
+            from ..fair import CALIBRATION_FACTORS
+            out["calibration_factors"] = list(CALIBRATION_FACTORS)
+        if self.frame_step != 1:
+            out["frame_step"] = self.frame_step
+        if self.depth_noise != 1.0:
+            out["depth_noise"] = self.depth_noise
+        if self.occlusion is not None:
+            out["occlusion"] = list(self.occlusion)
+        return out
 
 
 #: parts of the package that cannot change a run's numbers: the command line,
@@ -168,14 +241,18 @@ class RunKey:
     prior: str
     particles: int
     trial: int
+    # 0: the protocol's own run; > 0: a sensitivity run with every std × factor
+    factor: float = 0.0
 
     @property
     def filename(self) -> str:
-        return f"{self.clip}__{self.prior}__{self.particles}__{self.trial}.json"
+        tail = f"__x{self.factor:g}" if self.factor else ""
+        return f"{self.clip}__{self.prior}__{self.particles}__{self.trial}{tail}.json"
 
     @property
     def label(self) -> str:
-        return f"{self.clip} {self.prior} N={self.particles} trial {self.trial}"
+        tail = f" std ×{self.factor:g}" if self.factor else ""
+        return f"{self.clip} {self.prior} N={self.particles} trial {self.trial}{tail}"
 
 
 def _clip_index(name: str) -> int:
@@ -189,7 +266,10 @@ def _seed_int(seq: np.random.SeedSequence) -> int:
 
 
 def run_seed(root_seed: int, key: RunKey) -> int:
-    """The integer seed of ``key``'s run: a function of the key and the root seed alone."""
+    """The integer seed of ``key``'s run: a function of the key and the root seed alone.
+
+    A sensitivity run has the seed of the protocol's own run of its clip, prior, count and trial
+    (common random numbers: the curve against the factor shows the factor, not the noise)."""
     seq = np.random.SeedSequence(int(root_seed), spawn_key=(0, _clip_index(key.clip),
                                                             PRIOR_NAMES.index(key.prior), int(key.particles),
                                                             int(key.trial)))
@@ -203,11 +283,18 @@ def gt_seed(root_seed: int, clip: str, particles: int) -> int:
 
 def tasks(spec: SweepSpec) -> list[RunKey]:
     """Every run of the grid, in the canonical order (clips as given, priors, particles, trials)."""
-    return [RunKey(c, p, n, t) for c in spec.clip_names for p in spec.priors for n in spec.particles
+    main = [RunKey(c, p, n, t) for c in spec.clip_names for p in spec.priors for n in spec.particles
             for t in range(spec.trials)]
+    return main + sensitivity_tasks(spec)
+
+
+def sensitivity_tasks(spec: SweepSpec) -> list[RunKey]:
+    """The sensitivity runs: every clip, prior, sensitivity count, trial and std factor."""
+    return [RunKey(c, p, n, t, f) for c in spec.clip_names for p in spec.priors
+            for n in spec.sensitivity_particles for f in spec.std_factors for t in range(spec.trials)]
 
 
 def _sort_key(spec: SweepSpec):
     order = {c: i for i, c in enumerate(spec.clip_names)}
     return lambda r: (order.get(r["clip"], len(order)), r["clip"], PRIOR_NAMES.index(r["prior"]),
-                      int(r["particles"]), int(r["trial"]))
+                      float(r.get("factor", 0.0)), int(r["particles"]), int(r["trial"]))

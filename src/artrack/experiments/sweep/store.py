@@ -86,7 +86,8 @@ class RunStore:
         return self.load(key) is not None
 
     def save(self, row: dict) -> None:
-        key = RunKey(row["clip"], row["prior"], int(row["particles"]), int(row["trial"]))
+        key = RunKey(row["clip"], row["prior"], int(row["particles"]), int(row["trial"]),
+                     float(row.get("factor", 0.0)))
         _atomic_write(self.path(key), _dumps(row))
 
     def load_clip_info(self, clip: str) -> dict | None:
@@ -97,6 +98,15 @@ class RunStore:
 
     def save_clip_info(self, clip: str, info: dict) -> None:
         _atomic_write(self.clip_dir(clip) / "clip.json", _dumps(info))
+
+    def load_training(self, clip: str) -> dict | None:
+        """The fair protocol's training of the priors for scored ``clip`` (``{prior: Training json}``)."""
+        return (self.load_clip_info(clip) or {}).get("fair")
+
+    def save_training(self, clip: str, training: dict) -> None:
+        info = self.load_clip_info(clip) or {}
+        info["fair"] = training
+        self.save_clip_info(clip, info)
 
     def pseudo_truth_path(self, clip: str) -> Path:
         return self.clip_dir(clip) / "pseudo_truth.npy"

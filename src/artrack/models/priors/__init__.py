@@ -3,6 +3,8 @@
 * :class:`AngularPrior` (Eq. 2): a Gaussian on the angles truncated to the box.
 * :class:`ProjectedPrior` (Eqs. 4–6): a spatial Gaussian projected onto the reachable poses.
 * :class:`TangentPrior` (Eqs. 7–8): a spatial Gaussian in the tangent space, mapped by J⁺.
+* :class:`BrownianPrior` (the paper's Sec. 7 future work): a geodesic random walk on the pose
+  manifold, of which the two spatial priors are approximations.
 
 All follow :class:`~.base.Prior`: ``sample(theta_prev (N, D), rng) -> (N, D)``.
 :data:`PRIORS` and :func:`make_prior` pick one by name, as the filter and the
@@ -13,14 +15,17 @@ from __future__ import annotations
 
 from .angular import AngularPrior
 from .base import Prior
+from .brownian import BrownianPrior
 from .learning import parse_scales
 from .projected import ProjectedPrior
 from .tangent import TangentPrior
 from ...errors import ArgumentError
 
-__all__ = ["Prior", "AngularPrior", "ProjectedPrior", "TangentPrior", "PRIORS", "make_prior", "parse_scales"]
+__all__ = ["Prior", "AngularPrior", "ProjectedPrior", "TangentPrior", "BrownianPrior", "PRIORS", "make_prior",
+           "parse_scales"]
 
-PRIORS = {"angular": AngularPrior, "projected": ProjectedPrior, "tangent": TangentPrior}
+PRIORS = {"angular": AngularPrior, "projected": ProjectedPrior, "tangent": TangentPrior,
+          "brownian": BrownianPrior}
 
 
 def make_prior(name: str, skeleton=None, variances=None, *, motion=None, model=None, scales=None, **kwargs):
@@ -28,12 +33,12 @@ def make_prior(name: str, skeleton=None, variances=None, *, motion=None, model=N
 
     Parameters
     ----------
-    name : "angular", "projected" or "tangent"
+    name : "angular", "projected", "tangent" or "brownian"
     skeleton, variances : the model and its variances ((D,) angular, (3L,) spatial)
     motion, model : learn the variances from this recording (on its tracking skeleton ``model``)
     scales : per-end-effector (spatial) or per-DoF/point (angular) standard-deviation factors
     kwargs : passed on (``solver=...`` for the projected prior, ``damping=...`` for the tangent one,
-        ``fit=...`` a precomputed :class:`~artrack.models.fitting.FitResult` for the angular one)
+        ``steps=...`` for the Brownian one, ``fit=...`` a precomputed :class:`~artrack.models.fitting.FitResult` for the angular one)
     """
     if name not in PRIORS:
         raise ArgumentError(f"prior must be one of {sorted(PRIORS)}, got {name!r}")

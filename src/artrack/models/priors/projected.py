@@ -71,11 +71,15 @@ class ProjectedPrior(SpatialLearning):
     def with_solver(self, solver: str, **solver_options) -> ProjectedPrior:
         return type(self)(self.skeleton, self.variances, solver, self.backend, **solver_options)
 
+    def _targets_mean(self, th) -> np.ndarray:
+        """F(θ) flattened, (N, 3L) metres, for poses already checked."""
+        return end_effector_positions(self.skeleton, th).reshape(len(th), -1)
+
     def draw_targets(self, theta_prev, rng: np.random.Generator) -> np.ndarray:
         """x ~ N(F(θ_{t-1}), Σ): (N, 3L) spatial targets, metres."""
         rng = check_rng(rng)
         th, _ = check_theta_prev(self.skeleton, theta_prev)
-        F = end_effector_positions(self.skeleton, th).reshape(len(th), -1)
+        F = self._targets_mean(th)
         return F + self.std * rng.standard_normal(F.shape)
 
     def sample(self, theta_prev, rng: np.random.Generator, return_info: bool = False):
@@ -90,3 +94,15 @@ class ProjectedPrior(SpatialLearning):
         self.last_info = info
         out = info.theta[0] if single else info.theta
         return (out, info) if return_info else out
+
+    def sample_positions(self, theta_prev, rng: np.random.Generator):
+        """``(theta (N, D), positions (N, J, 3))``: the same draw as :meth:`sample` (same ``rng``
+        stream, same poses) and every point's position at it, which the projection computed already:
+        the particle filter weighs these instead of running forward kinematics again."""
+        rng = check_rng(rng)
+        th, _ = check_theta_prev(self.skeleton, theta_prev)
+        x = self.draw_targets(th, rng)
+        info = project(self.skeleton, x, th, self.solver, backend=self.backend, want_positions=True,
+                       **self.solver_options)
+        self.last_info = info
+        return info.theta, info.positions
