@@ -24,6 +24,15 @@ def _int_list(text: str, what: str) -> tuple:
     return vals
 
 
+def _float_list(text: str | None, what: str) -> tuple:
+    if not text:
+        return ()
+    try:
+        return tuple(float(v) for v in text.replace(" ", "").split(",") if v)
+    except ValueError:
+        raise ArgumentError(f"--{what} takes comma-separated numbers, got {text!r}") from None
+
+
 def _clips(bvh: list[str]) -> tuple:
     out = []
     for b in bvh:
@@ -102,6 +111,25 @@ def register(app: typer.Typer) -> None:
         gt_particles: int = typer.Option(10000, "--gt-particles", help="Particles of the pseudo-ground-truth."),
         solver: str | None = typer.Option(None, "--solver", help="Projection solver of the projected prior."),
         resampling: str = typer.Option("systematic", "--resampling", help="Resampling scheme."),
+        protocol: str = typer.Option("paper", "--protocol",
+                                     help="'paper' (each prior learned on the clip it is scored on, as in the "
+                                          "paper) or 'fair' (learned and its std factor calibrated on the other "
+                                          "clips, or on --train clips)."),
+        train: list[str] | None = typer.Option(None, "--train", help="Fair protocol: BVH clips to train on "
+                                                  "(repeatable; default: the sweep's other clips)."),
+        calib_particles: int = typer.Option(100, "--calib-particles",
+                                            help="Fair protocol: particles of the calibration runs."),
+        std_factors: str | None = typer.Option(None, "--std-factors",
+                                               help="Sensitivity: also run every prior with every std × "
+                                                    "each factor, e.g. 0.5,1,1.5,2,3."),
+        sensitivity_particles: str | None = typer.Option(None, "--sensitivity-particles",
+                                                         help="Particle counts of the sensitivity runs "
+                                                              "(default: the smallest and largest)."),
+        frame_step: int = typer.Option(1, "--frame-step", help="Keep every k-th frame (2: 30 Hz clips at 15 Hz)."),
+        depth_noise: float = typer.Option(1.0, "--depth-noise", help="Factor on the camera's depth noise."),
+        occlusion: str | None = typer.Option(None, "--occlusion",
+                                             help="START:STOP fractions of each clip during which an occluder "
+                                                  "hides the image-right half of the body, e.g. 0.3:0.7."),
         scheduler: str | None = typer.Option(None, "--scheduler",
                                                 help="Address of a running Dask scheduler (tcp://HOST:PORT); "
                                                      "default: an embedded LocalCluster."),
@@ -124,7 +152,12 @@ def register(app: typer.Typer) -> None:
             spec = sw.SweepSpec(clips=_clips(bvh), priors=tuple(p for p in priors.replace(" ", "").split(",") if p),
                                 particles=_int_list(particles, "particles"), trials=trials, frames=frames,
                                 points=points, seed=seed, sensor_seed=sensor_seed, ground_truth=ground_truth,
-                                gt_particles=gt_particles, solver=solver, resampling=resampling)
+                                gt_particles=gt_particles, solver=solver, resampling=resampling,
+                                protocol=protocol, train=tuple(train or ()), calib_particles=calib_particles,
+                                std_factors=_float_list(std_factors, "std-factors"),
+                                sensitivity_particles=(_int_list(sensitivity_particles, "sensitivity-particles")
+                                                       if sensitivity_particles else ()),
+                                frame_step=frame_step, depth_noise=depth_noise, occlusion=occlusion)
             if scheduler and workers is not None:
                 raise ArgumentError("--workers sizes the embedded LocalCluster; it cannot be used with --scheduler")
             if dry_run:
@@ -132,7 +165,7 @@ def register(app: typer.Typer) -> None:
                 n_done = sum(d for _, _, d in rows)
                 for key, s, done in rows:
                     typer.echo(f"{key.clip}\t{key.prior}\t{key.particles}\t{key.trial}\t{s}\t"
-                               f"{'done' if done else 'pending'}")
+                               f"{'done' if done else 'pending'}" + (f"\tstd×{key.factor:g}" if key.factor else ""))
                 extra = (f"; plus the pseudo-ground-truth filter ({spec.gt_particles} particles) per clip"
                          if spec.ground_truth == "pf" else "")
                 typer.echo(f"{len(rows)} runs: {n_done} done, {len(rows) - n_done} pending{extra}", err=True)

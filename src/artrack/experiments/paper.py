@@ -26,6 +26,7 @@ def _mm(v: float) -> str:
 def findings(summary_clip: dict) -> list[tuple[str, bool | None, str]]:
     """The paper's findings, checked on one clip: ``(finding, agrees, evidence)``; agrees None = not assessable."""
     out = []
+    full = summary_clip
     # the claims are about the paper's three priors; others in the sweep (brownian) are left out here
     summary_clip = {p: v for p, v in summary_clip.items() if p in PRIOR_NAMES}
     have = set(summary_clip)
@@ -106,4 +107,31 @@ def findings(summary_clip: dict) -> list[tuple[str, bool | None, str]]:
         out.append((f4, ok, ev))
     else:
         out.append((f4, None, "needs all three priors"))
+    if "brownian" in full:
+        out.append(approximation_finding(full))
     return out
+
+
+#: the projected prior is taken to approximate the Brownian motion well where their mean errors differ
+#: by less than this fraction (or by less than twice the standard error of the difference)
+APPROXIMATION_TOLERANCE = 0.10
+
+
+def approximation_finding(summary_clip: dict) -> tuple[str, bool | None, str]:
+    """The paper's Sec. 7 remark, checked: is the projected prior a good stand-in for the Brownian motion
+    on the manifold (the prior it approximates)? Compares their mean E at every common particle count."""
+    text = (f"Approximation (Sec. 7): the projected prior tracks as well as the Brownian motion on the manifold "
+            f"it approximates (mean E within {APPROXIMATION_TOLERANCE:.0%} or two standard errors)")
+    if not {"projected", "brownian"} <= set(summary_clip):
+        return (text, None, "needs the projected and the brownian prior")
+    counts = sorted(set(summary_clip["projected"]) & set(summary_clip["brownian"]))
+    if not counts:
+        return (text, None, "no common particle count")
+    close, parts = [], []
+    for n in counts:
+        (mp, sp, kp), (mb, sb, kb) = (summary_clip[p][n]["error_m"] for p in ("projected", "brownian"))
+        se = (sp * sp / kp + sb * sb / kb) ** 0.5
+        ok = abs(mp - mb) <= max(APPROXIMATION_TOLERANCE * mb, 2 * se)
+        close.append(ok)
+        parts.append(f"N={n}: projected {_mm(mp)}, brownian {_mm(mb)}")
+    return (text, all(close), f"close at {sum(close)} of {len(counts)} particle counts: " + "; ".join(parts))

@@ -80,3 +80,25 @@ def equal_compute(summary_clip: dict, n_budgets: int = 4) -> dict:
     for p, (t, e) in curves.items():
         err[p] = [float(e[t <= b + 1e-15].min()) if np.any(t <= b + 1e-15) else None for b in budgets]
     return {"budgets": budgets, "error": err, "overlap": False}
+
+
+def sensitivity(rows: list[dict]) -> dict:
+    """``{clip: {prior: {particles: {factor: {metric: (mean, sd, n)}}}}}`` of sensitivity runs (rows with a
+    ``factor``: every standard deviation of the prior × that factor)."""
+    out: dict = {}
+    for r in rows:
+        if not r.get("factor"):
+            continue
+        out.setdefault(r["clip"], {}).setdefault(r["prior"], {}).setdefault(int(r["particles"]), {}) \
+            .setdefault(float(r["factor"]), []).append(r)
+    for clip, by_prior in out.items():
+        for prior in list(by_prior):
+            for n, by_f in by_prior[prior].items():
+                for f, rs in by_f.items():
+                    cell = {}
+                    for m in ("error_m", "smoothness_m"):
+                        v = np.array([float(r[m]) for r in rs])
+                        cell[m] = (float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else 0.0, len(v))
+                    by_f[f] = cell
+        out[clip] = {p: by_prior[p] for p in PRIOR_NAMES if p in by_prior}
+    return out

@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 
 from ..experiments.run import PRIOR_NAMES
 
-__all__ = ["fig4", "error_vs_time", "write_sweep_figures", "PRIOR_STYLE"]
+__all__ = ["fig4", "error_vs_time", "sensitivity_figure", "write_sweep_figures", "PRIOR_STYLE"]
 
 # colours and markers as in the paper's legend order: angular, projected, tangent
 PRIOR_STYLE = {
@@ -100,15 +100,54 @@ def error_vs_time(summary_clip: dict, path, title: str | None = None) -> Path:
     return _save(fig, path)
 
 
+def sensitivity_figure(sens_clip: dict, path, calibrated: dict | None = None, title: str | None = None) -> Path:
+    """E and S against the std factor, one panel a metric and particle count, one line a prior.
+
+    ``sens_clip``: ``{prior: {particles: {factor: {metric: (mean, sd, n)}}}}`` (one clip of
+    :func:`artrack.experiments.stats.sensitivity`); ``calibrated``: ``{prior: factor}`` marked by a
+    dotted vertical line in the prior's colour (the fair protocol's calibrated factors; 1 for the paper's).
+    """
+    counts = sorted({n for by_n in sens_clip.values() for n in by_n})
+    fig = Figure(figsize=(4.2 * max(len(counts), 1), 7.0))
+    axes = fig.subplots(2, max(len(counts), 1), squeeze=False)
+    for row, (metric, ylabel) in enumerate((("error_m", "Error E (m)"), ("smoothness_m", "Smoothness S (m)"))):
+        for col, n in enumerate(counts):
+            ax = axes[row][col]
+            for prior in [p for p in PRIOR_NAMES if p in sens_clip and n in sens_clip[p]]:
+                by_f = sens_clip[prior][n]
+                fs = sorted(by_f)
+                st = PRIOR_STYLE[prior]
+                ax.errorbar(fs, [by_f[f][metric][0] for f in fs], yerr=[by_f[f][metric][1] for f in fs],
+                            color=st["color"], marker=st["marker"], label=st["label"], capsize=3)
+                if calibrated and prior in calibrated:
+                    ax.axvline(calibrated[prior], color=st["color"], linestyle=":", linewidth=1.2)
+            ax.set_xlabel("Std factor (× every standard deviation)")
+            ax.set_ylabel(ylabel)
+            ax.set_title(f"N = {n}")
+            ax.set_ylim(bottom=0)
+            ax.grid(True, alpha=0.3)
+    axes[0][0].legend(loc="best")
+    fig.suptitle((title + ": " if title else "") + "sensitivity to the std factor (dotted: calibrated factor)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 def write_sweep_figures(spec, out) -> list[Path]:
-    """``out/<clip>/fig4.png`` and ``out/<clip>/error_vs_time.png`` for every clip with finished runs."""
-    from ..experiments.sweep import read_results, summarise
+    """``out/<clip>/fig4.png``, ``error_vs_time.png`` (and ``sensitivity.png`` with std factors) for every
+    clip with finished runs."""
+    from ..experiments.stats import sensitivity
+    from ..experiments.sweep import RunStore, read_results, summarise
 
     summary = summarise(read_results(spec, out))
+    sens = sensitivity(read_results(spec, out, sensitivity=True)) if spec.std_factors else {}
     written = []
     for clip in spec.clip_names:
-        if clip not in summary:
-            continue
-        written.append(fig4(summary[clip], Path(out) / clip / "fig4.png", title=clip))
-        written.append(error_vs_time(summary[clip], Path(out) / clip / "error_vs_time.png", title=clip))
+        if clip in summary:
+            written.append(fig4(summary[clip], Path(out) / clip / "fig4.png", title=clip))
+            written.append(error_vs_time(summary[clip], Path(out) / clip / "error_vs_time.png", title=clip))
+        if clip in sens:
+            fair = (RunStore(out).load_clip_info(clip) or {}).get("fair") or {}
+            cal = {p: t["factor"] for p, t in fair.items()} if spec.protocol == "fair" else \
+                {p: 1.0 for p in sens[clip]}
+            written.append(sensitivity_figure(sens[clip], Path(out) / clip / "sensitivity.png", cal, title=clip))
     return written

@@ -274,7 +274,9 @@ def run_sweep(spec: SweepSpec, out, *, scheduler: str | None = None, n_workers: 
     if pending:
         _execute(spec, fingerprint, store, by_clip, paths, pending, scheduler, n_workers, progress, track_fn,
                  merge_every, say, outcome)
-    outcome.done = len(write_outputs(spec, store.out))
+    rows = write_outputs(spec, store.out)
+    # the sensitivity runs are not among the report's rows: count them from their files
+    outcome.done = len(rows) + sum(store.done(k) for k in keys if k.factor)
     outcome.seconds = time.perf_counter() - t_start
     return outcome
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ...io._files import write_text_atomic
 from ..paper import _mm, findings
-from ..stats import METRICS, equal_compute, orderings, summarise
+from ..stats import METRICS, equal_compute, orderings, sensitivity, summarise
 from .spec import SweepSpec, tasks
 from .store import RunStore
 from .results import read_results, write_results_csv
@@ -30,6 +30,7 @@ def write_report(spec: SweepSpec, out, rows: list[dict] | None = None) -> Path:
     if rows is None:
         rows = read_results(spec, out)
     summary = summarise(rows)
+    sens = sensitivity(read_results(spec, out, sensitivity=True)) if spec.std_factors else {}
     n_total = len([k for k in tasks(spec) if not k.factor])
     L = ["# Comparison of the priors (Hauberg, Sommer & Pedersen, ECCV 2010, Sec. 5, Figs. 4 and 6)", ""]
     if spec.ground_truth == "recorded":
@@ -43,9 +44,9 @@ def write_report(spec: SweepSpec, out, rows: list[dict] | None = None) -> Path:
           f"Settings: priors {', '.join(spec.priors)}; particles {', '.join(map(str, spec.particles))}; "
           f"{spec.trials} trials; {frames}; {spec.points} points a frame; root seed {spec.seed}; sensor seed "
           f"{spec.sensor_seed}; resampling {spec.resampling} (ESS threshold {spec.ess_threshold}); estimator "
-          f"{spec.estimator}; solver {spec.solver or 'default'}. Variances of each prior learned from the "
-          f"clip's recorded motion. E and S over the tracked frames (the given first frame excluded). "
-          f"Mean ± sd over trials (sd with ddof 1).", "",
+          f"{spec.estimator}; solver {spec.solver or 'default'}. {_protocol_text(spec)} E and S over the "
+          f"tracked frames (the given first frame excluded). Mean ± sd over trials (sd with ddof 1).", "",
+          *_regime_lines(spec),
           f"Runs: {len(rows)} of {n_total} done." + ("" if len(rows) == n_total else
                                                       " **The sweep is incomplete: rerun the command to finish.**"),
           ""]
@@ -115,6 +116,8 @@ def write_report(spec: SweepSpec, out, rows: list[dict] | None = None) -> Path:
                     L.append(f"| {1e3 * b:.3g} | " + " | ".join("—" if v is None else f"{v:.4f}" for v in vals.values())
                              + f" | {best} |")
                 L.append("")
+        L += _training_lines(spec, info)
+        L += _sensitivity_lines(spec, clip, sens.get(clip), info)
         L += ["### The paper's findings on this clip", ""]
         for text, agrees, ev in verdicts[clip]:
             verdict = {True: "**agrees**", False: "**does not agree**", None: "not assessed"}[agrees]
@@ -123,6 +126,79 @@ def write_report(spec: SweepSpec, out, rows: list[dict] | None = None) -> Path:
     path = store.out / "report.md"
     write_text_atomic(path, "\n".join(L))
     return path
+
+
+def _protocol_text(spec: SweepSpec) -> str:
+    if spec.protocol == "paper":
+        return ("**Protocol: paper** — the variances of each prior learned from the recorded motion of the clip "
+                "it is scored on, std factor 1.")
+    where = ("the training clips " + ", ".join(Path(c).stem for c in spec.train) + " (never the scored clip)"
+             if spec.train else "the sweep's other clips (leave-one-clip-out)")
+    return (f"**Protocol: fair** — each prior's variances pooled over {where}, and one global std factor "
+            f"calibrated there (the factor with the lowest mean E at {spec.calib_particles} particles, each "
+            f"training clip tracked with the variances of the others); the scored clip gives only its first "
+            f"pose and, as ground truth, the score.")
+
+
+def _regime_lines(spec: SweepSpec) -> list:
+    parts = []
+    if spec.frame_step != 1:
+        parts.append(f"every {spec.frame_step}th frame kept (frame rate ÷ {spec.frame_step})")
+    if spec.depth_noise != 1.0:
+        parts.append(f"depth noise × {spec.depth_noise:g}")
+    if spec.occlusion is not None:
+        a, b = spec.occlusion
+        parts.append(f"an occluder hides the image-right half of the body from {a:.0%} to {b:.0%} of each clip")
+    return [f"Regime: {'; '.join(parts)}.", ""] if parts else []
+
+
+def _training_lines(spec: SweepSpec, info: dict) -> list:
+    fair = (info or {}).get("fair")
+    if spec.protocol != "fair" or not fair:
+        return []
+    L = ["### Fair training", "", "| prior | trained on | calibrated std factor | mean E on the training clips by "
+         "factor |", "|---|---|---:|---|"]
+    for p in spec.priors:
+        if p not in fair:
+            continue
+        t = fair[p]
+        cal = ", ".join(f"×{k}: {1e3 * v:.1f} mm" for k, v in t["calibration"].items())
+        L.append(f"| {p} | {', '.join(t['clips'])} | {t['factor']:g} | {cal} |")
+    return L + [""]
+
+
+def _sensitivity_lines(spec: SweepSpec, clip: str, sc: dict | None, info: dict) -> list:
+    if not spec.std_factors or not sc:
+        return []
+    fair = (info or {}).get("fair") or {}
+    L = ["### Sensitivity to the std factor", "",
+         "E (S) in mm, mean over trials, with every standard deviation of the prior × the factor "
+         + ("(the calibrated factor of each prior in **bold**)." if fair else "(the paper protocol's factor is 1)."),
+         "", f"![sensitivity for {clip}]({clip}/sensitivity.png)", ""]
+    factors = list(spec.std_factors)
+    L += ["| prior | particles | " + " | ".join(f"×{f:g}" for f in factors) + " |",
+          "|---|---:|" + "---:|" * len(factors)]
+    for p, by_n in sc.items():
+        cal = fair.get(p, {}).get("factor", 1.0)
+        for n, by_f in sorted(by_n.items()):
+            cells = []
+            for f in factors:
+                if f not in by_f:
+                    cells.append("—")
+                    continue
+                txt = f"{1e3 * by_f[f]['error_m'][0]:.1f} ({1e3 * by_f[f]['smoothness_m'][0]:.1f})"
+                cells.append(f"**{txt}**" if abs(f - cal) < 1e-9 else txt)
+            L.append(f"| {p} | {n} | " + " | ".join(cells) + " |")
+    L.append("")
+    # how much the verdict depends on the scale: the best prior at each factor
+    for n in sorted({n for by_n in sc.values() for n in by_n}):
+        best = []
+        for f in factors:
+            vals = {p: by_n[n][f]["error_m"][0] for p, by_n in sc.items() if n in by_n and f in by_n[n]}
+            if vals:
+                best.append(f"×{f:g}: {min(vals, key=vals.get)}")
+        L.append(f"- N={n}, lowest E at each factor: " + "; ".join(best) + ".")
+    return L + [""]
 
 
 def write_outputs(spec: SweepSpec, out) -> list[dict]:
