@@ -11,7 +11,8 @@ from scipy import stats
 from artrack.core.humans import default_human, default_motion
 from artrack.core.kinematics import end_effector_jacobian, forward_kinematics, spatial_covariance
 from artrack.viz.samples import hand_spread, sample_spread
-from artrack.models.priors import PRIORS, AngularPrior, Prior, ProjectedPrior, TangentPrior, make_prior
+from artrack.models.priors import (PRIORS, AngularPrior, BrownianPrior, Prior, ProjectedPrior, TangentPrior,
+                                   make_prior)
 from artrack.core.skeleton import ROTATION, Skeleton
 
 from ..conftest import needs_data
@@ -25,7 +26,8 @@ POSE = MOTION.theta[75]
 def _priors():
     return {"angular": AngularPrior.from_angles(SK, MOTION.theta),
             "projected": ProjectedPrior.from_positions(SK, forward_kinematics(SK, MOTION.theta)[:, SK.end_effectors]),
-            "tangent": TangentPrior.from_positions(SK, forward_kinematics(SK, MOTION.theta)[:, SK.end_effectors])}
+            "tangent": TangentPrior.from_positions(SK, forward_kinematics(SK, MOTION.theta)[:, SK.end_effectors]),
+            "brownian": BrownianPrior.from_positions(SK, forward_kinematics(SK, MOTION.theta)[:, SK.end_effectors])}
 
 
 PRI = _priors()

@@ -207,7 +207,7 @@ def _train_fair(spec: SweepSpec, store, client, clips: dict, paths: dict, by_cli
             if name not in clips:
                 say(f"preparing {name} (to train on) …")
                 clips[name] = _prepare(spec, path)
-        pool = [clips[n] for n in spec.clip_names]
+        pool = [clips[n] for n in paths]
     futures = {}
     for name in todo:
         train_clips = fair.training_set(name, pool)
