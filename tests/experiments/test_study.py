@@ -1,0 +1,61 @@
+"""``artrack study``: a small study runs end to end on two workers, writes study.md, and resumes."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from artrack.experiments import study as st
+from artrack.experiments import sweep as sw
+from artrack.experiments.run import prepare_clip
+from artrack.experiments.sweep import execute as sw_execute
+from artrack.experiments.sweep.spec import clip_name
+
+
+@pytest.fixture(scope="module")
+def tiny():
+    return prepare_clip(None, 5, points=60)
+
+
+def test_parse_regimes():
+    assert st.parse_regimes(None) == tuple(st.REGIMES)
+    assert st.parse_regimes("15hz, baseline,15hz") == ("15hz", "baseline")
+    with pytest.raises(ValueError, match="unknown regime"):
+        st.parse_regimes("baseline,underwater")
+
+
+def test_small_study_end_to_end_on_two_workers_and_resumes(tmp_path, monkeypatch, tiny):
+    # two 'clips' (the built-in motion at two starts) stand for two files; the regimes' sensor
+    # options are the sweep's own (tested there): here the study's machinery is under test
+    from artrack.core.humans import default_motion
+
+    clips = {"arms": tiny, "walk": prepare_clip(default_motion(), 5, points=60, start=50)}
+    monkeypatch.setattr(sw_execute, "_prepare",
+                        lambda spec, path: dataclasses.replace(clips[clip_name(path)], name=clip_name(path)))
+    files = []
+    for n in clips:
+        (tmp_path / f"{n}.bvh").write_text(n)
+        files.append(str(tmp_path / f"{n}.bvh"))
+    base = sw.SweepSpec(clips=tuple(files), priors=("angular", "projected"), particles=(4,), trials=1,
+                        frames=5, points=60, protocol="fair", calib_particles=4)
+    out = tmp_path / "study"
+    first = st.run_study(base, ("baseline", "15hz"), out, n_workers=2)
+    assert all(o.complete and not o.failures for o in first.values())
+    assert sum(o.ran for o in first.values()) == 2 * 2 * 2
+    text = (out / "study.md").read_text()
+    assert "## When do the spatial priors help?" in text and "## baseline" in text and "## 15hz" in text
+    assert "projected" in text and "lowest error at equal compute" in text
+    rows = {r: sw.read_results(s, out / r) for r, s in st.regime_specs(base, ("baseline", "15hz")).items()}
+    # the regimes are separate sweeps with their own settings
+    assert (out / "15hz" / "sweep.json").is_file() and "frame_step" in (out / "15hz" / "sweep.json").read_text()
+    # interrupted study: a run file lost; the rerun runs only that one and gives the same rows
+    lost = sorted((out / "baseline" / "runs").glob("*.json"))[0]
+    lost.unlink()
+    again = st.run_study(base, ("baseline", "15hz"), out, n_workers=2)
+    assert again["baseline"].ran == 1 and again["15hz"].ran == 0
+    for r, spec in st.regime_specs(base, ("baseline", "15hz")).items():
+        new = sw.read_results(spec, out / r)
+        strip = [("seconds_per_frame", "fps", "stage_ms")]
+        assert [{k: v for k, v in x.items() if k not in strip[0]} for x in new] == \
+            [{k: v for k, v in x.items() if k not in strip[0]} for x in rows[r]]
