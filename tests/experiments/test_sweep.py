@@ -213,7 +213,7 @@ def test_changed_clip_file_is_refused(tmp_path, wave_path):
 # ----------------------------------------------------------------------------- summary and findings
 def _synthetic_rows(errors, smooth, times, trials=2):
     rows = []
-    for prior in PRIOR_NAMES:
+    for prior in errors:
         for n in errors[prior]:
             for t in range(trials):
                 d = (t - 0.5) * 2e-3
