@@ -42,7 +42,7 @@ def _poisoned(clip):
     and recording would give absurd variances (jumps of radians and metres every frame)."""
     rng = np.random.default_rng(0)
     theta = clip.theta.copy()
-    theta[1:] += 3.0 * rng.standard_normal(theta[1:].shape)
+    theta[1:] = clip.model.clip(theta[1:] + 3.0 * rng.standard_normal(theta[1:].shape))
     rec = dataclasses.replace(clip.recorded, theta=clip.recorded.theta + 5.0)
     return dataclasses.replace(clip, theta=theta, recorded=rec)
 
@@ -77,14 +77,14 @@ def test_paper_fingerprint_has_no_new_keys_and_new_settings_are_fingerprinted(tm
     a, b = tmp_path / "a.bvh", tmp_path / "b.bvh"
     a.write_text("A"), b.write_text("B")
     paper = sw.SweepSpec(clips=(str(a), str(b)), frames=6)
-    for k in ("protocol", "train", "frame_step", "depth_noise", "occlusion"):
+    for k in ("protocol", "train", "frame_step", "depth_noise", "occlusion", "library"):
         assert k not in paper.fingerprint()
     fp = sw.SweepSpec(clips=(str(a), str(b)), frames=6, protocol="fair", train=(str(b),), frame_step=2,
                       depth_noise=3, occlusion="0.3:0.7").fingerprint()
     assert fp["protocol"] == "fair" and set(fp["train"]) == {"b"} and fp["frame_step"] == 2
-    assert fp["depth_noise"] == 3.0 and fp["occlusion"] == [0.3, 0.7]
-    with pytest.raises(ValueError, match="other clips"):
-        sw.SweepSpec(clips=(str(a),), protocol="fair")
+    assert fp["depth_noise"] == 3.0 and fp["occlusion"] == [0.3, 0.7] and "library" not in fp
+    # one clip, no --train: the bundled library, whose file is part of the settings
+    assert "library" in sw.SweepSpec(clips=(str(a),), protocol="fair").fingerprint()
     with pytest.raises(ValueError, match="fair protocol"):
         sw.SweepSpec(clips=(str(a),), train=(str(b),))
     with pytest.raises(ValueError, match="protocol"):
@@ -105,60 +105,60 @@ def test_sensitivity_runs_share_the_main_seed_and_have_their_own_files():
     assert k.filename != main.filename and main.filename == f"default__{k.prior}__{k.particles}__{k.trial}.json"
 
 
+def _fair_spec():
+    spec = sw.SweepSpec(clips=(None,), priors=("angular", "projected", "brownian"), particles=(4,), trials=1,
+                        frames=6, points=100)
+    object.__setattr__(spec, "protocol", "fair")  # in-memory clips stand for the sweep's files
+    return spec
+
+
 def test_fair_training_never_uses_the_scored_clip(tiny):
     a, b, c = _named(tiny, "a"), _named(tiny, "b", start=40), _named(tiny, "c", start=80)
-    spec = sw.SweepSpec(clips=(None,), priors=("angular", "projected"), particles=(4,), trials=1, frames=6,
-                        points=100)
-    spec = dataclasses.replace(spec, calib_particles=4)
-    object.__setattr__(spec, "protocol", "fair")  # three in-memory clips stand for the sweep's files
-    key = sw.RunKey("a", "angular", 4, 0)
-    results = []
+    spec = _fair_spec()
+    libs = []
     for scored in (a, _poisoned(a)):
         pool = {"a": scored, "b": b, "c": c}
-        store = _MemStore()
-        training = sw_execute._train_fair(spec, store, _SyncClient(), dict(pool), {n: None for n in pool},
-                                          {"a": [key]}, lambda m: None)
-        results.append(training["a"])
-        assert training["a"]["angular"].clips == ("b", "c")
-    for p in ("angular", "projected"):
-        np.testing.assert_array_equal(results[0][p].variances, results[1][p].variances)
-        assert results[0][p].factor == results[1][p].factor
-        assert results[0][p].calibration == results[1][p].calibration
-    # ... whereas the poisoned motion, were it learned from, would give absurd variances
-    absurd = fair.pooled_variances("angular", [_poisoned(a)])
-    assert absurd.max() > 1e3 * results[0]["angular"].variances.max()
-    # the runs themselves: the poisoned clip's row is the normal clip's
-    rows = [sw_execute.run_one(clip, sw.RunKey("a", p, 4, 0), spec, training=results[0])
-            for clip in (a, _poisoned(a)) for p in ("angular", "projected")]
-    for r0, r1 in zip(rows[:2], rows[2:]):
-        assert {k: v for k, v in r0.items() if k not in ("seconds_per_frame", "fps", "stage_ms")} == \
-            {k: v for k, v in r1.items() if k not in ("seconds_per_frame", "fps", "stage_ms")}
-        assert r0["protocol"] == "fair" and r0["std_factor"] in fair.CALIBRATION_FACTORS
+        training = sw_execute._train_fair(spec, _MemStore(), _SyncClient(), dict(pool), {n: None for n in pool},
+                                          {"a": [sw.RunKey("a", "angular", 4, 0)]}, lambda m: None)
+        libs.append(training["a"])
+        assert [x["name"] for x in training["a"].provenance["clips"]] == ["b", "c"]
+    assert libs[0].variances == libs[1].variances and libs[0].calibration == libs[1].calibration
+    # ... whereas a library that did learn from the poisoned motion is absurd
+    absurd = fair.train([_poisoned(a), b])
+    assert max(absurd.variances["random-walk"]["dofs"].values()) > \
+        100 * max(libs[0].variances["random-walk"]["dofs"].values())
+    # the runs themselves: the poisoned clip's rows are the normal clip's
+    for p in spec.priors:
+        rows = [sw_execute.run_one(clip, sw.RunKey("a", p, 4, 0), spec, training=libs[0]) for clip in (a, _poisoned(a))]
+        r0, r1 = ({k: v for k, v in r.items() if k not in ("seconds_per_frame", "fps", "stage_ms")} for r in rows)
+        assert r0 == r1
+        assert r0["protocol"] == "fair" and r0["std_factor"] == fair.calibrated_factor(libs[0], p)
+    # a sensitivity run: every std × factor / c*
+    prior = sw_execute._prior_for(a, sw.RunKey("a", "tangent", 4, 0, 2.0), spec, libs[0])
+    ref = fair.make_prior(libs[0], "tangent", a.model, a.frame_time)
+    np.testing.assert_allclose(prior.std, ref.std * 2.0 / fair.calibrated_factor(libs[0], "tangent"))
 
 
 class _MemStore:
     """The training part of the sweep's store, in memory."""
 
     def __init__(self):
-        self.info = {}
+        self.libs = {}
 
     def load_training(self, clip):
-        return self.info.get(clip)
+        return self.libs.get(clip)
 
-    def save_training(self, clip, training):
-        self.info[clip] = training
+    def save_training(self, clip, library):
+        self.libs[clip] = library
 
 
-def test_training_set_and_pooled_variances(tiny):
-    a, b = _named(tiny, "a"), _named(tiny, "b", start=40)
-    assert [c.name for c in fair.training_set("a", [a, b])] == ["b"]
-    v = fair.pooled_variances("projected", [a, b])
-    d = np.concatenate([np.diff(c.truth.reshape(len(c.truth), -1), axis=0) for c in (a, b)])
-    np.testing.assert_allclose(v, np.maximum(d.var(axis=0), 1e-8))
-    p = fair.make_prior("projected", a.model, v, 2.0)
-    np.testing.assert_allclose(p.std, 2.0 * np.sqrt(v))
-    assert fair.scaled_prior(p, 0.5).std == pytest.approx(np.sqrt(v))
-    t = fair.Training("projected", v, 1.5, ("b",), {1.0: 0.02, 1.5: 0.01})
-    assert fair.Training.from_json(json.loads(json.dumps(t.to_json()))).calibration == t.calibration
+def test_brownian_from_a_library_walks_with_the_projected_variances(tiny):
+    lib = fair.train([_named(tiny, "b", start=40)])
+    b = fair.make_prior(lib, "brownian", tiny.model, tiny.frame_time)
+    p = fair.make_prior(lib, "projected", tiny.model, tiny.frame_time)
+    assert b.name == "brownian"
+    np.testing.assert_array_equal(b.variances, p.variances)
+    assert fair.calibrated_factor(lib, "brownian") == fair.calibrated_factor(lib, "projected")
+    assert [c.name for c in fair.training_set("a", [_named(tiny, "a"), _named(tiny, "b")])] == ["b"]
     with pytest.raises(ValueError, match="training clip"):
-        fair.pooled_variances("angular", [])
+        fair.train([])

@@ -38,7 +38,7 @@ def test_small_study_end_to_end_on_two_workers_and_resumes(tmp_path, monkeypatch
         (tmp_path / f"{n}.bvh").write_text(n)
         files.append(str(tmp_path / f"{n}.bvh"))
     base = sw.SweepSpec(clips=tuple(files), priors=("angular", "projected"), particles=(4,), trials=1,
-                        frames=5, points=60, protocol="fair", calib_particles=4)
+                        frames=5, points=60, protocol="fair")
     out = tmp_path / "study"
     first = st.run_study(base, ("baseline", "15hz"), out, n_workers=2)
     assert all(o.complete and not o.failures for o in first.values())

@@ -29,7 +29,6 @@ def register(app: typer.Typer) -> None:
         gt_particles: int = typer.Option(10000, "--gt-particles", help="Particles of the pseudo-ground-truth."),
         train: list[str] | None = typer.Option(None, "--train", help="BVH clips to train on (repeatable; "
                                                   "default: each clip is trained on the others)."),
-        calib_particles: int = typer.Option(100, "--calib-particles", help="Particles of the calibration runs."),
         std_factors: str | None = typer.Option(None, "--std-factors", help="Sensitivity factors, e.g. 0.5,1,2."),
         scheduler: str | None = typer.Option(None, "--scheduler", help="Address of a running Dask scheduler."),
         workers: int | None = typer.Option(None, "--workers", help="LocalCluster workers (default: one a core)."),
@@ -51,7 +50,7 @@ def register(app: typer.Typer) -> None:
                                 particles=_int_list(particles, "particles"), trials=trials, frames=frames,
                                 seed=seed, sensor_seed=sensor_seed, ground_truth=ground_truth,
                                 gt_particles=gt_particles, protocol="fair", train=tuple(train or ()),
-                                calib_particles=calib_particles, std_factors=_float_list(std_factors, "std-factors"))
+                                std_factors=_float_list(std_factors, "std-factors"))
             reporter = _Reporter(quiet)
             try:
                 outcomes = st.run_study(base, names, out, scheduler=scheduler, n_workers=workers,

@@ -113,12 +113,10 @@ def register(app: typer.Typer) -> None:
         resampling: str = typer.Option("systematic", "--resampling", help="Resampling scheme."),
         protocol: str = typer.Option("paper", "--protocol",
                                      help="'paper' (each prior learned on the clip it is scored on, as in the "
-                                          "paper) or 'fair' (learned and its std factor calibrated on the other "
-                                          "clips, or on --train clips)."),
+                                          "paper) or 'fair' (a prior library learned and calibrated on the other "
+                                          "clips, on --train clips, or the bundled one for a single clip)."),
         train: list[str] | None = typer.Option(None, "--train", help="Fair protocol: BVH clips to train on "
                                                   "(repeatable; default: the sweep's other clips)."),
-        calib_particles: int = typer.Option(100, "--calib-particles",
-                                            help="Fair protocol: particles of the calibration runs."),
         std_factors: str | None = typer.Option(None, "--std-factors",
                                                help="Sensitivity: also run every prior with every std × "
                                                     "each factor, e.g. 0.5,1,1.5,2,3."),
@@ -153,7 +151,7 @@ def register(app: typer.Typer) -> None:
                                 particles=_int_list(particles, "particles"), trials=trials, frames=frames,
                                 points=points, seed=seed, sensor_seed=sensor_seed, ground_truth=ground_truth,
                                 gt_particles=gt_particles, solver=solver, resampling=resampling,
-                                protocol=protocol, train=tuple(train or ()), calib_particles=calib_particles,
+                                protocol=protocol, train=tuple(train or ()),
                                 std_factors=_float_list(std_factors, "std-factors"),
                                 sensitivity_particles=(_int_list(sensitivity_particles, "sensitivity-particles")
                                                        if sensitivity_particles else ()),

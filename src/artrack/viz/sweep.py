@@ -135,6 +135,7 @@ def sensitivity_figure(sens_clip: dict, path, calibrated: dict | None = None, ti
 def write_sweep_figures(spec, out) -> list[Path]:
     """``out/<clip>/fig4.png``, ``error_vs_time.png`` (and ``sensitivity.png`` with std factors) for every
     clip with finished runs."""
+    from ..experiments.fair import calibrated_factor
     from ..experiments.stats import sensitivity
     from ..experiments.sweep import RunStore, read_results, summarise
 
@@ -146,8 +147,8 @@ def write_sweep_figures(spec, out) -> list[Path]:
             written.append(fig4(summary[clip], Path(out) / clip / "fig4.png", title=clip))
             written.append(error_vs_time(summary[clip], Path(out) / clip / "error_vs_time.png", title=clip))
         if clip in sens:
-            fair = (RunStore(out).load_clip_info(clip) or {}).get("fair") or {}
-            cal = {p: t["factor"] for p, t in fair.items()} if spec.protocol == "fair" else \
-                {p: 1.0 for p in sens[clip]}
+            lib = RunStore(out).load_training(clip) if spec.protocol == "fair" else None
+            cal = ({p: calibrated_factor(lib, p) for p in sens[clip]} if lib is not None
+                   else {p: 1.0 for p in sens[clip]})
             written.append(sensitivity_figure(sens[clip], Path(out) / clip / "sensitivity.png", cal, title=clip))
     return written

@@ -64,11 +64,10 @@ def _prior_for(clip, key: RunKey, spec: SweepSpec, training):
     from .. import fair
 
     if spec.protocol == "fair":
-        if training is None or key.prior not in training:
-            raise SweepError(f"{key.label}: the fair protocol's training of the prior is missing")
-        tr = training[key.prior]
-        tr = tr if isinstance(tr, fair.Training) else fair.Training.from_json(tr)
-        return fair.make_prior(key.prior, clip.model, tr.variances, key.factor or tr.factor, spec.solver)
+        if training is None:
+            raise SweepError(f"{key.label}: the fair protocol's prior library is missing")
+        return fair.make_prior(training, key.prior, clip.model, clip.frame_time, factor=key.factor or None,
+                               solver=spec.solver)
     if key.factor:
         from ..run import learn_prior
 
@@ -84,7 +83,7 @@ def run_one(clip, key: RunKey, spec: SweepSpec, pseudo=None, track_fn: Callable 
     ground truth is the pseudo one: the metrics are then measured against it,
     while the prior's variances are still learned from the recording.
     ``track_fn`` replaces :func:`artrack.experiments.run.run_tracking` (tests only).
-    ``training`` (fair protocol): ``{prior: Training}`` learned without this clip; the clip's own
+    ``training`` (fair protocol): the PriorLibrary trained without this clip; the clip's own
     motion then gives only the initial pose (frame 0) and, as ground truth, the score.
     """
     if track_fn is None:
@@ -104,9 +103,8 @@ def run_one(clip, key: RunKey, spec: SweepSpec, pseudo=None, track_fn: Callable 
     if spec.protocol != "paper":
         from .. import fair
 
-        tr = training[key.prior]
         row["protocol"] = spec.protocol
-        row["std_factor"] = float(key.factor or (tr.factor if isinstance(tr, fair.Training) else tr["factor"]))
+        row["std_factor"] = float(key.factor or fair.calibrated_factor(training, key.prior))
     for c in METRICS:
         row[c] = float(m[c])
     for extra in ("frames", "tracked_frames", "truth_smoothness_m", "max_frame_error_m", "fps",
@@ -182,10 +180,11 @@ def _prepare(spec: SweepSpec, path: str | None):
 
 
 def _train_fair(spec: SweepSpec, store, client, clips: dict, paths: dict, by_clip: dict, say) -> dict:
-    """``{clip: {prior: Training}}`` of the fair protocol for every clip with pending runs.
+    """``{clip: PriorLibrary}`` of the fair protocol for every clip with pending runs.
 
-    Read from ``<clip>/clip.json`` when a former call trained it, else trained on the cluster (one
-    task a clip and prior) on the ``--train`` clips, or the sweep's other clips — never the scored one.
+    Read from ``<clip>/fair-library.json`` when a former call trained it, else trained on the cluster
+    (one task a scored clip) on the ``--train`` clips or the sweep's other clips — never the scored one —
+    or, for a single clip without ``--train``, the bundled library (if it has not seen that clip).
     """
     from .. import fair
 
@@ -193,9 +192,9 @@ def _train_fair(spec: SweepSpec, store, client, clips: dict, paths: dict, by_cli
     for name, keys in by_clip.items():
         if not keys:
             continue
-        stored = store.load_training(name) or {}
-        if all(p in stored for p in spec.priors):
-            out[name] = {p: fair.Training.from_json(stored[p]) for p in spec.priors}
+        lib = store.load_training(name)
+        if lib is not None:
+            out[name] = lib
         else:
             todo.append(name)
     if not todo:
@@ -211,16 +210,18 @@ def _train_fair(spec: SweepSpec, store, client, clips: dict, paths: dict, by_cli
     futures = {}
     for name in todo:
         train_clips = fair.training_set(name, pool)
+        if not train_clips and not spec.train and len(pool) == 1:
+            say(f"{name}: the bundled prior library (one clip, no --train)")
+            out[name] = fair.bundled_library_for(name)
+            continue
         if not train_clips:
             raise SweepError(f"{name}: no clip to train on other than itself; give --train clips")
-        say(f"{name}: training the priors on {', '.join(c.name for c in train_clips)} …")
-        for p in spec.priors:
-            futures[(name, p)] = client.submit(fair.train, p, train_clips, particles=spec.calib_particles,
-                                               seed=spec.seed, solver=spec.solver, pure=False, priority=20)
-    for (name, p), f in futures.items():
-        out.setdefault(name, {})[p] = f.result()
+        say(f"{name}: learning and calibrating the priors on {', '.join(c.name for c in train_clips)} …")
+        futures[name] = client.submit(fair.train, train_clips, seed=spec.seed, pure=False, priority=20)
+    for name, f in futures.items():
+        out[name] = f.result()
     for name in todo:
-        store.save_training(name, {p: t.to_json() for p, t in out[name].items()})
+        store.save_training(name, out[name])
     return out
 
 

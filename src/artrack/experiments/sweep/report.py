@@ -116,8 +116,9 @@ def write_report(spec: SweepSpec, out, rows: list[dict] | None = None) -> Path:
                     L.append(f"| {1e3 * b:.3g} | " + " | ".join("—" if v is None else f"{v:.4f}" for v in vals.values())
                              + f" | {best} |")
                 L.append("")
-        L += _training_lines(spec, info)
-        L += _sensitivity_lines(spec, clip, sens.get(clip), info)
+        lib = store.load_training(clip) if spec.protocol == "fair" else None
+        L += _training_lines(spec, lib)
+        L += _sensitivity_lines(spec, clip, sens.get(clip), lib)
         L += ["### The paper's findings on this clip", ""]
         for text, agrees, ev in verdicts[clip]:
             verdict = {True: "**agrees**", False: "**does not agree**", None: "not assessed"}[agrees]
@@ -134,10 +135,12 @@ def _protocol_text(spec: SweepSpec) -> str:
                 "it is scored on, std factor 1.")
     where = ("the training clips " + ", ".join(Path(c).stem for c in spec.train) + " (never the scored clip)"
              if spec.train else "the sweep's other clips (leave-one-clip-out)")
-    return (f"**Protocol: fair** — each prior's variances pooled over {where}, and one global std factor "
-            f"calibrated there (the factor with the lowest mean E at {spec.calib_particles} particles, each "
-            f"training clip tracked with the variances of the others); the scored clip gives only its first "
-            f"pose and, as ground truth, the score.")
+    if len(spec.clips) < 2 and not spec.train:
+        where = "the bundled prior library (which has not seen the scored clip)"
+    return (f"**Protocol: fair** — each prior from a prior library learned on {where}: variances pooled there "
+            f"and calibrated there (a global std factor and per-point corrections, "
+            f"artrack.models.priors.calibration); the scored clip gives only its first pose and, as ground "
+            f"truth, the score.")
 
 
 def _regime_lines(spec: SweepSpec) -> list:
@@ -152,34 +155,35 @@ def _regime_lines(spec: SweepSpec) -> list:
     return [f"Regime: {'; '.join(parts)}.", ""] if parts else []
 
 
-def _training_lines(spec: SweepSpec, info: dict) -> list:
-    fair = (info or {}).get("fair")
-    if spec.protocol != "fair" or not fair:
+def _training_lines(spec: SweepSpec, lib) -> list:
+    if spec.protocol != "fair" or lib is None:
         return []
-    L = ["### Fair training", "", "| prior | trained on | calibrated std factor | mean E on the training clips by "
-         "factor |", "|---|---|---:|---|"]
+    from ..fair import calibrated_factor
+
+    clips = ", ".join(c.get("name", "?") for c in lib.provenance.get("clips", ()))
+    L = ["### Fair training", "", f"Prior library learned on: {clips} ({lib.provenance.get('frames')} frames).", "",
+         "| prior | calibrated global std factor c* |", "|---|---:|"]
     for p in spec.priors:
-        if p not in fair:
-            continue
-        t = fair[p]
-        cal = ", ".join(f"×{k}: {1e3 * v:.1f} mm" for k, v in t["calibration"].items())
-        L.append(f"| {p} | {', '.join(t['clips'])} | {t['factor']:g} | {cal} |")
+        L.append(f"| {p} | {calibrated_factor(lib, p):.3g} |")
     return L + [""]
 
 
-def _sensitivity_lines(spec: SweepSpec, clip: str, sc: dict | None, info: dict) -> list:
+def _sensitivity_lines(spec: SweepSpec, clip: str, sc: dict | None, lib) -> list:
     if not spec.std_factors or not sc:
         return []
-    fair = (info or {}).get("fair") or {}
+    from ..fair import calibrated_factor
+
+    fair = {p: calibrated_factor(lib, p) for p in spec.priors} if lib is not None else {}
     L = ["### Sensitivity to the std factor", "",
          "E (S) in mm, mean over trials, with every standard deviation of the prior × the factor "
-         + ("(the calibrated factor of each prior in **bold**)." if fair else "(the paper protocol's factor is 1)."),
+         + ("(the calibrated factor c* of each prior: the table above and the dotted lines; a column at c* "
+            "in **bold**)." if fair else "(the paper protocol's factor is 1)."),
          "", f"![sensitivity for {clip}]({clip}/sensitivity.png)", ""]
     factors = list(spec.std_factors)
     L += ["| prior | particles | " + " | ".join(f"×{f:g}" for f in factors) + " |",
           "|---|---:|" + "---:|" * len(factors)]
     for p, by_n in sc.items():
-        cal = fair.get(p, {}).get("factor", 1.0)
+        cal = fair.get(p, 1.0)
         for n, by_f in sorted(by_n.items()):
             cells = []
             for f in factors:

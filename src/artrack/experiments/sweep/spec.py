@@ -62,10 +62,9 @@ class SweepSpec:
     ess_threshold: float = 1.0
     estimator: str = "angles"
     # the protocol (see artrack.experiments.fair): "paper" learns each prior on the scored clip,
-    # "fair" on ``train`` (or, without it, the sweep's other clips) and calibrates a std factor
+    # "fair" a calibrated prior library on ``train`` (or, without it, the sweep's other clips)
     protocol: str = "paper"
     train: tuple = ()
-    calib_particles: int = 100
     # sensitivity: extra runs with every std × each factor, at ``sensitivity_particles``
     # (default: the grid's smallest and largest count)
     std_factors: tuple = ()
@@ -119,11 +118,6 @@ class SweepSpec:
                 raise SweepError(f"training clip file not found: {c}")
         if train and self.protocol != "fair":
             raise SweepError("--train is for the fair protocol (--protocol fair)")
-        if self.protocol == "fair" and len(clips) < 2 and not train:
-            raise SweepError("the fair protocol learns each prior on other clips: give two clips or more "
-                             "(leave-one-clip-out) or training clips (--train)")
-        if int(self.calib_particles) != self.calib_particles or self.calib_particles < 1:
-            raise SweepError(f"calib_particles must be a positive integer, got {self.calib_particles!r}")
         try:
             factors = tuple(sorted({float(f) for f in self.std_factors}))
             sens = tuple(sorted({int(n) for n in self.sensitivity_particles}))
@@ -194,9 +188,10 @@ class SweepSpec:
         if self.protocol != "paper":
             out["protocol"] = self.protocol
             out["train"] = {clip_name(c): _file_sha256(c) for c in self.train}
-            out["calib_particles"] = int(self.calib_particles)
-            from ..fair import CALIBRATION_FACTORS
-            out["calibration_factors"] = list(CALIBRATION_FACTORS)
+            if len(self.clips) < 2 and not self.train:
+                # one clip, no --train: the bundled library (its file's hash)
+                from ...models.priors.library import DEFAULT_LIBRARY_PATH
+                out["library"] = _file_sha256(str(DEFAULT_LIBRARY_PATH))
         if self.frame_step != 1:
             out["frame_step"] = self.frame_step
         if self.depth_noise != 1.0:

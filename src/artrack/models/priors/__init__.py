@@ -6,6 +6,10 @@
 * :class:`BrownianPrior` (the paper's Sec. 7 future work): a geodesic random walk on the pose
   manifold, of which the two spatial priors are approximations.
 
+:mod:`.library` holds their variances learned from many recordings (the bundled
+:func:`default_library`), :mod:`.calibration` matches their one-frame spread to
+the data's, and :mod:`.dynamics` gives any of them a per-particle velocity.
+
 All follow :class:`~.base.Prior`: ``sample(theta_prev (N, D), rng) -> (N, D)``.
 :data:`PRIORS` and :func:`make_prior` pick one by name, as the filter and the
 command line do.
@@ -16,13 +20,17 @@ from __future__ import annotations
 from .angular import AngularPrior
 from .base import Prior
 from .brownian import BrownianPrior
+from .dynamics import DYNAMICS, ConstantVelocityPrior
 from .learning import parse_scales
 from .projected import ProjectedPrior
 from .tangent import TangentPrior
 from ...errors import ArgumentError
 
 __all__ = ["Prior", "AngularPrior", "ProjectedPrior", "TangentPrior", "BrownianPrior", "PRIORS", "make_prior",
-           "parse_scales"]
+           "parse_scales", "ConstantVelocityPrior", "DYNAMICS", "PriorLibrary", "fit_library", "save_library",
+           "load_library", "default_library"]
+
+from .library import PriorLibrary, default_library, fit_library, load_library, save_library  # noqa: E402
 
 PRIORS = {"angular": AngularPrior, "projected": ProjectedPrior, "tangent": TangentPrior,
           "brownian": BrownianPrior}
