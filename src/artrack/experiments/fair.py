@@ -43,8 +43,8 @@ def training_clip(clip):
     """
     from ..models.priors.library import LIBRARY_RATE, TrainingClip, stature
 
-    if clip.truth is None or len(clip.theta) < 3:
-        raise ArgumentError(f"{clip.name}: a training clip needs its recorded motion (at least 3 frames)")
+    if clip.truth is None or len(clip.theta) < 4:
+        raise ArgumentError(f"{clip.name}: a training clip needs its recorded motion (at least 4 frames: the library pools second differences too)")
     return TrainingClip(name=clip.name, source=clip.source, model=clip.model, theta=np.asarray(clip.theta),
                         truth=np.asarray(clip.truth), stature=stature(clip.model), frame_time=clip.frame_time,
                         original_rate=1.0 / clip.frame_time, original_frames=int(len(clip.theta)),
@@ -97,12 +97,7 @@ def make_prior(library, prior: str, model, frame_time: float, *, factor: float |
 
     ``factor``: a global std factor instead of the calibrated one (the sensitivity runs).
     """
-    from ..models.priors import BrownianPrior
-
-    base = library.make_prior("projected" if prior == "brownian" else prior, model, solver=solver,
-                              frame_time=frame_time)
-    if prior == "brownian":
-        base = BrownianPrior(model, base.variances, **({"solver": solver} if solver else {}))
+    base = library.make_prior(prior, model, solver=solver, frame_time=frame_time)
     if factor is not None:
         base = scaled_prior(base, float(factor) / calibrated_factor(library, prior))
     return base

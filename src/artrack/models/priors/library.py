@@ -146,7 +146,8 @@ class PriorLibrary:
 
         Parameters
         ----------
-        name : "angular", "projected" or "tangent"
+        name : "angular", "projected", "tangent" or "brownian" (the projected prior's variances and
+            calibration, walked in :class:`~.brownian.BrownianPrior`'s small steps)
         model : the tracking skeleton (its stature scales the spatial variances)
         solver : the projected prior's solver
         scale : extra std factors (the paper's Sec. 6 motion-specific knowledge, as ``--scale``)
@@ -154,8 +155,10 @@ class PriorLibrary:
         frame_time : seconds between the tracked frames (default: the library's)
         calibrated : apply the stored calibration (default) or not
         """
-        from . import AngularPrior, ProjectedPrior, TangentPrior
+        from . import AngularPrior, BrownianPrior, ProjectedPrior, TangentPrior
 
+        walk = name == "brownian"
+        name = "projected" if walk else name
         if name not in PRIOR_NAMES:
             raise ArgumentError(f"prior must be one of {', '.join(PRIOR_NAMES)}, got {name!r}")
         if dynamics not in DYNAMICS:
@@ -181,7 +184,7 @@ class PriorLibrary:
                 var = var * (cal["factor"] * end_effector_scales(model, cal["points"])) ** 2
             var = np.maximum(var, POSITION_FLOOR)
             if name == "projected":
-                prior = ProjectedPrior(model, var, **({"solver": solver} if solver else {}))
+                prior = (BrownianPrior if walk else ProjectedPrior)(model, var, **({"solver": solver} if solver else {}))
             else:
                 prior = TangentPrior(model, var)
         if scale:

@@ -1,0 +1,37 @@
+"""The command line of issue 12: ``track --prior brownian``, ``sweep --protocol fair`` with sensitivity, errors."""
+
+from __future__ import annotations
+
+import json
+
+from typer.testing import CliRunner
+
+from artrack.cli import app
+
+runner = CliRunner()
+
+
+def test_track_with_the_brownian_prior(tmp_path, wave_path):
+    r = runner.invoke(app, ["track", str(wave_path), "--prior", "brownian", "--frames", "3", "--particles", "6",
+                            "--points", "100", "--out", str(tmp_path / "run"), "-q"])
+    assert r.exit_code == 0, r.output
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert m["prior"] == "brownian" and m["error_m"] > 0
+
+
+def test_fair_sweep_with_sensitivity_and_a_bad_protocol(tmp_path, data_dir):
+    clips = [str(data_dir / "bandai" / f) for f in ("wave-both-hands_normal_001.bvh", "punch_normal_001.bvh")]
+    out = tmp_path / "sweep"
+    args = ["sweep", *clips, "--out", str(out), "--protocol", "fair", "--priors", "angular,brownian",
+            "--particles", "4", "--trials", "1", "--frames", "5", "--points", "60", "--std-factors", "0.5,2",
+            "--workers", "1", "-q"]
+    r = runner.invoke(app, args)
+    assert r.exit_code == 0, r.output
+    report = (out / "report.md").read_text()
+    assert "**Protocol: fair**" in report and "### Sensitivity to the std factor" in report
+    assert "### Fair training" in report and "punch_normal_001" in report
+    for c in ("wave-both-hands_normal_001", "punch_normal_001"):
+        assert (out / c / "sensitivity.png").is_file() and (out / c / "fair-library.json").is_file()
+    assert len(list((out / "runs").glob("*__x*.json"))) == 2 * 2 * 2
+    r = runner.invoke(app, ["sweep", *clips, "--out", str(tmp_path / "x"), "--protocol", "lenient"])
+    assert r.exit_code == 2 and "protocol must be one of" in r.output
