@@ -56,7 +56,7 @@ def test_same_seed_bit_identical_and_seed_matters(short_clip):
 
 def test_streaming_api_equals_track_command(tmp_path, wave_path):
     out = tmp_path / "run"
-    r = runner.invoke(app, ["track", str(wave_path), "--prior", "projected", "--particles", "64", "--frames", "12",
+    r = runner.invoke(app, ["track", str(wave_path), "--learn-from-clip", "--prior", "projected", "--particles", "64", "--frames", "12",
                             "--points", "400", "--seed", "3", "--out", str(out), "--quiet"])
     assert r.exit_code == 0, r.output
     saved = np.load(out / "estimate.npz")

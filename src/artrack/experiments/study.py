@@ -108,17 +108,13 @@ def study_summary(specs: dict, out) -> dict:
     return res
 
 
-def _mean_over_clips(summary_regime: dict, prior: str, n: int) -> float | None:
-    vals = [sc[prior][n]["error_m"][0] for sc in summary_regime.values() if prior in sc and n in sc[prior]]
-    return float(np.mean(vals)) if vals else None
-
-
-def _gain(summary_regime: dict, n: int):
-    """(best spatial prior, its relative gain over angular) at ``n`` particles, E averaged over clips."""
-    ang = _mean_over_clips(summary_regime, "angular", n)
-    spatial = {p: _mean_over_clips(summary_regime, p, n) for p in ("projected", "tangent", "brownian")}
-    spatial = {p: v for p, v in spatial.items() if v is not None}
-    if ang is None or not spatial:
+def _clip_gain(sc: dict, n: int):
+    """(best spatial prior, its relative gain over angular, E angular, E best) on one clip at ``n``."""
+    if "angular" not in sc or n not in sc["angular"]:
+        return None
+    ang = sc["angular"][n]["error_m"][0]
+    spatial = {p: sc[p][n]["error_m"][0] for p in ("projected", "tangent", "brownian") if p in sc and n in sc[p]}
+    if not spatial:
         return None
     best = min(spatial, key=spatial.get)
     return best, (ang - spatial[best]) / ang, ang, spatial[best]
@@ -132,53 +128,60 @@ def _verb(g: float) -> str:
     return "make no real difference"
 
 
+def _short(clip: str) -> str:
+    return clip.replace("_normal_001", "")
+
+
 def when_spatial_helps(summary: dict) -> list[str]:
     """Plain sentences, made from the numbers: in which regimes, at which particle counts and on which
-    motions the best spatial prior beats the angular one (E averaged over clips; 'equal' within
-    :data:`EQUAL_WITHIN`)."""
-    lines, helps, hurts = [], [], []
+    motions the best spatial prior beats the angular one. A clip's gain is (E_angular − E_best spatial) /
+    E_angular; a regime's is the mean over its clips (each clip counts once, whatever its error's size);
+    'no real difference' is within :data:`EQUAL_WITHIN`."""
+    lines, verdict = [], {}
     for r, sr in summary.items():
         counts = sorted({n for sc in sr.values() for p in sc for n in sc[p]})
-        parts = []
-        gains = []
+        parts, means = [], []
         for n in counts:
-            g = _gain(sr, n)
-            if g is None:
+            gains = {c: g for c, g in ((c, _clip_gain(sc, n)) for c, sc in sr.items()) if g is not None}
+            if not gains:
                 continue
-            best, rel, ang, sp = g
-            gains.append((n, rel))
-            parts.append(f"at N={n} the best spatial prior ({best}, {1e3 * sp:.1f} mm) is "
-                         f"{abs(rel):.0%} {'below' if rel > 0 else 'above'} the angular prior ({1e3 * ang:.1f} mm)")
-        if not gains:
+            mean = float(np.mean([g[1] for g in gains.values()]))
+            means.append(mean)
+            won = [f"{_short(c)} {g[1]:+.0%} ({g[0]})" for c, g in gains.items() if g[1] > EQUAL_WITHIN]
+            lost = [f"{_short(c)} {g[1]:+.0%}" for c, g in gains.items() if g[1] < -EQUAL_WITHIN]
+            tie = [_short(c) for c, g in gains.items() if abs(g[1]) <= EQUAL_WITHIN]
+            txt = f"at N={n} the best spatial prior beats the angular one on {len(won)} of {len(gains)} clips"
+            txt += (" (" + ", ".join(won) + ")") if won else ""
+            txt += ("; it loses on " + ", ".join(lost)) if lost else ""
+            txt += ("; no real difference on " + ", ".join(tie)) if tie else ""
+            parts.append(txt + f" (mean gain {mean:+.0%})")
+        if not means:
             continue
-        mean_gain = float(np.mean([g for _, g in gains]))
-        verb = _verb(mean_gain)
-        (helps if verb == "help" else hurts if verb == "hurt" else []).append(r)
+        verdict[r] = _verb(float(np.mean(means)))
         trend = ""
-        if len(gains) > 1 and abs(gains[0][1] - gains[-1][1]) > EQUAL_WITHIN:
-            trend = (" Their advantage is larger with few particles." if gains[0][1] > gains[-1][1]
-                     else " Their advantage grows with the number of particles.")
-        lines.append(f"- **{r}** ({REGIMES.get(r, ('', {}))[0]}): the spatial priors {verb} — "
+        if len(means) > 1 and abs(means[0] - means[-1]) > EQUAL_WITHIN:
+            trend = (" The gain is larger with few particles." if means[0] > means[-1]
+                     else " The gain is larger with more particles.")
+        lines.append(f"- **{r}** ({REGIMES.get(r, ('', {}))[0]}): on average the spatial priors {verdict[r]} — "
                      + "; ".join(parts) + "." + trend)
-    motion = []
-    base = summary.get("baseline") or (next(iter(summary.values())) if summary else {})
-    for clip, sc in base.items():
-        counts = sorted(set.intersection(*(set(sc[p]) for p in sc))) if sc else []
-        g = [_gain({clip: sc}, n) for n in counts]
-        g = [x for x in g if x is not None]
-        if g:
-            rel = float(np.mean([x[1] for x in g]))
-            motion.append(f"{clip}: {_verb(rel)} ({rel:+.0%} on average over the particle counts)")
     head = []
-    if helps:
-        head.append("The spatial priors lower the error against the angular prior in: " + ", ".join(helps) + ".")
-    if hurts:
-        head.append("They raise it in: " + ", ".join(hurts) + ".")
-    rest = [r for r in summary if r not in helps and r not in hurts]
-    if rest:
-        head.append(f"Within {EQUAL_WITHIN:.0%} of it (no real difference) in: " + ", ".join(rest) + ".")
+    for verb, text in (("help", "The spatial priors lower the error, on average over the clips, in"),
+                       ("hurt", "The spatial priors raise the error, on average over the clips, in"),
+                       ("make no real difference",
+                        f"The spatial priors are within {EQUAL_WITHIN:.0%} of the angular prior, on average, in")):
+        rs = [r for r, v in verdict.items() if v == verb]
+        if rs:
+            head.append(f"{text}: {', '.join(rs)}.")
+    # by motion: each clip's mean gain over every regime and particle count
+    by_clip: dict = {}
+    for sr in summary.values():
+        for c, sc in sr.items():
+            counts = sorted(set.intersection(*(set(sc[p]) for p in sc))) if sc else []
+            by_clip.setdefault(c, []).extend(g[1] for g in (_clip_gain(sc, n) for n in counts) if g is not None)
+    motion = [f"{_short(c)}: {_verb(float(np.mean(g)))} ({float(np.mean(g)):+.0%})" for c, g in by_clip.items() if g]
     if motion:
-        head.append("By motion (the baseline regime, each clip trained on the others): " + "; ".join(motion) + ".")
+        head.append(f"By motion (each clip trained on the others; mean gain over the {len(summary)} regime(s) "
+                    f"and the particle counts): " + "; ".join(motion) + ".")
     return head + [""] + lines
 
 
@@ -202,8 +205,9 @@ def write_study(specs: dict, out) -> Path:
     summary = study_summary(specs, out)
     any_spec = next(iter(specs.values()))
     L = ["# When do the spatial priors help? A fair comparison across regimes", "",
-         f"Every regime is a sweep with the **fair protocol**: each prior's variances learned and one std factor "
-         f"calibrated on clips other than the one scored ({'the --train clips' if any_spec.train else 'leave-one-clip-out'}). "
+         f"Every regime is a sweep with the **fair protocol**: each prior from a prior library learned and "
+         f"calibrated on clips other than the one scored "
+         f"({'the --train clips' if any_spec.train else 'leave-one-clip-out'}). "
          f"Clips: {', '.join(any_spec.clip_names)}; priors {', '.join(any_spec.priors)}; particles "
          f"{', '.join(map(str, any_spec.particles))}; {any_spec.trials} trial(s); "
          f"{'whole clips' if any_spec.frames is None else f'{any_spec.frames} frames a clip'}; ground truth "
