@@ -33,8 +33,18 @@ than speed:
 
 Ground truth is the recorded motion (default) or, as in the paper, the
 estimate of a 10,000-particle filter with the projected prior
-(``ground_truth="pf"``); the prior's variances are learned from the recording
-either way. :func:`write_report` states which, with the tables, the ordering
+(``ground_truth="pf"``).
+
+Protocols. ``protocol="paper"`` (default) learns each prior's variances from
+the scored clip's recording, as the paper does. ``protocol="fair"`` learns and
+calibrates a prior library without it (:mod:`artrack.experiments.fair`: the
+other clips, ``train`` clips, or the bundled library), stored per clip in
+``DIR/<clip>/fair-library.json``. ``std_factors`` add sensitivity runs (every
+std × a factor; files ``...__x<factor>.json``, the seed of the protocol's own
+run) and the regimes of :mod:`artrack.experiments.regimes` (``frame_step``,
+``depth_noise``, ``occlusion``) change how the clips are filmed; all of these
+are in the fingerprint, and a paper-protocol sweep's fingerprint and rows are
+what they were. :func:`write_report` states which, with the tables, the ordering
 of the priors and a verdict on each of the paper's findings.
 """
 
@@ -45,8 +55,8 @@ from .report import write_outputs, write_report
 from ..stats import equal_compute, orderings, summarise
 from .results import read_results, write_results_csv
 from ..stats import METRICS
-from .spec import (CSV_COLUMNS, GROUND_TRUTHS, PAPER_PARTICLES, RunKey, SweepSpec, clip_name,
-                   code_fingerprint, gt_seed, package_root, run_seed, tasks)
+from .spec import (CSV_COLUMNS, GROUND_TRUTHS, PAPER_PARTICLES, PROTOCOLS, RunKey, SweepSpec, clip_name,
+                   code_fingerprint, gt_seed, package_root, run_seed, sensitivity_tasks, tasks)
 from .store import RunStore, plan
 
 __all__ = [
@@ -54,5 +64,5 @@ __all__ = [
     "run_seed", "gt_seed", "tasks", "plan", "RunStore", "run_one", "pseudo_ground_truth", "open_client",
     "run_sweep", "read_results", "write_results_csv", "write_outputs", "summarise", "orderings",
     "equal_compute", "findings", "write_report", "SweepError", "SweepSettingsError", "MUCH_SMOOTHER",
-    "clip_name", "code_fingerprint", "package_root",
+    "clip_name", "code_fingerprint", "package_root", "PROTOCOLS", "sensitivity_tasks",
 ]
