@@ -35,3 +35,21 @@ def test_fair_sweep_with_sensitivity_and_a_bad_protocol(tmp_path, data_dir):
     assert len(list((out / "runs").glob("*__x*.json"))) == 2 * 2 * 2
     r = runner.invoke(app, ["sweep", *clips, "--out", str(tmp_path / "x"), "--protocol", "lenient"])
     assert r.exit_code == 2 and "protocol must be one of" in r.output
+
+
+def test_bench_priors_section_reports_every_prior_and_the_ratios(monkeypatch, data_dir):
+    from artrack import bench
+    from artrack.bench import priors as section
+
+    # the section's shape, not the machine's speed: a tiny filter
+    monkeypatch.setattr(section, "N_PARTICLES", 12)
+    monkeypatch.setattr(section, "N_POINTS", 80)
+    monkeypatch.setattr(section, "N_STEPS", 2)
+    monkeypatch.setattr(section, "ROUNDS", 1)
+    assert "priors" in bench.SECTIONS
+    res = bench.run_section("priors")
+    for p in ("angular", "projected", "tangent", "brownian"):
+        assert res[f"{p}_ms"] > 0 and res[f"{p}_predict_ms"] >= 0 and res[f"{p}_weigh_ms"] >= 0
+    assert res["projected_over_angular"] == round(res["projected_ms"] / res["angular_ms"], 3) or \
+        abs(res["projected_over_angular"] - res["projected_ms"] / res["angular_ms"]) < 2e-3
+    assert res["particles"] == 12 and res["brownian_steps"] >= 1
