@@ -85,9 +85,10 @@ def verify(row, key: RunKey, fingerprint: dict) -> str | None:
     if row.get("settings") != settings_token(fingerprint, key.clip):
         return "made with other settings or code"
     if (row["clip"], row["prior"]) != (key.clip, key.prior) or not _is_int(row["particles"]) \
-            or not _is_int(row["trial"]) or (row["particles"], row["trial"]) != (key.particles, key.trial):
-        return (f"its content ({row['clip']!r}, {row['prior']!r}, {row['particles']!r}, {row['trial']!r}) does not "
-                "match its file name")
+            or not _is_int(row["trial"]) or (row["particles"], row["trial"]) != (key.particles, key.trial) \
+            or not isinstance(row.get("factor", 0.0), (int, float)) or float(row.get("factor", 0.0)) != key.factor:
+        return (f"its content ({row['clip']!r}, {row['prior']!r}, {row['particles']!r}, {row['trial']!r}, "
+                f"std factor {row.get('factor', 0.0)!r}) does not match its file name")
     if not _is_int(row["seed"]) or row["seed"] != run_seed(fingerprint.get("seed", 0), key):
         return f"seed {row['seed']!r} is not the run's seed"
     for c in _METRIC_COLUMNS:

@@ -138,7 +138,8 @@ class RunStore:
         return self.load(key) is not None
 
     def save(self, row: dict) -> None:
-        key = RunKey(row["clip"], row["prior"], int(row["particles"]), int(row["trial"]))
+        key = RunKey(row["clip"], row["prior"], int(row["particles"]), int(row["trial"]),
+                     float(row.get("factor", 0.0)))
         fp = self.fingerprint()
         if fp is None:
             raise SweepSettingsError(f"{self.settings_path} is missing: init() the folder before saving runs")
@@ -153,6 +154,26 @@ class RunStore:
 
     def save_clip_info(self, clip: str, info: dict) -> None:
         _atomic_write(self.clip_dir(clip) / "clip.json", _dumps(info))
+
+    def library_path(self, clip: str) -> Path:
+        """The fair protocol's prior library for scored ``clip`` (trained without it)."""
+        return self.clip_dir(clip) / "fair-library.json"
+
+    def load_training(self, clip: str):
+        """The fair protocol's library of ``clip`` (a PriorLibrary), or None when not trained yet."""
+        from ...errors import LibraryError
+        from ...models.priors.library import load_library
+
+        try:
+            return load_library(self.library_path(clip)) if self.library_path(clip).exists() else None
+        except LibraryError:
+            return None  # a torn or foreign file: trained again
+
+    def save_training(self, clip: str, library) -> None:
+        from ...models.priors.library import save_library
+
+        self.clip_dir(clip).mkdir(parents=True, exist_ok=True)
+        save_library(library, self.library_path(clip))
 
     def pseudo_truth_path(self, clip: str) -> Path:
         return self.clip_dir(clip) / "pseudo_truth.npy"

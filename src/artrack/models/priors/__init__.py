@@ -3,6 +3,8 @@
 * :class:`AngularPrior` (Eq. 2): a Gaussian on the angles truncated to the box.
 * :class:`ProjectedPrior` (Eqs. 4–6): a spatial Gaussian projected onto the reachable poses.
 * :class:`TangentPrior` (Eqs. 7–8): a spatial Gaussian in the tangent space, mapped by J⁺.
+* :class:`BrownianPrior` (the paper's Sec. 7 future work): a geodesic random walk on the pose
+  manifold, of which the two spatial priors are approximations.
 
 :mod:`.library` holds their variances learned from many recordings (the bundled
 :func:`default_library`), :mod:`.calibration` matches their one-frame spread to
@@ -17,19 +19,21 @@ from __future__ import annotations
 
 from .angular import AngularPrior
 from .base import Prior
+from .brownian import BrownianPrior
 from .dynamics import DYNAMICS, ConstantVelocityPrior
 from .learning import parse_scales
 from .projected import ProjectedPrior
 from .tangent import TangentPrior
 from ...errors import ArgumentError
 
-__all__ = ["Prior", "AngularPrior", "ProjectedPrior", "TangentPrior", "PRIORS", "make_prior", "parse_scales",
-           "ConstantVelocityPrior", "DYNAMICS", "PriorLibrary", "fit_library", "save_library", "load_library",
-           "default_library"]
+__all__ = ["Prior", "AngularPrior", "ProjectedPrior", "TangentPrior", "BrownianPrior", "PRIORS", "make_prior",
+           "parse_scales", "ConstantVelocityPrior", "DYNAMICS", "PriorLibrary", "fit_library", "save_library",
+           "load_library", "default_library"]
 
 from .library import PriorLibrary, default_library, fit_library, load_library, save_library  # noqa: E402
 
-PRIORS = {"angular": AngularPrior, "projected": ProjectedPrior, "tangent": TangentPrior}
+PRIORS = {"angular": AngularPrior, "projected": ProjectedPrior, "tangent": TangentPrior,
+          "brownian": BrownianPrior}
 
 
 def make_prior(name: str, skeleton=None, variances=None, *, motion=None, model=None, scales=None, **kwargs):
@@ -37,12 +41,12 @@ def make_prior(name: str, skeleton=None, variances=None, *, motion=None, model=N
 
     Parameters
     ----------
-    name : "angular", "projected" or "tangent"
+    name : "angular", "projected", "tangent" or "brownian"
     skeleton, variances : the model and its variances ((D,) angular, (3L,) spatial)
     motion, model : learn the variances from this recording (on its tracking skeleton ``model``)
     scales : per-end-effector (spatial) or per-DoF/point (angular) standard-deviation factors
     kwargs : passed on (``solver=...`` for the projected prior, ``damping=...`` for the tangent one,
-        ``fit=...`` a precomputed :class:`~artrack.models.fitting.FitResult` for the angular one)
+        ``steps=...`` for the Brownian one, ``fit=...`` a precomputed :class:`~artrack.models.fitting.FitResult` for the angular one)
     """
     if name not in PRIORS:
         raise ArgumentError(f"prior must be one of {sorted(PRIORS)}, got {name!r}")
