@@ -47,10 +47,14 @@ def register(app: typer.Typer) -> None:
         only: list[str] | None = typer.Option(None, "--only", help="With --evaluate: track only these clips."),
         dynamics: str | None = typer.Option(None, "--dynamics", help="With --evaluate: the library priors' "
                                                                        "dynamics."),
+        mixture: bool = typer.Option(False, "--mixture", help="One component a clip (a multiple-model prior: "
+                                                              "each particle moves by one recording's statistics, "
+                                                              "the filter picks which) instead of one pooled "
+                                                              "library."),
         quiet: bool = typer.Option(False, "--quiet", "-q"),
     ):
         """Learn the priors' variances, velocity model and calibration from CLIPS; write a library for
-        ``artrack track --priors FILE``."""
+        ``artrack track --priors FILE`` (with --mixture, one component a clip)."""
         from ..io.bvh import read_bvh
         from ..models.priors.library import fit_library, prepare_training, save_library
 
@@ -81,6 +85,16 @@ def register(app: typer.Typer) -> None:
                 if not quiet:
                     typer.echo(f"fitting {path} ({motion.n_frames} frames, {motion.frame_rate:g} Hz)", err=True)
                 training.append(prepare_training(motion, rate=rate))
+            if mixture:
+                from ..models.priors.mixture import fit_mixture, save_mixture
+                mix = fit_mixture(training, calibrate=calibrate, attribution=attribution or (), rate=rate, seed=seed,
+                                  progress=None if quiet else (lambda i, n: typer.echo(f"component {i} of {n}",
+                                                                                      err=True)))
+                save_mixture(mix, out)
+                if not quiet:
+                    typer.echo(f"{out}: a mixture of {len(mix.components)} components ({mix.n_clips} clips), "
+                               f"switching {mix.switching:g} a frame")
+                return
             lib = fit_library(training, calibrate=calibrate, attribution=attribution or (), rate=rate, seed=seed,
                               progress=None if quiet else (lambda msg: typer.echo(msg, err=True)))
             save_library(lib, out)

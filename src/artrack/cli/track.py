@@ -144,7 +144,8 @@ def register(app: typer.Typer) -> None:
                 learn_from = prepare_clip(fit_from, simulate=False) if fit_from is not None else learn
                 library, dyn = None, "random-walk"
             else:
-                from ..models.priors.library import DEFAULT_DYNAMICS, default_library, load_library
+                from ..models.priors.library import DEFAULT_DYNAMICS, default_library
+                from ..models.priors.mixture import load_prior_library as load_library
                 learn_from = None
                 library = load_library(priors_file) if priors_file is not None else default_library()
                 dyn = DEFAULT_DYNAMICS if dynamics is None else dynamics

@@ -288,10 +288,12 @@ def recorded_clip(sequence, init, init_frame: int = 0, camera_centre=None) -> tu
 
 
 def resolve_library(library):
-    """A :class:`~artrack.models.priors.library.PriorLibrary` from a library, a path, or ``"default"``."""
-    from ..models.priors.library import PriorLibrary, default_library, load_library
+    """A :class:`~artrack.models.priors.library.PriorLibrary` or a
+    :class:`~artrack.models.priors.mixture.MixtureLibrary` from itself, a path, or ``"default"``."""
+    from ..models.priors.library import PriorLibrary, default_library
+    from ..models.priors.mixture import MixtureLibrary, load_prior_library as load_library
 
-    if isinstance(library, PriorLibrary):
+    if isinstance(library, (PriorLibrary, MixtureLibrary)):
         return library
     if isinstance(library, str) and library == "default":
         return default_library()
