@@ -47,13 +47,15 @@ from .library import FORMAT as LIBRARY_FORMAT
 from .library import PriorLibrary, _to_json, _validate, fit_library, prepare_training
 
 __all__ = ["MixturePrior", "MixtureLibrary", "fit_mixture", "save_mixture", "load_prior_library",
-           "MIXTURE_FORMAT", "SWITCHING"]
+           "default_mixture", "MIXTURE_FORMAT", "SWITCHING", "DEFAULT_MIXTURE_PATH"]
 
 MIXTURE_FORMAT = "artrack-prior-mixture"
 MIXTURE_VERSION = 1
 #: probability per frame (at 30 Hz) that a particle moves to another component: about once in three seconds,
 #: the time scale on which a person changes what they do; a modelling choice, not fitted to any clip
 SWITCHING = 0.01
+#: the bundled mixture: one component for each shared clip (``make library`` rebuilds it; see its provenance)
+DEFAULT_MIXTURE_PATH = Path(__file__).with_name("data") / "default-mixture.json"
 
 
 class MixturePrior:
@@ -199,7 +201,10 @@ class MixtureLibrary:
 
     @property
     def source(self) -> str:
-        label = "artrack" if self.path is None else str(self.path)
+        """What ``metrics.json`` records as ``prior_source``."""
+        bundled = self.path is not None and Path(self.path).resolve() == DEFAULT_MIXTURE_PATH.resolve()
+        version = self.components[0].provenance.get("artrack_version", "?")
+        label = f"artrack-{version}" if bundled or self.path is None else str(self.path)
         return f"mixture:{label} ({len(self.components)} components, {self.n_clips} clips)"
 
     def check_model(self, model: Skeleton) -> None:
@@ -278,3 +283,10 @@ def load_prior_library(path):
     if len(names) != 1:
         raise LibraryError(f"{where}: the components were learned on different skeletons")
     return MixtureLibrary(libs, float(s), where)
+
+
+def default_mixture() -> MixtureLibrary:
+    """The mixture bundled with artrack: one component for each shared Bandai Namco and CMU clip."""
+    if not DEFAULT_MIXTURE_PATH.is_file():
+        raise LibraryError(f"{DEFAULT_MIXTURE_PATH}: the bundled prior mixture is missing from this installation")
+    return load_prior_library(DEFAULT_MIXTURE_PATH)
