@@ -60,7 +60,8 @@ class Clip:
     camera_centre : (3,) metres — the camera's optical centre (the skin's visible side faces it)
     frame_time : float seconds
     source : path of the BVH file, or None for the built-in motion
-    recorded : Motion — the recording itself (its full skeleton and angles)
+    recorded : Motion — the recording itself (its full skeleton and angles), or None
+    skin : "half" (one camera at ``camera_centre``) or "full" (fused clouds, no single viewpoint)
     """
 
     name: str
@@ -74,6 +75,7 @@ class Clip:
     frame_time: float
     source: str | None
     recorded: Motion
+    skin: str = "half"
 
     @property
     def n_frames(self) -> int:
@@ -148,6 +150,9 @@ class TrackResult:
     stage_seconds: dict        # stage -> (T-1,) seconds
     error_per_frame: np.ndarray  # (T-1,) metres
     per_limb_error_per_frame: dict
+    fit_share: np.ndarray | None = None     # (T-1,) share of points within FIT_NEAR of the skin
+    fit_distance: np.ndarray | None = None  # (T-1,) mean point-to-skin distance, metres
+    lost: np.ndarray | None = None          # (T-1,) bool: the model explains almost none of the points
 
 
 def _load_motion(bvh) -> Motion:
@@ -278,7 +283,8 @@ def make_likelihood(clip: Clip, sigma: float = TrackConfig.sigma, tau: float = T
     """The filter's likelihood for ``clip``: half-cylinders facing its camera, tempered σ and τ (metres)."""
     from ..models.likelihood import HalfCylinderLikelihood
 
-    return HalfCylinderLikelihood(clip.model, clip.camera_centre, sigma=sigma, tau=tau)
+    return HalfCylinderLikelihood(clip.model, clip.camera_centre, sigma=sigma, tau=tau,
+                                  skin=getattr(clip, "skin", "half"))
 
 
 def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, learn_from: Clip | None = None,
@@ -310,6 +316,7 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
     stage = {k: np.array([e.timings[k] for e in estimates]) for k in estimates[0].timings}
     ess = np.array([e.ess for e in estimates])
     spf = wall / (T - 1)
+    fit = _fit_measure(clip, pos[1:], clip.points[1:T])
     metrics = {
         "clip": clip.name, "prior": config.prior, "particles": config.particles, "frames": T,
         "tracked_frames": T - 1, "seed": None if not isinstance(seed, (int, np.integer)) else int(seed),
@@ -320,6 +327,7 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
         "stage_ms": {k: 1e3 * float(v.mean()) for k, v in stage.items()},
         "mean_ess": float(ess.mean()),
         "degenerate_frames": int(sum(e.degenerate for e in estimates)),
+        "skin": getattr(clip, "skin", "half"), **fit["metrics"],
         "fit_residual_m": clip.fit_residual_m,
         "per_limb": {k: {"error_m": v["error_m"], "smoothness_m": v["smoothness_m"]}
                      for k, v in m["per_limb"].items()},
@@ -329,4 +337,29 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
                        positions=pos, truth=clip.truth, ess=ess,
                        log_likelihood=np.array([e.log_likelihood for e in estimates]), stage_seconds=stage,
                        error_per_frame=m["error_per_frame_m"],
-                       per_limb_error_per_frame={k: v["error_per_frame_m"] for k, v in m["per_limb"].items()})
+                       per_limb_error_per_frame={k: v["error_per_frame_m"] for k, v in m["per_limb"].items()},
+                       fit_share=fit["share"], fit_distance=fit["distance"], lost=fit["lost"])
+
+
+def _fit_measure(clip: Clip, positions, clouds) -> dict:
+    """The ground-truth-free fit of every tracked frame (see :func:`artrack.models.likelihood.skin_fit`)."""
+    import warnings
+
+    from ..models.likelihood import FIT_LOST_SHARE, FIT_NEAR, LostTrackWarning, skin_fit
+
+    share, dist = skin_fit(clip.model, positions, clouds, clip.camera_centre, skin=getattr(clip, "skin", "half"))
+    lost = share < FIT_LOST_SHARE
+    frames = [int(i) + 1 for i in np.flatnonzero(lost)]
+    if frames:
+        warnings.warn(f"{clip.name}: the model explains almost none of the points in {len(frames)} of "
+                      f"{len(lost)} tracked frames (fewer than {100 * FIT_LOST_SHARE:.0f}% within "
+                      f"{100 * FIT_NEAR:.0f} cm of the skin), first frame {frames[0]}: the track is lost",
+                      LostTrackWarning, stacklevel=3)
+    ok = np.isfinite(share)
+    metrics = {"fit_near_m": FIT_NEAR,
+               "fit_share": float(np.mean(share[ok])) if ok.any() else None,
+               "fit_distance_m": float(np.mean(dist[ok])) if ok.any() else None,
+               "fit_share_per_frame": [None if not np.isfinite(v) else round(float(v), 4) for v in share],
+               "fit_distance_per_frame_m": [None if not np.isfinite(v) else round(float(v), 5) for v in dist],
+               "lost_frames": frames}
+    return {"share": share, "distance": dist, "lost": lost, "metrics": metrics}

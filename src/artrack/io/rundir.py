@@ -10,7 +10,9 @@
     ``bones`` (B, 2), ``ess`` and ``log_likelihood`` per tracked frame, the point
     clouds concatenated as ``points`` (ΣK, 3) with ``counts`` (T,) (as
     :func:`artrack.io.pointclouds.pack_frames` lays them out, like ``artrack simulate``),
-    and ``camera_centre`` (3,). Metres and radians.
+    ``camera_centre`` (3,), and the fit measure per tracked frame: ``fit_share``
+    (share of points within 3 cm of the skin), ``fit_distance`` (mean
+    point-to-skin distance) and ``lost`` (bool). Metres and radians.
 ``DIR/estimate.bvh``
     the tracked motion on the tracking skeleton, playable in any BVH viewer.
 ``DIR/error.png``
@@ -52,6 +54,9 @@ def save_run(out_dir, result, clip, *, extras: dict | None = None) -> Path:
                   bones=clip.model.bones, ess=result.ess, log_likelihood=result.log_likelihood,
                   points=pts, counts=counts, camera_centre=np.asarray(clip.camera_centre, float),
                   frame_time=np.array(clip.frame_time))
+    for key in ("fit_share", "fit_distance", "lost"):  # the ground-truth-free fit measure, when the run has it
+        if getattr(result, key, None) is not None:
+            arrays[key] = np.asarray(getattr(result, key))
     if result.truth is not None:
         arrays["truth"] = result.truth
         arrays["error_per_frame"] = result.error_per_frame

@@ -55,6 +55,10 @@ of 8 (evaluating a few more particles is harmless), so the vector loops have
 no scalar remainders. The set-up (shift, sort, parameter fill, candidate
 search) is one compiled, parallel call.
 
+The full-cylinder skin (``full=True``) is the same kernel with every camera
+direction ``v`` set to 0: then ``x = 0`` and the camera-side formula (the
+distance to the closed cylinder) applies to every point, as in the reference.
+
 Degenerate bones (length < 1e-12 m) carry no skin: their midpoint is moved to
 1e100 m with zero axis and camera direction, which makes their D² ~1e200, far
 above τ², without a branch. When the camera centre is on a bone's axis line,
@@ -85,7 +89,7 @@ _FASTMATH = {"contract"}
 
 
 @njit(cache=True, parallel=True, fastmath=False, boundscheck=False)
-def _prepare(starts, ends, radii, points, camera_centre, tau, ntask):
+def _prepare(starts, ends, radii, points, camera_centre, tau, ntask, full):
     """Everything the kernel needs, from the validated inputs.
 
     Coordinates are shifted to the points' centroid. The particles are sorted by
@@ -193,7 +197,7 @@ def _prepare(starts, ends, radii, points, camera_centre, tau, ntask):
             vy = cy - cs * uy
             vz = cz - cs * uz
             vn = np.sqrt(vx * vx + vy * vy + vz * vz)
-            if vn < 1e-12:
+            if vn < 1e-12 or full:
                 vx = 0.0  # every direction faces the camera: x = 0 -> camera side
                 vy = 0.0
                 vz = 0.0
@@ -320,7 +324,7 @@ def _kernel(P, radii, pts, ncand, cand_bone, cand_first, order, tau2, scale, out
                 out[order[i]] = scale * acc[j]
 
 
-def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau):
+def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau, full=False):
     """(N,) log-likelihoods; inputs already validated (see :func:`artrack.models.likelihood.log_likelihood_segments`)."""
     N = starts.shape[0]
     if N == 0 or points.shape[0] == 0:
@@ -330,7 +334,7 @@ def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau
     pts, P, order, ncand, cand_bone, cand_first = _prepare(
         np.ascontiguousarray(starts, dtype=np.float64), np.ascontiguousarray(ends, dtype=np.float64), r,
         np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(camera_centre, dtype=np.float64),
-        float(tau), ntask)
+        float(tau), ntask, bool(full))
     out = np.empty(N)
     _kernel(P, r, pts, ncand, cand_bone, cand_first, order, float(tau) * float(tau), -1.0 / (2.0 * sigma * sigma),
             out)

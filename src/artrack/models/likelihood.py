@@ -49,6 +49,15 @@ camera, so the skin of a bone is that half:
   ``D_b = ∞``). When the camera centre lies on a bone's axis line (``|v| <
   1e-12``) every direction counts as facing the camera.
 
+The full-cylinder skin
+----------------------
+A cloud fused from several calibrated cameras (or any cloud whose viewpoint
+is unknown) sees every side of a limb, so no half is hidden. With
+``skin="full"`` the skin of a bone is the whole closed cylinder (curved wall
+and both end disks): ``D² = min(e_ax² + (ρ − r)², d_cap² + max(ρ − r, 0)²)``
+for every point — the camera-side formula applied everywhere, i.e. the
+half-cylinder with ``v = 0``. The camera centre is then ignored.
+
 Two implementations compute the same numbers: a plain NumPy reference
 (``backend="numpy"``, loops over bones, broadcasts over particles × points) and a
 compiled Numba kernel (``backend="numba"``, vectorised over particles, see
@@ -74,6 +83,11 @@ __all__ = [
     "DEFAULT_SIGMA",
     "DEFAULT_TAU",
     "HalfCylinderLikelihood",
+    "SKINS",
+    "FIT_NEAR",
+    "FIT_LOST_SHARE",
+    "LostTrackWarning",
+    "skin_fit",
     "log_likelihood_segments",
     "skin_distance_squared",
 ]
@@ -87,6 +101,25 @@ DEFAULT_SIGMA = 0.03
 DEFAULT_TAU = 0.10
 
 _EPS = 1e-12
+
+#: the skins: "half" (one camera sees the half of every limb facing it, the
+#: paper's) and "full" (the closed cylinder: fused multi-camera clouds)
+SKINS = ("half", "full")
+
+
+#: the fit measure: a point is explained when it lies within FIT_NEAR (m) of the
+#: skin; a frame where fewer than FIT_LOST_SHARE of the points are is lost
+FIT_NEAR = 0.03
+FIT_LOST_SHARE = 0.2
+
+
+class LostTrackWarning(RuntimeWarning):
+    """The model explains almost none of a frame's points."""
+
+
+def _check_skin(skin):
+    if skin not in SKINS:
+        raise ArgumentError(f"skin must be one of {', '.join(SKINS)}, got {skin!r}")
 
 
 # --------------------------------------------------------------------------- validation
@@ -121,20 +154,22 @@ def _check_inputs(starts, ends, radii, points, camera_centre, sigma, tau):
 
 
 # --------------------------------------------------------------------------- reference
-def skin_distance_squared(starts, ends, radii, points, camera_centre) -> np.ndarray:
-    """Squared distance D² from every point to the half-cylinder skin (NumPy reference).
+def skin_distance_squared(starts, ends, radii, points, camera_centre, skin: str = "half") -> np.ndarray:
+    """Squared distance D² from every point to the half- (or full-) cylinder skin (NumPy reference).
 
     Parameters
     ----------
     starts, ends : (N, B, 3) bone end points, metres
     radii : (B,) skin radius per bone, metres
     points : (K, 3) metres
-    camera_centre : (3,) metres
+    camera_centre : (3,) metres (ignored by the full skin)
+    skin : "half" (default) or "full"
 
     Returns
     -------
     (N, K) float64, m² (``inf`` where every bone is degenerate).
     """
+    _check_skin(skin)
     starts = np.asarray(starts, dtype=np.float64)
     ends = np.asarray(ends, dtype=np.float64)
     points = np.asarray(points, dtype=np.float64)
@@ -150,7 +185,7 @@ def skin_distance_squared(starts, ends, radii, points, camera_centre) -> np.ndar
         ca = c - a
         vp = ca - np.sum(ca * u, axis=1)[:, None] * u
         vn = np.linalg.norm(vp, axis=1)
-        all_visible = vn < _EPS
+        all_visible = (vn < _EPS) | (skin == "full")
         v = vp / np.where(all_visible, 1.0, vn)[:, None]
         r = radii[b]
         d = points[None, :, :] - a[:, None, :]             # (N, K, 3)
@@ -173,14 +208,14 @@ def skin_distance_squared(starts, ends, radii, points, camera_centre) -> np.ndar
     return best
 
 
-def _reference(starts, ends, radii, points, c, sigma, tau):
-    d2 = skin_distance_squared(starts, ends, radii, points, c)
+def _reference(starts, ends, radii, points, c, sigma, tau, skin="half"):
+    d2 = skin_distance_squared(starts, ends, radii, points, c, skin)
     return -np.sum(np.minimum(d2, tau * tau), axis=1) / (2.0 * sigma * sigma)
 
 
 # --------------------------------------------------------------------------- functional core
 def log_likelihood_segments(starts, ends, radii, points, camera_centre, sigma: float = DEFAULT_SIGMA,
-                            tau: float = DEFAULT_TAU, backend: str = "numba") -> np.ndarray:
+                            tau: float = DEFAULT_TAU, backend: str = "numba", skin: str = "half") -> np.ndarray:
     """log p(Z | θ) of N skins given as bone segments.
 
     Parameters
@@ -191,20 +226,24 @@ def log_likelihood_segments(starts, ends, radii, points, camera_centre, sigma: f
     camera_centre : (3,) camera centre in world coordinates, metres
     sigma, tau : noise scale and distance threshold, metres
     backend : "numba" (default, pruned parallel kernel) or "numpy" (reference)
+    skin : "half" (default, the paper's) or "full" (closed cylinders; the camera centre is ignored)
 
     Returns
     -------
     (N,) float64 log-likelihoods ``Σ_k −min(D, τ)² / (2σ²)``; zeros when K = 0.
     """
+    _check_skin(skin)
+    if camera_centre is None and skin == "full":
+        camera_centre = np.zeros(3)
     starts, ends, radii, points, c = _check_inputs(starts, ends, radii, points, camera_centre, sigma, tau)
     N = starts.shape[0]
     if points.shape[0] == 0 or N == 0:
         return np.zeros(N)
     if backend == "numpy":
-        return _reference(starts, ends, radii, points, c, float(sigma), float(tau))
+        return _reference(starts, ends, radii, points, c, float(sigma), float(tau), skin)
     if backend == "numba":
         from ._likelihood_numba import log_likelihood_pruned
-        return log_likelihood_pruned(starts, ends, radii, points, c, float(sigma), float(tau))
+        return log_likelihood_pruned(starts, ends, radii, points, c, float(sigma), float(tau), full=skin == "full")
     raise ArgumentError(f"backend must be 'numba' or 'numpy', got {backend!r}")
 
 
@@ -222,14 +261,22 @@ class HalfCylinderLikelihood:
     sigma, tau : metres (defaults :data:`DEFAULT_SIGMA`, :data:`DEFAULT_TAU`)
     radii : (B,) metres, optional — overrides ``skeleton.radii``
     backend : "numba" or "numpy"
+    skin : "half" (default) or "full" — the closed cylinders of a fused
+        multi-camera cloud; then ``camera_centre`` may be None (it is ignored)
     """
 
     def __init__(self, skeleton: Skeleton, camera_centre, sigma: float = DEFAULT_SIGMA,
-                 tau: float = DEFAULT_TAU, radii=None, backend: str = "numba"):
+                 tau: float = DEFAULT_TAU, radii=None, backend: str = "numba", skin: str = "half"):
         if not isinstance(skeleton, Skeleton):
             raise TypeError(f"expected a Skeleton, got {type(skeleton).__name__}")
         if backend not in ("numba", "numpy"):
             raise ArgumentError(f"backend must be 'numba' or 'numpy', got {backend!r}")
+        _check_skin(skin)
+        self.skin = skin
+        if camera_centre is None:
+            if skin != "full":
+                raise ArgumentError("the half-cylinder skin needs the camera centre (or use skin='full')")
+            camera_centre = np.zeros(3)
         self.skeleton = skeleton
         self.camera_centre = np.asarray(camera_centre, dtype=np.float64).reshape(-1)
         self.sigma = float(sigma)
@@ -244,7 +291,7 @@ class HalfCylinderLikelihood:
 
     def __repr__(self):
         return (f"HalfCylinderLikelihood({self.skeleton.name!r}, camera_centre={self.camera_centre.tolist()}, "
-                f"sigma={self.sigma}, tau={self.tau}, backend={self.backend!r})")
+                f"sigma={self.sigma}, tau={self.tau}, backend={self.backend!r}, skin={self.skin!r})")
 
     def segments(self, positions):
         """Bone starts and ends (N, B, 3) from point positions (N, J, 3)."""
@@ -261,7 +308,7 @@ class HalfCylinderLikelihood:
         """(N,) log-likelihoods from positions (N, J, 3) already computed, metres."""
         a, e = self.segments(positions)
         return log_likelihood_segments(a, e, self.radii, points, self.camera_centre, self.sigma, self.tau,
-                                       backend=self.backend)
+                                       backend=self.backend, skin=self.skin)
 
     def log_likelihood(self, theta, points) -> np.ndarray:
         """(N,) log-likelihoods of poses ``theta`` (N, D) (or (D,) -> (1,)) given points (K, 3)."""
@@ -270,3 +317,39 @@ class HalfCylinderLikelihood:
         return self.log_likelihood_positions(pos, points)
 
     __call__ = log_likelihood
+
+
+def skin_fit(skeleton: Skeleton, positions, clouds, camera_centre=None, skin: str = "half",
+             near: float = FIT_NEAR) -> tuple[np.ndarray, np.ndarray]:
+    """A ground-truth-free fit measure of a track: per frame, how much of the cloud the skin explains.
+
+    Parameters
+    ----------
+    skeleton : Skeleton (bones, radii)
+    positions : (T, J, 3) the estimate's points, metres
+    clouds : T clouds (K_t, 3), metres
+    camera_centre : (3,) metres (the half skin's camera), or None for the full skin
+    near : metres
+
+    Returns
+    -------
+    ``(share (T,), distance (T,))``: the share of points within ``near`` of the
+    skin and the mean point-to-skin distance (m); NaN for an empty frame. A
+    track that has lost the person has a share near 0, however equal (and so
+    high) the particles' effective sample size.
+    """
+    pos = np.asarray(positions, dtype=np.float64)
+    c = np.zeros(3) if camera_centre is None else camera_centre
+    share = np.full(len(pos), np.nan)
+    dist = np.full(len(pos), np.nan)
+    b = skeleton.bones
+    for t, P in enumerate(clouds):
+        P = np.asarray(P, dtype=np.float64).reshape(-1, 3)
+        P = P[np.all(np.isfinite(P), axis=1)]
+        if len(P) == 0:
+            continue
+        d = np.sqrt(skin_distance_squared(pos[t:t + 1, b[:, 0]], pos[t:t + 1, b[:, 1]], skeleton.radii, P, c,
+                                          skin)[0])
+        share[t] = float(np.mean(d <= near))
+        dist[t] = float(np.mean(d))
+    return share, dist

@@ -1,0 +1,196 @@
+"""Tracking a person nobody recorded: from raw point clouds to a track, and simulated strangers to test it.
+
+:func:`track_points` is what ``artrack track --points FILE`` does without
+``--init``:
+
+1. every frame is voxel-downsampled to about ``max_points`` points
+   (:func:`artrack.models.person.voxel_downsample`, default 1500);
+2. :func:`artrack.models.initialisation.initialise` finds the floor, the up
+   axis, the person, its height and its pose at frame 0;
+3. the clouds are turned into the canonical frame (+Y up; the identity for
+   Y-up data) and the floor's points (within 3 cm of it) are dropped;
+4. the skin: ``"half"`` when a camera centre is known (one camera: the
+   paper's half-cylinders), else ``"full"`` (fused multi-camera clouds see
+   every side); ``skin=`` overrides;
+5. the prior's variances come from :func:`stranger_learn_clip` — never from
+   the clip being tracked;
+6. :func:`artrack.experiments.run.run_tracking` tracks from frame 0. Its
+   metrics carry the ground-truth-free fit measure (share of points near the
+   skin, mean distance) of every frame and the lost frames.
+
+Everything (estimate, points, camera centre) is in the canonical frame; the
+metrics record the rotation (``initialisation.rotation``).
+
+:func:`simulate_stranger` makes test data: a shared clip's recorded body
+scaled, turned about the vertical and moved across the room, filmed by one or
+several simulated stereo cameras (merged, the floor cropped or kept).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from ..errors import ArgumentError
+from .run import Clip, TrackConfig, prepare_clip, run_tracking
+
+__all__ = ["track_points", "stranger_learn_clip", "simulate_stranger", "choose_skin", "LEARN_CLIPS"]
+
+#: shared clips the default prior is learned from, first one that is not the tracked clip
+LEARN_CLIPS = ("walk_normal_001.bvh", "kick_normal_001.bvh")
+
+
+def stranger_learn_clip(exclude: str | None = None) -> Clip:
+    """The clip a stranger's prior is learned from (replace with a bundled prior library when there is one).
+
+    The first of :data:`LEARN_CLIPS` in the shared data folder whose name is
+    not ``exclude`` (the tracked clip's name), as recorded motion (no camera);
+    without the data folder, the built-in motion (:func:`artrack.core.humans.default_motion`).
+    Never the clip being tracked.
+    """
+    from pathlib import Path
+
+    env = os.environ.get("ARTRACK_DATA")
+    # the same places as artrack.bench.data.shared_data_dir (bench sits above this layer)
+    here = Path(__file__).resolve()
+    roots = ([Path(env)] if env else []) + [p / "shared" / "data" for p in here.parents] + [
+        Path.cwd().parent / "shared" / "data"]
+    for root in roots:
+        for clip in LEARN_CLIPS:
+            path = root / "bandai" / clip
+            if path.is_file() and os.path.splitext(clip)[0] != exclude:
+                return prepare_clip(path, simulate=False)
+    return prepare_clip(None, simulate=False)
+
+
+def choose_skin(skin: str, camera_centre) -> str:
+    """"half" or "full" from ``skin`` ("half", "full", "auto": half exactly when the camera centre is known)."""
+    if skin not in ("half", "full", "auto"):
+        raise ArgumentError(f"skin must be half, full or auto, got {skin!r}")
+    if skin == "auto":
+        return "half" if camera_centre is not None else "full"
+    if skin == "half" and camera_centre is None:
+        raise ArgumentError("--skin half needs the camera centre, and the point clouds carry none")
+    return skin
+
+
+def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: str = "auto", camera_centre=None,
+                 up: str | None = None, max_points: int | None = None, init_frames: int = 5, truth=None,
+                 name: str = "points", source: str | None = None, frame_time: float = 1.0 / 30.0,
+                 init_options: dict | None = None, progress=None):
+    """Initialise from the clouds alone, then track; returns ``(result, clip, initialisation)``.
+
+    Parameters
+    ----------
+    frames : list of (K_t, 3) clouds, metres, input frame
+    config : the filter's settings (prior, particles, σ, τ ...)
+    seed : seed of the initialisation and the filter
+    skin : "auto" (half with a camera centre, else full), "half" or "full"
+    camera_centre : (3,) metres in the input frame, or None (unknown)
+    up : None (find it) or "y", "z", "-y", "-z"
+    max_points : points a frame after voxel downsampling (default
+        :data:`artrack.models.person.DEFAULT_MAX_POINTS`)
+    init_frames : frames the initialisation looks at
+    truth : (T, L, 3) end-effector positions in the input frame, optional (then E is measured)
+    """
+    from ..models.initialisation import initialise
+    from ..models.person import DEFAULT_MAX_POINTS, voxel_downsample
+
+    frames = list(frames)
+    if len(frames) < 2:
+        raise ArgumentError(f"{source or name}: {len(frames)} frame(s); tracking needs at least 2")
+    skin = choose_skin(skin, camera_centre)
+    k = DEFAULT_MAX_POINTS if max_points is None else int(max_points)
+    if k < 50:
+        raise ArgumentError(f"--max-points must be at least 50, got {max_points}")
+    ss = np.random.SeedSequence(seed)
+    init_seq, track_seq = ss.spawn(2)
+    small = [voxel_downsample(np.asarray(f, float), k) if len(f) else np.zeros((0, 3)) for f in frames]
+    init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre, up=up,
+                      frames=init_frames, source=source or name, **(init_options or {}))
+    R = init.rotation
+    canon = []
+    for f in small:
+        P = np.asarray(f, float)
+        P = P[np.all(np.isfinite(P), axis=1)] @ R.T
+        if init.floor_height is not None:
+            P = P[P[:, 1] > init.floor_height + 0.03]
+        canon.append(P)
+    centre = np.zeros(3) if camera_centre is None else R @ np.asarray(camera_centre, float).reshape(3)
+    tr = None
+    if truth is not None:
+        tr = np.asarray(truth, float) @ R.T
+    clip = Clip(name=name, model=init.model, theta=init.theta0[None, :], truth=tr, fit_residual_m=0.0,
+                points=canon, camera=None, camera_centre=centre, frame_time=frame_time, source=source,
+                recorded=None, skin=skin)
+    learn = stranger_learn_clip(exclude=name)
+    result = run_tracking(clip, config, track_seq, learn_from=learn, progress=progress)
+    d = init.diagnostics
+    result.metrics["initialisation"] = {
+        "height_m": init.height, "measured_height_m": d["measured_height_m"], "heading_deg":
+        float(np.rad2deg(init.heading)), "root_m": [float(x) for x in init.root], "up_axis": init.up_axis,
+        "up_source": init.up_source, "floor_height_m": init.floor_height, "rotation": R.tolist(),
+        "arm_factor": d["arm_factor"], "leg_factor": d["leg_factor"], "seconds": d["seconds"],
+        "prior_learned_from": learn.name, "max_points": k}
+    return result, clip, init
+
+
+# --------------------------------------------------------------------------- simulated strangers
+def _rot_y(deg):
+    a = np.deg2rad(deg)
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def simulate_stranger(bvh, *, scale: float = 1.0, turn_deg: float = 0.0, shift=(0.0, 0.0, 0.0), frames: int = 16,
+                      points: int = 1000, cameras: int = 1, floor: bool = False, sensor_seed: int = 0,
+                      start: int = 0) -> dict:
+    """A shared clip's recorded body made a stranger: scaled, turned, moved, filmed.
+
+    The recorded positions of the tracking model's points are scaled by
+    ``scale`` about the root's floor point at frame 0, turned ``turn_deg``
+    about the vertical through it and moved by ``shift`` (m). ``cameras = 1``:
+    one stereo camera 3 m in front of the subject (its centre is returned);
+    ``cameras > 1``: that many cameras on a circle of 3 m around the subject
+    at 1.2 × chest height, their clouds merged and no camera centre (a fused
+    multi-camera cloud). ``floor``: keep the floor in the clouds (else it is
+    cropped, as fused Kinect clouds often are). Y is up.
+
+    Returns a dict: ``clouds`` (list of T (K_t, 3)), ``truth`` (T, L, 3)
+    end-effector positions, ``model`` (the true tracking model, scaled),
+    ``heading`` (rad, the true root heading at frame 0), ``camera_centre``
+    ((3,) or None), ``name``.
+    """
+    from ..core.humans import ground_truth_positions
+    from ..models.sensor import StereoCamera, simulate_sequence, subject_frame
+
+    clip = prepare_clip(bvh, frames, start=start, simulate=False)
+    model = clip.model
+    pos = ground_truth_positions(clip.recorded, model)
+    o = pos[0, 0].copy()
+    o[1] = 0.0
+    P = ((pos - o) * scale) @ _rot_y(turn_deg).T + o + np.asarray(shift, float)
+    true_model = model.replace(offsets=model.offsets * scale).with_radii(model.radii * scale)
+    heading = float(np.mod(clip.theta[0, model.dof_index("pelvis.Ry")] + np.deg2rad(turn_deg), 2 * np.pi))
+    opts = dict(floor=True, crop=None if floor else "auto", outliers=0.01)
+    seq = np.random.SeedSequence(sensor_seed)
+    if cameras == 1:
+        cams = [StereoCamera.looking_at(P, model.joint_names)]
+    else:
+        centre, forward, chest = subject_frame(P[0], model.joint_names)
+        target = np.array([centre[0], chest, centre[2]])
+        cams = []
+        for i in range(cameras):
+            a = 2 * np.pi * i / cameras
+            d = np.array([np.sin(a), 0.0, np.cos(a)])
+            cams.append(StereoCamera.from_look_at(target + 3.0 * d + [0.0, 0.2 * chest, 0.0], target))
+    per = [simulate_sequence(true_model, None, c, s, points, positions=P, **opts)
+           for c, s in zip(cams, seq.spawn(len(cams)))]
+    clouds = [np.concatenate([p[t] for p in per]) for t in range(len(P))]
+    if floor and cameras == 1:
+        # the default crop keeps a box around the body; with the floor kept, cut it to 1.5 m around the subject
+        pass
+    return {"clouds": clouds, "truth": P[:, model.end_effectors], "model": true_model, "heading": heading,
+            "camera_centre": np.asarray(cams[0].centre, float) if cameras == 1 else None,
+            "name": os.path.splitext(os.path.basename(str(bvh)))[0] if bvh is not None else "default"}

@@ -1,0 +1,378 @@
+"""A start from the point clouds alone: body size, place and pose of a person nobody recorded.
+
+:func:`initialise` takes the first frames of a sequence and returns the
+tracking model scaled to the person, its pose at frame 0, the floor and the
+up axis. Steps (the first three are :mod:`artrack.models.person`):
+
+1. every frame is checked (empty, too few points, NaN: a
+   :class:`~artrack.errors.PointCloudError` naming the source and frame) and
+   voxel-downsampled to ``search_points`` (default 600) for the search;
+2. the up axis and floor (RANSAC), the canonical frame (+Y up), the
+   person's cluster in every first frame (clutter ignored);
+3. the height ``H`` (floor to the top of the points) gives the first model:
+   the built-in human (:func:`artrack.core.humans.default_human`, 1.75 m) with
+   every offset and skin radius scaled by ``H / 1.75`` (its anthropometric
+   ratios; :func:`scaled_human`);
+4. **the pose: an annealed particle filter** (Deutscher, Blake & Reid, CVPR
+   2000) over all 28 DoFs. ``n_particles`` (default 500) poses are drawn with
+   the heading uniform over 360°, the root on the cluster's centre (x, z) at
+   the leg length above the floor (± 8 cm, ± 4 cm), the arms uniform over the
+   joint limits, the legs over a walking/kicking sub-box and torso and neck
+   near upright. Each of ``layers`` (default 10) layers weighs the particles
+   by ``exp(β_m log p(Z | θ))`` (sensor-level σ = 3 cm, τ = 10 cm) with
+   ``β_m`` chosen by bisection so that the effective sample size is half the
+   particles (Deutscher's survival rate α = 0.5), resamples them
+   (systematic) and diffuses them with Gaussian noise of 0.6 × the
+   particles' own spread per DoF (shrinking as they agree, floored at 5 mm
+   and 0.01 rad). The best pose seen is kept. Because a cylinder body looks
+   much the same from the front and from the back, the search is run twice:
+   once over all headings and once restricted to the opposite half-turn of
+   the first answer (±45°); both hypotheses are then followed through the
+   first ``frames`` frames (a short local anneal a frame, 4 layers, 200
+   particles) and the one whose summed log-likelihood is higher wins;
+5. **the body size, refined**: global scale factors ``0.88 … 1.12`` of the
+   height (7 values) and then arm and leg length factors ``0.92 … 1.08``
+   (5 values each, torso kept) are each scored by the same local anneal over
+   three of the first frames; the best (bounded, so a child of 1.0 m and an
+   adult of 2.0 m are both reachable from the measured height) is kept, and
+   the frame-0 pose is searched once more locally on the final model.
+
+Cost: the global anneals evaluate ``2 · n_particles · layers`` = 10,000
+poses on 600 points (about 1–3 s on 2 cores, the particles being too spread
+for the likelihood's pruning); the hypothesis and size checks about
+``(2 + 7 + 10) · 3 · 4 · 200`` ≈ 45,000 more (mostly pruned, a few seconds).
+A deterministic function of the clouds and the ``rng``.
+
+Shapes and units: clouds (K, 3) metres in the input frame; ``theta0`` (D,)
+in the canonical frame (``points @ rotation.T``, +Y up, the floor, if seen,
+at ``floor_height``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core.humans import default_human
+from ..core.kinematics import forward_kinematics
+from ..core.skeleton import Skeleton
+from ..errors import ArgumentError
+from .likelihood import HalfCylinderLikelihood
+from .person import (UP_AXES, check_frame, estimate_height, find_floor, find_person, principal_up, up_rotation,
+                     voxel_downsample)
+
+__all__ = ["Initialisation", "initialise", "scaled_human", "stature", "DEFAULT_STATURE"]
+
+#: height of the built-in human, metres
+DEFAULT_STATURE = 1.75
+_REST_HEAD_ANKLE = None  # the built-in human's rest (head − ankle) height, filled lazily
+
+
+def _rest(model: Skeleton) -> np.ndarray:
+    return forward_kinematics(model, model.zero_pose())[0]
+
+
+def stature(model: Skeleton) -> float:
+    """The height (m) of a tracking model: its rest head-above-ankle height × the built-in human's ratio.
+
+    The built-in human is 1.75 m tall; its rest head joint lies 1.57 m above its
+    ankles, so a model's stature is (head − ankle) × 1.75 / 1.57.
+    """
+    global _REST_HEAD_ANKLE
+    if _REST_HEAD_ANKLE is None:
+        d = default_human()
+        p = _rest(d)
+        _REST_HEAD_ANKLE = float(p[d.index("head"), 1] - 0.5 * (p[d.index("l_ankle"), 1] + p[d.index("r_ankle"), 1]))
+    p = _rest(model)
+    h = float(p[model.index("head"), 1] - 0.5 * (p[model.index("l_ankle"), 1] + p[model.index("r_ankle"), 1]))
+    return h * DEFAULT_STATURE / _REST_HEAD_ANKLE
+
+
+_GROUPS = {"arms": ("l_elbow", "l_wrist", "r_elbow", "r_wrist"),
+           "legs": ("l_knee", "l_ankle", "r_knee", "r_ankle")}
+
+
+def scaled_human(height: float, arms: float = 1.0, legs: float = 1.0) -> Skeleton:
+    """The built-in human scaled to ``height`` metres, its arm and leg segments by the extra factors."""
+    if not (np.isfinite(height) and 0.5 <= height <= 2.6):
+        raise ArgumentError(f"height must be between 0.5 and 2.6 m, got {height}")
+    base = default_human()
+    s = height / DEFAULT_STATURE
+    off = base.offsets * s
+    for group, f in (("arms", arms), ("legs", legs)):
+        for name in _GROUPS[group]:
+            off[base.index(name)] *= f
+    model = base.replace(offsets=off, name=f"stranger({height:.2f} m)")
+    # skin radii: the built-in proportions, scaled with the body
+    return model.with_radii(base.radii * s)
+
+
+@dataclass(frozen=True, eq=False)
+class Initialisation:
+    """What :func:`initialise` found.
+
+    Attributes
+    ----------
+    model : Skeleton — the tracking model scaled to the person
+    theta0 : (D,) — the pose of frame 0, canonical frame
+    rotation : (3, 3) — canonical-from-input rotation (points_canonical = points @ rotation.T)
+    up_axis : str — "y", "z", "-y" or "-z": the input's up axis
+    up_source : str — "floor" (a RANSAC floor plane), "principal-axis" or "given"
+    floor_height : float or None — the floor's height in the canonical frame, metres
+    height : float — the person's height (stature of ``model``), metres
+    heading : float — the root's heading about +Y, radians in [0, 2π) (0 faces +Z)
+    root : (3,) — the root (pelvis) position in the input frame, metres
+    skin : str — the skin the search used ("half" or "full")
+    diagnostics : dict — JSON-ready details (measured height, scores, clusters, seconds)
+    """
+
+    model: Skeleton
+    theta0: np.ndarray
+    rotation: np.ndarray
+    up_axis: str
+    up_source: str
+    floor_height: float | None
+    height: float
+    heading: float
+    root: np.ndarray
+    skin: str
+    diagnostics: dict = field(default_factory=dict)
+
+    def to_canonical(self, points) -> np.ndarray:
+        """Points (K, 3) of the input frame in the canonical frame."""
+        return np.asarray(points, float) @ self.rotation.T
+
+
+# --------------------------------------------------------------------------- the annealed search
+def _systematic(w, rng):
+    n = len(w)
+    c = np.cumsum(w)
+    c[-1] = 1.0
+    return np.searchsorted(c, (rng.random() + np.arange(n)) / n)
+
+
+def _weights_for_ess(ll, alpha):
+    """Normalised weights exp(β ll) with β chosen so that ESS ≈ α N (bisection on log β)."""
+    n = len(ll)
+    d = ll - ll.max()
+
+    def w_of(beta):
+        w = np.exp(beta * d)
+        return w / w.sum()
+
+    lo, hi = -12.0, 6.0
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        w = w_of(np.exp(mid))
+        if 1.0 / np.sum(w * w) > alpha * n:
+            lo = mid
+        else:
+            hi = mid
+    return w_of(np.exp(lo))
+
+
+def _anneal(model, lik, points, particles, rng, layers, alpha=0.5, noise_scale=0.6):
+    """Annealed particle filter from ``particles`` (N, D); returns (best theta (D,), best log-lik)."""
+    lower = np.where(np.isfinite(model.lower), model.lower, -np.inf)
+    upper = np.where(np.isfinite(model.upper), model.upper, np.inf)
+    trans = model.dof_kind == 1
+    floor = np.where(trans, 0.005, 0.01)
+    best_t, best_l = None, -np.inf
+    X = np.clip(particles, lower, upper)
+    for m in range(layers):
+        ll = lik.log_likelihood(X, points)
+        i = int(np.argmax(ll))
+        if ll[i] > best_l:
+            best_l, best_t = float(ll[i]), X[i].copy()
+        if m == layers - 1:
+            break
+        w = _weights_for_ess(ll, alpha)
+        mean = w @ X
+        sd = np.sqrt(np.maximum(w @ (X - mean) ** 2, 0.0))
+        X = X[_systematic(w, rng)]
+        X = X + rng.standard_normal(X.shape) * np.maximum(noise_scale * sd, floor)
+        X = np.clip(X, lower, upper)
+    return best_t, best_l
+
+
+def _draw_global(model, n, centre_xz, root_y, rng, heading=None, heading_spread=np.pi):
+    """Initial particles of the global search (see the module docstring)."""
+    D = model.n_dof
+    X = np.zeros((n, D))
+    lo, hi = model.lower, model.upper
+
+    def put(name, values):
+        X[:, model.dof_index(name)] = values
+
+    put("pelvis.Tx", centre_xz[0] + 0.08 * rng.standard_normal(n))
+    put("pelvis.Tz", centre_xz[1] + 0.08 * rng.standard_normal(n))
+    put("pelvis.Ty", root_y + 0.04 * rng.standard_normal(n))
+    if heading is None:
+        put("pelvis.Ry", rng.uniform(0.0, 2 * np.pi, n))
+    else:
+        put("pelvis.Ry", heading + rng.uniform(-heading_spread, heading_spread, n))
+    put("pelvis.Rx", 0.08 * rng.standard_normal(n))
+    put("pelvis.Rz", 0.08 * rng.standard_normal(n))
+    for ax in "XZY":
+        put(f"spine.R{ax.lower()}", 0.1 * rng.standard_normal(n))
+        put(f"neck.R{ax.lower()}", 0.15 * rng.standard_normal(n))
+    for side in "lr":
+        for j in (f"{side}_shoulder", f"{side}_elbow"):
+            for d in range(D):
+                if model.dof_joint[d] == model.index(j):
+                    X[:, d] = rng.uniform(lo[d], hi[d], n)
+        sgn = 1.0 if side == "l" else -1.0
+        put(f"{side}_hip.Rz", sgn * rng.uniform(-0.2, 0.6, n))
+        put(f"{side}_hip.Rx", rng.uniform(-1.3, 0.3, n))
+        put(f"{side}_hip.Ry", 0.2 * rng.standard_normal(n))
+        put(f"{side}_knee.Rx", rng.uniform(0.0, 1.3, n))
+    return model.clip(X)
+
+
+def _local_noise(model):
+    """Per-DoF std of the local anneals' first particles: 3 cm, 0.05 rad (0.15 rad for the limbs)."""
+    sd = np.where(model.dof_kind == 1, 0.03, 0.05)
+    limbs = [i for i, n in enumerate(model.dof_names) if n.split(".")[0][2:] in ("shoulder", "elbow", "hip", "knee")]
+    sd[limbs] = 0.15
+    return sd
+
+
+def _local(model, lik, points, theta, rng, n=200, layers=4):
+    X = theta[None, :] + rng.standard_normal((n, model.n_dof)) * _local_noise(model)
+    X[0] = theta
+    return _anneal(model, lik, points, model.clip(X), rng, layers)
+
+
+def _follow(model, lik, clouds, theta, rng, n=200, layers=4):
+    """Local anneals frame after frame from ``theta`` at frame 0; (poses, summed log-likelihood)."""
+    total, poses = 0.0, []
+    for P in clouds:
+        theta, ll = _local(model, lik, P, theta, rng, n, layers)
+        total += ll
+        poses.append(theta)
+    return poses, total
+
+
+def _retarget(theta, old: Skeleton, new: Skeleton, floor_y):
+    """The same angles on ``new``, the root raised or lowered to keep the ankles' height."""
+    t = theta.copy()
+    pa = forward_kinematics(old, theta)[0]
+    pb = forward_kinematics(new, theta)[0]
+    ank = [old.index("l_ankle"), old.index("r_ankle")]
+    t[new.dof_index("pelvis.Ty")] += float(pa[ank, 1].min() - pb[ank, 1].min())
+    return t
+
+
+# --------------------------------------------------------------------------- entry point
+def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", camera_centre=None,
+               up: str | None = None, frames: int = 5, n_particles: int = 500, layers: int = 10,
+               search_points: int = 600, refine: bool = True, source: str | None = None) -> Initialisation:
+    """Body size, place and pose of the person in the first frames of a sequence.
+
+    Parameters
+    ----------
+    points_frames : sequence of (K_t, 3) clouds, metres (the first ``frames`` are used)
+    rng : numpy.random.Generator
+    skin : "half" (one camera at ``camera_centre``, input frame) or "full"
+    up : None (find it), or "y", "z", "-y", "-z"
+    frames : how many first frames to use (≥ 1)
+    n_particles, layers : the global anneal's size (see the module docstring)
+    search_points : points a frame the search works on (voxel-downsampled)
+    refine : refine the body size over the frames (else the measured height alone)
+    source : the file the clouds came from, for error messages
+    """
+    import time
+
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError("rng must be a numpy.random.Generator")
+    if skin not in ("half", "full"):
+        raise ArgumentError(f"skin must be 'half' or 'full', got {skin!r}")
+    if skin == "half" and camera_centre is None:
+        raise ArgumentError("the half-cylinder skin needs the camera centre")
+    if up is not None and up not in UP_AXES:
+        raise ArgumentError(f"up must be one of {', '.join(UP_AXES)}, got {up!r}")
+    if int(frames) < 1:
+        raise ArgumentError(f"frames must be at least 1, got {frames}")
+    where = source or "the point clouds"
+    t0 = time.perf_counter()
+    clouds = list(points_frames)[: int(frames)]
+    if not clouds:
+        raise ArgumentError(f"{where}: no frames to start from")
+    raw = [check_frame(c, f"{where} (frame {t})") for t, c in enumerate(clouds)]
+    # up axis and floor, from the first frame
+    floor = find_floor(raw[0], rng)
+    if up is not None:
+        up_vec = np.asarray(UP_AXES[up], float)
+        up_source, up_name = "given", up
+        if floor is not None and float(floor.normal @ up_vec) < np.cos(np.deg2rad(25)):
+            floor = None  # the plane found is not a floor of the given up axis
+    elif floor is not None:
+        up_vec, up_source, up_name = floor.normal, "floor", floor.axis
+    else:
+        up_name = principal_up(raw[0])
+        up_vec, up_source = np.asarray(UP_AXES[up_name], float), "principal-axis"
+    R = up_rotation(floor.normal if floor is not None else up_vec)
+    floor_y = None if floor is None else float(floor.offset)  # n·x = d -> canonical y = d
+    canon = [P @ R.T for P in raw]
+    persons, info = [], None
+    for t, P in enumerate(canon):
+        C, inf = find_person(P, floor_y, f"{where} (frame {t})")
+        persons.append(voxel_downsample(C, search_points))
+        info = info or inf
+    measured = estimate_height(persons, floor_y)
+    height0 = float(np.clip(measured, 0.9, 2.2))
+    cam = None if camera_centre is None else R @ np.asarray(camera_centre, float).reshape(3)
+
+    def lik_for(model):
+        return HalfCylinderLikelihood(model, cam, sigma=0.03, tau=0.10, skin=skin)
+
+    model = scaled_human(height0)
+    lik = lik_for(model)
+    P0 = persons[0]
+    centre = np.median(P0[:, [0, 2]], axis=0)
+    base = _rest(model)
+    leg = float(base[0, 1] - base[model.index("l_ankle"), 1])
+    ground = floor_y if floor_y is not None else float(np.percentile(P0[:, 1], 0.3))
+    root_y = ground + leg + 0.02 * height0 / DEFAULT_STATURE
+    # global anneal over all headings, then the opposite half-turn of its answer
+    X = _draw_global(model, n_particles, centre, root_y, rng)
+    ta, la = _anneal(model, lik, P0, X, rng, layers)
+    ya = float(ta[model.dof_index("pelvis.Ry")])
+    X = _draw_global(model, n_particles, centre, root_y, rng, heading=ya + np.pi, heading_spread=np.pi / 4)
+    tb, lb = _anneal(model, lik, P0, X, rng, layers)
+    fa, sa = _follow(model, lik, persons, ta, rng)
+    fb, sb = _follow(model, lik, persons, tb, rng)
+    poses = fa if sa >= sb else fb
+    hyp = {"global": {"frame0": la, "frames": sa}, "opposite": {"frame0": lb, "frames": sb}}
+    sizes = {}
+    height, arms, legs = height0, 1.0, 1.0
+    check = sorted({0, len(persons) // 2, len(persons) - 1})
+    if refine:
+        def score(h, a, g):
+            m = scaled_human(h, a, g)
+            lk = lik_for(m)
+            return sum(_local(m, lk, persons[t], _retarget(poses[t], model, m, floor_y), rng)[1] for t in check)
+
+        grid = [float(np.clip(height0 * f, 0.95, 2.15)) for f in np.linspace(0.88, 1.12, 7)]
+        s = [score(h, 1.0, 1.0) for h in grid]
+        height = grid[int(np.argmax(s))]
+        sizes["height"] = dict(zip([round(h, 3) for h in grid], [round(v, 1) for v in s]))
+        f5 = np.linspace(0.92, 1.08, 5)
+        s = [score(height, a, 1.0) for a in f5]
+        arms = float(f5[int(np.argmax(s))])
+        s = [score(height, arms, g) for g in f5]
+        legs = float(f5[int(np.argmax(s))])
+    final = scaled_human(height, arms, legs)
+    theta0, ll0 = _local(final, lik_for(final), P0, _retarget(poses[0], model, final, floor_y), rng, n=300, layers=6)
+    theta0 = final.clip(theta0)
+    heading = float(np.mod(theta0[final.dof_index("pelvis.Ry")], 2 * np.pi))
+    root_c = forward_kinematics(final, theta0)[0, 0]
+    diag = {"measured_height_m": measured, "arm_factor": arms, "leg_factor": legs,
+            "heading_hypotheses": hyp, "size_scores": sizes, "log_likelihood_frame0": ll0,
+            "frames_used": len(persons), "search_points": int(len(P0)),
+            "floor_inliers": None if floor is None else floor.inliers,
+            "clusters_frame0": info["clusters"] if info else [], "seconds": time.perf_counter() - t0}
+    return Initialisation(model=final, theta0=theta0, rotation=R, up_axis=up_name, up_source=up_source,
+                          floor_height=floor_y, height=stature(final), heading=heading, root=R.T @ root_c,
+                          skin=skin, diagnostics=diag)

@@ -1,0 +1,299 @@
+"""Finding a person in raw point clouds: the floor, the up axis, the body's cluster, its height.
+
+The first half of a start from the clouds alone (the pose search is
+:mod:`artrack.models.initialisation`). Units: metres; clouds (K, 3).
+
+1. **Downsampling** (:func:`voxel_downsample`). Real sensors give 15,000–75,000
+   points a frame; the tracker's likelihood is linear in K and the points of
+   one voxel are redundant, so every cloud is reduced to the centroids of the
+   occupied cells of a voxel grid whose cell size is chosen (a few secant
+   steps on the cell size: a surface's cell count falls as h⁻²) to leave about
+   ``max_points`` (default :data:`DEFAULT_MAX_POINTS` = 1500) cells. A cloud
+   already below the target is left as it is.
+2. **Up axis and floor** (:func:`find_floor`). RANSAC planes (three random
+   points, inliers within 2 cm); the floor is the *lowest large plane*: a
+   plane holding at least 10 % of the points whose normal is within 25° of a
+   coordinate axis and with (almost) every other point on one side of it —
+   that side is up. When a Y-normal and a Z-normal plane both qualify (a floor
+   and a wall), the one along whose normal the other points extend farthest
+   wins (a standing person is taller than deep). No such plane (fused Kinect
+   clouds are usually cropped above the floor): the up axis is the
+   coordinate axis (Y or Z) nearest to the cloud's largest principal axis (a
+   standing person's long axis), pointing to + (the convention of both
+   Y-up and Z-up data); ``up=`` overrides all of this ("y", "z", "-y", "-z").
+3. **Canonical frame.** Everything downstream works in a frame whose +Y is up
+   (the tracking model's convention): :func:`up_rotation` is the rotation
+   ``R`` with ``R @ up = +Y`` (the identity for Y-up data), applied as
+   ``points @ R.T``.
+4. **The person** (:func:`find_person`). The points above the floor (2 cm
+   clearance) are linked when closer than ``link`` (10 cm, after a 3 cm voxel
+   reduction) by a KD-tree (:class:`scipy.spatial.cKDTree`), and the connected
+   components are judged: a person is 0.8–2.4 m tall (children of 1.0 m to
+   adults of 2.0 m, with room for noise and raised arms), at most 2.6 m across
+   (arms spread), and not flat (less than 80 % of its points within 4 cm of
+   one vertical plane: a piece of wall is). The largest such component is the
+   person; stray points, boxes and walls are ignored. None: a
+   :class:`PersonNotFoundError` naming the frame and what was found.
+5. **Height** (:func:`estimate_height`): the vertical extent of the person
+   from the floor (or, with no floor, from its lowest points) to the top of
+   its points (robust percentiles), the largest over the first frames (a
+   person may bend in some of them).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import PointCloudError
+
+__all__ = ["DEFAULT_MAX_POINTS", "UP_AXES", "Floor", "PersonNotFoundError", "voxel_downsample", "find_floor",
+           "up_rotation", "find_person", "estimate_height", "check_frame"]
+
+#: default points a frame after input downsampling (about 1,000–2,000 keeps the
+#: likelihood fast while leaving a few points per limb segment)
+DEFAULT_MAX_POINTS = 1500
+#: named up axes
+UP_AXES = {"y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0), "-y": (0.0, -1.0, 0.0), "-z": (0.0, 0.0, -1.0)}
+#: a person's size: vertical extent (m) and largest horizontal extent (m)
+PERSON_HEIGHT = (0.8, 2.4)
+PERSON_WIDTH = 2.6
+#: fewest points of a cloud that could show a person
+MIN_POINTS = 50
+
+
+class PersonNotFoundError(PointCloudError):
+    """No cluster of a person's size in the cloud."""
+
+
+def check_frame(points, where: str) -> np.ndarray:
+    """A frame (K, 3) that can show a person: finite, at least :data:`MIN_POINTS` points, else a clear error."""
+    P = np.asarray(points, dtype=np.float64)
+    if P.ndim != 2 or P.shape[1] != 3:
+        raise PointCloudError(f"{where}: points must have shape (K, 3), got {P.shape}")
+    if len(P) == 0:
+        raise PointCloudError(f"{where}: the frame is empty (no points); cannot find a person in it")
+    bad = ~np.all(np.isfinite(P), axis=1)
+    if bad.any():
+        raise PointCloudError(f"{where}: {int(bad.sum())} point(s) are NaN or infinite (first at row "
+                              f"{int(np.argmax(bad))}); drop them before tracking")
+    if len(P) < MIN_POINTS:
+        raise PointCloudError(f"{where}: {len(P)} points are too few to show a person (need at least {MIN_POINTS})")
+    return P
+
+
+# --------------------------------------------------------------------------- downsampling
+def _cells(P, h):
+    keys = np.floor((P - P.min(axis=0)) / h).astype(np.int64)
+    dims = keys.max(axis=0) + 1
+    flat = (keys[:, 0] * dims[1] + keys[:, 1]) * dims[2] + keys[:, 2]
+    _, inv = np.unique(flat, return_inverse=True)
+    return inv.reshape(-1)
+
+
+def voxel_downsample(points, max_points: int = DEFAULT_MAX_POINTS, voxel: float | None = None) -> np.ndarray:
+    """The centroids (M, 3) of the occupied cells of a voxel grid, M ≈ ``max_points`` (or cell size ``voxel``).
+
+    Deterministic. A cloud of at most ``max_points`` points is returned as it is.
+    The cell size starts from the cloud's extent and is corrected a few times
+    by ``h ← h √(M / max_points)`` (a surface's cells scale as h⁻²); the result
+    is within about 20 % of the target.
+    """
+    P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if voxel is None:
+        if int(max_points) < 1:
+            raise PointCloudError(f"max_points must be a positive number of points, got {max_points}")
+        if len(P) <= max_points:
+            return P
+        ext = float(np.max(P.max(axis=0) - P.min(axis=0)))
+        h = max(ext, 1e-3) / np.sqrt(max_points)
+        for _ in range(6):
+            inv = _cells(P, h)
+            m = inv.max() + 1
+            if 0.8 * max_points <= m <= max_points:
+                break
+            h *= np.sqrt(m / max_points) * (1.02 if m > max_points else 1.0)
+        if m > max_points:  # still over: one more step up
+            h *= np.sqrt(m / max_points) * 1.05
+            inv = _cells(P, h)
+    else:
+        if not voxel > 0:
+            raise PointCloudError(f"voxel must be a positive size in metres, got {voxel}")
+        if len(P) == 0:
+            return P
+        inv = _cells(P, voxel)
+    n = inv.max() + 1
+    cnt = np.bincount(inv, minlength=n)[:, None]
+    return np.stack([np.bincount(inv, weights=P[:, j], minlength=n) for j in range(3)], axis=1) / cnt
+
+
+# --------------------------------------------------------------------------- floor and up axis
+@dataclass(frozen=True)
+class Floor:
+    """The floor plane ``{x : normal · x = offset}`` (normal is up, unit), or None fields when not seen."""
+
+    normal: np.ndarray
+    offset: float
+    inliers: int
+    axis: str  # the named up axis nearest to the normal ("y", "z", "-y", "-z")
+
+
+def _axis_name(n) -> str:
+    i = int(np.argmax(np.abs(n)))
+    name = "xyz"[i]
+    return name if n[i] > 0 else "-" + name
+
+
+def _ransac_plane(P, rng, iters=150, thr=0.02):
+    best, best_n, best_d = None, None, None
+    K = len(P)
+    for _ in range(iters):
+        a, b, c = P[rng.choice(K, 3, replace=False)]
+        n = np.cross(b - a, c - a)
+        nn = np.linalg.norm(n)
+        if nn < 1e-9:
+            continue
+        n /= nn
+        inl = np.abs(P @ n - n @ a) < thr
+        if best is None or inl.sum() > best.sum():
+            best, best_n, best_d = inl, n, float(n @ a)
+    if best is None:
+        return None
+    # refine by least squares on the inliers
+    Q = P[best]
+    c = Q.mean(axis=0)
+    n = np.linalg.svd(Q - c, full_matrices=False)[2][-1]
+    if n @ best_n < 0:
+        n = -n
+    inl = np.abs(P @ n - n @ c) < thr
+    return inl, n, float(n @ c)
+
+
+def find_floor(points, rng: np.random.Generator, *, min_share: float = 0.10, max_tilt_deg: float = 25.0,
+               planes: int = 3) -> Floor | None:
+    """The floor plane of a cloud (K, 3), or None when none is seen (see the module docstring)."""
+    P = voxel_downsample(points, 3000)
+    if len(P) < MIN_POINTS:
+        return None
+    rest = P
+    found = []
+    cos_tilt = np.cos(np.deg2rad(max_tilt_deg))
+    for _ in range(planes):
+        if len(rest) < MIN_POINTS:
+            break
+        res = _ransac_plane(rest, rng)
+        if res is None:
+            break
+        inl, n, d = res
+        if inl.sum() < min_share * len(P):
+            break
+        off = P @ n - d
+        others = off[np.abs(off) >= 0.02]
+        if len(others) and np.mean(others < 0) > 0.5:
+            n, d, off, others = -n, -d, -off, -others
+        near_axis = max(abs(n[1]), abs(n[2])) >= cos_tilt
+        one_side = len(others) == 0 or np.mean(others > 0) >= 0.97
+        if near_axis and one_side:
+            ext = float(np.percentile(others, 99.5)) if len(others) else 0.0
+            found.append((ext, int(inl.sum()), n, d))
+        rest = rest[~inl]
+    if not found:
+        return None
+    ext, count, n, d = max(found, key=lambda f: (f[0], f[1]))
+    return Floor(normal=n, offset=d, inliers=count, axis=_axis_name(n))
+
+
+def up_rotation(up) -> np.ndarray:
+    """The rotation R (3, 3) with ``R @ up = +Y`` (the smallest such rotation; 180° about X for −Y)."""
+    u = np.asarray(up, float)
+    u = u / np.linalg.norm(u)
+    y = np.array([0.0, 1.0, 0.0])
+    c = float(u @ y)
+    if c > 1 - 1e-12:
+        return np.eye(3)
+    if c < -1 + 1e-12:
+        return np.diag([1.0, -1.0, -1.0])
+    v = np.cross(u, y)
+    s = np.linalg.norm(v)
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx * ((1 - c) / (s * s))
+
+
+def principal_up(points) -> str:
+    """"y" or "z": the coordinate axis nearest to the cloud's largest principal axis (a standing person's)."""
+    P = np.asarray(points, float)
+    w, V = np.linalg.eigh(np.cov((P - P.mean(axis=0)).T))
+    a = V[:, -1]
+    return "y" if abs(a[1]) >= abs(a[2]) else "z"
+
+
+# --------------------------------------------------------------------------- the person's cluster
+def _components(P, link):
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(P).query_pairs(link, output_type="ndarray")
+    g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(P), len(P)))
+    return connected_components(g, directed=False)[1]
+
+
+def _flat_share(Q, thr=0.04):
+    """Share of points within ``thr`` of the best vertical plane through them (canonical frame, Y up)."""
+    xz = Q[:, [0, 2]] - Q[:, [0, 2]].mean(axis=0)
+    if len(Q) < 3:
+        return 1.0
+    n = np.linalg.eigh(np.cov(xz.T))[1][:, 0]  # normal of the best vertical plane
+    return float(np.mean(np.abs(xz @ n) < thr))
+
+
+def find_person(points, floor_height: float | None, where: str = "the cloud", *, link: float = 0.10):
+    """The person's points (canonical frame, Y up) and a description of every cluster judged.
+
+    Returns ``(points (M, 3), info)``; raises :class:`PersonNotFoundError` when
+    no cluster has a person's size (see the module docstring).
+    """
+    P = np.asarray(points, float)
+    if floor_height is not None:
+        P = P[P[:, 1] > floor_height + 0.02]
+    if len(P) < MIN_POINTS:
+        raise PersonNotFoundError(f"{where}: only {len(P)} points above the floor; no person to track")
+    Q = voxel_downsample(P, voxel=0.03)
+    labels = _components(Q, link)
+    counts = np.bincount(labels)
+    judged = []
+    best = None
+    for lab in np.argsort(-counts):
+        if counts[lab] < MIN_POINTS // 2:
+            break
+        C = Q[labels == lab]
+        lo = floor_height if floor_height is not None else float(np.percentile(C[:, 1], 0.5))
+        height = float(np.percentile(C[:, 1], 99.5)) - lo
+        width = float(np.max(np.ptp(C[:, [0, 2]], axis=0)))
+        flat = _flat_share(C)
+        ok = PERSON_HEIGHT[0] <= height <= PERSON_HEIGHT[1] and width <= PERSON_WIDTH and flat < 0.8
+        judged.append({"points": int(counts[lab]), "height_m": round(height, 3), "width_m": round(width, 3),
+                       "flat_share": round(flat, 3), "person": bool(ok)})
+        if ok and best is None:
+            best = C
+    if best is None:
+        desc = "; ".join(f"{j['points']} pts, {j['height_m']:.2f} m tall, {j['width_m']:.2f} m wide, "
+                         f"{100 * j['flat_share']:.0f}% flat" for j in judged[:4]) or "none"
+        raise PersonNotFoundError(
+            f"{where}: no cluster of a person's size ({PERSON_HEIGHT[0]}–{PERSON_HEIGHT[1]} m tall, at most "
+            f"{PERSON_WIDTH} m across, not flat); largest clusters: {desc}")
+    # the full-resolution points of the chosen cluster: those within `link` of its cells
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(best).query(P, distance_upper_bound=0.05)
+    return P[np.isfinite(d)], {"clusters": judged}
+
+
+def estimate_height(person_frames, floor_height: float | None) -> float:
+    """The person's height (m): floor (or lowest points) to the top of the points, the largest over frames."""
+    best = 0.0
+    for C in person_frames:
+        lo = floor_height if floor_height is not None else float(np.percentile(C[:, 1], 0.3))
+        best = max(best, float(np.percentile(C[:, 1], 99.7)) - lo)
+    return best
