@@ -33,7 +33,12 @@ def _print_summary(metrics: dict, out: Path) -> None:
         rows.append(("error E", f"{100 * metrics['error_m']:.2f} cm"))
     rows += [("smoothness S", f"{100 * metrics['smoothness_m']:.3f} cm"),
              ("speed", f"{metrics['fps']:.1f} frames/s ({1e3 * metrics['seconds_per_frame']:.1f} ms/frame)"),
-             ("mean ESS", f"{metrics['mean_ess']:.1f}"), ("output", str(out))]
+             ("mean ESS", f"{metrics['mean_ess']:.1f}")]
+    if metrics.get("fit_share") is not None:
+        rows += [("fit: points within 3 cm", f"{100 * metrics['fit_share']:.1f} %"),
+                 ("fit: mean distance", f"{100 * metrics['fit_distance_m']:.1f} cm"),
+                 ("lost frames", str(len(metrics.get("lost_frames", []))))]
+    rows.append(("output", str(out)))
     for k, v in rows:
         t.add_row(k, str(v))
     Console(stderr=False).print(t)
@@ -82,6 +87,15 @@ def register(app: typer.Typer) -> None:
         tau: float = typer.Option(0.25, "--tau", help="Likelihood distance threshold τ, metres."),
         out: Path = typer.Option(..., "--out", "-o", help="Output directory."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar, no summary."),
+        skin: str = typer.Option("auto", "--skin", help="With --points FILE and no --init: half (one camera), "
+                                                       "full (fused clouds) or auto (half when the file "
+                                                       "carries the camera centre)."),
+        max_points: int | None = typer.Option(None, "--max-points", min=50,
+                                              help="With --points FILE and no --init: points a frame after "
+                                                   "voxel downsampling (default 1500)."),
+        up: str | None = typer.Option(None, "--up", help="With --points FILE and no --init: the up axis "
+                                                         "(y, z, -y, -z; default: found from the floor or "
+                                                         "the cloud's shape)."),
     ):
         """Track a clip (simulated stereo camera) or a recorded point-cloud sequence; write DIR/metrics.json,
         estimate.npz, estimate.bvh and error.png."""
@@ -96,11 +110,16 @@ def register(app: typer.Typer) -> None:
                                  sigma=sigma, tau=tau)
             if points_path is not None:
                 from ..io.pointclouds import load_point_clouds
-                if init is None:
-                    raise ArgumentError("tracking recorded points (--points FILE) needs --init BVH for the model "
-                                     "and the initial pose")
                 if bvh is not None:
                     raise ArgumentError("give either a BVH clip to simulate or --points FILE, not both")
+                if init is None:  # a stranger: initialise from the clouds alone
+                    from ._stranger import track_stranger
+
+                    result = track_stranger(points_path, frames, config, seed, skin, max_points, up, out, quiet,
+                                            lambda n, label: ProgressBar(n, label, not quiet))
+                    if not quiet:
+                        _print_summary(result.metrics, out)
+                    return
                 seq = load_point_clouds(points_path)
                 if frames is not None:
                     seq.frames = seq.frames[:frames]

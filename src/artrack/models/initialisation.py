@@ -70,7 +70,7 @@ _REST_HEAD_ANKLE = None  # the built-in human's rest (head − ankle) height, fi
 
 
 def _rest(model: Skeleton) -> np.ndarray:
-    return forward_kinematics(model, model.zero_pose())[0]
+    return forward_kinematics(model, model.zero_pose()[None, :])[0]
 
 
 def stature(model: Skeleton) -> float:
@@ -144,6 +144,53 @@ class Initialisation:
         return np.asarray(points, float) @ self.rotation.T
 
 
+# --------------------------------------------------------------------------- the search's score
+class _SearchScore:
+    """The skin likelihood plus a coverage term: the model's limbs must lie where there are points.
+
+    The point-to-skin likelihood alone charges nothing for a limb in empty
+    space (an arm behind the body, or beside it where nothing was seen), so a
+    global search from nowhere can park a limb there. The coverage term
+    samples ``S`` points on every bone's axis and charges each, like a cloud
+    point, ``min(max(d − r_b, 0), τ)² / (2σ²)`` for its distance ``d`` to the
+    nearest cloud point (a KD-tree), weighted so that the model's samples
+    count as much as half the cloud. A limb hidden from a single camera is
+    charged too; in the first frames of a track a person's limbs are rarely
+    all hidden, and the tracker itself uses the likelihood alone.
+
+    A weak Gaussian preference for natural poses (every non-root angle, σ =
+    0.8 rad, weight 4: a few points' worth) breaks the front/back ambiguity of
+    a cylinder body: seen from behind, a person's bent elbows and knees need
+    the shoulders and hips twisted far from rest.
+    """
+
+    def __init__(self, model, lik, samples=5, weight=0.5, pose_sd=0.8, pose_weight=4.0):
+        self.model, self.lik = model, lik
+        # a weak preference for natural poses: limb and trunk angles near the rest pose
+        sel = np.array([model.joint_types[j] != "root" for j in model.dof_joint])
+        self.pose_w = np.where(sel, pose_weight / (2 * pose_sd ** 2), 0.0)
+        self.t = (np.arange(samples) + 0.5) / samples
+        self.weight = weight
+        self._tree = (None, None)
+
+    def log_likelihood(self, theta, points):
+        from scipy.spatial import cKDTree
+
+        pos = forward_kinematics(self.model, theta)
+        ll = self.lik.log_likelihood_positions(pos, points)
+        if self._tree[0] is not points:
+            self._tree = (points, cKDTree(points))
+        b = self.model.bones
+        a, e = pos[:, b[:, 0]], pos[:, b[:, 1]]
+        S = a[:, :, None, :] + self.t[None, None, :, None] * (e - a)[:, :, None, :]  # (N, B, S, 3)
+        d, _ = self._tree[1].query(S.reshape(-1, 3))
+        d = d.reshape(S.shape[:3]) - self.lik.radii[None, :, None]
+        tau, sig = self.lik.tau, self.lik.sigma
+        c = np.minimum(np.maximum(d, 0.0), tau) ** 2 / (2 * sig * sig)
+        w = self.weight * len(points) / (b.shape[0] * len(self.t))
+        return ll - w * c.sum(axis=(1, 2)) - (theta * theta) @ self.pose_w
+
+
 # --------------------------------------------------------------------------- the annealed search
 def _systematic(w, rng):
     n = len(w)
@@ -172,8 +219,11 @@ def _weights_for_ess(ll, alpha):
     return w_of(np.exp(lo))
 
 
-def _anneal(model, lik, points, particles, rng, layers, alpha=0.5, noise_scale=0.6):
-    """Annealed particle filter from ``particles`` (N, D); returns (best theta (D,), best log-lik)."""
+def _anneal(model, lik, points, particles, rng, layers, alpha=0.5, noise_scale=0.6, mask=None):
+    """Annealed particle filter from ``particles`` (N, D); returns (best theta (D,), best log-lik).
+
+    ``mask`` (D,) bool: only those DoFs are diffused (the others stay as given).
+    """
     lower = np.where(np.isfinite(model.lower), model.lower, -np.inf)
     upper = np.where(np.isfinite(model.upper), model.upper, np.inf)
     trans = model.dof_kind == 1
@@ -191,7 +241,8 @@ def _anneal(model, lik, points, particles, rng, layers, alpha=0.5, noise_scale=0
         mean = w @ X
         sd = np.sqrt(np.maximum(w @ (X - mean) ** 2, 0.0))
         X = X[_systematic(w, rng)]
-        X = X + rng.standard_normal(X.shape) * np.maximum(noise_scale * sd, floor)
+        step = rng.standard_normal(X.shape) * np.maximum(noise_scale * sd, floor)
+        X = X + (step if mask is None else step * mask)
         X = np.clip(X, lower, upper)
     return best_t, best_l
 
@@ -235,6 +286,7 @@ def _local_noise(model):
     sd = np.where(model.dof_kind == 1, 0.03, 0.05)
     limbs = [i for i, n in enumerate(model.dof_names) if n.split(".")[0][2:] in ("shoulder", "elbow", "hip", "knee")]
     sd[limbs] = 0.15
+    sd[model.dof_index("pelvis.Ry")] = 0.15  # the heading is the least certain of the root's angles
     return sd
 
 
@@ -242,6 +294,44 @@ def _local(model, lik, points, theta, rng, n=200, layers=4):
     X = theta[None, :] + rng.standard_normal((n, model.n_dof)) * _local_noise(model)
     X[0] = theta
     return _anneal(model, lik, points, model.clip(X), rng, layers)
+
+
+_LIMBS = {"left arm": ("l_shoulder", "l_elbow"), "right arm": ("r_shoulder", "r_elbow"),
+          "left leg": ("l_hip", "l_knee"), "right leg": ("r_hip", "r_knee"), "head": ("neck",)}
+
+
+def _limb_search(model, lik, points, theta, rng, n=250, layers=6):
+    """Each limb searched over its joint box (the rest held): partitioned sampling (Deutscher 2000's sequel)."""
+    best_l = float(lik.log_likelihood(theta[None, :], points)[0])
+    for joints in _LIMBS.values():
+        dofs = [d for d in range(model.n_dof) if model.joint_names[model.dof_joint[d]] in joints]
+        X = np.repeat(theta[None, :], n, axis=0)
+        for d in dofs:
+            lo, hi = model.lower[d], model.upper[d]
+            if model.joint_names[model.dof_joint[d]] == "neck":
+                lo, hi = 0.5 * lo, 0.5 * hi
+            X[1:, d] = rng.uniform(lo, hi, n - 1)
+        mask = np.zeros(model.n_dof, bool)
+        mask[dofs] = True
+        t, ll = _anneal(model, lik, points, X, rng, layers, mask=mask)
+        if ll > best_l:
+            theta, best_l = t, ll
+    return theta, best_l
+
+
+def _heading_sweep(model, lik, points, theta, rng, span=np.deg2rad(30), steps=7):
+    """The heading refined on a grid of ``steps`` offsets within ±``span``, each with a short local anneal."""
+    best_t, best_l = _local(model, lik, points, theta, rng, n=200, layers=5)
+    iy = model.dof_index("pelvis.Ry")
+    for dy in np.linspace(-span, span, steps):
+        if dy == 0.0:
+            continue
+        t = theta.copy()
+        t[iy] += dy
+        t, ll = _local(model, lik, points, t, rng, n=150, layers=4)
+        if ll > best_l:
+            best_t, best_l = t, ll
+    return best_t, best_l
 
 
 def _follow(model, lik, clouds, theta, rng, n=200, layers=4):
@@ -257,8 +347,8 @@ def _follow(model, lik, clouds, theta, rng, n=200, layers=4):
 def _retarget(theta, old: Skeleton, new: Skeleton, floor_y):
     """The same angles on ``new``, the root raised or lowered to keep the ankles' height."""
     t = theta.copy()
-    pa = forward_kinematics(old, theta)[0]
-    pb = forward_kinematics(new, theta)[0]
+    pa = forward_kinematics(old, theta[None, :])[0]
+    pb = forward_kinematics(new, theta[None, :])[0]
     ank = [old.index("l_ankle"), old.index("r_ankle")]
     t[new.dof_index("pelvis.Ty")] += float(pa[ank, 1].min() - pb[ank, 1].min())
     return t
@@ -325,7 +415,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     cam = None if camera_centre is None else R @ np.asarray(camera_centre, float).reshape(3)
 
     def lik_for(model):
-        return HalfCylinderLikelihood(model, cam, sigma=0.03, tau=0.10, skin=skin)
+        return _SearchScore(model, HalfCylinderLikelihood(model, cam, sigma=0.03, tau=0.10, skin=skin))
 
     model = scaled_human(height0)
     lik = lik_for(model)
@@ -337,14 +427,30 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     root_y = ground + leg + 0.02 * height0 / DEFAULT_STATURE
     # global anneal over all headings, then the opposite half-turn of its answer
     X = _draw_global(model, n_particles, centre, root_y, rng)
-    ta, la = _anneal(model, lik, P0, X, rng, layers)
+    tick = {"start": time.perf_counter() - t0}
+    # one anneal over all headings, then one in each other quarter-turn of its answer; each hypothesis is
+    # polished (limbs one by one, then a local anneal) and scored on frame 0; the two best are followed
+    # through the first frames and the better sum wins
+    ta, _ = _anneal(model, lik, P0, _draw_global(model, n_particles, centre, root_y, rng), rng, layers)
     ya = float(ta[model.dof_index("pelvis.Ry")])
-    X = _draw_global(model, n_particles, centre, root_y, rng, heading=ya + np.pi, heading_spread=np.pi / 4)
-    tb, lb = _anneal(model, lik, P0, X, rng, layers)
-    fa, sa = _follow(model, lik, persons, ta, rng)
-    fb, sb = _follow(model, lik, persons, tb, rng)
-    poses = fa if sa >= sb else fb
-    hyp = {"global": {"frame0": la, "frames": sa}, "opposite": {"frame0": lb, "frames": sb}}
+    cands = [ta]
+    for q in (1, 2, 3):
+        X = _draw_global(model, n_particles // 2, centre, root_y, rng, heading=ya + q * np.pi / 2,
+                         heading_spread=np.pi / 4)
+        cands.append(_anneal(model, lik, P0, X, rng, layers)[0])
+    scored = []
+    for t in cands:
+        t, _ = _limb_search(model, lik, P0, t, rng)
+        t, ll = _local(model, lik, P0, t, rng, n=300, layers=6)
+        scored.append((ll, t))
+    scored.sort(key=lambda c: -c[0])
+    tick["global"] = time.perf_counter() - t0
+    followed = [_follow(model, lik, persons, t, rng) for _, t in scored[:2]]
+    best = int(np.argmax([f[1] for f in followed]))
+    poses = followed[best][0]
+    tick["hypotheses"] = time.perf_counter() - t0
+    hyp = [{"heading_deg": float(np.rad2deg(t[model.dof_index("pelvis.Ry")])) % 360, "frame0": float(ll),
+            "frames": float(followed[i][1]) if i < 2 else None} for i, (ll, t) in enumerate(scored)]
     sizes = {}
     height, arms, legs = height0, 1.0, 1.0
     check = sorted({0, len(persons) // 2, len(persons) - 1})
@@ -363,16 +469,20 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
         arms = float(f5[int(np.argmax(s))])
         s = [score(height, arms, g) for g in f5]
         legs = float(f5[int(np.argmax(s))])
+    tick["size"] = time.perf_counter() - t0
     final = scaled_human(height, arms, legs)
-    theta0, ll0 = _local(final, lik_for(final), P0, _retarget(poses[0], model, final, floor_y), rng, n=300, layers=6)
+    lik_final = lik_for(final)
+    theta0, ll0 = _local(final, lik_final, P0, _retarget(poses[0], model, final, floor_y), rng, n=300, layers=6)
+    theta0, ll0 = _limb_search(final, lik_final, P0, theta0, rng)
+    theta0, ll0 = _heading_sweep(final, lik_final, P0, theta0, rng)
     theta0 = final.clip(theta0)
     heading = float(np.mod(theta0[final.dof_index("pelvis.Ry")], 2 * np.pi))
-    root_c = forward_kinematics(final, theta0)[0, 0]
+    root_c = forward_kinematics(final, theta0[None, :])[0, 0]
     diag = {"measured_height_m": measured, "arm_factor": arms, "leg_factor": legs,
             "heading_hypotheses": hyp, "size_scores": sizes, "log_likelihood_frame0": ll0,
             "frames_used": len(persons), "search_points": int(len(P0)),
             "floor_inliers": None if floor is None else floor.inliers,
-            "clusters_frame0": info["clusters"] if info else [], "seconds": time.perf_counter() - t0}
+            "clusters_frame0": info["clusters"] if info else [], "stage_seconds": tick, "seconds": time.perf_counter() - t0}
     return Initialisation(model=final, theta0=theta0, rotation=R, up_axis=up_name, up_source=up_source,
                           floor_height=floor_y, height=stature(final), heading=heading, root=R.T @ root_c,
                           skin=skin, diagnostics=diag)

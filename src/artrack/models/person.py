@@ -30,8 +30,10 @@ The first half of a start from the clouds alone (the pose search is
    reduction) by a KD-tree (:class:`scipy.spatial.cKDTree`), and the connected
    components are judged: a person is 0.8–2.4 m tall (children of 1.0 m to
    adults of 2.0 m, with room for noise and raised arms), at most 2.6 m across
-   (arms spread), and not flat (less than 80 % of its points within 4 cm of
-   one vertical plane: a piece of wall is). The largest such component is the
+   (arms spread), and not a filled rectangle (seen face-on, a piece of wall
+   fills its outline and is as wide at the top as in the middle; a person
+   fills less than :data:`MAX_FILL` of it or is narrower at the head, see
+   :func:`_fill`). The largest such component is the
    person; stray points, boxes and walls are ignored. None: a
    :class:`PersonNotFoundError` naming the frame and what was found.
 5. **Height** (:func:`estimate_height`): the vertical extent of the person
@@ -61,6 +63,10 @@ PERSON_HEIGHT = (0.8, 2.4)
 PERSON_WIDTH = 2.6
 #: fewest points of a cloud that could show a person
 MIN_POINTS = 50
+#: a cluster filling more of its face-on rectangle than this is a wall or a cabinet, not a person
+MAX_FILL = 0.75
+#: ... and has a top at least this wide against its middle (a person's head is narrower than the shoulders)
+MAX_TOP = 0.7
 
 
 class PersonNotFoundError(PointCloudError):
@@ -239,13 +245,38 @@ def _components(P, link):
     return connected_components(g, directed=False)[1]
 
 
-def _flat_share(Q, thr=0.04):
-    """Share of points within ``thr`` of the best vertical plane through them (canonical frame, Y up)."""
-    xz = Q[:, [0, 2]] - Q[:, [0, 2]].mean(axis=0)
+def _fill(Q, cell=0.05):
+    """How much of its bounding rectangle a cluster fills seen face-on, and how narrow its top is.
+
+    The points are projected onto the vertical plane of their main horizontal
+    direction and binned in ``cell`` squares; the share of the occupied squares
+    in the rectangle between the 1st and 99th percentiles is returned. A piece
+    of wall or a cabinet fills its rectangle (≈ 0.9); a person does not (the
+    head is narrower than the shoulders, the legs have a gap, the arms stick
+    out: ≈ 0.3–0.6), whatever the sensor noise — except a person whose arms
+    hang at the sides; then the top (a head) is much narrower than the middle
+    (shoulders and arms), which is the second number returned: the width of
+    the top 15 % over the width at 40–70 % of the height (a wall: ≈ 1).
+    """
     if len(Q) < 3:
         return 1.0
-    n = np.linalg.eigh(np.cov(xz.T))[1][:, 0]  # normal of the best vertical plane
-    return float(np.mean(np.abs(xz @ n) < thr))
+    xz = Q[:, [0, 2]] - Q[:, [0, 2]].mean(axis=0)
+    a = np.linalg.eigh(np.cov(xz.T))[1][:, 1]  # the main horizontal direction
+    uv = np.stack([xz @ a, Q[:, 1]], axis=1)
+    lo, hi = np.percentile(uv, 1, axis=0), np.percentile(uv, 99, axis=0)
+    inside = np.all((uv >= lo) & (uv <= hi), axis=1)
+    shape = np.maximum(np.ceil((hi - lo) / cell).astype(int), 1)
+    ij = np.minimum(((uv[inside] - lo) / cell).astype(int), shape - 1)
+    fill = float(len(np.unique(ij[:, 0] * shape[1] + ij[:, 1])) / (shape[0] * shape[1]))
+    # the width of the top 15 % against the width at 40–70 % of the height (a head against shoulders)
+    h = hi[1] - lo[1]
+    top = uv[uv[:, 1] >= hi[1] - 0.15 * h, 0]
+    mid = uv[(uv[:, 1] >= lo[1] + 0.4 * h) & (uv[:, 1] <= lo[1] + 0.7 * h), 0]
+    if len(top) < 3 or len(mid) < 3:
+        return fill, 1.0
+    wt = np.percentile(top, 95) - np.percentile(top, 5)
+    wm = np.percentile(mid, 95) - np.percentile(mid, 5)
+    return fill, float(wt / max(wm, 1e-6))
 
 
 def find_person(points, floor_height: float | None, where: str = "the cloud", *, link: float = 0.10):
@@ -271,18 +302,19 @@ def find_person(points, floor_height: float | None, where: str = "the cloud", *,
         lo = floor_height if floor_height is not None else float(np.percentile(C[:, 1], 0.5))
         height = float(np.percentile(C[:, 1], 99.5)) - lo
         width = float(np.max(np.ptp(C[:, [0, 2]], axis=0)))
-        flat = _flat_share(C)
-        ok = PERSON_HEIGHT[0] <= height <= PERSON_HEIGHT[1] and width <= PERSON_WIDTH and flat < 0.8
+        fill, top = _fill(C)
+        wall = fill >= MAX_FILL and top >= MAX_TOP
+        ok = PERSON_HEIGHT[0] <= height <= PERSON_HEIGHT[1] and width <= PERSON_WIDTH and not wall
         judged.append({"points": int(counts[lab]), "height_m": round(height, 3), "width_m": round(width, 3),
-                       "flat_share": round(flat, 3), "person": bool(ok)})
+                       "fill": round(fill, 3), "top_width_ratio": round(top, 3), "person": bool(ok)})
         if ok and best is None:
             best = C
     if best is None:
         desc = "; ".join(f"{j['points']} pts, {j['height_m']:.2f} m tall, {j['width_m']:.2f} m wide, "
-                         f"{100 * j['flat_share']:.0f}% flat" for j in judged[:4]) or "none"
+                         f"fills {100 * j['fill']:.0f}% of its outline, top/middle width {j['top_width_ratio']:.2f}" for j in judged[:4]) or "none"
         raise PersonNotFoundError(
             f"{where}: no cluster of a person's size ({PERSON_HEIGHT[0]}–{PERSON_HEIGHT[1]} m tall, at most "
-            f"{PERSON_WIDTH} m across, not flat); largest clusters: {desc}")
+            f"{PERSON_WIDTH} m across, not a filled rectangle like a wall); largest clusters: {desc}")
     # the full-resolution points of the chosen cluster: those within `link` of its cells
     from scipy.spatial import cKDTree
 
