@@ -78,7 +78,8 @@ def choose_skin(skin: str, camera_centre) -> str:
 def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: str = "auto", camera_centre=None,
                  up: str | None = None, max_points: int | None = None, init_frames: int = 5, truth=None,
                  name: str = "points", source: str | None = None, frame_time: float = 1.0 / 30.0,
-                 init_options: dict | None = None, progress=None):
+                 init_options: dict | None = None, initialisation=None, learn_from: Clip | None = None,
+                 progress=None):
     """Initialise from the clouds alone, then track; returns ``(result, clip, initialisation)``.
 
     Parameters
@@ -93,6 +94,9 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
         :data:`artrack.models.person.DEFAULT_MAX_POINTS`)
     init_frames : frames the initialisation looks at
     truth : (T, L, 3) end-effector positions in the input frame, optional (then E is measured)
+    initialisation : an :class:`~artrack.models.initialisation.Initialisation` of these clouds to
+        start from instead of searching again
+    learn_from : the clip the prior is learned from (default :func:`stranger_learn_clip`)
     """
     from ..models.initialisation import initialise
     from ..models.person import DEFAULT_MAX_POINTS, voxel_downsample
@@ -107,8 +111,10 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
     ss = np.random.SeedSequence(seed)
     init_seq, track_seq = ss.spawn(2)
     small = [voxel_downsample(np.asarray(f, float), k) if len(f) else np.zeros((0, 3)) for f in frames]
-    init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre, up=up,
-                      frames=init_frames, source=source or name, **(init_options or {}))
+    init = initialisation
+    if init is None:
+        init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre,
+                          up=up, frames=init_frames, source=source or name, **(init_options or {}))
     R = init.rotation
     canon = []
     for f in small:
@@ -124,7 +130,7 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
     clip = Clip(name=name, model=init.model, theta=init.theta0[None, :], truth=tr, fit_residual_m=0.0,
                 points=canon, camera=None, camera_centre=centre, frame_time=frame_time, source=source,
                 recorded=None, skin=skin)
-    learn = stranger_learn_clip(exclude=name)
+    learn = learn_from if learn_from is not None else stranger_learn_clip(exclude=name)
     result = run_tracking(clip, config, track_seq, learn_from=learn, progress=progress)
     d = init.diagnostics
     result.metrics["initialisation"] = {

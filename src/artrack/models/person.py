@@ -11,10 +11,12 @@ The first half of a start from the clouds alone (the pose search is
    ``max_points`` (default :data:`DEFAULT_MAX_POINTS` = 1500) cells. A cloud
    already below the target is left as it is.
 2. **Up axis and floor** (:func:`find_floor`). RANSAC planes (three random
-   points, inliers within 2 cm); the floor is the *lowest large plane*: a
+   points, inliers within 3 cm); the floor is the *lowest large plane*: a
    plane holding at least 10 % of the points whose normal is within 25° of a
-   coordinate axis and with (almost) every other point on one side of it —
-   that side is up. When a Y-normal and a Z-normal plane both qualify (a floor
+   coordinate axis, with 90 % of the points farther than 8 cm from it on one
+   side — that side is up — reaching at least 0.8 m above it (a person's front
+   seen by one camera is a large, nearly flat patch too, but nothing stands
+   on it). When a Y-normal and a Z-normal plane both qualify (a floor
    and a wall), the one along whose normal the other points extend farthest
    wins (a standing person is taller than deep). No such plane (fused Kinect
    clouds are usually cropped above the floor): the up axis is the
@@ -151,7 +153,7 @@ def _axis_name(n) -> str:
     return name if n[i] > 0 else "-" + name
 
 
-def _ransac_plane(P, rng, iters=150, thr=0.02):
+def _ransac_plane(P, rng, iters=150, thr=0.03):
     best, best_n, best_d = None, None, None
     K = len(P)
     for _ in range(iters):
@@ -195,13 +197,13 @@ def find_floor(points, rng: np.random.Generator, *, min_share: float = 0.10, max
         if inl.sum() < min_share * len(P):
             break
         off = P @ n - d
-        others = off[np.abs(off) >= 0.02]
+        others = off[np.abs(off) >= 0.08]  # clear of the plane's own noise (stereo: a few cm far away)
         if len(others) and np.mean(others < 0) > 0.5:
             n, d, off, others = -n, -d, -off, -others
         near_axis = max(abs(n[1]), abs(n[2])) >= cos_tilt
-        one_side = len(others) == 0 or np.mean(others > 0) >= 0.97
-        if near_axis and one_side:
-            ext = float(np.percentile(others, 99.5)) if len(others) else 0.0
+        one_side = len(others) == 0 or np.mean(others > 0) >= 0.9
+        ext = float(np.percentile(others, 99.5)) if len(others) else 0.0
+        if near_axis and one_side and ext >= PERSON_HEIGHT[0]:
             found.append((ext, int(inl.sum()), n, d))
         rest = rest[~inl]
     if not found:
@@ -245,11 +247,12 @@ def _components(P, link):
     return connected_components(g, directed=False)[1]
 
 
-def _fill(Q, cell=0.05):
+def _fill(Q, cell=None):
     """How much of its bounding rectangle a cluster fills seen face-on, and how narrow its top is.
 
     The points are projected onto the vertical plane of their main horizontal
-    direction and binned in ``cell`` squares; the share of the occupied squares
+    direction and binned in ``cell`` squares (default 2.5 × the median spacing
+    of the projected points, at least 5 cm); the share of the occupied squares
     in the rectangle between the 1st and 99th percentiles is returned. A piece
     of wall or a cabinet fills its rectangle (≈ 0.9); a person does not (the
     head is narrower than the shoulders, the legs have a gap, the arms stick
@@ -259,10 +262,15 @@ def _fill(Q, cell=0.05):
     the top 15 % over the width at 40–70 % of the height (a wall: ≈ 1).
     """
     if len(Q) < 3:
-        return 1.0
+        return 1.0, 1.0
     xz = Q[:, [0, 2]] - Q[:, [0, 2]].mean(axis=0)
     a = np.linalg.eigh(np.cov(xz.T))[1][:, 1]  # the main horizontal direction
     uv = np.stack([xz @ a, Q[:, 1]], axis=1)
+    if cell is None:  # a few times the points' spacing in that view, so that sparse clouds fill too
+        from scipy.spatial import cKDTree
+
+        spacing = float(np.median(cKDTree(uv).query(uv, k=2)[0][:, 1]))
+        cell = max(0.05, 2.5 * spacing)
     lo, hi = np.percentile(uv, 1, axis=0), np.percentile(uv, 99, axis=0)
     inside = np.all((uv >= lo) & (uv <= hi), axis=1)
     shape = np.maximum(np.ceil((hi - lo) / cell).astype(int), 1)
