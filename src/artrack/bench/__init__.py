@@ -15,7 +15,7 @@ import time
 import numpy as np
 from ..errors import ArgumentError
 
-SECTIONS = ("kinematics", "projection", "likelihood", "step")
+SECTIONS = ("kinematics", "projection", "likelihood", "step", "init")
 
 
 def available() -> list[str]:

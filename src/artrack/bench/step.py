@@ -8,6 +8,13 @@ through the following frames; each step (predict + weigh + estimate +
 resample) is timed and the median over the steps is reported, with each
 stage's median. The first steps are run once beforehand so compilation is
 not counted.
+
+A second case, ``large_cloud``, is the real sensors' load: fused clouds of
+16,000 points a frame (four simulated cameras around the subject, 4,000 points
+each, no camera centre: the full-cylinder skin), voxel-downsampled at input to
+:data:`artrack.models.person.DEFAULT_MAX_POINTS` and tracked with the default
+:data:`artrack.experiments.run.DEFAULT_PARTICLES` particles; its time a frame
+includes the downsampling.
 """
 
 from __future__ import annotations
@@ -51,4 +58,36 @@ def run() -> dict:
     for stage in ("predict", "weigh", "estimate", "resample"):
         out[f"{stage}_ms"] = round(1e3 * float(np.median([r.timings[stage] for r in records])), 3)
     out["mean_ess"] = round(float(np.mean([r.ess for r in records])), 1)
+    out.update({f"large_cloud_{k}": v for k, v in _large_cloud(path, clip).items()})
     return out
+
+
+LARGE_POINTS = 16000
+LARGE_STEPS = 10
+
+
+def _large_cloud(path, clip) -> dict:
+    import time
+
+    from ..experiments.run import DEFAULT_PARTICLES, learn_prior
+    from ..experiments.stranger import simulate_stranger
+    from ..filter import Tracker
+    from ..models.likelihood import HalfCylinderLikelihood
+    from ..models.person import DEFAULT_MAX_POINTS, voxel_downsample
+
+    s = simulate_stranger(path, frames=LARGE_STEPS + 1, points=LARGE_POINTS // 4, cameras=4)
+    prior = learn_prior("projected", clip)
+    lik = HalfCylinderLikelihood(clip.model, None, sigma=0.10, tau=0.25, skin="full")
+    tr = Tracker(clip.model, prior, lik, DEFAULT_PARTICLES, np.random.default_rng(0), clip.theta[0])
+    tr.step(voxel_downsample(s["clouds"][1], DEFAULT_MAX_POINTS))  # warm-up
+    tr = Tracker(clip.model, prior, lik, DEFAULT_PARTICLES, np.random.default_rng(0), clip.theta[0])
+    times, kept = [], []
+    for P in s["clouds"][1:]:
+        t0 = time.perf_counter()
+        small = voxel_downsample(P, DEFAULT_MAX_POINTS)
+        tr.step(small)
+        times.append(time.perf_counter() - t0)
+        kept.append(len(small))
+    ms = 1e3 * float(np.median(times))
+    return {"input_points": int(np.median([len(P) for P in s["clouds"][1:]])), "kept_points": int(np.median(kept)),
+            "particles": DEFAULT_PARTICLES, "skin": "full", "ms": round(ms, 2), "fps": round(1e3 / ms, 1)}

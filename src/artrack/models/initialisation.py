@@ -319,16 +319,16 @@ def _limb_search(model, lik, points, theta, rng, n=250, layers=6):
     return theta, best_l
 
 
-def _heading_sweep(model, lik, points, theta, rng, span=np.deg2rad(30), steps=7):
+def _heading_sweep(model, lik, points, theta, rng, span=np.deg2rad(30), steps=7, n=150):
     """The heading refined on a grid of ``steps`` offsets within ±``span``, each with a short local anneal."""
-    best_t, best_l = _local(model, lik, points, theta, rng, n=200, layers=5)
+    best_t, best_l = _local(model, lik, points, theta, rng, n=n, layers=5)
     iy = model.dof_index("pelvis.Ry")
     for dy in np.linspace(-span, span, steps):
         if dy == 0.0:
             continue
         t = theta.copy()
         t[iy] += dy
-        t, ll = _local(model, lik, points, t, rng, n=150, layers=4)
+        t, ll = _local(model, lik, points, t, rng, n=n, layers=4)
         if ll > best_l:
             best_t, best_l = t, ll
     return best_t, best_l
@@ -438,14 +438,15 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
         X = _draw_global(model, n_particles // 2, centre, root_y, rng, heading=ya + q * np.pi / 2,
                          heading_spread=np.pi / 4)
         cands.append(_anneal(model, lik, P0, X, rng, layers)[0])
+    n_loc = max(60, (3 * n_particles) // 5)  # the polishing anneals' size, in proportion to the search's
     scored = []
     for t in cands:
-        t, _ = _limb_search(model, lik, P0, t, rng)
-        t, ll = _local(model, lik, P0, t, rng, n=300, layers=6)
+        t, _ = _limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
+        t, ll = _local(model, lik, P0, t, rng, n=n_loc, layers=6)
         scored.append((ll, t))
     scored.sort(key=lambda c: -c[0])
     tick["global"] = time.perf_counter() - t0
-    followed = [_follow(model, lik, persons, t, rng) for _, t in scored[:2]]
+    followed = [_follow(model, lik, persons, t, rng, n=(2 * n_loc) // 3) for _, t in scored[:2]]
     best = int(np.argmax([f[1] for f in followed]))
     poses = followed[best][0]
     tick["hypotheses"] = time.perf_counter() - t0
@@ -458,7 +459,8 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
         def score(h, a, g):
             m = scaled_human(h, a, g)
             lk = lik_for(m)
-            return sum(_local(m, lk, persons[t], _retarget(poses[t], model, m, floor_y), rng)[1] for t in check)
+            return sum(_local(m, lk, persons[t], _retarget(poses[t], model, m, floor_y), rng, n=(2 * n_loc) // 3)[1]
+                       for t in check)
 
         grid = [float(np.clip(height0 * f, 0.95, 2.15)) for f in np.linspace(0.88, 1.12, 7)]
         s = [score(h, 1.0, 1.0) for h in grid]
@@ -472,9 +474,9 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     tick["size"] = time.perf_counter() - t0
     final = scaled_human(height, arms, legs)
     lik_final = lik_for(final)
-    theta0, ll0 = _local(final, lik_final, P0, _retarget(poses[0], model, final, floor_y), rng, n=300, layers=6)
-    theta0, ll0 = _limb_search(final, lik_final, P0, theta0, rng)
-    theta0, ll0 = _heading_sweep(final, lik_final, P0, theta0, rng)
+    theta0, ll0 = _local(final, lik_final, P0, _retarget(poses[0], model, final, floor_y), rng, n=n_loc, layers=6)
+    theta0, ll0 = _limb_search(final, lik_final, P0, theta0, rng, n=n_loc // 2 + 10)
+    theta0, ll0 = _heading_sweep(final, lik_final, P0, theta0, rng, n=n_loc // 2)
     theta0 = final.clip(theta0)
     heading = float(np.mod(theta0[final.dof_index("pelvis.Ry")], 2 * np.pi))
     root_c = forward_kinematics(final, theta0[None, :])[0, 0]

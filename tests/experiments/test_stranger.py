@@ -1,0 +1,74 @@
+"""Simulated strangers: shared clips, the body scaled, turned and moved, tracked from the clouds alone."""
+
+import numpy as np
+import pytest
+
+from artrack.experiments.run import TrackConfig
+from artrack.experiments.stranger import choose_skin, simulate_stranger, track_points
+from artrack.errors import ArgumentError
+from artrack.models.initialisation import stature
+from artrack.models.person import PersonNotFoundError
+
+from ..conftest import needs_data
+
+FRAMES = 16  # the start and 15 tracked frames
+CONFIG = TrackConfig(particles=200)
+
+
+def _heading_error_deg(a, b):
+    return abs(float(np.rad2deg(np.angle(np.exp(1j * (a - b))))))
+
+
+def _check(s, result, init):
+    true_h = stature(s["model"])
+    assert abs(init.height - true_h) / true_h <= 0.05, (init.height, true_h)
+    assert _heading_error_deg(init.heading, s["heading"]) <= 20.0, (np.rad2deg(init.heading), np.rad2deg(s["heading"]))
+    assert result.metrics["error_m"] <= 0.06, result.metrics["error_m"]
+    assert result.metrics["fit_share"] > 0.4 and not result.metrics["lost_frames"]
+
+
+@needs_data
+@pytest.mark.slow
+@pytest.mark.parametrize("clip, scale, turn, cameras", [
+    ("wave-both-hands_normal_001", 0.8, 40.0, 1),
+    ("wave-both-hands_normal_001", 1.2, 180.0, 1),
+    ("bye_normal_001", 1.0, 180.0, 4),   # fused clouds of four cameras, no floor, no camera centre
+])
+def test_simulated_stranger_is_tracked_from_the_clouds_alone(data_dir, clip, scale, turn, cameras):
+    s = simulate_stranger(data_dir / "bandai" / f"{clip}.bvh", scale=scale, turn_deg=turn, shift=(1.5, 0.0, -1.0),
+                          frames=FRAMES, cameras=cameras)
+    result, tracked, init = track_points(s["clouds"], config=CONFIG, seed=0, camera_centre=s["camera_centre"],
+                                         truth=s["truth"], name=clip)
+    assert result.metrics["skin"] == ("half" if cameras == 1 else "full")
+    assert result.metrics["initialisation"]["prior_learned_from"] != clip  # never the tracked clip
+    _check(s, result, init)
+
+
+@needs_data
+def test_clutter_is_ignored_and_an_empty_room_is_an_error(data_dir):
+    rng = np.random.default_rng(0)
+    s = simulate_stranger(data_dir / "bandai" / "wave-both-hands_normal_001.bvh", shift=(1.0, 0.0, 0.0), frames=3)
+    root = s["truth"][0, 0]
+    box = root + [-1.1, 0.0, 0.3] + rng.uniform([-0.3, -0.9, -0.25], [0.3, -0.3, 0.25], (300, 3))
+    wall = np.stack([rng.uniform(root[0] + 0.8, root[0] + 2.3, 600), rng.uniform(0.1, 2.0, 600),
+                     np.full(600, root[2] - 0.8) + rng.normal(0, 0.01, 600)], axis=1)
+    clouds = [np.concatenate([c, box, wall]) for c in s["clouds"]]
+    opts = dict(n_particles=150, layers=6, refine=False, frames=1)
+    from artrack.models.initialisation import initialise
+
+    init = initialise(clouds, rng=rng, skin="half", camera_centre=s["camera_centre"], **opts)
+    found = init.diagnostics["clusters_frame0"]
+    assert sum(c["person"] for c in found) == 1 and len(found) >= 3
+    assert np.linalg.norm((init.root - root)[[0, 2]]) < 0.15  # on the person, not the box or the wall
+    with pytest.raises(PersonNotFoundError, match=r"room.npz \(frame 0\)"):
+        initialise([np.concatenate([box, wall])] * 2, rng=rng, skin="full", source="room.npz", **opts)
+
+
+def test_choose_skin():
+    assert choose_skin("auto", None) == "full"
+    assert choose_skin("auto", np.zeros(3)) == "half"
+    assert choose_skin("full", np.zeros(3)) == "full"
+    with pytest.raises(ArgumentError, match="camera centre"):
+        choose_skin("half", None)
+    with pytest.raises(ArgumentError, match="half, full or auto"):
+        choose_skin("both", None)
