@@ -10,7 +10,7 @@ stage's median. The first steps are run once beforehand so compilation is
 not counted.
 
 A second case, ``large_cloud``, is the real sensors' load: fused clouds of
-16,000 points a frame (four simulated cameras around the subject, 4,000 points
+16,000 points a frame (eight simulated cameras around the subject, 2,000 points
 each, no camera centre: the full-cylinder skin), voxel-downsampled at input to
 :data:`artrack.models.person.DEFAULT_MAX_POINTS` and tracked with the default
 :data:`artrack.experiments.run.DEFAULT_PARTICLES` particles; its time a frame
@@ -75,7 +75,7 @@ def _large_cloud(path, clip) -> dict:
     from ..models.likelihood import HalfCylinderLikelihood
     from ..models.person import DEFAULT_MAX_POINTS, voxel_downsample
 
-    s = simulate_stranger(path, frames=LARGE_STEPS + 1, points=LARGE_POINTS // 4, cameras=4)
+    s = simulate_stranger(path, frames=LARGE_STEPS + 1, points=LARGE_POINTS // 8, cameras=8)
     prior = learn_prior("projected", clip)
     lik = HalfCylinderLikelihood(clip.model, None, sigma=0.10, tau=0.25, skin="full")
     tr = Tracker(clip.model, prior, lik, DEFAULT_PARTICLES, np.random.default_rng(0), clip.theta[0])

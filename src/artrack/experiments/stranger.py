@@ -194,9 +194,6 @@ def simulate_stranger(bvh, *, scale: float = 1.0, turn_deg: float = 0.0, shift=(
     per = [simulate_sequence(true_model, None, c, s, points, positions=P, **opts)
            for c, s in zip(cams, seq.spawn(len(cams)))]
     clouds = [np.concatenate([p[t] for p in per]) for t in range(len(P))]
-    if floor and cameras == 1:
-        # the default crop keeps a box around the body; with the floor kept, cut it to 1.5 m around the subject
-        pass
     return {"clouds": clouds, "truth": P[:, model.end_effectors], "model": true_model, "heading": heading,
             "camera_centre": np.asarray(cams[0].centre, float) if cameras == 1 else None,
             "name": os.path.splitext(os.path.basename(str(bvh)))[0] if bvh is not None else "default"}

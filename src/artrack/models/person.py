@@ -154,7 +154,7 @@ def _axis_name(n) -> str:
 
 
 def _ransac_plane(P, rng, iters=150, thr=0.03):
-    best, best_n, best_d = None, None, None
+    best, best_n = None, None
     K = len(P)
     for _ in range(iters):
         a, b, c = P[rng.choice(K, 3, replace=False)]
@@ -165,7 +165,7 @@ def _ransac_plane(P, rng, iters=150, thr=0.03):
         n /= nn
         inl = np.abs(P @ n - n @ a) < thr
         if best is None or inl.sum() > best.sum():
-            best, best_n, best_d = inl, n, float(n @ a)
+            best, best_n = inl, n
     if best is None:
         return None
     # refine by least squares on the inliers
