@@ -40,7 +40,7 @@ def test_simulated_stranger_is_tracked_from_the_clouds_alone(data_dir, clip, sca
     result, tracked, init = track_points(s["clouds"], config=CONFIG, seed=0, camera_centre=s["camera_centre"],
                                          truth=s["truth"], name=clip)
     assert result.metrics["skin"] == ("half" if cameras == 1 else "full")
-    assert result.metrics["initialisation"]["prior_learned_from"] != clip  # never the tracked clip
+    assert result.metrics["prior_source"].startswith("library:")  # the bundled library, not the tracked clip
     _check(s, result, init)
 
 

@@ -31,9 +31,33 @@ def camera_centre_of(seq):
 
 
 def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_points, up, out: Path,
-                   quiet: bool, progress_factory):
-    """Load, initialise, track and save; returns the result (its metrics hold the initialisation)."""
+                   quiet: bool, progress_factory, *, fit_from=None, priors_file=None, dynamics=None,
+                   learn_from_clip: bool = False):
+    """Load, initialise, track and save; returns the result (its metrics hold the initialisation).
+
+    The prior: the bundled library (or ``--priors FILE``) with its default
+    dynamics, or learned from ``--fit-from CLIP`` (the paper's random walk);
+    ``--learn-from-clip`` has no clip to learn from here.
+    """
     from rich.console import Console
+
+    from ..errors import ArgumentError
+    from ..experiments.run import prepare_clip
+    from ..models.priors.library import DEFAULT_DYNAMICS, default_library, load_library
+
+    if learn_from_clip:
+        raise ArgumentError("--learn-from-clip needs --init BVH: a stranger's clouds come with no clip to learn "
+                            "from (the bundled prior library is used; --fit-from CLIP learns from another clip)")
+    if fit_from is not None and priors_file is not None:
+        raise ArgumentError("give at most one of --fit-from and --priors")
+    if fit_from is not None:
+        if dynamics not in (None, "random-walk"):
+            raise ArgumentError("--dynamics constant-velocity needs a prior library (not --fit-from)")
+        learn_from, library, dyn = prepare_clip(fit_from, simulate=False), None, "random-walk"
+    else:
+        learn_from = None
+        library = load_library(priors_file) if priors_file is not None else default_library()
+        dyn = DEFAULT_DYNAMICS if dynamics is None else dynamics
 
     from ..experiments.stranger import track_points
     from ..io.pointclouds import load_point_clouds
@@ -51,7 +75,8 @@ def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_
             result, clip, init = track_points(clouds, config=config, seed=seed, skin=skin,
                                               camera_centre=camera_centre_of(seq), up=up, max_points=max_points,
                                               truth=truth, name=name, source=str(points_path),
-                                              frame_time=seq.frame_time, progress=bar)
+                                              frame_time=seq.frame_time, learn_from=learn_from, library=library,
+                                              dynamics=dyn, progress=bar)
     save_run(out, result, clip)
     console = Console(stderr=True)
     for w in caught:

@@ -12,8 +12,11 @@
 4. the skin: ``"half"`` when a camera centre is known (one camera: the
    paper's half-cylinders), else ``"full"`` (fused multi-camera clouds see
    every side); ``skin=`` overrides;
-5. the prior's variances come from :func:`stranger_learn_clip` — never from
-   the clip being tracked;
+5. the prior comes from the bundled prior library
+   (:func:`artrack.models.priors.library.default_library`, learned from the
+   shared clips and scaled to the person's stature) with its default
+   dynamics — never from the clip being tracked; ``learn_from`` (another
+   clip) or ``library`` override it;
 6. :func:`artrack.experiments.run.run_tracking` tracks from frame 0. Its
    metrics carry the ground-truth-free fit measure (share of points near the
    skin, mean distance) of every frame and the lost frames.
@@ -35,34 +38,7 @@ import numpy as np
 from ..errors import ArgumentError
 from .run import Clip, TrackConfig, prepare_clip, run_tracking
 
-__all__ = ["track_points", "stranger_learn_clip", "simulate_stranger", "choose_skin", "LEARN_CLIPS"]
-
-#: shared clips the default prior is learned from, first one that is not the tracked clip
-LEARN_CLIPS = ("walk_normal_001.bvh", "kick_normal_001.bvh")
-
-
-def stranger_learn_clip(exclude: str | None = None) -> Clip:
-    """The clip a stranger's prior is learned from (replace with a bundled prior library when there is one).
-
-    The first of :data:`LEARN_CLIPS` in the shared data folder whose name is
-    not ``exclude`` (the tracked clip's name), as recorded motion (no camera);
-    without the data folder, the built-in motion (:func:`artrack.core.humans.default_motion`).
-    Never the clip being tracked.
-    """
-    from pathlib import Path
-
-    env = os.environ.get("ARTRACK_DATA")
-    # the same places as artrack.bench.data.shared_data_dir (bench sits above this layer)
-    here = Path(__file__).resolve()
-    roots = ([Path(env)] if env else []) + [p / "shared" / "data" for p in here.parents] + [
-        Path.cwd().parent / "shared" / "data"]
-    for root in roots:
-        for clip in LEARN_CLIPS:
-            path = root / "bandai" / clip
-            if path.is_file() and os.path.splitext(clip)[0] != exclude:
-                return prepare_clip(path, simulate=False)
-    return prepare_clip(None, simulate=False)
-
+__all__ = ["track_points", "simulate_stranger", "choose_skin"]
 
 def choose_skin(skin: str, camera_centre) -> str:
     """"half" or "full" from ``skin`` ("half", "full", "auto": half exactly when the camera centre is known)."""
@@ -79,7 +55,7 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
                  up: str | None = None, max_points: int | None = None, init_frames: int = 5, truth=None,
                  name: str = "points", source: str | None = None, frame_time: float = 1.0 / 30.0,
                  init_options: dict | None = None, initialisation=None, learn_from: Clip | None = None,
-                 progress=None):
+                 library="default", dynamics: str | None = None, progress=None):
     """Initialise from the clouds alone, then track; returns ``(result, clip, initialisation)``.
 
     Parameters
@@ -96,7 +72,9 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
     truth : (T, L, 3) end-effector positions in the input frame, optional (then E is measured)
     initialisation : an :class:`~artrack.models.initialisation.Initialisation` of these clouds to
         start from instead of searching again
-    learn_from : the clip the prior is learned from (default :func:`stranger_learn_clip`)
+    learn_from : a clip the prior is learned from (the paper's random walk) instead of the library
+    library : a :class:`~artrack.models.priors.library.PriorLibrary`, a path, or "default" (the bundled one)
+    dynamics : the library prior's dynamics (default: the library's default, constant velocity)
     """
     from ..models.initialisation import initialise
     from ..models.person import DEFAULT_MAX_POINTS, voxel_downsample
@@ -130,15 +108,20 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
     clip = Clip(name=name, model=init.model, theta=init.theta0[None, :], truth=tr, fit_residual_m=0.0,
                 points=canon, camera=None, camera_centre=centre, frame_time=frame_time, source=source,
                 recorded=None, skin=skin)
-    learn = learn_from if learn_from is not None else stranger_learn_clip(exclude=name)
-    result = run_tracking(clip, config, track_seq, learn_from=learn, progress=progress)
+    if learn_from is not None:
+        result = run_tracking(clip, config, track_seq, learn_from=learn_from, progress=progress)
+    else:
+        from ..models.priors.library import DEFAULT_DYNAMICS
+
+        result = run_tracking(clip, config, track_seq, library=library,
+                              dynamics=DEFAULT_DYNAMICS if dynamics is None else dynamics, progress=progress)
     d = init.diagnostics
     result.metrics["initialisation"] = {
         "height_m": init.height, "measured_height_m": d["measured_height_m"], "heading_deg":
         float(np.rad2deg(init.heading)), "root_m": [float(x) for x in init.root], "up_axis": init.up_axis,
         "up_source": init.up_source, "floor_height_m": init.floor_height, "rotation": R.tolist(),
         "arm_factor": d["arm_factor"], "leg_factor": d["leg_factor"], "seconds": d["seconds"],
-        "prior_learned_from": learn.name, "max_points": k}
+        "max_points": k}
     return result, clip, init
 
 
