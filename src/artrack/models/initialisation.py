@@ -30,7 +30,12 @@ up axis. Steps (the first three are :mod:`artrack.models.person`):
    the first answer (±45°); both hypotheses are then followed through the
    first ``frames`` frames (a short local anneal a frame, 4 layers, 200
    particles) and the one whose summed log-likelihood is higher wins;
-5. **the body size, refined**: global scale factors ``0.88 … 1.12`` of the
+5. **the heading, measured**: the cylinder body says little about a turn of
+   ±20° (a round torso), so the heading is then set from the cloud itself:
+   the horizontal principal axis of the points at hip height is the hips'
+   line (:func:`torso_heading`); when it lies within 45° of the search's
+   heading the pose is turned to it and re-fitted with the heading held;
+6. **the body size, refined**: global scale factors ``0.88 … 1.12`` of the
    height (7 values) and then arm and leg length factors ``0.92 … 1.08``
    (5 values each, torso kept) are each scored by the same local anneal over
    three of the first frames; the best (bounded, so a child of 1.0 m and an
@@ -62,7 +67,7 @@ from .likelihood import HalfCylinderLikelihood
 from .person import (UP_AXES, check_frame, estimate_height, find_floor, find_person, principal_up, up_rotation,
                      voxel_downsample)
 
-__all__ = ["Initialisation", "initialise", "scaled_human", "stature", "DEFAULT_STATURE"]
+__all__ = ["Initialisation", "initialise", "scaled_human", "stature", "torso_heading", "DEFAULT_STATURE"]
 
 #: height of the built-in human, metres
 DEFAULT_STATURE = 1.75
@@ -290,10 +295,11 @@ def _local_noise(model):
     return sd
 
 
-def _local(model, lik, points, theta, rng, n=200, layers=4):
-    X = theta[None, :] + rng.standard_normal((n, model.n_dof)) * _local_noise(model)
+def _local(model, lik, points, theta, rng, n=200, layers=4, mask=None):
+    sd = _local_noise(model) if mask is None else _local_noise(model) * mask
+    X = theta[None, :] + rng.standard_normal((n, model.n_dof)) * sd
     X[0] = theta
-    return _anneal(model, lik, points, model.clip(X), rng, layers)
+    return _anneal(model, lik, points, model.clip(X), rng, layers, mask=mask)
 
 
 _LIMBS = {"left arm": ("l_shoulder", "l_elbow"), "right arm": ("r_shoulder", "r_elbow"),
@@ -332,6 +338,44 @@ def _heading_sweep(model, lik, points, theta, rng, span=np.deg2rad(30), steps=7,
         if ll > best_l:
             best_t, best_l = t, ll
     return best_t, best_l
+
+
+def torso_heading(points, ground: float, height: float, near: float):
+    """The heading (rad) of the body's lateral axis at hip height, the one of its two senses nearest ``near``.
+
+    The points between 50 % and 62 % of the height above ``ground`` (hips and
+    pelvis; hanging hands lie beside them) are wider than deep, whether one
+    camera sees their front or fused cameras see them all round: their
+    horizontal principal axis is the hips' line, and the facing direction is
+    perpendicular to it (up to a half-turn, settled by ``near``). None when too
+    few points or no clear axis (the spread across under 1.5 × the spread along).
+    """
+    y = points[:, 1] - ground
+    band = points[(y >= 0.5 * height) & (y <= 0.62 * height)][:, [0, 2]]
+    if len(band) < 20:
+        return None
+    w, V = np.linalg.eigh(np.cov((band - band.mean(axis=0)).T))
+    if w[1] < 2.25 * max(w[0], 1e-12):
+        return None
+    lateral = V[:, 1]
+    fx, fz = lateral[1], -lateral[0]  # the forward direction, perpendicular to the hips' line
+    psi = np.arctan2(fx, fz)
+    for cand in (psi, psi + np.pi):
+        if abs(np.angle(np.exp(1j * (cand - near)))) <= np.pi / 2:
+            return float(near + np.angle(np.exp(1j * (cand - near))))
+    return None
+
+
+def _set_heading(model, lik, points, theta, psi, rng, n):
+    """``theta`` turned to heading ``psi``, everything but the heading re-fitted (a local anneal)."""
+    iy = model.dof_index("pelvis.Ry")
+    t = theta.copy()
+    t[iy] = psi
+    mask = np.ones(model.n_dof, bool)
+    mask[iy] = False
+    X = t[None, :] + rng.standard_normal((n, model.n_dof)) * _local_noise(model) * mask
+    X[0] = t
+    return _anneal(model, lik, points, model.clip(X), rng, 6, mask=mask)
 
 
 def _follow(model, lik, clouds, theta, rng, n=200, layers=4):
@@ -421,9 +465,9 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     lik = lik_for(model)
     P0 = persons[0]
     centre = np.median(P0[:, [0, 2]], axis=0)
+    ground = floor_y if floor_y is not None else float(np.percentile(P0[:, 1], 0.3))
     base = _rest(model)
     leg = float(base[0, 1] - base[model.index("l_ankle"), 1])
-    ground = floor_y if floor_y is not None else float(np.percentile(P0[:, 1], 0.3))
     root_y = ground + leg + 0.02 * height0 / DEFAULT_STATURE
     # global anneal over all headings, then the opposite half-turn of its answer
     X = _draw_global(model, n_particles, centre, root_y, rng)
@@ -432,18 +476,32 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     # polished (limbs one by one, then a local anneal) and scored on frame 0; the two best are followed
     # through the first frames and the better sum wins
     ta, _ = _anneal(model, lik, P0, _draw_global(model, n_particles, centre, root_y, rng), rng, layers)
-    ya = float(ta[model.dof_index("pelvis.Ry")])
-    cands = [ta]
-    for q in (1, 2, 3):
-        X = _draw_global(model, n_particles // 2, centre, root_y, rng, heading=ya + q * np.pi / 2,
-                         heading_spread=np.pi / 4)
-        cands.append(_anneal(model, lik, P0, X, rng, layers)[0])
+    iy = model.dof_index("pelvis.Ry")
+    ya = float(ta[iy])
+    psi = torso_heading(P0, ground, height0, ya)
     n_loc = max(60, (3 * n_particles) // 5)  # the polishing anneals' size, in proportion to the search's
     scored = []
-    for t in cands:
-        t, _ = _limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
-        t, ll = _local(model, lik, P0, t, rng, n=n_loc, layers=6)
-        scored.append((ll, t))
+    if psi is not None:
+        # the hips' line fixes the heading up to a half-turn: both senses, each fitted with its heading held
+        held = np.ones(model.n_dof, bool)
+        held[iy] = False
+        for h in (psi, psi + np.pi):
+            X = _draw_global(model, n_particles // 2, centre, root_y, rng, heading=h, heading_spread=0.0)
+            t, _ = _anneal(model, lik, P0, X, rng, layers, mask=held)
+            for _ in range(2):
+                t, _ = _limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
+                t, ll = _local(model, lik, P0, t, rng, n=n_loc, layers=6, mask=held)
+            scored.append((ll, t))
+    else:
+        cands = [ta]
+        for q in (1, 2, 3):
+            X = _draw_global(model, n_particles // 2, centre, root_y, rng, heading=ya + q * np.pi / 2,
+                             heading_spread=np.pi / 4)
+            cands.append(_anneal(model, lik, P0, X, rng, layers)[0])
+        for t in cands:
+            t, _ = _limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
+            t, ll = _local(model, lik, P0, t, rng, n=n_loc, layers=6)
+            scored.append((ll, t))
     scored.sort(key=lambda c: -c[0])
     tick["global"] = time.perf_counter() - t0
     followed = [_follow(model, lik, persons, t, rng, n=(2 * n_loc) // 3) for _, t in scored[:2]]
@@ -477,6 +535,9 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     theta0, ll0 = _local(final, lik_final, P0, _retarget(poses[0], model, final, floor_y), rng, n=n_loc, layers=6)
     theta0, ll0 = _limb_search(final, lik_final, P0, theta0, rng, n=n_loc // 2 + 10)
     theta0, ll0 = _heading_sweep(final, lik_final, P0, theta0, rng, n=n_loc // 2)
+    psi = torso_heading(P0, ground, stature(final), float(theta0[iy]))
+    if psi is not None and abs(psi - theta0[iy]) <= np.deg2rad(45):
+        theta0, ll0 = _set_heading(final, lik_final, P0, theta0, psi, rng, n_loc)
     theta0 = final.clip(theta0)
     heading = float(np.mod(theta0[final.dof_index("pelvis.Ry")], 2 * np.pi))
     root_c = forward_kinematics(final, theta0[None, :])[0, 0]
