@@ -73,3 +73,24 @@ def test_half_skin_needs_the_camera_centre():
 
     with pytest.raises(ArgumentError, match="camera centre"):
         initialise([cloud], rng=np.random.default_rng(0), skin="half", **CHEAP)
+
+
+@pytest.mark.parametrize("psi_deg", [0.0, 40.0, 135.0, -100.0])
+def test_torso_heading_is_the_normal_of_the_hips_line(psi_deg):
+    from artrack.models.annealing import torso_heading
+
+    rng = np.random.default_rng(0)
+    psi = np.deg2rad(psi_deg)
+    # a body 1.7 m tall whose hips are 0.36 m wide and 0.2 m deep, facing (sin psi, 0, cos psi)
+    u = rng.uniform(0, 2 * np.pi, 2000)
+    lat, fwd = 0.18 * np.cos(u), 0.10 * np.sin(u)
+    left = np.array([np.cos(psi), -np.sin(psi)])  # (x, z) of the lateral axis
+    front = np.array([np.sin(psi), np.cos(psi)])
+    xz = lat[:, None] * left + fwd[:, None] * front
+    pts = np.stack([xz[:, 0], rng.uniform(0.0, 1.7, 2000), xz[:, 1]], axis=1)
+    got = torso_heading(pts, 0.0, 1.7, psi + 0.3)
+    assert abs(np.angle(np.exp(1j * (got - psi)))) < np.deg2rad(3)
+    flipped = torso_heading(pts, 0.0, 1.7, psi + np.pi - 0.3)
+    assert abs(np.angle(np.exp(1j * (flipped - psi - np.pi)))) < np.deg2rad(3)
+    round_body = np.stack([0.15 * np.cos(u), pts[:, 1], 0.15 * np.sin(u)], axis=1)
+    assert torso_heading(round_body, 0.0, 1.7, 0.0) is None  # no clear axis

@@ -19,34 +19,41 @@ up axis. Steps (the first three are :mod:`artrack.models.person`):
    the leg length above the floor (± 8 cm, ± 4 cm), the arms uniform over the
    joint limits, the legs over a walking/kicking sub-box and torso and neck
    near upright. Each of ``layers`` (default 10) layers weighs the particles
-   by ``exp(β_m log p(Z | θ))`` (sensor-level σ = 3 cm, τ = 10 cm) with
-   ``β_m`` chosen by bisection so that the effective sample size is half the
-   particles (Deutscher's survival rate α = 0.5), resamples them
-   (systematic) and diffuses them with Gaussian noise of 0.6 × the
-   particles' own spread per DoF (shrinking as they agree, floored at 5 mm
-   and 0.01 rad). The best pose seen is kept. Because a cylinder body looks
-   much the same from the front and from the back, the search is run twice:
-   once over all headings and once restricted to the opposite half-turn of
-   the first answer (±45°); both hypotheses are then followed through the
-   first ``frames`` frames (a short local anneal a frame, 4 layers, 200
-   particles) and the one whose summed log-likelihood is higher wins;
-5. **the heading, measured**: the cylinder body says little about a turn of
-   ±20° (a round torso), so the heading is then set from the cloud itself:
-   the horizontal principal axis of the points at hip height is the hips'
-   line (:func:`torso_heading`); when it lies within 45° of the search's
-   heading the pose is turned to it and re-fitted with the heading held;
+   by ``exp(β_m s(θ))`` with ``β_m`` chosen by bisection so that the
+   effective sample size is half the particles (Deutscher's survival rate
+   α = 0.5), resamples them (systematic) and diffuses them with Gaussian
+   noise of 0.6 × the particles' own spread per DoF (shrinking as they agree,
+   floored at 5 mm and 0.01 rad). The best pose seen is kept. The score
+   ``s`` is the skin likelihood at sensor level (σ = 3 cm, τ = 10 cm) plus a
+   coverage term (the limbs must lie on points) and a weak natural-pose term
+   (see :class:`artrack.models.annealing.SearchScore`);
+5. **the heading**: a cylinder body looks alike from the front and the back
+   and says little about a turn of ±20° (a round torso), so the heading is
+   measured from the cloud — the horizontal principal axis of the points at
+   hip height is the hips' line (:func:`artrack.models.annealing.torso_heading`) — and both of its
+   senses are fitted with the heading held: an anneal (``n_particles / 2``),
+   then twice a limb-by-limb search (each limb's DoFs drawn over their box,
+   the rest held: partitioned sampling) and a local anneal. Both are followed
+   through the first ``frames`` frames (a local anneal a frame) and the
+   higher summed score wins. When the hips show no clear axis, four
+   quarter-turn hypotheses around the global anneal's answer are compared
+   instead;
 6. **the body size, refined**: global scale factors ``0.88 … 1.12`` of the
    height (7 values) and then arm and leg length factors ``0.92 … 1.08``
-   (5 values each, torso kept) are each scored by the same local anneal over
-   three of the first frames; the best (bounded, so a child of 1.0 m and an
-   adult of 2.0 m are both reachable from the measured height) is kept, and
-   the frame-0 pose is searched once more locally on the final model.
+   (5 values each, the torso kept) are each scored by the same local anneal
+   over three of the first frames; the best (bounded: a child of 1.0 m and
+   an adult of 2.0 m are both reachable from the measured height) is kept,
+   and the frame-0 pose is fitted once more on the final model (local
+   anneal, limb search, a heading sweep of ±30° and the hips' heading).
 
-Cost: the global anneals evaluate ``2 · n_particles · layers`` = 10,000
-poses on 600 points (about 1–3 s on 2 cores, the particles being too spread
-for the likelihood's pruning); the hypothesis and size checks about
-``(2 + 7 + 10) · 3 · 4 · 200`` ≈ 45,000 more (mostly pruned, a few seconds).
-A deterministic function of the clouds and the ``rng``.
+Cost, in score evaluations of one pose on ``search_points`` (600) points:
+the global anneal ``n_particles · layers`` (5,000) and the two held-heading
+fits ``2 · (n/2 · layers + 2 · 5 limbs · 0.3 n · 6 + 2 · 0.6 n · 6)`` (≈ 16,000),
+the follow-up ``2 · frames · 0.4 n · 4`` (8,000), the size refinement
+``17 · 3 · 0.4 n · 4`` (≈ 41,000) and the final fit (≈ 8,000): about 80,000
+evaluations, 10–30 s on two idle cores (the spread particles of the early
+layers defeat the likelihood's pruning); a deterministic function of the
+clouds and the ``rng``.
 
 Shapes and units: clouds (K, 3) metres in the input frame; ``theta0`` (D,)
 in the canonical frame (``points @ rotation.T``, +Y up, the floor, if seen,
@@ -63,11 +70,13 @@ from ..core.humans import default_human
 from ..core.kinematics import forward_kinematics
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
+from .annealing import (SearchScore, anneal, draw_global, follow, heading_sweep, limb_search, local, retarget,
+                        set_heading, torso_heading)
 from .likelihood import HalfCylinderLikelihood
 from .person import (UP_AXES, check_frame, estimate_height, find_floor, find_person, principal_up, up_rotation,
                      voxel_downsample)
 
-__all__ = ["Initialisation", "initialise", "scaled_human", "stature", "torso_heading", "DEFAULT_STATURE"]
+__all__ = ["Initialisation", "initialise", "scaled_human", "stature", "DEFAULT_STATURE"]
 
 #: height of the built-in human, metres
 DEFAULT_STATURE = 1.75
@@ -149,255 +158,6 @@ class Initialisation:
         return np.asarray(points, float) @ self.rotation.T
 
 
-# --------------------------------------------------------------------------- the search's score
-class _SearchScore:
-    """The skin likelihood plus a coverage term: the model's limbs must lie where there are points.
-
-    The point-to-skin likelihood alone charges nothing for a limb in empty
-    space (an arm behind the body, or beside it where nothing was seen), so a
-    global search from nowhere can park a limb there. The coverage term
-    samples ``S`` points on every bone's axis and charges each, like a cloud
-    point, ``min(max(d − r_b, 0), τ)² / (2σ²)`` for its distance ``d`` to the
-    nearest cloud point (a KD-tree), weighted so that the model's samples
-    count as much as half the cloud. A limb hidden from a single camera is
-    charged too; in the first frames of a track a person's limbs are rarely
-    all hidden, and the tracker itself uses the likelihood alone.
-
-    A weak Gaussian preference for natural poses (every non-root angle, σ =
-    0.8 rad, weight 4: a few points' worth) breaks the front/back ambiguity of
-    a cylinder body: seen from behind, a person's bent elbows and knees need
-    the shoulders and hips twisted far from rest.
-    """
-
-    def __init__(self, model, lik, samples=5, weight=0.5, pose_sd=0.8, pose_weight=4.0):
-        self.model, self.lik = model, lik
-        # a weak preference for natural poses: limb and trunk angles near the rest pose
-        sel = np.array([model.joint_types[j] != "root" for j in model.dof_joint])
-        self.pose_w = np.where(sel, pose_weight / (2 * pose_sd ** 2), 0.0)
-        self.t = (np.arange(samples) + 0.5) / samples
-        self.weight = weight
-        self._tree = (None, None)
-
-    def log_likelihood(self, theta, points):
-        from scipy.spatial import cKDTree
-
-        pos = forward_kinematics(self.model, theta)
-        ll = self.lik.log_likelihood_positions(pos, points)
-        if self._tree[0] is not points:
-            self._tree = (points, cKDTree(points))
-        b = self.model.bones
-        a, e = pos[:, b[:, 0]], pos[:, b[:, 1]]
-        S = a[:, :, None, :] + self.t[None, None, :, None] * (e - a)[:, :, None, :]  # (N, B, S, 3)
-        d, _ = self._tree[1].query(S.reshape(-1, 3))
-        d = d.reshape(S.shape[:3]) - self.lik.radii[None, :, None]
-        tau, sig = self.lik.tau, self.lik.sigma
-        c = np.minimum(np.maximum(d, 0.0), tau) ** 2 / (2 * sig * sig)
-        w = self.weight * len(points) / (b.shape[0] * len(self.t))
-        return ll - w * c.sum(axis=(1, 2)) - (theta * theta) @ self.pose_w
-
-
-# --------------------------------------------------------------------------- the annealed search
-def _systematic(w, rng):
-    n = len(w)
-    c = np.cumsum(w)
-    c[-1] = 1.0
-    return np.searchsorted(c, (rng.random() + np.arange(n)) / n)
-
-
-def _weights_for_ess(ll, alpha):
-    """Normalised weights exp(β ll) with β chosen so that ESS ≈ α N (bisection on log β)."""
-    n = len(ll)
-    d = ll - ll.max()
-
-    def w_of(beta):
-        w = np.exp(beta * d)
-        return w / w.sum()
-
-    lo, hi = -12.0, 6.0
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        w = w_of(np.exp(mid))
-        if 1.0 / np.sum(w * w) > alpha * n:
-            lo = mid
-        else:
-            hi = mid
-    return w_of(np.exp(lo))
-
-
-def _anneal(model, lik, points, particles, rng, layers, alpha=0.5, noise_scale=0.6, mask=None):
-    """Annealed particle filter from ``particles`` (N, D); returns (best theta (D,), best log-lik).
-
-    ``mask`` (D,) bool: only those DoFs are diffused (the others stay as given).
-    """
-    lower = np.where(np.isfinite(model.lower), model.lower, -np.inf)
-    upper = np.where(np.isfinite(model.upper), model.upper, np.inf)
-    trans = model.dof_kind == 1
-    floor = np.where(trans, 0.005, 0.01)
-    best_t, best_l = None, -np.inf
-    X = np.clip(particles, lower, upper)
-    for m in range(layers):
-        ll = lik.log_likelihood(X, points)
-        i = int(np.argmax(ll))
-        if ll[i] > best_l:
-            best_l, best_t = float(ll[i]), X[i].copy()
-        if m == layers - 1:
-            break
-        w = _weights_for_ess(ll, alpha)
-        mean = w @ X
-        sd = np.sqrt(np.maximum(w @ (X - mean) ** 2, 0.0))
-        X = X[_systematic(w, rng)]
-        step = rng.standard_normal(X.shape) * np.maximum(noise_scale * sd, floor)
-        X = X + (step if mask is None else step * mask)
-        X = np.clip(X, lower, upper)
-    return best_t, best_l
-
-
-def _draw_global(model, n, centre_xz, root_y, rng, heading=None, heading_spread=np.pi):
-    """Initial particles of the global search (see the module docstring)."""
-    D = model.n_dof
-    X = np.zeros((n, D))
-    lo, hi = model.lower, model.upper
-
-    def put(name, values):
-        X[:, model.dof_index(name)] = values
-
-    put("pelvis.Tx", centre_xz[0] + 0.08 * rng.standard_normal(n))
-    put("pelvis.Tz", centre_xz[1] + 0.08 * rng.standard_normal(n))
-    put("pelvis.Ty", root_y + 0.04 * rng.standard_normal(n))
-    if heading is None:
-        put("pelvis.Ry", rng.uniform(0.0, 2 * np.pi, n))
-    else:
-        put("pelvis.Ry", heading + rng.uniform(-heading_spread, heading_spread, n))
-    put("pelvis.Rx", 0.08 * rng.standard_normal(n))
-    put("pelvis.Rz", 0.08 * rng.standard_normal(n))
-    for ax in "XZY":
-        put(f"spine.R{ax.lower()}", 0.1 * rng.standard_normal(n))
-        put(f"neck.R{ax.lower()}", 0.15 * rng.standard_normal(n))
-    for side in "lr":
-        for j in (f"{side}_shoulder", f"{side}_elbow"):
-            for d in range(D):
-                if model.dof_joint[d] == model.index(j):
-                    X[:, d] = rng.uniform(lo[d], hi[d], n)
-        sgn = 1.0 if side == "l" else -1.0
-        put(f"{side}_hip.Rz", sgn * rng.uniform(-0.2, 0.6, n))
-        put(f"{side}_hip.Rx", rng.uniform(-1.3, 0.3, n))
-        put(f"{side}_hip.Ry", 0.2 * rng.standard_normal(n))
-        put(f"{side}_knee.Rx", rng.uniform(0.0, 1.3, n))
-    return model.clip(X)
-
-
-def _local_noise(model):
-    """Per-DoF std of the local anneals' first particles: 3 cm, 0.05 rad (0.15 rad for the limbs)."""
-    sd = np.where(model.dof_kind == 1, 0.03, 0.05)
-    limbs = [i for i, n in enumerate(model.dof_names) if n.split(".")[0][2:] in ("shoulder", "elbow", "hip", "knee")]
-    sd[limbs] = 0.15
-    sd[model.dof_index("pelvis.Ry")] = 0.15  # the heading is the least certain of the root's angles
-    return sd
-
-
-def _local(model, lik, points, theta, rng, n=200, layers=4, mask=None):
-    sd = _local_noise(model) if mask is None else _local_noise(model) * mask
-    X = theta[None, :] + rng.standard_normal((n, model.n_dof)) * sd
-    X[0] = theta
-    return _anneal(model, lik, points, model.clip(X), rng, layers, mask=mask)
-
-
-_LIMBS = {"left arm": ("l_shoulder", "l_elbow"), "right arm": ("r_shoulder", "r_elbow"),
-          "left leg": ("l_hip", "l_knee"), "right leg": ("r_hip", "r_knee"), "head": ("neck",)}
-
-
-def _limb_search(model, lik, points, theta, rng, n=250, layers=6):
-    """Each limb searched over its joint box (the rest held): partitioned sampling (Deutscher 2000's sequel)."""
-    best_l = float(lik.log_likelihood(theta[None, :], points)[0])
-    for joints in _LIMBS.values():
-        dofs = [d for d in range(model.n_dof) if model.joint_names[model.dof_joint[d]] in joints]
-        X = np.repeat(theta[None, :], n, axis=0)
-        for d in dofs:
-            lo, hi = model.lower[d], model.upper[d]
-            if model.joint_names[model.dof_joint[d]] == "neck":
-                lo, hi = 0.5 * lo, 0.5 * hi
-            X[1:, d] = rng.uniform(lo, hi, n - 1)
-        mask = np.zeros(model.n_dof, bool)
-        mask[dofs] = True
-        t, ll = _anneal(model, lik, points, X, rng, layers, mask=mask)
-        if ll > best_l:
-            theta, best_l = t, ll
-    return theta, best_l
-
-
-def _heading_sweep(model, lik, points, theta, rng, span=np.deg2rad(30), steps=7, n=150):
-    """The heading refined on a grid of ``steps`` offsets within ±``span``, each with a short local anneal."""
-    best_t, best_l = _local(model, lik, points, theta, rng, n=n, layers=5)
-    iy = model.dof_index("pelvis.Ry")
-    for dy in np.linspace(-span, span, steps):
-        if dy == 0.0:
-            continue
-        t = theta.copy()
-        t[iy] += dy
-        t, ll = _local(model, lik, points, t, rng, n=n, layers=4)
-        if ll > best_l:
-            best_t, best_l = t, ll
-    return best_t, best_l
-
-
-def torso_heading(points, ground: float, height: float, near: float):
-    """The heading (rad) of the body's lateral axis at hip height, the one of its two senses nearest ``near``.
-
-    The points between 50 % and 62 % of the height above ``ground`` (hips and
-    pelvis; hanging hands lie beside them) are wider than deep, whether one
-    camera sees their front or fused cameras see them all round: their
-    horizontal principal axis is the hips' line, and the facing direction is
-    perpendicular to it (up to a half-turn, settled by ``near``). None when too
-    few points or no clear axis (the spread across under 1.5 × the spread along).
-    """
-    y = points[:, 1] - ground
-    band = points[(y >= 0.5 * height) & (y <= 0.62 * height)][:, [0, 2]]
-    if len(band) < 20:
-        return None
-    w, V = np.linalg.eigh(np.cov((band - band.mean(axis=0)).T))
-    if w[1] < 2.25 * max(w[0], 1e-12):
-        return None
-    lateral = V[:, 1]
-    fx, fz = lateral[1], -lateral[0]  # the forward direction, perpendicular to the hips' line
-    psi = np.arctan2(fx, fz)
-    for cand in (psi, psi + np.pi):
-        if abs(np.angle(np.exp(1j * (cand - near)))) <= np.pi / 2:
-            return float(near + np.angle(np.exp(1j * (cand - near))))
-    return None
-
-
-def _set_heading(model, lik, points, theta, psi, rng, n):
-    """``theta`` turned to heading ``psi``, everything but the heading re-fitted (a local anneal)."""
-    iy = model.dof_index("pelvis.Ry")
-    t = theta.copy()
-    t[iy] = psi
-    mask = np.ones(model.n_dof, bool)
-    mask[iy] = False
-    X = t[None, :] + rng.standard_normal((n, model.n_dof)) * _local_noise(model) * mask
-    X[0] = t
-    return _anneal(model, lik, points, model.clip(X), rng, 6, mask=mask)
-
-
-def _follow(model, lik, clouds, theta, rng, n=200, layers=4):
-    """Local anneals frame after frame from ``theta`` at frame 0; (poses, summed log-likelihood)."""
-    total, poses = 0.0, []
-    for P in clouds:
-        theta, ll = _local(model, lik, P, theta, rng, n, layers)
-        total += ll
-        poses.append(theta)
-    return poses, total
-
-
-def _retarget(theta, old: Skeleton, new: Skeleton, floor_y):
-    """The same angles on ``new``, the root raised or lowered to keep the ankles' height."""
-    t = theta.copy()
-    pa = forward_kinematics(old, theta[None, :])[0]
-    pb = forward_kinematics(new, theta[None, :])[0]
-    ank = [old.index("l_ankle"), old.index("r_ankle")]
-    t[new.dof_index("pelvis.Ty")] += float(pa[ank, 1].min() - pb[ank, 1].min())
-    return t
-
-
 # --------------------------------------------------------------------------- entry point
 def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", camera_centre=None,
                up: str | None = None, frames: int = 5, n_particles: int = 500, layers: int = 10,
@@ -459,7 +219,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     cam = None if camera_centre is None else R @ np.asarray(camera_centre, float).reshape(3)
 
     def lik_for(model):
-        return _SearchScore(model, HalfCylinderLikelihood(model, cam, sigma=0.03, tau=0.10, skin=skin))
+        return SearchScore(model, HalfCylinderLikelihood(model, cam, sigma=0.03, tau=0.10, skin=skin))
 
     model = scaled_human(height0)
     lik = lik_for(model)
@@ -470,12 +230,12 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     leg = float(base[0, 1] - base[model.index("l_ankle"), 1])
     root_y = ground + leg + 0.02 * height0 / DEFAULT_STATURE
     # global anneal over all headings, then the opposite half-turn of its answer
-    X = _draw_global(model, n_particles, centre, root_y, rng)
+    X = draw_global(model, n_particles, centre, root_y, rng)
     tick = {"start": time.perf_counter() - t0}
     # one anneal over all headings, then one in each other quarter-turn of its answer; each hypothesis is
     # polished (limbs one by one, then a local anneal) and scored on frame 0; the two best are followed
     # through the first frames and the better sum wins
-    ta, _ = _anneal(model, lik, P0, _draw_global(model, n_particles, centre, root_y, rng), rng, layers)
+    ta, _ = anneal(model, lik, P0, draw_global(model, n_particles, centre, root_y, rng), rng, layers)
     iy = model.dof_index("pelvis.Ry")
     ya = float(ta[iy])
     psi = torso_heading(P0, ground, height0, ya)
@@ -486,25 +246,25 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
         held = np.ones(model.n_dof, bool)
         held[iy] = False
         for h in (psi, psi + np.pi):
-            X = _draw_global(model, n_particles // 2, centre, root_y, rng, heading=h, heading_spread=0.0)
-            t, _ = _anneal(model, lik, P0, X, rng, layers, mask=held)
+            X = draw_global(model, n_particles // 2, centre, root_y, rng, heading=h, heading_spread=0.0)
+            t, _ = anneal(model, lik, P0, X, rng, layers, mask=held)
             for _ in range(2):
-                t, _ = _limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
-                t, ll = _local(model, lik, P0, t, rng, n=n_loc, layers=6, mask=held)
+                t, _ = limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
+                t, ll = local(model, lik, P0, t, rng, n=n_loc, layers=6, mask=held)
             scored.append((ll, t))
     else:
         cands = [ta]
         for q in (1, 2, 3):
-            X = _draw_global(model, n_particles // 2, centre, root_y, rng, heading=ya + q * np.pi / 2,
+            X = draw_global(model, n_particles // 2, centre, root_y, rng, heading=ya + q * np.pi / 2,
                              heading_spread=np.pi / 4)
-            cands.append(_anneal(model, lik, P0, X, rng, layers)[0])
+            cands.append(anneal(model, lik, P0, X, rng, layers)[0])
         for t in cands:
-            t, _ = _limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
-            t, ll = _local(model, lik, P0, t, rng, n=n_loc, layers=6)
+            t, _ = limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
+            t, ll = local(model, lik, P0, t, rng, n=n_loc, layers=6)
             scored.append((ll, t))
     scored.sort(key=lambda c: -c[0])
     tick["global"] = time.perf_counter() - t0
-    followed = [_follow(model, lik, persons, t, rng, n=(2 * n_loc) // 3) for _, t in scored[:2]]
+    followed = [follow(model, lik, persons, t, rng, n=(2 * n_loc) // 3) for _, t in scored[:2]]
     best = int(np.argmax([f[1] for f in followed]))
     poses = followed[best][0]
     tick["hypotheses"] = time.perf_counter() - t0
@@ -517,7 +277,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
         def score(h, a, g):
             m = scaled_human(h, a, g)
             lk = lik_for(m)
-            return sum(_local(m, lk, persons[t], _retarget(poses[t], model, m, floor_y), rng, n=(2 * n_loc) // 3)[1]
+            return sum(local(m, lk, persons[t], retarget(poses[t], model, m, floor_y), rng, n=(2 * n_loc) // 3)[1]
                        for t in check)
 
         grid = [float(np.clip(height0 * f, 0.95, 2.15)) for f in np.linspace(0.88, 1.12, 7)]
@@ -532,12 +292,12 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     tick["size"] = time.perf_counter() - t0
     final = scaled_human(height, arms, legs)
     lik_final = lik_for(final)
-    theta0, ll0 = _local(final, lik_final, P0, _retarget(poses[0], model, final, floor_y), rng, n=n_loc, layers=6)
-    theta0, ll0 = _limb_search(final, lik_final, P0, theta0, rng, n=n_loc // 2 + 10)
-    theta0, ll0 = _heading_sweep(final, lik_final, P0, theta0, rng, n=n_loc // 2)
+    theta0, ll0 = local(final, lik_final, P0, retarget(poses[0], model, final, floor_y), rng, n=n_loc, layers=6)
+    theta0, ll0 = limb_search(final, lik_final, P0, theta0, rng, n=n_loc // 2 + 10)
+    theta0, ll0 = heading_sweep(final, lik_final, P0, theta0, rng, n=n_loc // 2)
     psi = torso_heading(P0, ground, stature(final), float(theta0[iy]))
     if psi is not None and abs(psi - theta0[iy]) <= np.deg2rad(45):
-        theta0, ll0 = _set_heading(final, lik_final, P0, theta0, psi, rng, n_loc)
+        theta0, ll0 = set_heading(final, lik_final, P0, theta0, psi, rng, n_loc)
     theta0 = final.clip(theta0)
     heading = float(np.mod(theta0[final.dof_index("pelvis.Ry")], 2 * np.pi))
     root_c = forward_kinematics(final, theta0[None, :])[0, 0]
