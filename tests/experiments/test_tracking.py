@@ -101,7 +101,7 @@ def test_track_errors_are_clean(tmp_path, wave_path):
     r = runner.invoke(app, ["track", str(wave_path), "--prior", "gaussian", "--out", str(tmp_path / "x")])
     assert r.exit_code == 2 and "prior must be one of" in r.output
     r = runner.invoke(app, ["track", "--points", str(tmp_path / "none.npz"), "--out", str(tmp_path / "x")])
-    assert r.exit_code == 2 and "--init" in r.output
+    assert r.exit_code == 2 and "none.npz: no such file or directory" in r.output  # no --init: the stranger path
     r = runner.invoke(app, ["track", str(tmp_path / "missing.bvh"), "--out", str(tmp_path / "x")])
     assert r.exit_code == 2 and "cannot read file" in r.output
     r = runner.invoke(app, ["track", str(wave_path), "--scale", "l_ankle", "--out", str(tmp_path / "x")])
