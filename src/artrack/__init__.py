@@ -35,3 +35,8 @@ from .models.projection import ProjectionResult, project  # noqa: E402
 
 __all__ += ["fit_angles", "FitResult", "AngularPrior", "ProjectedPrior", "TangentPrior", "PRIORS",
             "make_prior", "project", "ProjectionResult"]
+
+# --- a start from the clouds alone (issue 10) ---
+from .models.initialisation import Initialisation, initialise  # noqa: E402
+
+__all__ += ["initialise", "Initialisation"]
