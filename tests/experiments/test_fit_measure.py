@@ -2,7 +2,6 @@
 
 import dataclasses
 
-import numpy as np
 import pytest
 
 from artrack.experiments.run import TrackConfig, prepare_clip, run_tracking
