@@ -33,7 +33,9 @@ def _run(data_dir, case):
         clip, scale, turn, cameras = case
         s = simulate_stranger(data_dir / "bandai" / f"{clip}.bvh", scale=scale, turn_deg=turn,
                               shift=(1.5, 0.0, -1.0), frames=FRAMES, cameras=cameras)
-        result, _, init = track_points(s["clouds"], config=CONFIG, seed=0, camera_centre=s["camera_centre"],
+        # the fused case as the real multi-Kinect data will be run: the default particle count
+        config = CONFIG if cameras == 1 else TrackConfig()
+        result, _, init = track_points(s["clouds"], config=config, seed=0, camera_centre=s["camera_centre"],
                                        truth=s["truth"], name=clip)
         _RUNS[case] = (s, result, init)
     return _RUNS[case]

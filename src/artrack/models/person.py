@@ -16,7 +16,9 @@ The first half of a start from the clouds alone (the pose search is
    coordinate axis, with 90 % of the points farther than 8 cm from it on one
    side — that side is up — reaching at least 0.8 m above it (a person's front
    seen by one camera is a large, nearly flat patch too, but nothing stands
-   on it). When a Y-normal and a Z-normal plane both qualify (a floor
+   on it), and with something upright on it: one of the three largest
+   clusters off the plane has its long axis within 45° of the normal (a
+   person in front of a wall is not lying on the wall). When a Y-normal and a Z-normal plane both qualify (a floor
    and a wall), the one along whose normal the other points extend farthest
    wins (a standing person is taller than deep). No such plane (fused Kinect
    clouds are usually cropped above the floor): the up axis is the
@@ -178,6 +180,26 @@ def _ransac_plane(P, rng, iters=150, thr=0.03):
     return inl, n, float(n @ c)
 
 
+def _stands_on(above, n) -> bool:
+    """Whether one of the three largest clusters of ``above`` is upright on a plane of normal ``n``.
+
+    What stands on a floor (a person) has its long axis along the normal
+    (within 45°); a person in front of a wall is not lying on the wall.
+    """
+    if len(above) < MIN_POINTS:
+        return False
+    Q = voxel_downsample(above, voxel=0.05)
+    labels = _components(Q, 0.12)
+    for lab in np.argsort(-np.bincount(labels))[:3]:
+        C = Q[labels == lab]
+        if len(C) < MIN_POINTS // 2:
+            break
+        axis = np.linalg.eigh(np.cov((C - C.mean(axis=0)).T))[1][:, -1]
+        if abs(float(axis @ n)) >= np.cos(np.pi / 4):
+            return True
+    return False
+
+
 def find_floor(points, rng: np.random.Generator, *, min_share: float = 0.10, max_tilt_deg: float = 25.0,
                planes: int = 3) -> Floor | None:
     """The floor plane of a cloud (K, 3), or None when none is seen (see the module docstring)."""
@@ -203,7 +225,8 @@ def find_floor(points, rng: np.random.Generator, *, min_share: float = 0.10, max
         near_axis = max(abs(n[1]), abs(n[2])) >= cos_tilt
         one_side = len(others) == 0 or np.mean(others > 0) >= 0.9
         ext = float(np.percentile(others, 99.5)) if len(others) else 0.0
-        if near_axis and one_side and ext >= PERSON_HEIGHT[0]:
+        upright = _stands_on(P[np.abs(off) >= 0.08], n)
+        if near_axis and one_side and upright and ext >= PERSON_HEIGHT[0]:
             found.append((ext, int(inl.sum()), n, d))
         rest = rest[~inl]
     if not found:
