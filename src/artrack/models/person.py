@@ -183,8 +183,10 @@ def _ransac_plane(P, rng, iters=150, thr=0.03):
 def _stands_on(above, n) -> bool:
     """Whether one of the three largest clusters of ``above`` is upright on a plane of normal ``n``.
 
-    What stands on a floor (a person) has its long axis along the normal
-    (within 45°); a person in front of a wall is not lying on the wall.
+    What stands on a floor (a person) is elongated (the variance along its
+    long axis at least twice that along the next) with that axis along the
+    normal (within 45°); a person in front of a wall is not lying on the wall,
+    and a box has no long axis.
     """
     if len(above) < MIN_POINTS:
         return False
@@ -194,8 +196,8 @@ def _stands_on(above, n) -> bool:
         C = Q[labels == lab]
         if len(C) < MIN_POINTS // 2:
             break
-        axis = np.linalg.eigh(np.cov((C - C.mean(axis=0)).T))[1][:, -1]
-        if abs(float(axis @ n)) >= np.cos(np.pi / 4):
+        w, V = np.linalg.eigh(np.cov((C - C.mean(axis=0)).T))
+        if w[-1] >= 2.0 * w[-2] and abs(float(V[:, -1] @ n)) >= np.cos(np.pi / 4):
             return True
     return False
 
