@@ -73,7 +73,7 @@ from ..errors import ArgumentError
 from .annealing import (SearchScore, anneal, draw_global, follow, heading_sweep, limb_search, local, retarget,
                         set_heading, torso_heading)
 from .likelihood import HalfCylinderLikelihood
-from .person import (UP_AXES, check_frame, estimate_height, find_floor, find_person, principal_up, up_rotation,
+from .person import (UP_AXES, PersonNotFoundError, check_frame, estimate_height, find_floor, find_person, principal_up, up_rotation,
                      voxel_downsample)
 
 __all__ = ["Initialisation", "initialise", "scaled_human", "stature", "DEFAULT_STATURE"]
@@ -158,6 +158,28 @@ class Initialisation:
         return np.asarray(points, float) @ self.rotation.T
 
 
+def _up_from_person(cloud, where) -> str:
+    """"y" or "z" with no floor seen: the axis along which a person stands in the cloud.
+
+    Each of the two conventions is tried: the one in which a person-sized
+    cluster is found wins; when both find one, the one whose person is taller
+    against its width (a standing person); when neither, the axis nearest to
+    the cloud's largest principal axis (:func:`artrack.models.person.principal_up`),
+    whose search then reports what it found.
+    """
+    best, best_ratio = None, -np.inf
+    for name in ("y", "z"):
+        P = cloud @ up_rotation(UP_AXES[name]).T
+        try:
+            C, _ = find_person(P, None, where)
+        except PersonNotFoundError:
+            continue
+        ratio = float(np.ptp(C[:, 1]) / max(np.max(np.ptp(C[:, [0, 2]], axis=0)), 1e-6))
+        if ratio > best_ratio:
+            best, best_ratio = name, ratio
+    return best if best is not None else principal_up(cloud)
+
+
 # --------------------------------------------------------------------------- entry point
 def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", camera_centre=None,
                up: str | None = None, frames: int = 5, n_particles: int = 500, layers: int = 10,
@@ -204,7 +226,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     elif floor is not None:
         up_vec, up_source, up_name = floor.normal, "floor", floor.axis
     else:
-        up_name = principal_up(raw[0])
+        up_name = _up_from_person(raw[0], where)
         up_vec, up_source = np.asarray(UP_AXES[up_name], float), "principal-axis"
     R = up_rotation(floor.normal if floor is not None else up_vec)
     floor_y = None if floor is None else float(floor.offset)  # n·x = d -> canonical y = d

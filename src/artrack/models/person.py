@@ -21,10 +21,12 @@ The first half of a start from the clouds alone (the pose search is
    person in front of a wall is not lying on the wall). When a Y-normal and a Z-normal plane both qualify (a floor
    and a wall), the one along whose normal the other points extend farthest
    wins (a standing person is taller than deep). No such plane (fused Kinect
-   clouds are usually cropped above the floor): the up axis is the
-   coordinate axis (Y or Z) nearest to the cloud's largest principal axis (a
-   standing person's long axis), pointing to + (the convention of both
-   Y-up and Z-up data); ``up=`` overrides all of this ("y", "z", "-y", "-z").
+   clouds are usually cropped above the floor): +Y or +Z (the convention of
+   both Y-up and Z-up data), whichever shows a standing person (a
+   person-sized cluster, the taller against its width;
+   ``artrack.models.initialisation._up_from_person``), else the one nearest
+   to the cloud's largest principal axis (:func:`principal_up`); ``up=``
+   overrides all of this ("y", "z", "-y", "-z").
 3. **Canonical frame.** Everything downstream works in a frame whose +Y is up
    (the tracking model's convention): :func:`up_rotation` is the rotation
    ``R`` with ``R @ up = +Y`` (the identity for Y-up data), applied as
