@@ -190,7 +190,8 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     ----------
     points_frames : sequence of (K_t, 3) clouds, metres (the first ``frames`` are used)
     rng : numpy.random.Generator
-    skin : "half" (one camera at ``camera_centre``, input frame) or "full"
+    skin : "half" (one camera at ``camera_centre``) or "full" (fused clouds: every side seen)
+    camera_centre : (3,) metres in the input frame (needed by the half skin), or None
     up : None (find it), or "y", "z", "-y", "-z"
     frames : how many first frames to use (≥ 1)
     n_particles, layers : the global anneal's size (see the module docstring)
