@@ -44,6 +44,7 @@ from .filter import Estimate, Tracker
 from .io import read_bvh, write_bvh
 from .metrics import error, evaluate, smoothness
 from .models.fitting import FitResult, fit_angles
+from .models.initialisation import Initialisation, initialise
 from .models.priors import PRIORS, AngularPrior, ProjectedPrior, TangentPrior, make_prior
 from .models.projection import ProjectionResult, project
 
@@ -54,13 +55,13 @@ __all__ = [
     "end_effector_positions", "end_effector_jacobian", "spatial_covariance", "end_effector_spread",
     "default_human", "default_motion", "ground_truth_positions", "tracking_skeleton",
     # errors
-    "ArtrackError", "ArgumentError", "SkeletonError", "BVHError", "BVHWarning", "PointCloudError", "RunDirError", "SweepError",
-    "SweepSettingsError", "ConfigError",
+    "ArtrackError", "ArgumentError", "SkeletonError", "BVHError", "BVHWarning", "PointCloudError", "RunDirError",
+    "SweepError", "SweepSettingsError", "ConfigError",
     # io
     "read_bvh", "write_bvh",
     # models
     "fit_angles", "FitResult", "AngularPrior", "ProjectedPrior", "TangentPrior", "PRIORS", "make_prior",
-    "project", "ProjectionResult",
+    "project", "ProjectionResult", "initialise", "Initialisation",
     # tracking
     "Tracker", "Estimate", "error", "smoothness", "evaluate",
 ]

@@ -37,7 +37,12 @@ def _print_summary(metrics: dict, out: Path) -> None:
         rows.append(("error E", f"{100 * metrics['error_m']:.2f} cm"))
     rows += [("smoothness S", f"{100 * metrics['smoothness_m']:.3f} cm"),
              ("speed", f"{metrics['fps']:.1f} frames/s ({1e3 * metrics['seconds_per_frame']:.1f} ms/frame)"),
-             ("mean ESS", f"{metrics['mean_ess']:.1f}"), ("output", str(out))]
+             ("mean ESS", f"{metrics['mean_ess']:.1f}")]
+    if metrics.get("fit_share") is not None:
+        rows += [("fit: points within 3 cm", f"{100 * metrics['fit_share']:.1f} %"),
+                 ("fit: mean distance", f"{100 * metrics['fit_distance_m']:.1f} cm"),
+                 ("lost frames", str(len(metrics.get("lost_frames", []))))]
+    rows.append(("output", str(out)))
     for k, v in rows:
         t.add_row(k, str(v))
     Console(stderr=False).print(t)
@@ -101,6 +106,15 @@ def register(app: typer.Typer) -> None:
         force: bool = typer.Option(False, "--force", help="Run even when the memory estimate exceeds what the "
                                                           "machine has."),
         config: Path | None = config_option(),
+        skin: str = typer.Option("auto", "--skin", help="With --points FILE and no --init: half (one camera), "
+                                                       "full (fused clouds) or auto (half when the file "
+                                                       "carries the camera centre)."),
+        max_points: int | None = typer.Option(None, "--max-points", min=50,
+                                              help="With --points FILE and no --init: points a frame after "
+                                                   "voxel downsampling (default 1500)."),
+        up: str | None = typer.Option(None, "--up", help="With --points FILE and no --init: the up axis "
+                                                         "(y, z, -y, -z; default: found from the floor or "
+                                                         "the cloud's shape)."),
     ):
         """Track a clip (simulated stereo camera) or a recorded point-cloud sequence; write DIR/metrics.json,
         estimate.npz, estimate.bvh, error.png and config.toml (repeat the run with --config DIR/config.toml)."""
@@ -116,11 +130,18 @@ def register(app: typer.Typer) -> None:
             _checks.before_tracking(out, particles, k, frames, bvh, force)  # before any work: --out, memory
             if points_path is not None:
                 from ..io.pointclouds import load_point_clouds
-                if init is None:
-                    raise ArgumentError("tracking recorded points (--points FILE) needs --init BVH for the model "
-                                     "and the initial pose")
                 if bvh is not None:
                     raise ArgumentError("give either a BVH clip to simulate or --points FILE, not both")
+                if init is None:  # a stranger: initialise from the clouds alone
+                    from ._stranger import track_stranger
+
+                    result = track_stranger(points_path, frames, config, seed, skin, max_points, up, out, quiet,
+                                            lambda n, label: ProgressBar(n, label, not quiet), fit_from=fit_from,
+                                            priors_file=priors_file, dynamics=dynamics,
+                                            learn_from_clip=learn_from_clip)
+                    if not quiet:
+                        _print_summary(result.metrics, out)
+                    return
                 seq = load_point_clouds(points_path)  # the points first: a bad file is found before any BVH is read
                 init = read_motion(init, joint_map, scale_units)
                 if frames is not None:
@@ -144,10 +165,10 @@ def register(app: typer.Typer) -> None:
                 learn_from = prepare_clip(fit_from, simulate=False) if fit_from is not None else learn
                 library, dyn = None, "random-walk"
             else:
-                from ..models.priors.library import DEFAULT_DYNAMICS, default_library
-                from ..models.priors.mixture import load_prior_library as load_library
+                from ..models.priors.library import DEFAULT_DYNAMICS
+                from ..models.priors.mixture import default_prior_library, load_prior_library
                 learn_from = None
-                library = load_library(priors_file) if priors_file is not None else default_library()
+                library = load_prior_library(priors_file) if priors_file is not None else default_prior_library()
                 dyn = DEFAULT_DYNAMICS if dynamics is None else dynamics
             _checks.before_run(clip, particles, force)  # frame time, camera, memory with the real sizes
             with ProgressBar(clip.n_frames - 1, f"tracking {clip.name}", not quiet) as bar:

@@ -14,7 +14,9 @@
     ``truth_positions`` (T, J, 3) the recorded positions of every model point
     (when the truth is the clip's own recording). Metres and radians. Folders
     written before ``radii`` and ``truth_positions`` existed read back with
-    those fields None.
+    those fields None. The fit measure per tracked frame: ``fit_share``
+    (share of points within 3 cm of the skin), ``fit_distance`` (mean
+    point-to-skin distance) and ``lost`` (bool), when the run has it.
 ``DIR/estimate.bvh``
     the tracked motion on the tracking skeleton, playable in any BVH viewer.
 ``DIR/error.png``
@@ -72,6 +74,9 @@ def _write_run(out: Path, result, clip, extras) -> None:
                   bones=clip.model.bones, ess=result.ess, log_likelihood=result.log_likelihood,
                   points=pts, counts=counts, camera_centre=np.asarray(clip.camera_centre, float),
                   frame_time=np.array(clip.frame_time), radii=np.asarray(clip.model.radii, float))
+    for key in ("fit_share", "fit_distance", "lost"):  # the ground-truth-free fit measure, when the run has it
+        if getattr(result, key, None) is not None:
+            arrays[key] = np.asarray(getattr(result, key))
     if result.truth is not None:
         arrays["truth"] = result.truth
         arrays["error_per_frame"] = result.error_per_frame

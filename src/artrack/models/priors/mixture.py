@@ -47,7 +47,7 @@ from .library import FORMAT as LIBRARY_FORMAT
 from .library import PriorLibrary, _to_json, _validate, fit_library, prepare_training
 
 __all__ = ["MixturePrior", "MixtureLibrary", "fit_mixture", "save_mixture", "load_prior_library",
-           "default_mixture", "MIXTURE_FORMAT", "SWITCHING", "DEFAULT_MIXTURE_PATH"]
+           "default_mixture", "default_prior_library", "DEFAULT_KIND", "MIXTURE_FORMAT", "SWITCHING", "DEFAULT_MIXTURE_PATH"]
 
 MIXTURE_FORMAT = "artrack-prior-mixture"
 MIXTURE_VERSION = 1
@@ -290,3 +290,15 @@ def default_mixture() -> MixtureLibrary:
     if not DEFAULT_MIXTURE_PATH.is_file():
         raise LibraryError(f"{DEFAULT_MIXTURE_PATH}: the bundled prior mixture is missing from this installation")
     return load_prior_library(DEFAULT_MIXTURE_PATH)
+
+
+#: what ``artrack track`` uses when given no prior source: "mixture" (:func:`default_mixture`) or "pooled"
+#: (:func:`~.library.default_library`); see the README for the measurements behind the choice
+DEFAULT_KIND = "mixture"
+
+
+def default_prior_library():
+    """The bundled prior source ``artrack track`` uses by default (:data:`DEFAULT_KIND`)."""
+    from .library import default_library
+
+    return default_mixture() if DEFAULT_KIND == "mixture" else default_library()
