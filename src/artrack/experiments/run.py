@@ -362,13 +362,13 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
     """
     if not isinstance(clip, Clip):
         raise TypeError("run_tracking takes a Clip from prepare_clip")
-    if warm_up:
-        from .warmup import warm_up as _warm
-        _warm(clip, config, learn_from, track=run_tracking)
-    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    rng = np.random.default_rng(seq)
     if library is not None:
         library = resolve_library(library)
+    if warm_up:
+        from .warmup import warm_up as _warm
+        _warm(clip, config, learn_from, track=run_tracking, library=library, dynamics=dynamics, prior=prior)
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    rng = np.random.default_rng(seq)
     if prior is not None:
         prior_source = "given"
     else:

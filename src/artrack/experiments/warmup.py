@@ -58,11 +58,14 @@ def _compilations() -> int:
     return n
 
 
-def warm_up(clip, config, learn_from=None, track=None) -> float:
+def warm_up(clip, config, learn_from=None, track=None, *, library=None, dynamics: str = "random-walk",
+            prior=None) -> float:
     """Run ``config``'s kernels once on a three-frame slice of ``clip``; seconds spent (0 when already warm).
 
     ``track`` is :func:`artrack.experiments.run.run_tracking` (passed in to
-    avoid an import cycle); it is called with ``warm_up=False``.
+    avoid an import cycle); it is called with ``warm_up=False`` and the run's
+    own prior source (``library`` / ``dynamics`` / ``prior``, else ``learn_from``
+    or the clip), so that a clip without a recording (a stranger's clouds) warms up too.
     """
     key = (config.prior, config.solver, config.estimator, config.resampling)
     with _LOCK:
@@ -88,8 +91,10 @@ def warm_up(clip, config, learn_from=None, track=None) -> float:
         t0 = time.perf_counter()
         watcher.start()
         try:
-            # variances from the whole clip (or the given one): three frames would not make a prior
-            track(short, small, 0, learn_from=clip if learn_from is None else learn_from, warm_up=False)
+            if library is not None or prior is not None:
+                track(short, small, 0, library=library, dynamics=dynamics, prior=prior, warm_up=False)
+            else:  # variances from the whole clip (or the given one): three frames would not make a prior
+                track(short, small, 0, learn_from=clip if learn_from is None else learn_from, warm_up=False)
         finally:
             done.set()
             watcher.join()

@@ -292,9 +292,12 @@ def default_mixture() -> MixtureLibrary:
     return load_prior_library(DEFAULT_MIXTURE_PATH)
 
 
-#: what ``artrack track`` uses when given no prior source: "mixture" (:func:`default_mixture`) or "pooled"
-#: (:func:`~.library.default_library`); see the README for the measurements behind the choice
-DEFAULT_KIND = "mixture"
+#: what ``artrack track`` uses when given no prior source: "pooled" (:func:`~.library.default_library`) or
+#: "mixture" (:func:`default_mixture`). Measured leave-one-clip-out on the shared clips (angular prior,
+#: constant velocity, 250 particles, 40 frames, one seed) the mixture wins on 4 clips (wave-both-hands
+#: 3.6 vs 8.9 cm, wave-left-hand, kick, punch), loses on 4 (walk-turn-left 21.4 vs 10.8 cm, bow,
+#: raise-up-both-hands, bye) and ties on 2: not a better default yet, so it is an option (--priors)
+DEFAULT_KIND = "pooled"
 
 
 def default_prior_library():
