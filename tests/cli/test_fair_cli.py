@@ -50,6 +50,7 @@ def test_bench_priors_section_reports_every_prior_and_the_ratios(monkeypatch, da
     res = bench.run_section("priors")
     for p in ("angular", "projected", "tangent", "brownian"):
         assert res[f"{p}_ms"] > 0 and res[f"{p}_predict_ms"] >= 0 and res[f"{p}_weigh_ms"] >= 0
-    assert res["projected_over_angular"] == round(res["projected_ms"] / res["angular_ms"], 3) or \
-        abs(res["projected_over_angular"] - res["projected_ms"] / res["angular_ms"]) < 2e-3
+    # the ratio is of the unrounded times; the reported times are rounded to 1 µs (0.0005 ms each way)
+    a, p = res["angular_ms"], res["projected_ms"]
+    assert abs(res["projected_over_angular"] - p / a) <= 5e-4 + 5e-4 * (1 + p / a) / a
     assert res["particles"] == 12 and res["brownian_steps"] >= 1

@@ -29,6 +29,15 @@ def bench_clip_path() -> Path:
     return d / "bandai" / BENCH_CLIP
 
 
+def bench_clip_or_builtin():
+    """``(path, label)``: the benchmark clip's path, or ``(None, "built-in default motion")`` without data."""
+    try:
+        path = bench_clip_path()
+    except FileNotFoundError:
+        return None, "built-in default motion"
+    return path, path.name
+
+
 def bench_motion():
     """``(motion, path, label)``: the benchmark clip, or the built-in motion (``path`` None) without data."""
     from ..core.humans import default_motion

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from .data import bench_clip_path
+from .data import bench_clip_or_builtin
 
 SCALE, TURN_DEG, SHIFT = 1.1, 120.0, (1.5, 0.0, -1.0)
 
@@ -27,11 +27,7 @@ def run() -> dict:
     from ..experiments.stranger import simulate_stranger
     from ..models.initialisation import initialise, stature
 
-    try:
-        path = bench_clip_path()
-        name = path.name
-    except FileNotFoundError:
-        path, name = None, "built-in default motion"
+    path, name = bench_clip_or_builtin()
     s = simulate_stranger(path, scale=SCALE, turn_deg=TURN_DEG, shift=SHIFT, frames=6)
     initialise(s["clouds"][:1], rng=np.random.default_rng(1), skin="half", camera_centre=s["camera_centre"],
                frames=1, n_particles=50, layers=2, refine=False)  # warm-up: compilation

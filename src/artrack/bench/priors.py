@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .data import bench_clip_path
+from .data import bench_clip_or_builtin
 
 N_PARTICLES = 1500
 N_POINTS = 1000
@@ -40,11 +40,7 @@ def _steps(clip, prior, likelihood):
 def run() -> dict:
     from ..experiments.run import learn_prior, make_likelihood, prepare_clip
 
-    try:
-        path = bench_clip_path()
-        name = path.name
-    except FileNotFoundError:
-        path, name = None, "built-in default motion"
+    path, name = bench_clip_or_builtin()
     clip = prepare_clip(path, N_STEPS + 1, points=N_POINTS)
     likelihood = make_likelihood(clip)
     priors = {p: learn_prior(p, clip) for p in PRIORS}

@@ -42,3 +42,16 @@ def write_text_atomic(path, text: str, durable: bool = False) -> None:
     """Write ``text`` to ``path`` atomically (see :func:`atomic_path`)."""
     with atomic_path(path, durable) as tmp:
         tmp.write_text(text)
+
+
+def process_alive(pid: int) -> bool:
+    """Whether a process ``pid`` exists on this machine (for stale locks and staging folders)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # it exists, as another user's
+        return True
+    except (OverflowError, ValueError):  # not a pid at all
+        return False
+    return True

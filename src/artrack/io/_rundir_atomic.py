@@ -33,6 +33,7 @@ from pathlib import Path
 
 from .._version import __version__
 from ..errors import RunDirError
+from ._files import process_alive as _alive
 
 __all__ = ["MARKER", "RUN_FILES", "is_run_dir", "check_out_dir", "staged_dir"]
 
@@ -88,14 +89,6 @@ def check_out_dir(out) -> Path:
     return out
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def _sweep_leftovers(out: Path) -> None:

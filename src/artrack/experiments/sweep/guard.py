@@ -39,6 +39,7 @@ from pathlib import Path
 
 from ...errors import SweepError
 from .spec import CSV_COLUMNS, RunKey, run_seed
+from ...io._files import process_alive as _alive
 
 __all__ = ["settings_token", "seal", "verify", "SweepLock", "probe_scheduler", "connect_client", "MAX_HANDSHAKE", "LOCK_NAME"]
 
@@ -108,16 +109,6 @@ def _proc_start(pid: int) -> str | None:
     return stat.rsplit(")", 1)[-1].split()[19]  # field 22 (starttime), counted after the command name
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    except (OverflowError, ValueError):
-        return False
-    return True
 
 
 class SweepLock:
