@@ -9,7 +9,6 @@ live in :mod:`artrack.experiments.resources`; the run folder's rules in
 from __future__ import annotations
 
 import math
-import os
 import re
 from pathlib import Path
 
@@ -80,15 +79,15 @@ def check_writable_file(out: Path) -> None:
     """A file destination whose folder can be written (tested with a real probe file)."""
     if out.is_dir():
         raise ArgumentError(f"--out {out} is a folder; give a file name")
-    base = out.parent.absolute()
-    while not base.exists():
-        base = base.parent
-    probe = base / f".artrack-probe-{os.getpid()}"
+    from ..io._files import nearest_existing, probe_writable
+
     try:
-        probe.touch()
-        probe.unlink()
+        probe_writable(out.parent)
+    except NotADirectoryError as exc:
+        raise ArgumentError(f"--out {out}: {exc}") from None
     except OSError as exc:
-        raise ArgumentError(f"--out {out}: cannot write in {base} ({exc.strerror or exc})") from None
+        raise ArgumentError(f"--out {out}: cannot write in {nearest_existing(out.parent)} "
+                            f"({exc.strerror or exc})") from None
 
 
 def before_tracking(out: Path, particles: int, points: int | None, frames: int | None, bvh, force: bool) -> None:

@@ -9,6 +9,7 @@ later run would trust.
 from __future__ import annotations
 
 import os
+import secrets
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -55,3 +56,27 @@ def process_alive(pid: int) -> bool:
     except (OverflowError, ValueError):  # not a pid at all
         return False
     return True
+
+
+def nearest_existing(path) -> Path:
+    """``path`` or its nearest ancestor that exists (absolute)."""
+    p = Path(path).absolute()
+    while not p.exists():
+        p = p.parent
+    return p
+
+
+def probe_writable(folder) -> Path:
+    """The nearest existing folder at or above ``folder``, after creating and removing an entry in it.
+
+    A real probe, because ``os.access`` says yes to root on a read-only mount.
+    Raises ``NotADirectoryError`` when that ancestor is a file, ``OSError`` when
+    nothing can be created in it.
+    """
+    base = nearest_existing(folder)
+    if not base.is_dir():
+        raise NotADirectoryError(f"{base} is not a folder")
+    probe = base / f".artrack-probe-{os.getpid()}-{secrets.token_hex(4)}"
+    probe.mkdir()
+    probe.rmdir()
+    return base

@@ -33,6 +33,7 @@ from pathlib import Path
 
 from .._version import __version__
 from ..errors import RunDirError
+from ._files import nearest_existing, probe_writable
 from ._files import process_alive as _alive
 
 __all__ = ["MARKER", "RUN_FILES", "is_run_dir", "check_out_dir", "staged_dir"]
@@ -54,13 +55,6 @@ def is_run_dir(d: Path) -> bool:
     return {"metrics.json", "estimate.npz"} <= names and names <= RUN_FILES
 
 
-def _nearest_existing(p: Path) -> Path:
-    p = p.absolute()
-    while not p.exists():
-        p = p.parent
-    return p
-
-
 def check_out_dir(out) -> Path:
     """Refuse, before any work, an output folder that could not take a run: the reason in a :class:`RunDirError`.
 
@@ -77,15 +71,12 @@ def check_out_dir(out) -> Path:
             raise RunDirError(f"{out}: exists and is not a run folder of 'artrack track' (it holds "
                               f"{', '.join(sorted(p.name for p in out.iterdir())[:5])}…); choose another --out or "
                               "remove it")
-    base = _nearest_existing(out.parent)
-    if not base.is_dir():
-        raise RunDirError(f"{out}: {base} is not a folder")
-    probe = base / f".artrack-probe-{os.getpid()}-{secrets.token_hex(4)}"
     try:
-        probe.mkdir()
-        probe.rmdir()
+        probe_writable(out.parent)
+    except NotADirectoryError as exc:
+        raise RunDirError(f"{out}: {exc}") from None
     except OSError as exc:
-        raise RunDirError(f"{out}: cannot write in {base} ({exc.strerror or exc})") from None
+        raise RunDirError(f"{out}: cannot write in {nearest_existing(out.parent)} ({exc.strerror or exc})") from None
     return out
 
 
