@@ -52,8 +52,6 @@ def bvh_frames(path) -> int:
     if path is None:
         from ..core.humans import default_motion
         return default_motion().n_frames
-    if hasattr(path, "n_frames"):  # a Motion already read
-        return int(path.n_frames)
     try:
         with open(path, "rb") as fh:
             for _ in range(100000):

@@ -41,6 +41,14 @@ def check_rng(rng) -> np.random.Generator:
     return rng
 
 
+def check_state(state, n: int, dim: int, name: str = "state") -> np.ndarray:
+    """A second-order prior's per-particle state as (n, dim) float64, or :class:`ArgumentError`."""
+    st = np.asarray(state, dtype=np.float64)
+    if st.size != n * dim or (st.ndim == 2 and st.shape != (n, dim)):
+        raise ArgumentError(f"{name} must have shape ({n}, {dim}), got {np.shape(state)}")
+    return st.reshape(n, dim)
+
+
 def check_skeleton(skeleton) -> Skeleton:
     if not isinstance(skeleton, Skeleton):
         raise TypeError(f"skeleton must be a Skeleton, got {type(skeleton).__name__}")

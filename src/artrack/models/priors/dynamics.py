@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import check_rng, check_theta_prev
+from .base import check_rng, check_state, check_theta_prev
 from ...errors import ArgumentError
 
 __all__ = ["ConstantVelocityPrior", "DYNAMICS", "root_dofs"]
@@ -127,9 +127,7 @@ class ConstantVelocityPrior:
         """One step of every particle: ``(theta_prev (N, D), velocity (N, |C|)) -> (theta (N, D), velocity)``."""
         rng = check_rng(rng)
         th, single = check_theta_prev(self.skeleton, theta_prev)
-        v = np.asarray(velocity, dtype=np.float64).reshape(len(th), -1)
-        if v.shape != (len(th), self.state_dim):
-            raise ArgumentError(f"velocity must have shape ({len(th)}, {self.state_dim}), got {np.shape(velocity)}")
+        v = check_state(velocity, len(th), self.state_dim, "velocity")
         v = self.damping * v + self.noise * rng.standard_normal(v.shape)
         theta = np.asarray(self.base.sample(self.predict_mean(th, v), rng), dtype=np.float64)
         self.last_info = getattr(self.base, "last_info", None)

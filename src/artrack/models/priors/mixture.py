@@ -42,7 +42,7 @@ import numpy as np
 
 from ...core.skeleton import Skeleton
 from ...errors import ArgumentError, LibraryError
-from .base import check_rng, check_theta_prev
+from .base import check_rng, check_state, check_theta_prev
 from .library import FORMAT as LIBRARY_FORMAT
 from .library import PriorLibrary, _to_json, _validate, fit_library, prepare_training
 
@@ -142,9 +142,7 @@ class MixturePrior:
         """One step: ``(theta_prev (N, D), state (N, S + 1)) -> (theta (N, D), state)``."""
         rng = check_rng(rng)
         th, single = check_theta_prev(self.skeleton, theta_prev)
-        st = np.asarray(state, dtype=np.float64).reshape(len(th), -1)
-        if st.shape != (len(th), self.state_dim):
-            raise ArgumentError(f"state must have shape ({len(th)}, {self.state_dim}), got {np.shape(state)}")
+        st = check_state(state, len(th), self.state_dim)
         labels = self._switch(self.labels(st), rng)
         out_theta = np.empty_like(th)
         out_state = np.empty_like(st)
