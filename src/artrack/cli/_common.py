@@ -130,4 +130,29 @@ def read_motion(bvh, joint_map=None, scale_units=None, strict: bool = False):
     return read_bvh(bvh, scale=scale_units, strict=strict, joint_map=load_joint_map(joint_map))
 
 
+def prior_source(fit_from=None, learn_from_clip: bool = False, priors_file=None, dynamics=None, learn=None):
+    """``(learn_from, library, dynamics)`` for ``artrack track``'s prior options.
+
+    ``--fit-from CLIP`` or ``--learn-from-clip`` (``learn``: the clip to learn
+    from, None for the tracked one) give the paper's random walk; otherwise the
+    prior library of ``--priors FILE`` or the bundled one, with ``--dynamics``
+    or the library's default.
+    """
+    from ..errors import ArgumentError
+
+    if sum([fit_from is not None, bool(learn_from_clip), priors_file is not None]) > 1:
+        raise ArgumentError("give at most one of --fit-from, --learn-from-clip and --priors")
+    if fit_from is not None or learn_from_clip:
+        if dynamics not in (None, "random-walk"):
+            raise ArgumentError("--dynamics constant-velocity needs a prior library (not --fit-from or "
+                                "--learn-from-clip, which learn the paper's random walk)")
+        from ..experiments.run import prepare_clip
+        return (prepare_clip(fit_from, simulate=False) if fit_from is not None else learn), None, "random-walk"
+    from ..models.priors.library import DEFAULT_DYNAMICS
+    from ..models.priors.mixture import default_prior_library, load_prior_library
+
+    library = load_prior_library(priors_file) if priors_file is not None else default_prior_library()
+    return None, library, DEFAULT_DYNAMICS if dynamics is None else dynamics
+
+
 from ..io._json import dumps, write_json  # noqa: F401, E402  (re-exported for the command modules)

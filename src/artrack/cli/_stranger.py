@@ -42,23 +42,12 @@ def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_
     from rich.console import Console
 
     from ..errors import ArgumentError
-    from ..experiments.run import prepare_clip
-    from ..models.priors.library import DEFAULT_DYNAMICS
-    from ..models.priors.mixture import default_prior_library, load_prior_library
+    from ._common import prior_source
 
     if learn_from_clip:
         raise ArgumentError("--learn-from-clip needs --init BVH: a stranger's clouds come with no clip to learn "
                             "from (the bundled prior library is used; --fit-from CLIP learns from another clip)")
-    if fit_from is not None and priors_file is not None:
-        raise ArgumentError("give at most one of --fit-from and --priors")
-    if fit_from is not None:
-        if dynamics not in (None, "random-walk"):
-            raise ArgumentError("--dynamics constant-velocity needs a prior library (not --fit-from)")
-        learn_from, library, dyn = prepare_clip(fit_from, simulate=False), None, "random-walk"
-    else:
-        learn_from = None
-        library = load_prior_library(priors_file) if priors_file is not None else default_prior_library()
-        dyn = DEFAULT_DYNAMICS if dynamics is None else dynamics
+    learn_from, library, dyn = prior_source(fit_from, False, priors_file, dynamics)
 
     from ..experiments.stranger import track_points
     from ..io.pointclouds import load_point_clouds

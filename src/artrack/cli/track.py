@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 
 from . import _checks
-from ._common import ProgressBar, joint_map_option, read_motion, scale_units_option, user_errors
+from ._common import ProgressBar, joint_map_option, prior_source, read_motion, scale_units_option, user_errors
 from ._config import config_extras, config_option
 from ..errors import ArgumentError
 
@@ -156,20 +156,7 @@ def register(app: typer.Typer) -> None:
                 clip = prepare_clip(bvh, frames, points=k, sensor_seed=sensor_seed, start=start)
                 learn = None
             fit_from = read_motion(fit_from, joint_map, scale_units)
-            if sum([fit_from is not None, learn_from_clip, priors_file is not None]) > 1:
-                raise ArgumentError("give at most one of --fit-from, --learn-from-clip and --priors")
-            if fit_from is not None or learn_from_clip:
-                if dynamics not in (None, "random-walk"):
-                    raise ArgumentError("--dynamics constant-velocity needs a prior library (not --fit-from or "
-                                        "--learn-from-clip, which learn the paper's random walk)")
-                learn_from = prepare_clip(fit_from, simulate=False) if fit_from is not None else learn
-                library, dyn = None, "random-walk"
-            else:
-                from ..models.priors.library import DEFAULT_DYNAMICS
-                from ..models.priors.mixture import default_prior_library, load_prior_library
-                learn_from = None
-                library = load_prior_library(priors_file) if priors_file is not None else default_prior_library()
-                dyn = DEFAULT_DYNAMICS if dynamics is None else dynamics
+            learn_from, library, dyn = prior_source(fit_from, learn_from_clip, priors_file, dynamics, learn)
             _checks.before_run(clip, particles, force)  # frame time, camera, memory with the real sizes
             with ProgressBar(clip.n_frames - 1, f"tracking {clip.name}", not quiet) as bar:
                 result = run_tracking(clip, config, seed, learn_from=learn_from, library=library, dynamics=dyn,
