@@ -51,6 +51,13 @@ def register(app: typer.Typer) -> None:
                                                               "each particle moves by one recording's statistics, "
                                                               "the filter picks which) instead of one pooled "
                                                               "library."),
+        factor: str = typer.Option("energy", "--factor", help="How the calibration's global std factor is "
+                                                             "chosen: energy (one-step energy score) or tracking "
+                                                             "(tracking error at 50 particles, leave-one-clip-out "
+                                                             "over CLIPS; slower)."),
+        velocity: str = typer.Option("root", "--velocity", help="DoFs with a velocity in the constant-velocity "
+                                                                "model: root (position and heading) or all "
+                                                                "(every DoF, its damping learned)."),
         quiet: bool = typer.Option(False, "--quiet", "-q"),
     ):
         """Learn the priors' variances, velocity model and calibration from CLIPS; write a library for
@@ -66,13 +73,18 @@ def register(app: typer.Typer) -> None:
                 ints = [[int(x) for x in v.split(",") if x] for v in (particles, seeds)]
                 rows = run_study(evaluate, [str(c) for c in clips], priors=tuple(priors.split(",")),
                                  particles=ints[0], seeds=ints[1], frames=frames, dynamics=dynamics, clips=only,
+                                 factor=factor, velocity=velocity,
                                  progress=None if quiet else (lambda msg: typer.echo(msg, err=True)))
                 write_json(out, {"study": evaluate, "frames": frames, "rows": rows})
             for key in summary(rows):
                 typer.echo(" ".join(str(k) for k in key[:5]) + f" E={100 * key[5]:.2f}cm max={100 * key[6]:.1f}cm")
             return
         with user_errors():
-            training = []
+            from ..experiments.generalise import FACTOR_CRITERIA
+
+            if factor not in FACTOR_CRITERIA:
+                raise ValueError(f"--factor must be one of {', '.join(FACTOR_CRITERIA)}, got {factor!r}")
+            training, motions = [], []
             for spec in clips:
                 path, _, start = str(spec).partition("@")
                 motion = read_bvh(path)
@@ -85,6 +97,7 @@ def register(app: typer.Typer) -> None:
                 if not quiet:
                     typer.echo(f"fitting {path} ({motion.n_frames} frames, {motion.frame_rate:g} Hz)", err=True)
                 training.append(prepare_training(motion, rate=rate))
+                motions.append(motion)
             if mixture:
                 from ..models.priors.mixture import fit_mixture, save_mixture
                 mix = fit_mixture(training, calibrate=calibrate, attribution=attribution or (), rate=rate, seed=seed,
@@ -95,8 +108,15 @@ def register(app: typer.Typer) -> None:
                     typer.echo(f"{out}: a mixture of {len(mix.components)} components ({mix.n_clips} clips), "
                                f"switching {mix.switching:g} a frame")
                 return
+            say = None if quiet else (lambda msg: typer.echo(msg, err=True))
             lib = fit_library(training, calibrate=calibrate, attribution=attribution or (), rate=rate, seed=seed,
-                              progress=None if quiet else (lambda msg: typer.echo(msg, err=True)))
+                              velocity=velocity, progress=say)
+            if calibrate and factor == "tracking":
+                from ..experiments.factor import choose_factor_by_tracking
+
+                names = [f"{i}:{c.name}" for i, c in enumerate(training)]  # unique even for equal stems
+                lib = choose_factor_by_tracking(lib, dict(zip(names, training)), dict(zip(names, motions)),
+                                                dynamics=("random-walk", "constant-velocity"), progress=say)
             save_library(lib, out)
         if not quiet:
             _print_summary(lib, out)

@@ -28,6 +28,8 @@ from .run import TrackConfig, prepare_clip, run_tracking
 __all__ = ["STUDIES", "training_set", "held_out_library", "run_study"]
 
 STUDIES = ("loo", "calibration", "seeds", "dynamics")
+#: how a held-out library's global calibration factor is chosen
+FACTOR_CRITERIA = ("energy", "tracking")
 
 
 def training_set(paths, progress=None) -> dict:
@@ -45,15 +47,31 @@ def training_set(paths, progress=None) -> dict:
 
 
 def held_out_library(training: dict, held: str, *, calibrate: bool = True, seed: int = 0,
-                     calibration_frames: int = 120, calibration_samples: int = 6):
-    """The library of every clip of ``training`` but ``held`` (which it never sees)."""
-    from ..models.priors.library import fit_library
+                     calibration_frames: int = 120, calibration_samples: int = 6, factor: str = "energy",
+                     paths: dict | None = None, velocity: str | None = None, progress=None):
+    """The library of every clip of ``training`` but ``held`` (which it never sees).
+
+    ``factor``: how the calibration's global factor is chosen — "energy" (the one-step energy score,
+    :mod:`artrack.models.priors.calibration`) or "tracking" (tracking error, leave-one-clip-out over the
+    remaining clips, :mod:`.factor`; needs ``paths``, ``{clip name: BVH path}``). ``velocity``: the DoFs
+    with a velocity ("root" or "all"; default the library's).
+    """
+    from ..models.priors.library import DEFAULT_VELOCITY_SCOPE, fit_library
 
     if held not in training:
         raise ArgumentError(f"no clip {held!r} among {sorted(training)}")
-    rest = [c for n, c in training.items() if n != held]
-    return fit_library(rest, calibrate=calibrate, seed=seed, calibration_frames=calibration_frames,
-                       calibration_samples=calibration_samples)
+    if factor not in FACTOR_CRITERIA:
+        raise ArgumentError(f"factor must be one of {', '.join(FACTOR_CRITERIA)}, got {factor!r}")
+    rest = {n: c for n, c in training.items() if n != held}
+    lib = fit_library(list(rest.values()), calibrate=calibrate, seed=seed, calibration_frames=calibration_frames,
+                      calibration_samples=calibration_samples, velocity=velocity or DEFAULT_VELOCITY_SCOPE)
+    if calibrate and factor == "tracking":
+        from .factor import choose_factor_by_tracking
+
+        if paths is None:
+            raise ArgumentError("choosing the factor by tracking needs the clips' paths")
+        lib = choose_factor_by_tracking(lib, rest, paths, progress=progress)
+    return lib
 
 
 def _row(clip, prior, particles, seed, source, dynamics, result):
@@ -67,11 +85,13 @@ def _row(clip, prior, particles, seed, source, dynamics, result):
 
 
 def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), particles=(250,), seeds=(0,),
-              frames: int | None = 60, dynamics: str | None = None, clips=None, progress=None) -> list:
+              frames: int | None = 60, dynamics: str | None = None, clips=None, factor: str = "energy",
+              velocity: str | None = None, progress=None) -> list:
     """Rows (dicts) of one study over the BVH ``paths`` (see the module docstring).
 
     ``clips``: names of the clips to track (default all of ``paths``; the libraries always learn from all
     but the tracked one). ``dynamics``: the library priors' dynamics (default the library default).
+    ``factor``, ``velocity``: how the held-out libraries are learned (see :func:`held_out_library`).
     """
     import warnings
 
@@ -89,7 +109,8 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
             continue
         if progress:
             progress(f"library without {name}")
-        lib = held_out_library(training, name)
+        lib = held_out_library(training, name, factor=factor, velocity=velocity,
+                               paths=dict(zip(names, [str(p) for p in paths])), progress=progress)
         clip = prepare_clip(path, frames)
         runs = []
         for prior in priors:

@@ -43,7 +43,7 @@ from dataclasses import replace
 import numpy as np
 
 from ...core.kinematics import forward_kinematics
-from .dynamics import DYNAMICS, root_dofs
+from .dynamics import DYNAMICS
 
 __all__ = ["calibrate_library", "one_step_spread", "FACTORS", "ITERATIONS", "driven_end_effector"]
 
@@ -90,7 +90,7 @@ def _one_step_frames(clips, dynamics: str, frames: int, rng: np.random.Generator
 def _centres(lib, c, prev, prev2):
     if prev2 is None:
         return prev
-    C = root_dofs(c.model)
+    C = lib.velocity_dofs(c.model)
     rho = np.array([lib.velocity[c.model.dof_names[j]]["damping"] for j in C])
     th = prev.copy()
     th[:, C] += rho * (prev[:, C] - prev2[:, C])

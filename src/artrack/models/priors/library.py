@@ -78,6 +78,9 @@ LIBRARY_RATE = 30.0
 PRIOR_NAMES = ("angular", "projected", "tangent")
 #: the dynamics ``artrack track`` uses with a library (the one that tracked the library's clips better)
 DEFAULT_DYNAMICS = "constant-velocity"
+#: which DoFs carry a velocity in a learned library (see :func:`fit_library`)
+VELOCITY_SCOPES = ("root", "all")
+DEFAULT_VELOCITY_SCOPE = "root"
 DEFAULT_LIBRARY_PATH = Path(__file__).with_name("data") / "default-library.json"
 _UP = 1  # world y is up (see DESIGN.md)
 
@@ -127,6 +130,15 @@ class PriorLibrary:
         label = (f"artrack-{self.provenance.get('artrack_version', '?')}" if bundled or self.path is None
                  else str(self.path))
         return f"library:{label} ({self.n_clips} clips)"
+
+    @property
+    def velocity_scope(self) -> str:
+        """Which DoFs carry a velocity: "root" (position and heading) or "all" (every DoF)."""
+        return self.provenance.get("velocity_scope", "root")
+
+    def velocity_dofs(self, model: Skeleton) -> np.ndarray:
+        """Indices (model order) of the DoFs of ``model`` that carry a velocity: those in :attr:`velocity`."""
+        return np.array([i for i, n in enumerate(model.dof_names) if n in self.velocity], dtype=np.int64)
 
     def uncalibrated(self) -> PriorLibrary:
         return replace(self, calibration={})
@@ -191,7 +203,7 @@ class PriorLibrary:
             prior = prior.with_scales(scale)
         if dynamics == "random-walk":
             return prior
-        dofs = root_dofs(model)
+        dofs = self.velocity_dofs(model)
         names = [model.dof_names[i] for i in dofs]
         kind = np.asarray(model.dof_kind)[dofs]
         damping = np.array([self.velocity[n]["damping"] for n in names]) ** r
@@ -301,7 +313,7 @@ def _clip_list(motions, names):
 
 def fit_library(motions, *, names=None, calibrate: bool = True, attribution=(), rate: float = LIBRARY_RATE,
                 seed: int = 0, calibration_frames: int = 240, calibration_samples: int = 8,
-                pooling: str = "frames", progress=None) -> PriorLibrary:
+                pooling: str = "frames", velocity: str = DEFAULT_VELOCITY_SCOPE, progress=None) -> PriorLibrary:
     """Learn a :class:`PriorLibrary` from several recordings (see the module docstring for how).
 
     Parameters
@@ -314,14 +326,18 @@ def fit_library(motions, *, names=None, calibrate: bool = True, attribution=(), 
     seed, calibration_frames, calibration_samples : the calibration's Monte Carlo (deterministic by seed)
     pooling : "frames" (every frame of every clip counts the same) or "median" (the median over clips of
         each clip's second moment: a typical recording's spread, not the most active ones')
+    velocity : which DoFs the constant-velocity model moves: "root" (the root's position and heading,
+        :func:`~.dynamics.root_dofs`) or "all" (every DoF, each with its own learned damping)
     """
     if pooling not in ("frames", "median"):
         raise ArgumentError(f"pooling must be 'frames' or 'median', got {pooling!r}")
+    if velocity not in VELOCITY_SCOPES:
+        raise ArgumentError(f"velocity must be one of {', '.join(VELOCITY_SCOPES)}, got {velocity!r}")
     if names is not None and len(names) != len(motions):
         raise ArgumentError(f"names has {len(names)} entries for {len(motions)} motions")
     clips = _clip_list(motions, names)
     model = clips[0].model
-    C = root_dofs(model)
+    C = root_dofs(model) if velocity == "root" else np.arange(model.n_dof)
     dnames, enames = model.dof_names, model.end_effector_names
     rw_d = {n: [] for n in dnames}
     cv_d = {n: [] for n in dnames}
@@ -388,7 +404,7 @@ def fit_library(motions, *, names=None, calibrate: bool = True, attribution=(), 
         "clips": [{"name": c.name, "source": None if c.source is None else os.path.basename(c.source),
                    "frames": c.original_frames, "frames_used": c.n_frames, "frame_rate": c.original_rate}
                   for c in clips],
-        "frames": int(sum(c.n_frames for c in clips)), "pooling": pooling,
+        "frames": int(sum(c.n_frames for c in clips)), "pooling": pooling, "velocity_scope": velocity,
         "attribution": [str(a) for a in attribution],
         "units": "angles in rad per frame (variances rad^2); lengths in statures (the tracking skeleton's "
                  "standing height), variances in statures^2",
