@@ -333,11 +333,12 @@ def fit_library(motions, *, names=None, calibrate: bool = True, attribution=(), 
         raise ArgumentError(f"pooling must be 'frames' or 'median', got {pooling!r}")
     if velocity not in VELOCITY_SCOPES:
         raise ArgumentError(f"velocity must be one of {', '.join(VELOCITY_SCOPES)}, got {velocity!r}")
+    scope = velocity
     if names is not None and len(names) != len(motions):
         raise ArgumentError(f"names has {len(names)} entries for {len(motions)} motions")
     clips = _clip_list(motions, names)
     model = clips[0].model
-    C = root_dofs(model) if velocity == "root" else np.arange(model.n_dof)
+    C = root_dofs(model) if scope == "root" else np.arange(model.n_dof)
     dnames, enames = model.dof_names, model.end_effector_names
     rw_d = {n: [] for n in dnames}
     cv_d = {n: [] for n in dnames}
@@ -404,7 +405,7 @@ def fit_library(motions, *, names=None, calibrate: bool = True, attribution=(), 
         "clips": [{"name": c.name, "source": None if c.source is None else os.path.basename(c.source),
                    "frames": c.original_frames, "frames_used": c.n_frames, "frame_rate": c.original_rate}
                   for c in clips],
-        "frames": int(sum(c.n_frames for c in clips)), "pooling": pooling, "velocity_scope": velocity,
+        "frames": int(sum(c.n_frames for c in clips)), "pooling": pooling, "velocity_scope": scope,
         "attribution": [str(a) for a in attribution],
         "units": "angles in rad per frame (variances rad^2); lengths in statures (the tracking skeleton's "
                  "standing height), variances in statures^2",
