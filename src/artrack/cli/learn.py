@@ -58,6 +58,8 @@ def register(app: typer.Typer) -> None:
         velocity: str = typer.Option("root", "--velocity", help="DoFs with a velocity in the constant-velocity "
                                                                 "model: root (position and heading) or all "
                                                                 "(every DoF, its damping learned)."),
+        cache: Path | None = typer.Option(None, "--cache", help="With --evaluate: a folder that keeps the "
+                                                                "held-out libraries for the next study."),
         quiet: bool = typer.Option(False, "--quiet", "-q"),
     ):
         """Learn the priors' variances, velocity model and calibration from CLIPS; write a library for
@@ -73,7 +75,7 @@ def register(app: typer.Typer) -> None:
                 ints = [[int(x) for x in v.split(",") if x] for v in (particles, seeds)]
                 rows = run_study(evaluate, [str(c) for c in clips], priors=tuple(priors.split(",")),
                                  particles=ints[0], seeds=ints[1], frames=frames, dynamics=dynamics, clips=only,
-                                 factor=factor, velocity=velocity,
+                                 factor=factor, velocity=velocity, cache=cache,
                                  progress=None if quiet else (lambda msg: typer.echo(msg, err=True)))
                 write_json(out, {"study": evaluate, "frames": frames, "rows": rows})
             for key in summary(rows):

@@ -34,7 +34,8 @@ import numpy as np
 
 from ..errors import ArgumentError
 
-__all__ = ["TRACKING_FACTORS", "REFERENCE_PARTICLES", "choose_factor_by_tracking", "best_factor"]
+__all__ = ["TRACKING_FACTORS", "REFERENCE_PARTICLES", "choose_factor_by_tracking", "best_factor", "factor_table",
+           "factor_without", "with_factor"]
 
 #: the global std factors tried (wider than the energy score's grid: its optimum lay under 0.8)
 TRACKING_FACTORS = (0.6, 0.8, 1.0, 1.25, 1.5, 2.0)
@@ -115,4 +116,51 @@ def choose_factor_by_tracking(lib, training: dict, paths: dict, *, priors=("angu
                 "criterion": f"tracking error, leave-one-clip-out over the training clips ({particles} particles, "
                              f"first {frames} frames, {len(seeds)} seed(s)): min mean log E",
                 "tracking_log_error": {str(g): float(np.mean(np.log(e))) for g, e in errors.items()}})
+    return out
+
+
+def factor_table(libraries: dict, clips: dict, *, priors=("angular", "projected", "tangent"),
+                 dynamics=("constant-velocity",), factors=TRACKING_FACTORS, particles: int = REFERENCE_PARTICLES,
+                 seeds=(0,), progress=None) -> dict:
+    """``{prior: {dynamics: {g: {clip: mean E}}}}``: each clip tracked by ITS held-out library at every factor.
+
+    ``libraries`` maps clip name -> the calibrated library learned without that clip; ``clips`` maps the
+    same names -> prepared clips (:func:`artrack.experiments.run.prepare_clip`) to track. One pass serves
+    every held-out clip h of a leave-one-out study (:func:`factor_without`): choosing h's factor from the
+    other clips' rows never tracks h (h's statistics are in those clips' libraries, though — an
+    approximation of the nested choice that :func:`choose_factor_by_tracking` makes, at 1/K of its cost).
+    """
+    from .run import TrackConfig, run_tracking
+
+    table = {}
+    for name in priors:
+        for dyn in dynamics:
+            per = table.setdefault(name, {}).setdefault(dyn, {})
+            for g in factors:
+                row = per.setdefault(float(g), {})
+                for k, clip in clips.items():
+                    inner = _with_factor(libraries[k], name, dyn, g)
+                    e = []
+                    for seed in seeds:
+                        with warnings.catch_warnings():
+                            warnings.simplefilter("ignore")
+                            res = run_tracking(clip, TrackConfig(prior=name, particles=particles), seed,
+                                               library=inner, dynamics=dyn, warm_up=False)
+                        e.append(max(float(res.metrics["error_m"]), 1e-6))
+                    row[k] = float(np.mean(e))
+                if progress:
+                    progress(f"factor {g:g} {name} ({dyn}): mean log E = {np.mean(np.log(list(row.values()))):.3f}")
+    return table
+
+
+def factor_without(table: dict, held: str, name: str, dynamics: str) -> float:
+    """The factor :func:`best_factor` picks for ``name`` × ``dynamics`` from every clip of ``table`` but ``held``."""
+    per = table[name][dynamics]
+    return best_factor({g: [e for k, e in row.items() if k != held] for g, row in per.items()})
+
+
+def with_factor(lib, name: str, dynamics: str, g: float, criterion: str):
+    """``lib`` with the global factor of ``name`` × ``dynamics`` set to ``g`` and its ``criterion`` recorded."""
+    out = _with_factor(lib, name, dynamics, g)
+    out.calibration[name][dynamics]["criterion"] = criterion
     return out

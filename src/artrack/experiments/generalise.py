@@ -86,13 +86,18 @@ def _row(clip, prior, particles, seed, source, dynamics, result):
 
 def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), particles=(250,), seeds=(0,),
               frames: int | None = 60, dynamics: str | None = None, clips=None, factor: str = "energy",
-              velocity: str | None = None, progress=None) -> list:
+              velocity: str | None = None, cache=None, progress=None) -> list:
     """Rows (dicts) of one study over the BVH ``paths`` (see the module docstring).
 
     ``clips``: names of the clips to track (default all of ``paths``; the libraries always learn from all
     but the tracked one). ``dynamics``: the library priors' dynamics (default the library default).
-    ``factor``, ``velocity``: how the held-out libraries are learned (see :func:`held_out_library`).
+    ``factor``: "energy" (the libraries as :func:`held_out_library` calibrates them) or "tracking" (each
+    held-out library's global factor then chosen by the OTHER clips' tracking errors at 50 particles, one
+    pass over every clip: :func:`.factor.factor_table`; the calibration study then compares both).
+    ``velocity``: the DoFs with a velocity. ``cache``: a folder where the held-out libraries are kept
+    (``without-NAME.json``) and read back on the next study.
     """
+    from ..models.priors.library import load_library, save_library
     import warnings
 
     from ..models.priors.library import DEFAULT_DYNAMICS
@@ -100,18 +105,53 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
     if study not in STUDIES:
         raise ArgumentError(f"study must be one of {', '.join(STUDIES)}, got {study!r}")
     dyn = DEFAULT_DYNAMICS if dynamics is None else dynamics
+    if factor not in FACTOR_CRITERIA:
+        raise ArgumentError(f"factor must be one of {', '.join(FACTOR_CRITERIA)}, got {factor!r}")
     training = training_set(paths, progress)
     names = [os.path.splitext(os.path.basename(str(p)))[0] for p in paths]
     todo = names if clips is None else [n for n in names if n in set(clips)]
+    libraries, prepared = {}, {}
+
+    def library_without(name):
+        if name not in libraries:
+            path = None if cache is None else os.path.join(str(cache), f"without-{name}-{velocity or 'root'}.json")
+            if path is not None and os.path.isfile(path):
+                libraries[name] = load_library(path)
+            else:
+                if progress:
+                    progress(f"library without {name}")
+                libraries[name] = held_out_library(training, name, velocity=velocity)
+                if path is not None:
+                    os.makedirs(str(cache), exist_ok=True)
+                    save_library(libraries[name], path)
+        return libraries[name]
+
+    def clip_of(name):
+        if name not in prepared:
+            prepared[name] = prepare_clip(paths[names.index(name)], frames)
+        return prepared[name]
+
+    table = None
+    if factor == "tracking":
+        # one pass: every clip tracked by its own held-out library at every factor; the factor of the
+        # library without h is then chosen on the other clips' rows (experiments/factor.py)
+        from .factor import factor_table
+
+        table = factor_table({n: library_without(n) for n in names}, {n: clip_of(n) for n in names},
+                             priors=priors, dynamics=(dyn,), progress=progress)
     rows = []
-    for name, path in zip(names, paths):
+    for name in names:
         if name not in todo:
             continue
-        if progress:
-            progress(f"library without {name}")
-        lib = held_out_library(training, name, factor=factor, velocity=velocity,
-                               paths=dict(zip(names, [str(p) for p in paths])), progress=progress)
-        clip = prepare_clip(path, frames)
+        lib = library_without(name)
+        energy = lib
+        if table is not None:
+            from .factor import factor_without, with_factor
+
+            for prior in priors:
+                lib = with_factor(lib, prior, dyn, factor_without(table, name, prior, dyn),
+                                  "tracking error of the other clips (leave-one-out, one pass)")
+        clip = clip_of(name)
         runs = []
         for prior in priors:
             for n in particles:
@@ -119,8 +159,10 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
                     if study == "loo":
                         runs += [(prior, n, seed, "library", lib, dyn), (prior, n, seed, "clip", None, "random-walk")]
                     elif study == "calibration":
-                        runs += [(prior, n, seed, "calibrated", lib, dyn),
+                        runs += [(prior, n, seed, "calibrated", energy, dyn),
                                  (prior, n, seed, "uncalibrated", lib.uncalibrated(), dyn)]
+                        if table is not None:
+                            runs += [(prior, n, seed, "calibrated-tracking", lib, dyn)]
                     elif study == "dynamics":
                         runs += [(prior, n, seed, "library", lib, "random-walk"),
                                  (prior, n, seed, "library", lib, "constant-velocity")]
