@@ -30,6 +30,16 @@ prior actually does, measured by sampling it, on the TRAINING recordings only:
    much as it fails to pay off, and needs no density (the projected prior has
    none in closed form).
 
+   The pooled frame differences are heavy-tailed (a still body most of the
+   time, a fast limb now and then), so this score's optimum lies below
+   moment matching — on the shared clips near 0.5-0.6, under this grid's
+   lowest value, which is what it then picks — and a filter that narrow
+   falls behind fast limbs. :mod:`artrack.experiments.factor` chooses g by
+   the criterion that is checked instead, tracking error at a reference
+   particle count, leave-one-clip-out over the training recordings
+   (``artrack learn --factor tracking``); it overwrites ``factor`` and records
+   its own ``criterion``.
+
 The result, ``{"factor": g, "points": {name: c}, "spread_ratio_before": {...},
 "spread_ratio_after": {...}, "energy_score": {g: ES}}`` per prior and dynamics,
 is stored in the library (``PriorLibrary.calibration``); spread ratios are
