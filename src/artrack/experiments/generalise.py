@@ -173,6 +173,8 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
                 warnings.simplefilter("ignore")
                 res = run_tracking(clip, TrackConfig(prior=prior, particles=n), seed, library=library, dynamics=d)
             rows.append(_row(clip, prior, n, seed, source, d, res))
+            cal = {} if library is None else getattr(library, "calibration", {}).get(prior, {}).get(d) or {}
+            rows[-1]["factor"] = cal.get("factor")
             if progress:
                 r = rows[-1]
                 progress(f"{name} {prior} N={n} seed={seed} {source} {d}: E = {100 * r['error_m']:.2f} cm "
