@@ -83,3 +83,30 @@ def test_choose_factor_needs_two_clips_and_a_calibration():
         choose_factor_by_tracking(lib, {"a": training["a"]}, paths)
     with pytest.raises(ArgumentError, match="no calibration for angular"):
         choose_factor_by_tracking(lib, training, paths, priors=("angular",))
+
+
+def test_factor_without_ignores_the_held_out_clip():
+    from artrack.experiments.factor import factor_without
+
+    table = {"projected": {"constant-velocity": {0.8: {"a": 0.01, "b": 0.10, "c": 0.10},
+                                                 1.25: {"a": 0.50, "b": 0.05, "c": 0.05}}}}
+    # with a: its 1 cm at 0.8 outweighs (log) the others' halving at 1.25; without a, 1.25
+    assert factor_without(table, "nobody", "projected", "constant-velocity") == 0.8
+    assert factor_without(table, "a", "projected", "constant-velocity") == 1.25
+    assert factor_without(table, "b", "projected", "constant-velocity") == 0.8
+
+
+def test_factor_table_tracks_each_clip_with_its_own_library():
+    from artrack.experiments.factor import factor_table
+    from artrack.experiments.run import prepare_clip
+
+    training, paths = _training()
+    cal = {"angular": {"constant-velocity": {"factor": 1.0, "points": {}}}}
+    libs = {k: replace(fit_library([c for n, c in training.items() if n != k], calibrate=False), calibration=cal)
+            for k in training}
+    clips = {k: prepare_clip(paths[k], 4) for k in training}
+    table = factor_table(libs, clips, priors=("angular",), factors=(0.8, 1.5), particles=8)
+    per = table["angular"]["constant-velocity"]
+    assert set(per) == {0.8, 1.5} and all(set(row) == {"a", "b"} for row in per.values())
+    assert all(np.isfinite(e) and e > 0 for row in per.values() for e in row.values())
+    assert libs["a"].calibration["angular"]["constant-velocity"]["factor"] == 1.0  # not changed in place
