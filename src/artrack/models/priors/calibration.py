@@ -30,6 +30,16 @@ prior actually does, measured by sampling it, on the TRAINING recordings only:
    much as it fails to pay off, and needs no density (the projected prior has
    none in closed form).
 
+   The pooled frame differences are heavy-tailed (a still body most of the
+   time, a fast limb now and then), so this score's optimum lies below
+   moment matching — on the shared clips near 0.5-0.6, under this grid's
+   lowest value, which is what it then picks — and a filter that narrow
+   falls behind fast limbs. :mod:`artrack.experiments.factor` chooses g by
+   the criterion that is checked instead, tracking error at a reference
+   particle count, leave-one-clip-out over the training recordings
+   (``artrack learn --factor tracking``); it overwrites ``factor`` and records
+   its own ``criterion``.
+
 The result, ``{"factor": g, "points": {name: c}, "spread_ratio_before": {...},
 "spread_ratio_after": {...}, "energy_score": {g: ES}}`` per prior and dynamics,
 is stored in the library (``PriorLibrary.calibration``); spread ratios are
@@ -43,7 +53,7 @@ from dataclasses import replace
 import numpy as np
 
 from ...core.kinematics import forward_kinematics
-from .dynamics import DYNAMICS, root_dofs
+from .dynamics import DYNAMICS
 
 __all__ = ["calibrate_library", "one_step_spread", "FACTORS", "ITERATIONS", "driven_end_effector"]
 
@@ -90,7 +100,7 @@ def _one_step_frames(clips, dynamics: str, frames: int, rng: np.random.Generator
 def _centres(lib, c, prev, prev2):
     if prev2 is None:
         return prev
-    C = root_dofs(c.model)
+    C = lib.velocity_dofs(c.model)
     rho = np.array([lib.velocity[c.model.dof_names[j]]["damping"] for j in C])
     th = prev.copy()
     th[:, C] += rho * (prev[:, C] - prev2[:, C])
