@@ -130,13 +130,15 @@ def read_motion(bvh, joint_map=None, scale_units=None, strict: bool = False):
     return read_bvh(bvh, scale=scale_units, strict=strict, joint_map=load_joint_map(joint_map))
 
 
-def prior_source(fit_from=None, learn_from_clip: bool = False, priors_file=None, dynamics=None, learn=None):
+def prior_source(fit_from=None, learn_from_clip: bool = False, priors_file=None, dynamics=None, learn=None,
+                 limbs: bool | None = None):
     """``(learn_from, library, dynamics)`` for ``artrack track``'s prior options.
 
     ``--fit-from CLIP`` or ``--learn-from-clip`` (``learn``: the clip to learn
     from, None for the tracked one) give the paper's random walk; otherwise the
     prior library of ``--priors FILE`` or the bundled one, with ``--dynamics``
-    or the library's default.
+    or the library's default; ``limbs`` (``--limbs/--pooled``, default as
+    :data:`~artrack.models.priors.mixture.DEFAULT_KIND`) makes a pooled library a per-limb mixture.
     """
     from ..errors import ArgumentError
 
@@ -149,9 +151,20 @@ def prior_source(fit_from=None, learn_from_clip: bool = False, priors_file=None,
         from ..experiments.run import prepare_clip
         return (prepare_clip(fit_from, simulate=False) if fit_from is not None else learn), None, "random-walk"
     from ..models.priors.library import DEFAULT_DYNAMICS
-    from ..models.priors.mixture import default_prior_library, load_prior_library
+    from ..models.priors.library import PriorLibrary
+    from ..models.priors.limbs import LimbMixtureLibrary
+    from ..models.priors.mixture import DEFAULT_KIND, default_prior_library, load_prior_library
 
-    library = load_prior_library(priors_file) if priors_file is not None else default_prior_library()
+    if limbs is None:
+        library = load_prior_library(priors_file) if priors_file is not None else default_prior_library()
+        if DEFAULT_KIND == "limbs" and isinstance(library, PriorLibrary):
+            library = LimbMixtureLibrary(library)
+    else:
+        library = load_prior_library(priors_file) if priors_file is not None else default_prior_library("pooled")
+        if limbs:
+            if not isinstance(library, PriorLibrary):
+                raise ArgumentError(f"--limbs needs a pooled prior library; {priors_file} is a mixture")
+            library = LimbMixtureLibrary(library)
     return None, library, DEFAULT_DYNAMICS if dynamics is None else dynamics
 
 

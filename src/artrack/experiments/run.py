@@ -293,15 +293,17 @@ def recorded_clip(sequence, init, init_frame: int = 0, camera_centre=None) -> tu
 
 
 def resolve_library(library):
-    """A :class:`~artrack.models.priors.library.PriorLibrary` or a
-    :class:`~artrack.models.priors.mixture.MixtureLibrary` from itself, a path, or ``"default"``."""
-    from ..models.priors.library import PriorLibrary, default_library
-    from ..models.priors.mixture import MixtureLibrary, load_prior_library as load_library
+    """A :class:`~artrack.models.priors.library.PriorLibrary`, a
+    :class:`~artrack.models.priors.mixture.MixtureLibrary` or a :class:`~artrack.models.priors.limbs.LimbMixtureLibrary`
+    from itself, a path, or ``"default"`` (the bundled source of :data:`~artrack.models.priors.mixture.DEFAULT_KIND`)."""
+    from ..models.priors.library import PriorLibrary
+    from ..models.priors.limbs import LimbMixtureLibrary
+    from ..models.priors.mixture import MixtureLibrary, default_prior_library, load_prior_library as load_library
 
-    if isinstance(library, (PriorLibrary, MixtureLibrary)):
+    if isinstance(library, (PriorLibrary, MixtureLibrary, LimbMixtureLibrary)):
         return library
     if isinstance(library, str) and library == "default":
-        return default_library()
+        return default_prior_library()
     if isinstance(library, (str, os.PathLike)):
         return load_library(library)
     raise TypeError(f"library must be a PriorLibrary, a path or 'default', got {type(library).__name__}")

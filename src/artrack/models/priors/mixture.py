@@ -290,16 +290,26 @@ def default_mixture() -> MixtureLibrary:
     return load_prior_library(DEFAULT_MIXTURE_PATH)
 
 
-#: what ``artrack track`` uses when given no prior source: "pooled" (:func:`~.library.default_library`) or
-#: "mixture" (:func:`default_mixture`). Measured leave-one-clip-out on the shared clips (angular prior,
-#: constant velocity, 250 particles, 40 frames, one seed) the mixture wins on 4 clips (wave-both-hands
+#: what ``artrack track`` uses when given no prior source: "pooled" (:func:`~.library.default_library`),
+#: "mixture" (:func:`default_mixture`) or "limbs" (the pooled library as a per-limb mixture,
+#: :class:`~.limbs.LimbMixtureLibrary`). Measured leave-one-clip-out on the shared clips (angular prior,
+#: constant velocity, 250 particles, 40 frames, one seed) the recording mixture wins on 4 clips (wave-both-hands
 #: 3.6 vs 8.9 cm, wave-left-hand, kick, punch), loses on 4 (walk-turn-left 21.4 vs 10.8 cm, bow,
-#: raise-up-both-hands, bye) and ties on 2: not a better default yet, so it is an option (--priors)
+#: raise-up-both-hands, bye) and ties on 2: not a better default, so it is an option (--priors)
 DEFAULT_KIND = "pooled"
+KINDS = ("pooled", "mixture", "limbs")
 
 
-def default_prior_library():
-    """The bundled prior source ``artrack track`` uses by default (:data:`DEFAULT_KIND`)."""
+def default_prior_library(kind: str | None = None):
+    """The bundled prior source of ``kind`` (default :data:`DEFAULT_KIND`), what ``artrack track`` uses."""
     from .library import default_library
 
-    return default_mixture() if DEFAULT_KIND == "mixture" else default_library()
+    kind = DEFAULT_KIND if kind is None else kind
+    if kind not in KINDS:
+        raise ArgumentError(f"prior library kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    if kind == "mixture":
+        return default_mixture()
+    if kind == "limbs":
+        from .limbs import LimbMixtureLibrary
+        return LimbMixtureLibrary(default_library())
+    return default_library()
