@@ -85,9 +85,10 @@ def test_velocity_dofs_are_left_to_the_dynamics():
 
 def test_bounds_still_subject_and_wild_jitter():
     p = AdaptivePrior(_angular(1e-4), np.full(D, 1e-4), 1 / 30)
-    for _ in range(400):  # the window's weight saturates: the library keeps ν0 / (ν0 + W) of the say
+    for _ in range(400):  # nothing moves: the library keeps ν0 / (ν0 + n) of the say, n -> the window W
         p.observe(ZERO)
-    np.testing.assert_allclose(p.ratio, p.nu0 / (p.nu0 + 1 / (1 - p.forget)), rtol=1e-6)
+    n = (1 - p.forget ** 399) / (1 - p.forget)
+    np.testing.assert_allclose(p.ratio, p.nu0 / (p.nu0 + n), rtol=1e-9)
     p = AdaptivePrior(_angular(1e-4), np.full(D, 1e-4), 1 / 30, pseudo_count=0.01)
     for _ in range(400):
         p.observe(ZERO)
