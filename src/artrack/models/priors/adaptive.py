@@ -61,7 +61,7 @@ from ...core.skeleton import TRANSLATION
 from ...errors import ArgumentError
 from .base import check_rng, check_state, check_theta_prev
 
-__all__ = ["AdaptivePrior", "PSEUDO_COUNT", "WINDOW", "FLOOR", "CEILING", "adaptation_groups"]
+__all__ = ["AdaptivePrior", "PSEUDO_COUNT", "WINDOW", "LAG", "FLOOR", "CEILING", "adaptation_groups"]
 
 #: seconds of pseudo-observations at the library's value (ν0 = PSEUDO_COUNT / frame time): how much the
 #: library counts against what the filter sees; after ~one third of a second the subject's own motion counts
@@ -70,6 +70,10 @@ PSEUDO_COUNT = 1.0 / 3.0
 #: seconds of the forgetting window (W = WINDOW / frame time): the time scale on which a person changes what
 #: they do (the mixture's switching time, :data:`~.mixture.SWITCHING`)
 WINDOW = 3.0
+#: seconds between the two estimates whose change is observed (k = LAG / frame time frames, the change
+#: divided by k): the filter's jitter, independent from frame to frame, enters the squared change divided
+#: by k², while a limb's smooth motion over 0.13 s (a quarter of a wave's cycle) keeps its per-frame speed
+LAG = 4.0 / 30.0
 #: bounds on the variance factor: std between a quarter and twice the library's
 FLOOR = 1.0 / 16.0
 CEILING = 4.0
@@ -110,7 +114,7 @@ class AdaptivePrior:
     """
 
     def __init__(self, prior, reference, frame_time: float, *, pseudo_count: float = PSEUDO_COUNT,
-                 window: float = WINDOW, floor: float = FLOOR, ceiling: float = CEILING):
+                 window: float = WINDOW, lag: float = LAG, floor: float = FLOOR, ceiling: float = CEILING):
         self.inner = prior
         self.second_order = hasattr(prior, "sample_state")
         if self.second_order and not hasattr(prior, "base"):
@@ -134,10 +138,14 @@ class AdaptivePrior:
         if not (0 < floor <= 1 <= ceiling and np.isfinite(ceiling)):
             raise ArgumentError(f"floor and ceiling must satisfy 0 < floor <= 1 <= ceiling, got {floor}, {ceiling}")
         self.frame_time = float(frame_time)
+        if not (np.isfinite(lag) and lag >= 0):
+            raise ArgumentError(f"lag must be a number of seconds >= 0, got {lag!r}")
+        self.lag = max(1, int(round(float(lag) / self.frame_time)))
         self.nu0 = float(pseudo_count) / self.frame_time
         self.forget = 1.0 - min(1.0, self.frame_time / float(window))
         self.floor, self.ceiling = float(floor), float(ceiling)
-        self.settings = {"pseudo_count_s": float(pseudo_count), "window_s": float(window), "floor": self.floor,
+        self.settings = {"pseudo_count_s": float(pseudo_count), "window_s": float(window), "lag_frames": self.lag,
+                         "floor": self.floor,
                          "ceiling": self.ceiling}
         self.fixed = np.zeros(self.skeleton.n_dof, dtype=bool)
         if self.second_order:
@@ -157,7 +165,7 @@ class AdaptivePrior:
         """Forget what was learned: back to the library's variances."""
         self.sums = np.zeros(self.n_groups)
         self.count = 0.0
-        self.last_estimate = None
+        self.history = []
         self.observed = 0
         self._set_ratio(np.ones(self.n_groups))
 
@@ -192,13 +200,20 @@ class AdaptivePrior:
         est = np.array(estimate, dtype=np.float64).reshape(-1)
         if est.shape != (self.skeleton.n_dof,) or not np.all(np.isfinite(est)):
             raise ArgumentError(f"estimate must be one finite pose ({self.skeleton.n_dof},), got {np.shape(estimate)}")
-        if self.last_estimate is not None:
-            self.sums = self.forget * self.sums + self.change(self.last_estimate, est)
+        self.history.append(est)
+        if len(self.history) > self.lag + 1:
+            self.history.pop(0)
+        if len(self.history) == self.lag + 1:
+            self.sums = self.forget * self.sums + self.change(self.history[0], est) / self.lag ** 2
             self.count = self.forget * self.count + 1.0
             v = (self.nu0 * self.reference + self.sums) / (self.nu0 + self.count)
             self._set_ratio(np.clip(v / self.reference, self.floor, self.ceiling))
             self.observed += 1
-        self.last_estimate = est
+
+    @property
+    def last_estimate(self):
+        """The latest estimate observed (D,), or None."""
+        return self.history[-1] if self.history else None
 
     # ------------------------------------------------------------------ the filter's interface
     def init_state(self, particles, rng: np.random.Generator) -> np.ndarray:
