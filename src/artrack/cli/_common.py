@@ -131,40 +131,41 @@ def read_motion(bvh, joint_map=None, scale_units=None, strict: bool = False):
 
 
 def prior_source(fit_from=None, learn_from_clip: bool = False, priors_file=None, dynamics=None, learn=None,
-                 limbs: bool | None = None):
+                 per_limb: bool | None = None):
     """``(learn_from, library, dynamics)`` for ``artrack track``'s prior options.
 
     ``--fit-from CLIP`` or ``--learn-from-clip`` (``learn``: the clip to learn
     from, None for the tracked one) give the paper's random walk; otherwise the
     prior library of ``--priors FILE`` or the bundled one, with ``--dynamics``
-    or the library's default; ``limbs`` (``--limbs/--pooled``, default as
-    :data:`~artrack.models.priors.mixture.DEFAULT_KIND`) makes a pooled library a per-limb mixture.
+    or the library's default; ``per_limb`` (``--per-limb/--pooled``, default as
+    :data:`~artrack.models.priors.mixture.DEFAULT_KIND`) gives a pooled library per-limb spread.
     """
     from ..errors import ArgumentError
 
     if sum([fit_from is not None, bool(learn_from_clip), priors_file is not None]) > 1:
         raise ArgumentError("give at most one of --fit-from, --learn-from-clip and --priors")
     if fit_from is not None or learn_from_clip:
+        if per_limb:
+            raise ArgumentError("--per-limb is for library priors (not --fit-from or --learn-from-clip)")
         if dynamics not in (None, "random-walk"):
             raise ArgumentError("--dynamics constant-velocity needs a prior library (not --fit-from or "
                                 "--learn-from-clip, which learn the paper's random walk)")
         from ..experiments.run import prepare_clip
         return (prepare_clip(fit_from, simulate=False) if fit_from is not None else learn), None, "random-walk"
-    from ..models.priors.library import DEFAULT_DYNAMICS
-    from ..models.priors.library import PriorLibrary
-    from ..models.priors.limbs import LimbMixtureLibrary
+    from ..models.priors.library import DEFAULT_DYNAMICS, PriorLibrary
+    from ..models.priors.limbscale import PerLimbLibrary
     from ..models.priors.mixture import DEFAULT_KIND, default_prior_library, load_prior_library
 
-    if limbs is None:
+    if per_limb is None:
         library = load_prior_library(priors_file) if priors_file is not None else default_prior_library()
-        if DEFAULT_KIND == "limbs" and isinstance(library, PriorLibrary):
-            library = LimbMixtureLibrary(library)
+        if DEFAULT_KIND == "per-limb" and isinstance(library, PriorLibrary):
+            library = PerLimbLibrary(library)
     else:
         library = load_prior_library(priors_file) if priors_file is not None else default_prior_library("pooled")
-        if limbs:
+        if per_limb:
             if not isinstance(library, PriorLibrary):
-                raise ArgumentError(f"--limbs needs a pooled prior library; {priors_file} is a mixture")
-            library = LimbMixtureLibrary(library)
+                raise ArgumentError(f"--per-limb needs a pooled prior library; {priors_file} is a mixture")
+            library = PerLimbLibrary(library)
     return None, library, DEFAULT_DYNAMICS if dynamics is None else dynamics
 
 

@@ -32,7 +32,7 @@ def camera_centre_of(seq):
 
 def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_points, up, out: Path,
                    quiet: bool, progress_factory, *, fit_from=None, priors_file=None, dynamics=None,
-                   learn_from_clip: bool = False, limbs: bool | None = None):
+                   learn_from_clip: bool = False, per_limb: bool | None = None):
     """Load, initialise, track and save; returns the result (its metrics hold the initialisation).
 
     The prior: the bundled library (or ``--priors FILE``) with its default
@@ -47,7 +47,7 @@ def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_
     if learn_from_clip:
         raise ArgumentError("--learn-from-clip needs --init BVH: a stranger's clouds come with no clip to learn "
                             "from (the bundled prior library is used; --fit-from CLIP learns from another clip)")
-    learn_from, library, dyn = prior_source(fit_from, False, priors_file, dynamics, limbs=limbs)
+    learn_from, library, dyn = prior_source(fit_from, False, priors_file, dynamics, per_limb=per_limb)
 
     from ..experiments.stranger import track_points
     from ..io.pointclouds import load_point_clouds

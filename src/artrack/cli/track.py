@@ -81,10 +81,11 @@ def register(app: typer.Typer) -> None:
         dynamics: str | None = typer.Option(None, "--dynamics",
                                             help="random-walk or constant-velocity (library priors; default: "
                                                  "the library's default, constant-velocity)."),
-        limbs: bool | None = typer.Option(None, "--limbs/--pooled",
-                                          help="Library priors as a per-limb mixture (each particle carries "
-                                               "which limbs are still) or the pooled library as it is "
-                                               "(default: artrack.models.priors.mixture.DEFAULT_KIND)."),
+        per_limb: bool | None = typer.Option(None, "--per-limb/--pooled",
+                                          help="Library priors with a per-particle std factor on each limb, "
+                                               "selected by the filter (how much this person moves each "
+                                               "limb), or the pooled library as it is (default: "
+                                               "artrack.models.priors.mixture.DEFAULT_KIND)."),
         init: Path | None = typer.Option(None, "--init", help="With --points FILE: the BVH giving the model, "
                                                                  "the initial pose and the variances."),
         init_frame: int = typer.Option(0, "--init-frame", min=0, help="With --init: the frame to start from."),
@@ -142,7 +143,7 @@ def register(app: typer.Typer) -> None:
                     result = track_stranger(points_path, frames, config, seed, skin, max_points, up, out, quiet,
                                             lambda n, label: ProgressBar(n, label, not quiet), fit_from=fit_from,
                                             priors_file=priors_file, dynamics=dynamics,
-                                            learn_from_clip=learn_from_clip, limbs=limbs)
+                                            learn_from_clip=learn_from_clip, per_limb=per_limb)
                     if not quiet:
                         _print_summary(result.metrics, out)
                     return
@@ -161,7 +162,7 @@ def register(app: typer.Typer) -> None:
                 learn = None
             fit_from = read_motion(fit_from, joint_map, scale_units)
             learn_from, library, dyn = prior_source(fit_from, learn_from_clip, priors_file, dynamics, learn,
-                                                    limbs=limbs)
+                                                    per_limb=per_limb)
             _checks.before_run(clip, particles, force)  # frame time, camera, memory with the real sizes
             with ProgressBar(clip.n_frames - 1, f"tracking {clip.name}", not quiet) as bar:
                 result = run_tracking(clip, config, seed, learn_from=learn_from, library=library, dynamics=dyn,

@@ -5,7 +5,9 @@ learned WITHOUT the tracked clip (leave-one-clip-out: the library of all the
 other clips), and compares with the paper's protocol (variances learned from
 the tracked clip itself) or with the uncalibrated library:
 
-* ``loo``: library vs the clip's own variances, per clip and prior (ratio of E);
+* ``loo``: library vs the clip's own variances, per clip and prior (ratio of E), and the same library with
+  per-particle, per-limb spread (:class:`~artrack.models.priors.limbscale.PerLimbLibrary`, source
+  ``"per-limb"``);
 * ``calibration``: calibrated vs uncalibrated library, per clip, prior and particle count;
 * ``seeds``: one prior over several filter seeds (E and the worst frame's error);
 * ``dynamics``: random walk vs constant velocity (which should be the default).
@@ -76,6 +78,7 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
     import warnings
 
     from ..models.priors.library import DEFAULT_DYNAMICS
+    from ..models.priors.limbscale import PerLimbLibrary
 
     if study not in STUDIES:
         raise ArgumentError(f"study must be one of {', '.join(STUDIES)}, got {study!r}")
@@ -96,7 +99,8 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
             for n in particles:
                 for seed in seeds:
                     if study == "loo":
-                        runs += [(prior, n, seed, "library", lib, dyn), (prior, n, seed, "clip", None, "random-walk")]
+                        runs += [(prior, n, seed, "library", lib, dyn), (prior, n, seed, "clip", None, "random-walk"),
+                                 (prior, n, seed, "per-limb", PerLimbLibrary(lib), dyn)]
                     elif study == "calibration":
                         runs += [(prior, n, seed, "calibrated", lib, dyn),
                                  (prior, n, seed, "uncalibrated", lib.uncalibrated(), dyn)]

@@ -294,13 +294,13 @@ def recorded_clip(sequence, init, init_frame: int = 0, camera_centre=None) -> tu
 
 def resolve_library(library):
     """A :class:`~artrack.models.priors.library.PriorLibrary`, a
-    :class:`~artrack.models.priors.mixture.MixtureLibrary` or a :class:`~artrack.models.priors.limbs.LimbMixtureLibrary`
+    :class:`~artrack.models.priors.mixture.MixtureLibrary` or a :class:`~artrack.models.priors.limbscale.PerLimbLibrary`
     from itself, a path, or ``"default"`` (the bundled source of :data:`~artrack.models.priors.mixture.DEFAULT_KIND`)."""
     from ..models.priors.library import PriorLibrary
-    from ..models.priors.limbs import LimbMixtureLibrary
+    from ..models.priors.limbscale import PerLimbLibrary
     from ..models.priors.mixture import MixtureLibrary, default_prior_library, load_prior_library as load_library
 
-    if isinstance(library, (PriorLibrary, MixtureLibrary, LimbMixtureLibrary)):
+    if isinstance(library, (PriorLibrary, MixtureLibrary, PerLimbLibrary)):
         return library
     if isinstance(library, str) and library == "default":
         return default_prior_library()

@@ -291,13 +291,13 @@ def default_mixture() -> MixtureLibrary:
 
 
 #: what ``artrack track`` uses when given no prior source: "pooled" (:func:`~.library.default_library`),
-#: "mixture" (:func:`default_mixture`) or "limbs" (the pooled library as a per-limb mixture,
-#: :class:`~.limbs.LimbMixtureLibrary`). Measured leave-one-clip-out on the shared clips (angular prior,
+#: "mixture" (:func:`default_mixture`) or "per-limb" (the pooled library with per-particle, per-limb
+#: spread, :class:`~.limbscale.PerLimbLibrary`). Measured leave-one-clip-out on the shared clips (angular prior,
 #: constant velocity, 250 particles, 40 frames, one seed) the recording mixture wins on 4 clips (wave-both-hands
 #: 3.6 vs 8.9 cm, wave-left-hand, kick, punch), loses on 4 (walk-turn-left 21.4 vs 10.8 cm, bow,
 #: raise-up-both-hands, bye) and ties on 2: not a better default, so it is an option (--priors)
 DEFAULT_KIND = "pooled"
-KINDS = ("pooled", "mixture", "limbs")
+KINDS = ("pooled", "mixture", "per-limb")
 
 
 def default_prior_library(kind: str | None = None):
@@ -309,7 +309,7 @@ def default_prior_library(kind: str | None = None):
         raise ArgumentError(f"prior library kind must be one of {', '.join(KINDS)}, got {kind!r}")
     if kind == "mixture":
         return default_mixture()
-    if kind == "limbs":
-        from .limbs import LimbMixtureLibrary
-        return LimbMixtureLibrary(default_library())
+    if kind == "per-limb":
+        from .limbscale import PerLimbLibrary
+        return PerLimbLibrary(default_library())
     return default_library()
