@@ -27,8 +27,8 @@ def _angular(v0=1e-4):
 
 def test_posterior_mean_update_is_exact():
     # ν0 = 0.5 s / 0.05 s = 10 pseudo-frames; λ = 1 − 0.05 / 1 = 0.95
-    p = AdaptivePrior(_angular(1e-4), np.full(D, 1e-4), 0.05, pseudo_count=0.5, window=1.0, floor=1e-3,
-                      ceiling=100.0)
+    p = AdaptivePrior(_angular(1e-4), np.full(D, 1e-4), 0.05, pseudo_count=0.5, window=1.0, lag=0.0,
+                      floor=1e-3, ceiling=100.0)
     assert p.nu0 == pytest.approx(10.0) and p.forget == pytest.approx(0.95)
     j = 10  # a rotation DoF away from the root
     steps = [0.0, 0.02, 0.0]
@@ -49,9 +49,28 @@ def test_posterior_mean_update_is_exact():
     np.testing.assert_allclose(p.variances, 1e-4 * p.ratio, rtol=1e-12)
 
 
+def test_the_lag_divides_the_change_over_k_frames_by_k():
+    p = AdaptivePrior(_angular(1e-4), np.full(D, 1e-4), 1 / 30, lag=3 / 30, floor=1e-6, ceiling=1e6)
+    assert p.lag == 3
+    est = [ZERO.copy() for _ in range(5)]
+    for k in range(1, 5):
+        est[k] = est[k - 1].copy()
+        est[k][10] += 0.01 * (-1) ** k  # jitter: back and forth
+        est[k][12] += 0.02  # a steady motion
+    for e in est[:3]:
+        p.observe(e)
+    assert p.observed == 0  # three estimates: no change over three frames yet
+    p.observe(est[3])
+    assert p.observed == 1
+    nu0 = 10.0
+    d = p.change(est[0], est[3]) / 9
+    assert d[12] == pytest.approx(0.02 ** 2) and d[10] == pytest.approx(0.01 ** 2 / 9)
+    np.testing.assert_allclose(p.ratio, (nu0 * 1e-4 + d) / (nu0 + 1) / 1e-4, rtol=1e-12)
+
+
 def test_spatial_groups_are_end_effectors_and_use_the_change_of_the_points():
     base = TangentPrior(MODEL, np.full(3 * L, 4e-6))
-    p = AdaptivePrior(base, np.full(3 * L, 4e-6), 1 / 30, floor=1e-6, ceiling=1e6)
+    p = AdaptivePrior(base, np.full(3 * L, 4e-6), 1 / 30, lag=0.0, floor=1e-6, ceiling=1e6)
     assert p.n_groups == L
     a = ZERO.copy()
     b = a.copy()
@@ -84,12 +103,12 @@ def test_velocity_dofs_are_left_to_the_dynamics():
 
 
 def test_bounds_still_subject_and_wild_jitter():
-    p = AdaptivePrior(_angular(1e-4), np.full(D, 1e-4), 1 / 30)
+    p = AdaptivePrior(_angular(1e-4), np.full(D, 1e-4), 1 / 30, lag=0.0)
     for _ in range(400):  # nothing moves: the library keeps ν0 / (ν0 + n) of the say, n -> the window W
         p.observe(ZERO)
     n = (1 - p.forget ** 399) / (1 - p.forget)
     np.testing.assert_allclose(p.ratio, p.nu0 / (p.nu0 + n), rtol=1e-9)
-    p = AdaptivePrior(_angular(1e-4), np.full(D, 1e-4), 1 / 30, pseudo_count=0.01)
+    p = AdaptivePrior(_angular(1e-4), np.full(D, 1e-4), 1 / 30, pseudo_count=0.01, lag=0.0)
     for _ in range(400):
         p.observe(ZERO)
     np.testing.assert_allclose(p.ratio, p.floor)
@@ -101,7 +120,7 @@ def test_bounds_still_subject_and_wild_jitter():
 
 def test_init_state_resets_and_the_first_step_is_the_wrapped_priors_draw():
     base = _angular(1e-3)
-    p = AdaptivePrior(base, np.full(D, 1e-3), 1 / 30)
+    p = AdaptivePrior(base, np.full(D, 1e-3), 1 / 30, lag=0.0)
     start = np.tile(ZERO, (30, 1))
     state = p.init_state(start, np.random.default_rng(0))
     assert state.shape == (30, 0)
@@ -129,7 +148,7 @@ def test_tracker_runs_it_and_keeps_its_statistics_to_one_track():
         tr = Tracker(clip.model, prior, lik, 40, np.random.default_rng(0), clip.model.clip(clip.theta[0]))
         assert tr.state.shape == (40, 0)
         tracks.append([tr.step(pts).theta for pts in clip.points[1:6]])
-        assert prior.observed == 4
+        assert prior.observed == 5 - prior.lag
         assert np.all((prior.ratio >= prior.floor) & (prior.ratio <= prior.ceiling))
     np.testing.assert_array_equal(tracks[0], tracks[1])
 
@@ -180,7 +199,7 @@ def test_property_bounds_and_the_variances_it_moves_by(moves, pseudo, window, se
 def test_property_motion_as_the_library_expects_keeps_its_variances(ref, frames):
     # every observed squared change equals the reference: the posterior mean is the reference itself
     ref = np.asarray(ref)
-    p = AdaptivePrior(_angular(), ref, 1 / 30, floor=1e-9, ceiling=1e9)
+    p = AdaptivePrior(_angular(), ref, 1 / 30, lag=0.0, floor=1e-9, ceiling=1e9)
     est = ZERO.copy()
     p.observe(est)
     for k in range(frames):  # steps of at most 0.1 (rad or m): no wrapping

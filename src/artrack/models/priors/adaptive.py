@@ -32,19 +32,25 @@ adaptation corrects how much this subject moves.
 The observation. The estimate is the mean of the particles the prior is asked
 to move: with resampling every frame (the filter's default, the paper's) they
 are equally weighted, and their mean is the filter's weighted-mean estimate up
-to resampling noise. d_t = θ̂_{t-1} − θ̂_{t-2} (rotations wrapped); for the
-spatial priors the change of the end-effectors F(θ̂_{t-1}) − F(θ̂'), with θ̂'
-the older estimate. For a second-order prior the DoFs that carry a velocity
-(the root's position and heading) are excluded: θ̂' takes them from the newer
+to resampling noise. d_t = (θ̂_{t-1} − θ̂_{t-1-k}) / k, the change over k =
+:data:`LAG` / frame time frames per frame (rotations wrapped); for the spatial
+priors the change of the end-effectors (F(θ̂_{t-1}) − F(θ̂')) / k, with θ̂' the
+older estimate. For a second-order prior the DoFs that carry a velocity (the
+root's position and heading) are excluded: θ̂' takes them from the newer
 estimate (as the library's constant-velocity statistics take the root's
 predicted motion out), and their angular factors stay 1.
 
 Jitter and collapse. The estimate's change contains the filter's own jitter as
-well as the motion. The jitter makes v_t too large, never too small, so the
-adaptation errs towards the library's breadth; ``FLOOR`` keeps any factor from
-shrinking below 1/16 (a quarter of the library's std), so a body part that was
-still can start moving again and be followed, and ``CEILING`` (×4, twice the
-std) stops a jitter feedback from widening the prior without bound.
+well as the motion. Jitter that is independent from frame to frame enters
+‖d_t‖² divided by k², while a limb's smooth motion keeps its per-frame speed
+over k frames: the lag is what lets a still limb's factor fall (with k = 1 it
+stayed at 0.3–0.9 of the library on a person waving one hand). ``FLOOR``
+keeps any factor from shrinking below 1/16 (a quarter of the library's std),
+so a body part that was still can start moving again and be followed, and
+``CEILING`` (×4, twice the std) stops a jitter feedback from widening the
+prior without bound. Measured (issue 11's note) it learns the still limbs but
+under-estimates a moving one that the filter already lags, so it is an
+option (``PriorLibrary.make_prior(..., adaptive=True)``), not the default.
 
 State. The statistics (S, n, the last estimate) belong to the prior, not to a
 particle: they are reset by :meth:`AdaptivePrior.init_state`, which the filter
