@@ -21,8 +21,15 @@ velocity is part of the state too, with one more log-factor of its own (in
 [log ``velocity_low``, log ``high``]) on the velocity's noise and initial
 spread: a person standing in place keeps particles whose root does not
 travel, a walker those that do (the update is
-:class:`~.dynamics.ConstantVelocityPrior`'s; its parameters are read from it). Resampling keeps the particles whose spread explains the data: a still
-arm's large factors scatter it and die out, a waving arm's small ones fall behind.
+:class:`~.dynamics.ConstantVelocityPrior`'s; its parameters are read from it).
+Resampling keeps the particles whose spread explains the data: a still arm's
+large factors scatter it and die out, a waving arm's small ones fall behind.
+
+Measured leave-one-clip-out (issue 11's note; :class:`PerLimbLibrary`, 250
+particles, 40 frames, 2 seeds) it lowers the mean error on the clips of a person
+in place from 8.8 to 6.2 cm and on run from 36–49 to 15–18 cm, but it is worse
+on walk and walk-turn-left, and a run either locks on or loses a limb (seeds
+differ by up to 2×): an option, not the default.
 With every factor 1 (``low = high = 1``) the draw is the base prior's, bit for bit.
 
 The base prior's sampler is used as it is, with a per-particle ``std`` (N, K)
