@@ -50,6 +50,9 @@ __all__ = [
     "map_joints",
     "JointMapping",
     "LIMB_GROUPS",
+    "human_model",
+    "skin_radii",
+    "BUILTIN_LENGTHS",
 ]
 
 #: (name, parent, joint type, rotation axes in order)
@@ -131,8 +134,14 @@ def find_joint(skeleton: Skeleton, point: str) -> str:
                         f"tried names {_aliases(point)} among {list(skeleton.joint_names)[:120]}")
 
 
-def _build(lengths: dict, shoulder_offset, hip_offset, name: str, ground_truth=None) -> Skeleton:
-    """Assemble the model from segment lengths and the two rigid girdle offsets (left side, metres)."""
+def _build(lengths: dict, shoulder_offset, hip_offset, name: str, ground_truth=None,
+           radius_scale: float = 1.0) -> Skeleton:
+    """Assemble the model from segment lengths and the two rigid girdle offsets (left side, metres).
+
+    The skin radii are fractions of the bones' lengths, clipped to bounds in
+    metres (:data:`SKIN_BONES`) that ``radius_scale`` multiplies (a child's
+    limbs are thinner than any adult's bound).
+    """
     index = {p[0]: i for i, p in enumerate(MODEL_POINTS)}
     sx, sy, sz = shoulder_offset
     hx, hy, hz = hip_offset
@@ -181,7 +190,7 @@ def _build(lengths: dict, shoulder_offset, hip_offset, name: str, ground_truth=N
     for j in range(1, len(names)):
         rest[j] = rest[parents[j]] + offs[j]
     length = np.linalg.norm(rest[bones[:, 1]] - rest[bones[:, 0]], axis=1)
-    radii = np.array([np.clip(frac * L, lo, hi) for (_, _, frac, (lo, hi)), L in zip(SKIN_BONES, length)])
+    radii = skin_radii(length, radius_scale)
     end_effectors = [i for i, n in enumerate(names) if n != "spine"]
     return Skeleton(
         joint_names=names, parents=parents, offsets=offs, joint_types=types,
@@ -190,10 +199,34 @@ def _build(lengths: dict, shoulder_offset, hip_offset, name: str, ground_truth=N
         ground_truth=ground_truth, name=name)
 
 
+#: the built-in adult's segment lengths and girdle offsets (left side), metres, for a stature of 1.75 m
+BUILTIN_LENGTHS = dict(torso=0.50, head=0.16, upper_arm=0.29, forearm=0.26, thigh=0.43, shank=0.42)
+BUILTIN_SHOULDER = (0.18, 0.44, -0.01)
+BUILTIN_HIP = (0.09, -0.06, 0.0)
+
+
+def skin_radii(bone_lengths, radius_scale: float = 1.0) -> np.ndarray:
+    """(B,) skin radii of the :data:`SKIN_BONES` of these lengths (m): a fraction of each, clipped to its
+    bounds × ``radius_scale``."""
+    return np.array([np.clip(frac * L, lo * radius_scale, hi * radius_scale)
+                     for (_, _, frac, (lo, hi)), L in zip(SKIN_BONES, bone_lengths)])
+
+
+def human_model(lengths: dict, shoulder_offset, hip_offset, *, name: str = "human",
+                radius_scale: float = 1.0) -> Skeleton:
+    """A tracking model of the paper's topology from its segment lengths and girdle offsets (metres).
+
+    ``lengths``: torso, head, upper_arm, forearm, thigh, shank; ``shoulder_offset``
+    and ``hip_offset``: the left shoulder in the torso frame and the left hip in
+    the pelvis frame (the right side mirrors them); ``radius_scale`` scales the
+    skin radii's bounds (see :func:`skin_radii`).
+    """
+    return _build(dict(lengths), shoulder_offset, hip_offset, name, radius_scale=radius_scale)
+
+
 def default_human() -> Skeleton:
     """A built-in adult (1.75 m) with the tracking model's topology, for work without any file."""
-    lengths = dict(torso=0.50, head=0.16, upper_arm=0.29, forearm=0.26, thigh=0.43, shank=0.42)
-    return _build(lengths, shoulder_offset=(0.18, 0.44, -0.01), hip_offset=(0.09, -0.06, 0.0),
+    return _build(BUILTIN_LENGTHS, shoulder_offset=BUILTIN_SHOULDER, hip_offset=BUILTIN_HIP,
                   name="default_human")
 
 

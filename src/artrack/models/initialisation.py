@@ -70,6 +70,7 @@ from ..core.humans import default_human
 from ..core.kinematics import forward_kinematics
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
+from .body_fit import builtin_parameters, fit_body
 from .annealing import (SearchScore, anneal, draw_global, follow, heading_sweep, limb_search, local, retarget,
                         set_heading, torso_heading)
 from .likelihood import HalfCylinderLikelihood
@@ -183,7 +184,8 @@ def _up_from_person(cloud, where) -> str:
 # --------------------------------------------------------------------------- entry point
 def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", camera_centre=None,
                up: str | None = None, frames: int = 5, n_particles: int = 500, layers: int = 10,
-               search_points: int = 600, refine: bool = True, source: str | None = None) -> Initialisation:
+               search_points: int = 600, refine: bool = True, source: str | None = None,
+               fit_points: int = 400, fit_iterations: int = 20) -> Initialisation:
     """Body size, place and pose of the person in the first frames of a sequence.
 
     Parameters
@@ -197,6 +199,8 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     n_particles, layers : the global anneal's size (see the module docstring)
     search_points : points a frame the search works on (voxel-downsampled)
     refine : refine the body size over the frames (else the measured height alone)
+    fit_points, fit_iterations : points a frame and solver iterations of the bone-length fit
+        (:func:`artrack.models.body_fit.fit_body`)
     source : the file the clouds came from, for error messages
     """
     import time
@@ -307,15 +311,27 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
         s = [score(h, 1.0, 1.0) for h in grid]
         height = grid[int(np.argmax(s))]
         sizes["height"] = dict(zip([round(h, 3) for h in grid], [round(v, 1) for v in s]))
-        f5 = np.linspace(0.92, 1.08, 5)
-        s = [score(height, a, 1.0) for a in f5]
-        arms = float(f5[int(np.argmax(s))])
-        s = [score(height, arms, g) for g in f5]
-        legs = float(f5[int(np.argmax(s))])
     tick["size"] = time.perf_counter() - t0
-    final = scaled_human(height, arms, legs)
+    final = scaled_human(height)
+    start = retarget(poses[0], model, final, floor_y)
+    if refine:
+        # every bone length (left/right symmetric) and the poses of three frames, fitted jointly to the clouds
+        frames_fit = [persons[t] for t in check]
+        start_poses = np.array([local(final, lik_for(final), persons[t], retarget(poses[t], model, final, floor_y),
+                                      rng, n=n_loc // 2)[0] for t in check])
+        body = fit_body(final, [voxel_downsample(c, fit_points) for c in frames_fit], start_poses, height,
+                        max_nfev=fit_iterations)
+        final, start = body.model, body.poses[0]
+        sizes["bones"] = {"factors": {k: round(v, 3) for k, v in body.factors.items()},
+                          "cost": [round(body.cost_before, 1), round(body.cost_after, 1)],
+                          "evaluations": body.evaluations, "seconds": round(body.seconds, 2)}
+        b = builtin_parameters(height)
+        f = body.factors
+        arms = float((f["upper_arm"] * b[4] + f["forearm"] * b[5]) / (b[4] + b[5]))
+        legs = float((f["thigh"] * b[8] + f["shank"] * b[9]) / (b[8] + b[9]))
+    tick["bones"] = time.perf_counter() - t0
     lik_final = lik_for(final)
-    theta0, ll0 = local(final, lik_final, P0, retarget(poses[0], model, final, floor_y), rng, n=n_loc, layers=6)
+    theta0, ll0 = local(final, lik_final, P0, start, rng, n=n_loc, layers=6)
     theta0, ll0 = limb_search(final, lik_final, P0, theta0, rng, n=n_loc // 2 + 10)
     theta0, ll0 = heading_sweep(final, lik_final, P0, theta0, rng, n=n_loc // 2)
     psi = torso_heading(P0, ground, stature(final), float(theta0[iy]))
