@@ -120,7 +120,8 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
         "height_m": init.height, "measured_height_m": d["measured_height_m"], "heading_deg":
         float(np.rad2deg(init.heading)), "root_m": [float(x) for x in init.root], "up_axis": init.up_axis,
         "up_source": init.up_source, "floor_height_m": init.floor_height, "rotation": R.tolist(),
-        "arm_factor": d["arm_factor"], "leg_factor": d["leg_factor"], "seconds": d["seconds"],
+        "arm_factor": d["arm_factor"], "leg_factor": d["leg_factor"], "bone_factors": d.get("bone_factors"),
+        "seconds": d["seconds"],
         "max_points": k}
     return result, clip, init
 

@@ -39,21 +39,27 @@ up axis. Steps (the first three are :mod:`artrack.models.person`):
    quarter-turn hypotheses around the global anneal's answer are compared
    instead;
 6. **the body size, refined**: global scale factors ``0.88 … 1.12`` of the
-   height (7 values) and then arm and leg length factors ``0.92 … 1.08``
-   (5 values each, the torso kept) are each scored by the same local anneal
-   over three of the first frames; the best (bounded: a child of 1.0 m and
-   an adult of 2.0 m are both reachable from the measured height) is kept,
-   and the frame-0 pose is fitted once more on the final model (local
-   anneal, limb search, a heading sweep of ±30° and the hips' heading).
+   height (7 values) are each scored by the same local anneal over three of
+   the first frames and the best kept (bounded: a child of 1.0 m and an adult
+   of 2.0 m are both reachable from the measured height); then **every bone
+   length** (torso, head, shoulder width and height, upper arm, forearm, hip
+   width and drop, thigh, shank; left/right symmetric) is fitted jointly with
+   the poses of those three frames by robust least squares on the points'
+   distances to the skin, the stature held at the height search's
+   (:func:`artrack.models.body_fit.fit_body`, bounds from anthropometric
+   ranges), and the frame-0 pose is fitted once more on the final model
+   (local anneal, limb search, a heading sweep of ±30° and the hips' heading).
 
 Cost, in score evaluations of one pose on ``search_points`` (600) points:
 the global anneal ``n_particles · layers`` (5,000) and the two held-heading
 fits ``2 · (n/2 · layers + 2 · 5 limbs · 0.3 n · 6 + 2 · 0.6 n · 6)`` (≈ 16,000),
-the follow-up ``2 · frames · 0.4 n · 4`` (8,000), the size refinement
-``17 · 3 · 0.4 n · 4`` (≈ 41,000) and the final fit (≈ 8,000): about 80,000
-evaluations, 10–30 s on two idle cores (the spread particles of the early
-layers defeat the likelihood's pruning); a deterministic function of the
-clouds and the ``rng``.
+the follow-up ``2 · frames · 0.4 n · 4`` (8,000), the height search
+``7 · 3 · 0.4 n · 4`` (≈ 17,000), the bone fit's start (3 local anneals, ≈ 2,000)
+and the final fit (≈ 8,000): about 60,000 evaluations; plus the bone-length fit
+(``fit_iterations`` = 20 trust-region steps of ~40 evaluations of the
+least-squares residuals on ``fit_points`` = 400 points a frame, 2–4 s). In all
+10–30 s on two idle cores (the spread particles of the early layers defeat the
+likelihood's pruning); a deterministic function of the clouds and the ``rng``.
 
 Shapes and units: clouds (K, 3) metres in the input frame; ``theta0`` (D,)
 in the canonical frame (``points @ rotation.T``, +Y up, the floor, if seen,
@@ -301,14 +307,14 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     height, arms, legs = height0, 1.0, 1.0
     check = sorted({0, len(persons) // 2, len(persons) - 1})
     if refine:
-        def score(h, a, g):
-            m = scaled_human(h, a, g)
+        def score(h):
+            m = scaled_human(h)
             lk = lik_for(m)
             return sum(local(m, lk, persons[t], retarget(poses[t], model, m, floor_y), rng, n=(2 * n_loc) // 3)[1]
                        for t in check)
 
         grid = [float(np.clip(height0 * f, 0.95, 2.15)) for f in np.linspace(0.88, 1.12, 7)]
-        s = [score(h, 1.0, 1.0) for h in grid]
+        s = [score(h) for h in grid]
         height = grid[int(np.argmax(s))]
         sizes["height"] = dict(zip([round(h, 3) for h in grid], [round(v, 1) for v in s]))
     tick["size"] = time.perf_counter() - t0
@@ -341,6 +347,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     heading = float(np.mod(theta0[final.dof_index("pelvis.Ry")], 2 * np.pi))
     root_c = forward_kinematics(final, theta0[None, :])[0, 0]
     diag = {"measured_height_m": measured, "arm_factor": arms, "leg_factor": legs,
+            "bone_factors": sizes.get("bones", {}).get("factors"),
             "heading_hypotheses": hyp, "size_scores": sizes, "log_likelihood_frame0": ll0,
             "frames_used": len(persons), "search_points": int(len(P0)),
             "floor_inliers": None if floor is None else floor.inliers,
