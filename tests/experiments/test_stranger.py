@@ -12,7 +12,17 @@ from artrack.models.person import PersonNotFoundError
 from ..conftest import needs_data
 
 FRAMES = 16  # the start and 15 tracked frames
-CONFIG = TrackConfig(particles=200)
+CONFIG = TrackConfig()  # the default particle count, as a user would run it
+
+
+def _mixture_without(clip):
+    """The bundled mixture less the tracked recording's component: a prior that never saw this person."""
+    from artrack.models.priors.mixture import MixtureLibrary, default_mixture
+
+    mix = default_mixture()
+    keep = tuple(c for c in mix.components if all(d["name"] != clip for d in c.provenance.get("clips", [])))
+    assert len(keep) == len(mix.components) - 1
+    return MixtureLibrary(keep, mix.switching)
 
 
 def _heading_error_deg(a, b):
@@ -33,10 +43,8 @@ def _run(data_dir, case):
         clip, scale, turn, cameras = case
         s = simulate_stranger(data_dir / "bandai" / f"{clip}.bvh", scale=scale, turn_deg=turn,
                               shift=(1.5, 0.0, -1.0), frames=FRAMES, cameras=cameras)
-        # the fused case as the real multi-Kinect data will be run: the default particle count
-        config = CONFIG if cameras == 1 else TrackConfig()
-        result, _, init = track_points(s["clouds"], config=config, seed=0, camera_centre=s["camera_centre"],
-                                       truth=s["truth"], name=clip)
+        result, _, init = track_points(s["clouds"], config=CONFIG, seed=0, camera_centre=s["camera_centre"],
+                                       truth=s["truth"], name=clip, library=_mixture_without(clip))
         _RUNS[case] = (s, result, init)
     return _RUNS[case]
 
@@ -48,7 +56,9 @@ def test_simulated_stranger_is_found_sized_and_turned(data_dir, case):
     s, result, init = _run(data_dir, case)
     clip, _, _, cameras = case
     assert result.metrics["skin"] == ("half" if cameras == 1 else "full")
-    assert result.metrics["prior_source"].startswith("library:")  # the bundled library, not the tracked clip
+    # the bundled mixture less the tracked recording, not the tracked clip
+    assert result.metrics["prior_source"].startswith("mixture:") and "10 components" in result.metrics["prior_source"]
+    assert result.metrics["dynamics"] == "random-walk"  # these strangers stand still
     true_h = stature(s["model"])
     assert abs(init.height - true_h) / true_h <= 0.05, (init.height, true_h)
     assert _heading_error_deg(init.heading, s["heading"]) <= 20.0, (np.rad2deg(init.heading),
@@ -68,9 +78,6 @@ def test_simulated_stranger_is_found_sized_and_turned(data_dir, case):
 
 @needs_data
 @pytest.mark.slow
-@pytest.mark.xfail(reason="issue 10's target (E <= 6 cm after 15 frames) is not met yet: the stranger model keeps "
-                          "the built-in human's proportions (only height, arm and leg lengths are refined) and the "
-                          "track drifts to ~10 cm over 15 frames on these cases", strict=False)
 @pytest.mark.parametrize("case", CASES)
 def test_simulated_stranger_is_tracked_within_6cm(data_dir, case):
     _, result, _ = _run(data_dir, case)

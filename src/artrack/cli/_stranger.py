@@ -35,8 +35,9 @@ def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_
                    learn_from_clip: bool = False):
     """Load, initialise, track and save; returns the result (its metrics hold the initialisation).
 
-    The prior: the bundled library (or ``--priors FILE``) with its default
-    dynamics, or learned from ``--fit-from CLIP`` (the paper's random walk);
+    The prior: the bundled mixture (or ``--priors FILE``) with the dynamics
+    chosen from the root's motion (or ``--dynamics``), or learned from
+    ``--fit-from CLIP`` (the paper's random walk);
     ``--learn-from-clip`` has no clip to learn from here.
     """
     from rich.console import Console
@@ -48,6 +49,10 @@ def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_
         raise ArgumentError("--learn-from-clip needs --init BVH: a stranger's clouds come with no clip to learn "
                             "from (the bundled prior library is used; --fit-from CLIP learns from another clip)")
     learn_from, library, dyn = prior_source(fit_from, False, priors_file, dynamics)
+    if fit_from is None and priors_file is None:
+        library = None  # the stranger's default: the bundled mixture (experiments.stranger.track_points)
+    if dynamics is None and learn_from is None:
+        dyn = None  # chosen from the root's motion over the first frames (stranger_dynamics)
 
     from ..experiments.stranger import track_points
     from ..io.pointclouds import load_point_clouds

@@ -80,7 +80,8 @@ def register(app: typer.Typer) -> None:
                                                                          "instead of the bundled one."),
         dynamics: str | None = typer.Option(None, "--dynamics",
                                             help="random-walk or constant-velocity (library priors; default: "
-                                                 "the library's default, constant-velocity)."),
+                                                 "the library's default, constant-velocity; with --points FILE "
+                                                 "and no --init: random-walk for a person standing still)."),
         init: Path | None = typer.Option(None, "--init", help="With --points FILE: the BVH giving the model, "
                                                                  "the initial pose and the variances."),
         init_frame: int = typer.Option(0, "--init-frame", min=0, help="With --init: the frame to start from."),

@@ -12,11 +12,20 @@
 4. the skin: ``"half"`` when a camera centre is known (one camera: the
    paper's half-cylinders), else ``"full"`` (fused multi-camera clouds see
    every side); ``skin=`` overrides;
-5. the prior comes from the bundled prior library
-   (:func:`artrack.models.priors.library.default_library`, learned from the
-   shared clips and scaled to the person's stature) with its default
-   dynamics — never from the clip being tracked; ``learn_from`` (another
-   clip) or ``library`` override it;
+5. the prior comes from the bundled **mixture** of motion models
+   (:func:`artrack.models.priors.mixture.default_mixture`: one component a
+   shared recording, each scaled to the person's stature; the filter picks
+   the components that fit) — never from the clip being tracked. The pooled
+   library (one Gaussian over all recordings) must let every body part move
+   as much as in any of them, and on a person standing and gesturing it shakes
+   the whole body: with the true body and start pose, 8.8-11.8 cm of error
+   after 15 frames on the shared wave clip against 2.8-4.7 cm for the mixture
+   (its component of that clip removed). The **dynamics**: the random walk when
+   the root moved less than :data:`WALKING_SPEED` over the initialisation's
+   first frames (a person standing: a velocity model lets wrong velocities
+   persist and drifts), else the library's constant velocity (a person who
+   walks; the random walk falls behind by metres). ``learn_from`` (another
+   clip), ``library`` or ``dynamics`` override them;
 6. :func:`artrack.experiments.run.run_tracking` tracks from frame 0. Its
    metrics carry the ground-truth-free fit measure (share of points near the
    skin, mean distance) of every frame and the lost frames.
@@ -38,7 +47,20 @@ import numpy as np
 from ..errors import ArgumentError
 from .run import Clip, TrackConfig, prepare_clip, run_tracking
 
-__all__ = ["track_points", "simulate_stranger", "choose_skin"]
+__all__ = ["track_points", "simulate_stranger", "choose_skin", "stranger_dynamics", "WALKING_SPEED"]
+
+#: root speed (m/s, horizontal, net over the initialisation's frames) from which the person is taken to walk:
+#: between a standing person's sway (under 0.1 m/s) and the slowest walking (about 0.5 m/s)
+WALKING_SPEED = 0.3
+
+
+def stranger_dynamics(root_step_m, frame_time: float) -> str:
+    """"random-walk" for a person standing (root speed under :data:`WALKING_SPEED`), else "constant-velocity"."""
+    from ..models.priors.library import DEFAULT_DYNAMICS
+
+    if root_step_m is None:
+        return DEFAULT_DYNAMICS
+    return "random-walk" if root_step_m / frame_time < WALKING_SPEED else DEFAULT_DYNAMICS
 
 def choose_skin(skin: str, camera_centre) -> str:
     """"half" or "full" from ``skin`` ("half", "full", "auto": half exactly when the camera centre is known)."""
@@ -55,7 +77,7 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
                  up: str | None = None, max_points: int | None = None, init_frames: int = 5, truth=None,
                  name: str = "points", source: str | None = None, frame_time: float = 1.0 / 30.0,
                  init_options: dict | None = None, initialisation=None, learn_from: Clip | None = None,
-                 library="default", dynamics: str | None = None, progress=None):
+                 library=None, dynamics: str | None = None, progress=None):
     """Initialise from the clouds alone, then track; returns ``(result, clip, initialisation)``.
 
     Parameters
@@ -73,8 +95,11 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
     initialisation : an :class:`~artrack.models.initialisation.Initialisation` of these clouds to
         start from instead of searching again
     learn_from : a clip the prior is learned from (the paper's random walk) instead of the library
-    library : a :class:`~artrack.models.priors.library.PriorLibrary`, a path, or "default" (the bundled one)
-    dynamics : the library prior's dynamics (default: the library's default, constant velocity)
+    library : None (the bundled mixture, :func:`~artrack.models.priors.mixture.default_mixture`), a
+        :class:`~artrack.models.priors.library.PriorLibrary` or
+        :class:`~artrack.models.priors.mixture.MixtureLibrary`, a path, or "default" (the pooled library)
+    dynamics : the library prior's dynamics (default: :func:`stranger_dynamics` of the root's motion over
+        the initialisation's frames)
     """
     from ..models.initialisation import initialise
     from ..models.person import DEFAULT_MAX_POINTS, voxel_downsample
@@ -111,16 +136,20 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
     if learn_from is not None:
         result = run_tracking(clip, config, track_seq, learn_from=learn_from, progress=progress)
     else:
-        from ..models.priors.library import DEFAULT_DYNAMICS
+        if library is None:
+            from ..models.priors.mixture import default_mixture
 
-        result = run_tracking(clip, config, track_seq, library=library,
-                              dynamics=DEFAULT_DYNAMICS if dynamics is None else dynamics, progress=progress)
+            library = default_mixture()
+        if dynamics is None:
+            dynamics = stranger_dynamics(init.diagnostics.get("root_step_m"), frame_time)
+        result = run_tracking(clip, config, track_seq, library=library, dynamics=dynamics, progress=progress)
     d = init.diagnostics
     result.metrics["initialisation"] = {
         "height_m": init.height, "measured_height_m": d["measured_height_m"], "heading_deg":
         float(np.rad2deg(init.heading)), "root_m": [float(x) for x in init.root], "up_axis": init.up_axis,
         "up_source": init.up_source, "floor_height_m": init.floor_height, "rotation": R.tolist(),
         "arm_factor": d["arm_factor"], "leg_factor": d["leg_factor"], "bone_factors": d.get("bone_factors"),
+        "root_step_m": d.get("root_step_m"),
         "seconds": d["seconds"],
         "max_points": k}
     return result, clip, init

@@ -221,7 +221,8 @@ def fit_body(model: Skeleton, clouds, poses, height: float, *, max_nfev: int = 6
     def residuals(x):
         p = x[:P_]
         th = x[P_:].reshape(F, D)
-        pos, R = forward_kinematics(model, th, rotations=True)  # the rotations do not depend on p
+        # the rotations do not depend on p; the NumPy path: for 3 poses the compiled kernel's threads cost more
+        pos, R = forward_kinematics(model, th, rotations=True, backend="numpy")
         o = tree.offsets(p)
         r_b = tree.radii(o)
         q = tree.positions(R, pos[:, 0], o)

@@ -301,6 +301,10 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     best = int(np.argmax([f[1] for f in followed]))
     poses = followed[best][0]
     tick["hypotheses"] = time.perf_counter() - t0
+    # how far the root travelled over the first frames (m a frame, horizontal, net): walking or standing
+    ixz = [model.dof_index("pelvis.Tx"), model.dof_index("pelvis.Tz")]
+    root_step = (float(np.linalg.norm(poses[-1][ixz] - poses[0][ixz]) / (len(poses) - 1))
+                 if len(poses) > 1 else None)
     hyp = [{"heading_deg": float(np.rad2deg(t[model.dof_index("pelvis.Ry")])) % 360, "frame0": float(ll),
             "frames": float(followed[i][1]) if i < 2 else None} for i, (ll, t) in enumerate(scored)]
     sizes = {}
@@ -347,7 +351,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     heading = float(np.mod(theta0[final.dof_index("pelvis.Ry")], 2 * np.pi))
     root_c = forward_kinematics(final, theta0[None, :])[0, 0]
     diag = {"measured_height_m": measured, "arm_factor": arms, "leg_factor": legs,
-            "bone_factors": sizes.get("bones", {}).get("factors"),
+            "bone_factors": sizes.get("bones", {}).get("factors"), "root_step_m": root_step,
             "heading_hypotheses": hyp, "size_scores": sizes, "log_likelihood_frame0": ll0,
             "frames_used": len(persons), "search_points": int(len(P0)),
             "floor_inliers": None if floor is None else floor.inliers,
