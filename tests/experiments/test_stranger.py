@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from artrack.experiments.run import TrackConfig
-from artrack.experiments.stranger import choose_skin, simulate_stranger, track_points
+from artrack.experiments.stranger import choose_skin, simulate_stranger, stranger_dynamics, track_points
 from artrack.errors import ArgumentError
 from artrack.models.initialisation import stature
 from artrack.models.person import PersonNotFoundError
@@ -112,3 +112,23 @@ def test_choose_skin():
         choose_skin("half", None)
     with pytest.raises(ArgumentError, match="half, full or auto"):
         choose_skin("both", None)
+
+
+def test_stranger_dynamics():
+    assert stranger_dynamics(None, 1 / 30) == "constant-velocity"  # one frame: the library's default
+    assert stranger_dynamics(0.003, 1 / 30) == "random-walk"  # 0.09 m/s: standing, swaying
+    assert stranger_dynamics(0.03, 1 / 30) == "constant-velocity"  # 0.9 m/s: walking
+    assert stranger_dynamics(0.006, 1 / 60) == "constant-velocity"  # 0.36 m/s at 60 Hz
+
+
+@needs_data
+@pytest.mark.slow
+def test_a_walking_stranger_gets_the_velocity_model(data_dir):
+    from artrack.models.initialisation import initialise
+
+    s = simulate_stranger(data_dir / "bandai" / "walk_normal_001.bvh", shift=(1.0, 0.0, 0.0), frames=4, start=30)
+    init = initialise(s["clouds"], rng=np.random.default_rng(0), skin="half", camera_centre=s["camera_centre"],
+                      n_particles=150, layers=6, refine=False, frames=4)
+    true_speed = np.linalg.norm((s["truth"][-1, 0] - s["truth"][0, 0])[[0, 2]]) / 3 * 30
+    assert abs(init.diagnostics["root_step_m"] * 30 - true_speed) < 0.3, (init.diagnostics["root_step_m"], true_speed)
+    assert stranger_dynamics(init.diagnostics["root_step_m"], 1 / 30) == "constant-velocity"
