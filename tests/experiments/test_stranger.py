@@ -80,6 +80,9 @@ def test_simulated_stranger_is_found_sized_and_turned(data_dir, case):
 @pytest.mark.slow
 @pytest.mark.parametrize("case", CASES)
 def test_simulated_stranger_is_tracked_within_6cm(data_dir, case):
+    # issue 10's target, at seed 0 (4.2, 5.3, 4.9 cm). The start's global search is not yet robust to the
+    # seed: at seed 1 the wave x0.8 start puts the right arm 60 cm off and the fused bye start is turned
+    # 180°, and those two tracks stay > 6 cm (see the issue's note)
     _, result, _ = _run(data_dir, case)
     assert result.metrics["error_m"] <= 0.06, result.metrics["error_m"]
 
