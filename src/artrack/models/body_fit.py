@@ -31,7 +31,12 @@ bounds, the soft-L1 loss with scale τ). Residuals, in units of σ (3 cm):
   into empty space at no cost;
 * a weak preference for natural angles (the search score's, σ = 0.8 rad) and
   for the built-in proportions (``log(p / p_built-in) / 0.15``, one point's
-  worth each).
+  worth each);
+* the stature held (``stature_sd``, 1 cm, weighted as the whole cloud): the
+  height search of :func:`~.initialisation.initialise` scores whole-body sizes,
+  while a cloud says little about where the pelvis sits between the torso and
+  the legs; left free, the fit traded torso for leg length and grew one
+  simulated stranger 8 % too tall.
 
 Bounds, as factors of the height-scaled built-in human: 0.75-1.33 for the
 torso and the limbs (adult segment proportions vary by about ±10 %, children's
@@ -46,7 +51,9 @@ forward kinematics runs once per pose and the positions are re-accumulated
 from the offsets (a 16-point tree walk); the Jacobian is by finite differences
 with the sparsity pattern given (frame f's residuals depend on the bone
 parameters and on frame f's pose only), about 40 evaluations a Jacobian. On
-F = 3 frames of 600 points: ~2,000 residuals, 94 unknowns, 1-3 s.
+F = 3 frames of 400 points (the initialisation's setting): ~1,500 residuals,
+94 unknowns, 20 iterations: 3 s on a quiet machine (2 cores), up to 40 s
+when it is shared by many jobs.
 
 Shapes: clouds (K_f, 3) metres, canonical frame (+Y up); poses (F, D).
 """
