@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from artrack.experiments.run import TrackConfig
-from artrack.experiments.stranger import choose_skin, simulate_stranger, track_points
+from artrack.experiments.stranger import choose_skin, simulate_stranger, stranger_dynamics, track_points
 from artrack.errors import ArgumentError
 from artrack.models.initialisation import stature
 from artrack.models.person import PersonNotFoundError
@@ -12,7 +12,17 @@ from artrack.models.person import PersonNotFoundError
 from ..conftest import needs_data
 
 FRAMES = 16  # the start and 15 tracked frames
-CONFIG = TrackConfig(particles=200)
+CONFIG = TrackConfig()  # the default particle count, as a user would run it
+
+
+def _mixture_without(clip):
+    """The bundled mixture less the tracked recording's component: a prior that never saw this person."""
+    from artrack.models.priors.mixture import MixtureLibrary, default_mixture
+
+    mix = default_mixture()
+    keep = tuple(c for c in mix.components if all(d["name"] != clip for d in c.provenance.get("clips", [])))
+    assert len(keep) == len(mix.components) - 1
+    return MixtureLibrary(keep, mix.switching)
 
 
 def _heading_error_deg(a, b):
@@ -33,10 +43,8 @@ def _run(data_dir, case):
         clip, scale, turn, cameras = case
         s = simulate_stranger(data_dir / "bandai" / f"{clip}.bvh", scale=scale, turn_deg=turn,
                               shift=(1.5, 0.0, -1.0), frames=FRAMES, cameras=cameras)
-        # the fused case as the real multi-Kinect data will be run: the default particle count
-        config = CONFIG if cameras == 1 else TrackConfig()
-        result, _, init = track_points(s["clouds"], config=config, seed=0, camera_centre=s["camera_centre"],
-                                       truth=s["truth"], name=clip)
+        result, _, init = track_points(s["clouds"], config=CONFIG, seed=0, camera_centre=s["camera_centre"],
+                                       truth=s["truth"], name=clip, library=_mixture_without(clip))
         _RUNS[case] = (s, result, init)
     return _RUNS[case]
 
@@ -48,7 +56,9 @@ def test_simulated_stranger_is_found_sized_and_turned(data_dir, case):
     s, result, init = _run(data_dir, case)
     clip, _, _, cameras = case
     assert result.metrics["skin"] == ("half" if cameras == 1 else "full")
-    assert result.metrics["prior_source"].startswith("library:")  # the bundled library, not the tracked clip
+    # the bundled mixture less the tracked recording, not the tracked clip
+    assert result.metrics["prior_source"].startswith("mixture:") and "10 components" in result.metrics["prior_source"]
+    assert result.metrics["dynamics"] == "random-walk"  # these strangers stand still
     true_h = stature(s["model"])
     assert abs(init.height - true_h) / true_h <= 0.05, (init.height, true_h)
     assert _heading_error_deg(init.heading, s["heading"]) <= 20.0, (np.rad2deg(init.heading),
@@ -68,11 +78,11 @@ def test_simulated_stranger_is_found_sized_and_turned(data_dir, case):
 
 @needs_data
 @pytest.mark.slow
-@pytest.mark.xfail(reason="issue 10's target (E <= 6 cm after 15 frames) is not met yet: the stranger model keeps "
-                          "the built-in human's proportions (only height, arm and leg lengths are refined) and the "
-                          "track drifts to ~10 cm over 15 frames on these cases", strict=False)
 @pytest.mark.parametrize("case", CASES)
 def test_simulated_stranger_is_tracked_within_6cm(data_dir, case):
+    # issue 10's target, at seed 0 (4.2, 5.3, 4.9 cm). The start's global search is not yet robust to the
+    # seed: at seed 1 the wave x0.8 start puts the right arm 60 cm off and the fused bye start is turned
+    # 180°, and those two tracks stay > 6 cm (see the issue's note)
     _, result, _ = _run(data_dir, case)
     assert result.metrics["error_m"] <= 0.06, result.metrics["error_m"]
 
@@ -105,3 +115,23 @@ def test_choose_skin():
         choose_skin("half", None)
     with pytest.raises(ArgumentError, match="half, full or auto"):
         choose_skin("both", None)
+
+
+def test_stranger_dynamics():
+    assert stranger_dynamics(None, 1 / 30) == "constant-velocity"  # one frame: the library's default
+    assert stranger_dynamics(0.003, 1 / 30) == "random-walk"  # 0.09 m/s: standing, swaying
+    assert stranger_dynamics(0.03, 1 / 30) == "constant-velocity"  # 0.9 m/s: walking
+    assert stranger_dynamics(0.006, 1 / 60) == "constant-velocity"  # 0.36 m/s at 60 Hz
+
+
+@needs_data
+@pytest.mark.slow
+def test_a_walking_stranger_gets_the_velocity_model(data_dir):
+    from artrack.models.initialisation import initialise
+
+    s = simulate_stranger(data_dir / "bandai" / "walk_normal_001.bvh", shift=(1.0, 0.0, 0.0), frames=4, start=30)
+    init = initialise(s["clouds"], rng=np.random.default_rng(0), skin="half", camera_centre=s["camera_centre"],
+                      n_particles=150, layers=6, refine=False, frames=4)
+    true_speed = np.linalg.norm((s["truth"][-1, 0] - s["truth"][0, 0])[[0, 2]]) / 3 * 30
+    assert abs(init.diagnostics["root_step_m"] * 30 - true_speed) < 0.3, (init.diagnostics["root_step_m"], true_speed)
+    assert stranger_dynamics(init.diagnostics["root_step_m"], 1 / 30) == "constant-velocity"

@@ -80,7 +80,8 @@ def register(app: typer.Typer) -> None:
                                                                          "instead of the bundled one."),
         dynamics: str | None = typer.Option(None, "--dynamics",
                                             help="random-walk or constant-velocity (library priors; default: "
-                                                 "the library's default, constant-velocity)."),
+                                                 "the library's default, constant-velocity; with --points FILE "
+                                                 "and no --init: random-walk for a person standing still)."),
         per_limb: bool | None = typer.Option(None, "--per-limb/--pooled",
                                           help="Library priors with a per-particle std factor on each limb, "
                                                "selected by the filter (how much this person moves each "

@@ -39,21 +39,27 @@ up axis. Steps (the first three are :mod:`artrack.models.person`):
    quarter-turn hypotheses around the global anneal's answer are compared
    instead;
 6. **the body size, refined**: global scale factors ``0.88 … 1.12`` of the
-   height (7 values) and then arm and leg length factors ``0.92 … 1.08``
-   (5 values each, the torso kept) are each scored by the same local anneal
-   over three of the first frames; the best (bounded: a child of 1.0 m and
-   an adult of 2.0 m are both reachable from the measured height) is kept,
-   and the frame-0 pose is fitted once more on the final model (local
-   anneal, limb search, a heading sweep of ±30° and the hips' heading).
+   height (7 values) are each scored by the same local anneal over three of
+   the first frames and the best kept (bounded: a child of 1.0 m and an adult
+   of 2.0 m are both reachable from the measured height); then **every bone
+   length** (torso, head, shoulder width and height, upper arm, forearm, hip
+   width and drop, thigh, shank; left/right symmetric) is fitted jointly with
+   the poses of those three frames by robust least squares on the points'
+   distances to the skin, the stature held at the height search's
+   (:func:`artrack.models.body_fit.fit_body`, bounds from anthropometric
+   ranges), and the frame-0 pose is fitted once more on the final model
+   (local anneal, limb search, a heading sweep of ±30° and the hips' heading).
 
 Cost, in score evaluations of one pose on ``search_points`` (600) points:
 the global anneal ``n_particles · layers`` (5,000) and the two held-heading
 fits ``2 · (n/2 · layers + 2 · 5 limbs · 0.3 n · 6 + 2 · 0.6 n · 6)`` (≈ 16,000),
-the follow-up ``2 · frames · 0.4 n · 4`` (8,000), the size refinement
-``17 · 3 · 0.4 n · 4`` (≈ 41,000) and the final fit (≈ 8,000): about 80,000
-evaluations, 10–30 s on two idle cores (the spread particles of the early
-layers defeat the likelihood's pruning); a deterministic function of the
-clouds and the ``rng``.
+the follow-up ``2 · frames · 0.4 n · 4`` (8,000), the height search
+``7 · 3 · 0.4 n · 4`` (≈ 17,000), the bone fit's start (3 local anneals, ≈ 2,000)
+and the final fit (≈ 8,000): about 60,000 evaluations; plus the bone-length fit
+(``fit_iterations`` = 20 trust-region steps of ~40 evaluations of the
+least-squares residuals on ``fit_points`` = 400 points a frame, 2–4 s). In all
+10–30 s on two idle cores (the spread particles of the early layers defeat the
+likelihood's pruning); a deterministic function of the clouds and the ``rng``.
 
 Shapes and units: clouds (K, 3) metres in the input frame; ``theta0`` (D,)
 in the canonical frame (``points @ rotation.T``, +Y up, the floor, if seen,
@@ -70,6 +76,7 @@ from ..core.humans import default_human
 from ..core.kinematics import forward_kinematics
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
+from .body_fit import builtin_parameters, fit_body
 from .annealing import (SearchScore, anneal, draw_global, follow, heading_sweep, limb_search, local, retarget,
                         set_heading, torso_heading)
 from .likelihood import HalfCylinderLikelihood
@@ -183,7 +190,8 @@ def _up_from_person(cloud, where) -> str:
 # --------------------------------------------------------------------------- entry point
 def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", camera_centre=None,
                up: str | None = None, frames: int = 5, n_particles: int = 500, layers: int = 10,
-               search_points: int = 600, refine: bool = True, source: str | None = None) -> Initialisation:
+               search_points: int = 600, refine: bool = True, source: str | None = None,
+               fit_points: int = 400, fit_iterations: int = 20) -> Initialisation:
     """Body size, place and pose of the person in the first frames of a sequence.
 
     Parameters
@@ -197,6 +205,8 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     n_particles, layers : the global anneal's size (see the module docstring)
     search_points : points a frame the search works on (voxel-downsampled)
     refine : refine the body size over the frames (else the measured height alone)
+    fit_points, fit_iterations : points a frame and solver iterations of the bone-length fit
+        (:func:`artrack.models.body_fit.fit_body`)
     source : the file the clouds came from, for error messages
     """
     import time
@@ -291,31 +301,47 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     best = int(np.argmax([f[1] for f in followed]))
     poses = followed[best][0]
     tick["hypotheses"] = time.perf_counter() - t0
+    # how far the root travelled over the first frames (m a frame, horizontal, net): walking or standing
+    ixz = [model.dof_index("pelvis.Tx"), model.dof_index("pelvis.Tz")]
+    root_step = (float(np.linalg.norm(poses[-1][ixz] - poses[0][ixz]) / (len(poses) - 1))
+                 if len(poses) > 1 else None)
     hyp = [{"heading_deg": float(np.rad2deg(t[model.dof_index("pelvis.Ry")])) % 360, "frame0": float(ll),
             "frames": float(followed[i][1]) if i < 2 else None} for i, (ll, t) in enumerate(scored)]
     sizes = {}
     height, arms, legs = height0, 1.0, 1.0
     check = sorted({0, len(persons) // 2, len(persons) - 1})
     if refine:
-        def score(h, a, g):
-            m = scaled_human(h, a, g)
+        def score(h):
+            m = scaled_human(h)
             lk = lik_for(m)
             return sum(local(m, lk, persons[t], retarget(poses[t], model, m, floor_y), rng, n=(2 * n_loc) // 3)[1]
                        for t in check)
 
         grid = [float(np.clip(height0 * f, 0.95, 2.15)) for f in np.linspace(0.88, 1.12, 7)]
-        s = [score(h, 1.0, 1.0) for h in grid]
+        s = [score(h) for h in grid]
         height = grid[int(np.argmax(s))]
         sizes["height"] = dict(zip([round(h, 3) for h in grid], [round(v, 1) for v in s]))
-        f5 = np.linspace(0.92, 1.08, 5)
-        s = [score(height, a, 1.0) for a in f5]
-        arms = float(f5[int(np.argmax(s))])
-        s = [score(height, arms, g) for g in f5]
-        legs = float(f5[int(np.argmax(s))])
     tick["size"] = time.perf_counter() - t0
-    final = scaled_human(height, arms, legs)
+    final = scaled_human(height)
+    start = retarget(poses[0], model, final, floor_y)
+    if refine:
+        # every bone length (left/right symmetric) and the poses of three frames, fitted jointly to the clouds
+        frames_fit = [persons[t] for t in check]
+        start_poses = np.array([local(final, lik_for(final), persons[t], retarget(poses[t], model, final, floor_y),
+                                      rng, n=n_loc // 2)[0] for t in check])
+        body = fit_body(final, [voxel_downsample(c, fit_points) for c in frames_fit], start_poses, height,
+                        max_nfev=fit_iterations)
+        final, start = body.model, body.poses[0]
+        sizes["bones"] = {"factors": {k: round(v, 3) for k, v in body.factors.items()},
+                          "cost": [round(body.cost_before, 1), round(body.cost_after, 1)],
+                          "evaluations": body.evaluations, "seconds": round(body.seconds, 2)}
+        b = builtin_parameters(height)
+        f = body.factors
+        arms = float((f["upper_arm"] * b[4] + f["forearm"] * b[5]) / (b[4] + b[5]))
+        legs = float((f["thigh"] * b[8] + f["shank"] * b[9]) / (b[8] + b[9]))
+    tick["bones"] = time.perf_counter() - t0
     lik_final = lik_for(final)
-    theta0, ll0 = local(final, lik_final, P0, retarget(poses[0], model, final, floor_y), rng, n=n_loc, layers=6)
+    theta0, ll0 = local(final, lik_final, P0, start, rng, n=n_loc, layers=6)
     theta0, ll0 = limb_search(final, lik_final, P0, theta0, rng, n=n_loc // 2 + 10)
     theta0, ll0 = heading_sweep(final, lik_final, P0, theta0, rng, n=n_loc // 2)
     psi = torso_heading(P0, ground, stature(final), float(theta0[iy]))
@@ -325,6 +351,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     heading = float(np.mod(theta0[final.dof_index("pelvis.Ry")], 2 * np.pi))
     root_c = forward_kinematics(final, theta0[None, :])[0, 0]
     diag = {"measured_height_m": measured, "arm_factor": arms, "leg_factor": legs,
+            "bone_factors": sizes.get("bones", {}).get("factors"), "root_step_m": root_step,
             "heading_hypotheses": hyp, "size_scores": sizes, "log_likelihood_frame0": ll0,
             "frames_used": len(persons), "search_points": int(len(P0)),
             "floor_inliers": None if floor is None else floor.inliers,
