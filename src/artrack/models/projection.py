@@ -50,14 +50,16 @@ from ..core.kinematics import end_effector_jacobian
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
 
-__all__ = ["project", "ProjectionResult", "SOLVERS", "DEFAULTS", "projected_gradient", "solver_options"]
+__all__ = ["project", "project_offsets", "ProjectionResult", "SOLVERS", "DEFAULTS", "projected_gradient",
+           "solver_options"]
 
-SOLVERS = ("lm", "steepest")
+SOLVERS = ("lm", "steepest", "lm-fast")
 
 #: default options per solver
 DEFAULTS = {
     "lm": dict(max_iter=30, gtol=1e-9, ftol=1e-10, lam0=1e-3, dmin=1e-6, eps_active=1e-4),
     "steepest": dict(max_iter=500, gtol=1e-9, ftol=1e-12, alpha0=0.5, sigma=1e-4, max_backtrack=60),
+    "lm-fast": dict(max_iter=30, gtol=1e-9, ftol=1e-10, lam0=1e-3, dmin=1e-6, eps_active=1e-4, chord_ratio=0.1),
 }
 
 
@@ -164,6 +166,8 @@ def project(skeleton: Skeleton, x, theta0, method: str = "lm", *, backend: str =
     xx = _check_x(skeleton, x, N)
     opts = solver_options(method, options)
     th0 = np.ascontiguousarray(np.clip(th0, skeleton.lower, skeleton.upper))
+    if method == "lm-fast":
+        return _project_fast(skeleton, xx, th0, opts, backend, want_positions)
     if backend == "numpy":
         fn = _lm_reference if method == "lm" else _steepest_reference
         return _with_positions(skeleton, fn(skeleton, xx, th0, **opts), want_positions, "numpy")
@@ -188,6 +192,50 @@ def project(skeleton: Skeleton, x, theta0, method: str = "lm", *, backend: str =
                          float(opts["ftol"]), float(opts["alpha0"]), float(opts["sigma"]),
                          int(opts["max_backtrack"]), theta, f, it, conv)
     return _with_positions(skeleton, ProjectionResult(theta, f, it, conv), want_positions, "numba")
+
+
+def project_offsets(skeleton: Skeleton, theta0, std, z, method: str = "lm", *, backend: str = "numba",
+                    want_positions: bool = False, **options):
+    """:func:`project` of the targets x = F(θ0) + std ⊙ z: ``(x (N, 3L), ProjectionResult)``.
+
+    The projected prior's draw (paper Eq. 5) with the standard normals ``z`` (N, 3L) given and ``std``
+    (3L,) metres. x is rounded as NumPy's ``F + std * z``, whichever solver; ``"lm-fast"`` forms it
+    inside its kernel from the forward kinematics at θ0 that its first step needs anyway.
+    """
+    if not isinstance(skeleton, Skeleton):
+        raise TypeError(f"expected a Skeleton, got {type(skeleton).__name__}")
+    th0, _ = skeleton.check_theta(theta0, "theta0")
+    N = len(th0)
+    L3 = 3 * skeleton.n_end_effectors
+    std = np.asarray(std, dtype=np.float64)
+    z = np.asarray(z, dtype=np.float64)
+    if std.shape != (L3,) or z.shape != (N, L3):
+        raise ArgumentError(f"std must have shape ({L3},) and z ({N}, {L3}), got {std.shape} and {z.shape}")
+    inside = np.all((th0 >= skeleton.lower) & (th0 <= skeleton.upper))
+    if method == "lm-fast" and backend == "numba" and inside and np.all(np.isfinite(z)):
+        from .projection_fast import solve_fast
+
+        opts = solver_options(method, options)
+        theta, f, it, conv, pos, x = solve_fast(skeleton, None, np.ascontiguousarray(th0), opts,
+                                                want_positions, std=std, z=z)
+        return x, ProjectionResult(theta, f, it, conv, pos)
+    from ..core.kinematics import end_effector_positions
+
+    x = end_effector_positions(skeleton, th0).reshape(N, -1) + std * z
+    return x, project(skeleton, x, th0, method, backend=backend, want_positions=want_positions, **options)
+
+
+def _project_fast(skeleton, x, th0, opts, backend, want_positions) -> ProjectionResult:
+    """``"lm-fast"`` (:mod:`artrack.models.projection_fast`) on checked inputs, θ0 in the box."""
+    from .projection_fast import _lm_fast_reference, solve_fast
+
+    if backend == "numpy":
+        return _with_positions(skeleton, ProjectionResult(*_lm_fast_reference(skeleton, x, th0, **opts)),
+                               want_positions, "numpy")
+    if backend != "numba":
+        raise ArgumentError(f"backend must be 'numba' or 'numpy', got {backend!r}")
+    theta, f, it, conv, pos, _ = solve_fast(skeleton, x, th0, opts, want_positions)
+    return ProjectionResult(theta, f, it, conv, pos)
 
 
 def _with_positions(skeleton, res: ProjectionResult, want: bool, backend: str) -> ProjectionResult:

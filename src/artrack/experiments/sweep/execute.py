@@ -67,11 +67,11 @@ def _prior_for(clip, key: RunKey, spec: SweepSpec, training):
         if training is None:
             raise SweepError(f"{key.label}: the fair protocol's prior library is missing")
         return fair.make_prior(training, key.prior, clip.model, clip.frame_time, factor=key.factor or None,
-                               solver=spec.solver)
+                               solver=spec.run_solver)
     if key.factor:
         from ..run import learn_prior
 
-        return fair.scaled_prior(learn_prior(key.prior, clip, solver=spec.solver), key.factor)
+        return fair.scaled_prior(learn_prior(key.prior, clip, solver=spec.run_solver), key.factor)
     return None
 
 

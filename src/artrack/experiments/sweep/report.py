@@ -44,7 +44,7 @@ def write_report(spec: SweepSpec, out, rows: list[dict] | None = None) -> Path:
           f"Settings: priors {', '.join(spec.priors)}; particles {', '.join(map(str, spec.particles))}; "
           f"{spec.trials} trials; {frames}; {spec.points} points a frame; root seed {spec.seed}; sensor seed "
           f"{spec.sensor_seed}; resampling {spec.resampling} (ESS threshold {spec.ess_threshold}); estimator "
-          f"{spec.estimator}; solver {spec.solver or 'default'}. {_protocol_text(spec)} E and S over the "
+          f"{spec.estimator}; solver {spec.run_solver or 'default'}. {_protocol_text(spec)} E and S over the "
           f"tracked frames (the given first frame excluded). Mean ± sd over trials (sd with ddof 1).", "",
           *_regime_lines(spec),
           f"Runs: {len(rows)} of {n_total} done." + ("" if len(rows) == n_total else

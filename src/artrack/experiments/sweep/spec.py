@@ -158,8 +158,17 @@ class SweepSpec:
     def clip_names(self) -> tuple:
         return tuple(clip_name(c) for c in self.clips)
 
+    @property
+    def run_solver(self) -> str | None:
+        """The projection solver the runs use: ``solver`` when given; else, under the paper protocol,
+        the exact ``"lm"``, whose iterates the protocol's recorded rows reproduce bit for bit (its
+        reproducibility guarantee), and under the fair protocol the priors' default (``"lm-fast"``)."""
+        if self.solver is not None:
+            return self.solver
+        return "lm" if self.protocol == "paper" else None
+
     def track_config(self, prior: str, particles: int) -> TrackConfig:
-        return TrackConfig(prior=prior, particles=int(particles), solver=self.solver, resampling=self.resampling,
+        return TrackConfig(prior=prior, particles=int(particles), solver=self.run_solver, resampling=self.resampling,
                            ess_threshold=self.ess_threshold, estimator=self.estimator)
 
     def clip_options(self) -> dict:

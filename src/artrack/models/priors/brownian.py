@@ -26,9 +26,8 @@ from __future__ import annotations
 import numpy as np
 
 from ...core.skeleton import Skeleton
-from ..projection import project
 from .base import check_rng, check_theta_prev
-from .projected import ProjectedPrior
+from .projected import DEFAULT_SOLVER, ProjectedPrior
 from ...errors import ArgumentError
 
 __all__ = ["BrownianPrior", "DEFAULT_STEPS"]
@@ -51,7 +50,7 @@ class BrownianPrior(ProjectedPrior):
 
     name = "brownian"
 
-    def __init__(self, skeleton: Skeleton, variances, solver: str = "lm", backend: str = "numba", *,
+    def __init__(self, skeleton: Skeleton, variances, solver: str = DEFAULT_SOLVER, backend: str = "numba", *,
                  steps: int = DEFAULT_STEPS, **solver_options):
         if isinstance(steps, bool) or int(steps) != steps or steps < 1:
             raise ArgumentError(f"steps must be a positive integer, got {steps!r}")
@@ -74,10 +73,7 @@ class BrownianPrior(ProjectedPrior):
     def _walk(self, th, rng, want_positions: bool):
         info = None
         for _ in range(self.steps):
-            F = self._targets_mean(th)
-            x = F + self.step_std * rng.standard_normal(F.shape)
-            info = project(self.skeleton, x, th, self.solver, backend=self.backend,
-                           want_positions=want_positions, **self.solver_options)
+            info = self._draw_and_project(th, self.step_std, rng, want_positions)
             th = info.theta
         return info
 

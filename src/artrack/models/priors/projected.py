@@ -11,20 +11,28 @@ from __future__ import annotations
 import numpy as np
 
 from ...core.kinematics import end_effector_positions
-from ..projection import SOLVERS, project
+from ..projection import SOLVERS, project_offsets
 from ..projection import solver_options as _checked_options
 from ...core.skeleton import Skeleton
 from ._spatial import SpatialLearning
 from .base import check_rng, check_skeleton, check_theta_prev, check_variances
 from ...errors import ArgumentError
 
-__all__ = ["ProjectedPrior", "PRIOR_OPTIONS"]
+__all__ = ["ProjectedPrior", "PRIOR_OPTIONS", "DEFAULT_SOLVER"]
 
 #: The prior's solver tolerances, looser than :func:`~artrack.models.projection.project`'s defaults: a
 #: sample is a random draw, so it needs the projection to ~0.1 mm, not to rounding. gtol = 1e-4
 #: on ‖P(θ − ∇f) − θ‖_∞ (∇f = −2Jᵀr) leaves at most 0.05 mm of residual along the motion of any
-#: DoF with a 1 m lever; the LM solver gets there in 2–3 iterations from θ_{t-1}.
-PRIOR_OPTIONS = {"lm": dict(gtol=1e-4, ftol=1e-6), "steepest": dict(gtol=1e-4, ftol=1e-6)}
+#: DoF with a 1 m lever; the LM solver gets there in 2–3 iterations from θ_{t-1}. ``"lm-fast"``
+#: applies ftol to the decrease its model predicts for the next step: it stops when no step is
+#: expected to lower f by 0.1 % more, which keeps the objective as close to the converged one as
+#: ``"lm"`` with ftol = 1e-6 (mean 0.1 % over the bench clip's samples; see the issue-12 note).
+PRIOR_OPTIONS = {"lm": dict(gtol=1e-4, ftol=1e-6), "steepest": dict(gtol=1e-4, ftol=1e-6),
+                 "lm-fast": dict(gtol=1e-4, ftol=1e-3)}
+
+#: The default solver: the fast bounded LM. The paper protocol of the sweep pins the exact ``"lm"``,
+#: whose iterates its recorded rows reproduce bit for bit.
+DEFAULT_SOLVER = "lm-fast"
 
 
 class ProjectedPrior(SpatialLearning):
@@ -35,7 +43,8 @@ class ProjectedPrior(SpatialLearning):
     skeleton : the tracking skeleton
     variances : (3L,) variances of the one-frame change of every end-effector coordinate, m²
         (rows ordered (end-effector, xyz))
-    solver : "lm" (bounded Levenberg–Marquardt, default) or "steepest" (the paper's)
+    solver : "lm-fast" (bounded Levenberg–Marquardt with one factorisation, default), "lm" (the exact
+        bounded LM of earlier versions) or "steepest" (the paper's)
     backend : "numba" (default) or "numpy"
     solver_options : overrides of :data:`PRIOR_OPTIONS` / :data:`artrack.models.projection.DEFAULTS`
         (``max_iter``, ``gtol``, ...)
@@ -46,7 +55,7 @@ class ProjectedPrior(SpatialLearning):
 
     name = "projected"
 
-    def __init__(self, skeleton: Skeleton, variances, solver: str = "lm", backend: str = "numba",
+    def __init__(self, skeleton: Skeleton, variances, solver: str = DEFAULT_SOLVER, backend: str = "numba",
                  **solver_options):
         if solver not in SOLVERS:
             raise ArgumentError(f"solver must be one of {SOLVERS}, got {solver!r}")
@@ -82,6 +91,14 @@ class ProjectedPrior(SpatialLearning):
         F = self._targets_mean(th)
         return F + self.std * rng.standard_normal(F.shape)
 
+    def _draw_and_project(self, th, std, rng, want_positions: bool):
+        """x ~ N(F(θ), diag(std²)) drawn from ``rng`` as :meth:`draw_targets` draws it, and projected:
+        the :class:`~artrack.models.projection.ProjectionResult`."""
+        z = rng.standard_normal((len(th), 3 * self.skeleton.n_end_effectors))
+        _, info = project_offsets(self.skeleton, th, std, z, self.solver, backend=self.backend,
+                                  want_positions=want_positions, **self.solver_options)
+        return info
+
     def sample(self, theta_prev, rng: np.random.Generator, return_info: bool = False):
         """One draw per particle: ``theta_prev`` (N, D) -> (N, D), inside the limits.
 
@@ -89,8 +106,7 @@ class ProjectedPrior(SpatialLearning):
         """
         rng = check_rng(rng)
         th, single = check_theta_prev(self.skeleton, theta_prev)
-        x = self.draw_targets(th, rng)
-        info = project(self.skeleton, x, th, self.solver, backend=self.backend, **self.solver_options)
+        info = self._draw_and_project(th, self.std, rng, False)
         self.last_info = info
         out = info.theta[0] if single else info.theta
         return (out, info) if return_info else out
@@ -101,8 +117,6 @@ class ProjectedPrior(SpatialLearning):
         the particle filter weighs these instead of running forward kinematics again."""
         rng = check_rng(rng)
         th, _ = check_theta_prev(self.skeleton, theta_prev)
-        x = self.draw_targets(th, rng)
-        info = project(self.skeleton, x, th, self.solver, backend=self.backend, want_positions=True,
-                       **self.solver_options)
+        info = self._draw_and_project(th, self.std, rng, True)
         self.last_info = info
         return info.theta, info.positions
