@@ -226,21 +226,70 @@ def _predicted(pth, pth2, step, g, H, plo, phi, first):
 
 
 @njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
-def _solve_one(xk, th, pth, pth2, th2, plo, phi, lo, hi, perm, parents, offsets, starts, stops, kind,
-               axis, dof_joint, ee, ee_ptr, ee_nd, ee_pd, first, max_iter, gtol, ftol, lam0, dmin,
-               eps_active, chord_ratio, bufs, cb, H, A, g, step, active, fixed, dfix):
-    """One particle's solve from θ = ``th`` (in the box), whose forward kinematics is in ``bufs[0]``.
+def _parent(th, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr, ee_nd, ee_pd, first,
+            lam0, dmin, pos, R, waxis, cbp, Hp, Ap) -> bool:
+    """What every particle started at θ0 = ``th`` shares: the exact forward kinematics (pos, R, waxis),
+    the end-effector Jacobian columns ``cbp`` (one row per ``ee_pd`` entry), H = JᵀJ (lower envelope)
+    and the factor of H + λ0 diag(diag H + dmin) with no DoF fixed in ``Ap``. False when it is not
+    definite (every particle then makes its own bounded step)."""
+    D = th.shape[0]
+    _fk_exact(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis)
+    for p in range(D):
+        for q in range(first[p], p + 1):
+            Hp[p, q] = 0.0
+    for l in range(ee.shape[0]):
+        i = ee[l]
+        q0 = ee_ptr[l]
+        q1 = ee_ptr[l + 1]
+        for q in range(q0, q1):
+            c0, c1, c2 = jacobian_column(ee_nd[q], i, kind, dof_joint, waxis, pos)
+            cbp[q, 0] = c0
+            cbp[q, 1] = c1
+            cbp[q, 2] = c2
+        for a in range(q0, q1):
+            pa = ee_pd[a]
+            a0 = cbp[a, 0]
+            a1 = cbp[a, 1]
+            a2 = cbp[a, 2]
+            for b in range(q0, a + 1):
+                Hp[pa, ee_pd[b]] += a0 * cbp[b, 0] + a1 * cbp[b, 1] + a2 * cbp[b, 2]
+    for p in range(D):
+        for q in range(first[p], p):
+            Ap[p, q] = Hp[p, q]
+        Ap[p, p] = Hp[p, p] + lam0 * (Hp[p, p] + dmin)
+    return _env_cholesky(Ap, first)
+
+
+@njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
+def _solve_one(xk, th, pth, pth2, th2, plo, phi, perm, parents, offsets, starts, stops, kind, axis,
+               dof_joint, ee, ee_ptr, ee_nd, ee_pd, first, max_iter, gtol, ftol, lam0, dmin, eps_active,
+               chord_ratio, bufs, cb, cbp, Hp, Ap, parent_ok, Hown, Aown, g, step, active, fixed, dfix):
+    """One particle's solve from its parent's θ0 = ``th`` (in the box), whose kinematics is ``bufs[2]``
+    and whose Jacobian columns, JᵀJ and undamped-set factor are ``cbp``, ``Hp``, ``Ap``.
 
     Returns (f, iterations, converged, index of the buffer holding the solution's kinematics).
     """
     D = th.shape[0]
-    cur = 0
-    pos, R, waxis = bufs[0]
+    cur = 2
+    pos = bufs[2][0]
     f = _objective(xk, pos, ee)
-    _gradient(xk, pos, waxis, kind, dof_joint, ee, ee_ptr, ee_nd, ee_pd, first, True, cb, g, H)
-    h_here = True  # H was computed at the current iterate
-    factor = False  # A holds a usable factor (from this iterate or an earlier one)
+    # g = Jᵀr at θ0 from the parent's columns
     for p in range(D):
+        g[p] = 0.0
+    for l in range(ee.shape[0]):
+        i = ee[l]
+        r0 = xk[3 * l] - pos[i, 0]
+        r1 = xk[3 * l + 1] - pos[i, 1]
+        r2 = xk[3 * l + 2] - pos[i, 2]
+        for q in range(ee_ptr[l], ee_ptr[l + 1]):
+            g[ee_pd[q]] += cbp[q, 0] * r0 + cbp[q, 1] * r1 + cbp[q, 2] * r2
+    H = Hp  # JᵀJ of the model: the parent's until a fresh one is formed at a later iterate
+    A = Ap  # the factor of the last fresh step: the parent's (no DoF fixed) until one is made here
+    h_here = True  # H was computed at the current iterate
+    factor = parent_ok  # A holds a usable factor
+    factor_here = parent_ok  # ... made at the current iterate with the current λ
+    for p in range(D):
+        fixed[p] = False
         pth[p] = th[perm[p]]
     lam = lam0
     it = 0
@@ -264,32 +313,41 @@ def _solve_one(xk, th, pth, pth2, th2, plo, phi, lo, hi, perm, parents, offsets,
             if a != fixed[p]:
                 same = False
         chord = False
-        ok = True
+        ok = False
         pred = 0.0
-        if factor and not h_here and same:
-            chord = _chord_step(pth, g, plo, phi, fixed, A, first, step)
-            if chord:
+        if factor and same:
+            # the factor fits this active set: a step with it is the fresh step when it was made here
+            # (the parent's at θ0), else a chord step
+            if _chord_step(pth, g, plo, phi, fixed, A, first, step):
                 pred = _predicted(pth, pth2, step, g, H, plo, phi, first)
-                # a chord step that contracts slowly is not worth its cheapness: a fresh factor instead
-                chord = pred <= ftol * f or pred <= chord_ratio * pred_last
-        if not chord:
+                if factor_here:
+                    ok = True
+                else:
+                    # a chord step that contracts slowly is not worth its cheapness: a fresh factor instead
+                    chord = pred <= ftol * f or pred <= chord_ratio * pred_last
+                    ok = chord
+        if not ok:
             if not h_here:
                 pos, R, waxis = bufs[cur]
+                H = Hown
                 _gradient(xk, pos, waxis, kind, dof_joint, ee, ee_ptr, ee_nd, ee_pd, first, True, cb, g, H)
                 h_here = True
+            A = Aown
             ok = _fast_bounded_step(pth, H, g, active, plo, phi, lam, dmin, first, fixed, dfix, A, step)
             factor = ok
+            factor_here = ok
             if ok:
                 pred = _predicted(pth, pth2, step, g, H, plo, phi, first)
         it += 1
         f2 = np.inf
+        nxt = 1 if cur == 0 else 0
         if ok:
             if pred <= ftol * f:
                 conv = True  # no step can gain more than ftol·f by the model: optimal to that tolerance
                 break
             for p in range(D):
                 th2[perm[p]] = pth2[p]
-            pos, R, waxis = bufs[1 - cur]
+            pos, R, waxis = bufs[nxt]
             _fk_exact(th2, parents, offsets, starts, stops, kind, axis, pos, R, waxis)
             f2 = _objective(xk, pos, ee)
         if f2 < f:
@@ -297,12 +355,13 @@ def _solve_one(xk, th, pth, pth2, th2, plo, phi, lo, hi, perm, parents, offsets,
             small = f - f2 <= ftol * f
             pred_last = pred
             f = f2
-            cur = 1 - cur
+            cur = nxt
             for p in range(D):
                 pth[p] = pth2[p]
             for n in range(D):
                 th[n] = th2[n]
             h_here = False
+            factor_here = False
             if chord:
                 # a chord step is judged by its own model: a poor one (small gain ratio) says the
                 # factor is stale, not that θ is optimal, so it neither stops the solve nor moves λ
@@ -324,11 +383,21 @@ def _solve_one(xk, th, pth, pth2, th2, plo, phi, lo, hi, perm, parents, offsets,
             factor = False  # the stale model failed: a fresh factor at this iterate, same damping
         else:
             factor = False
+            factor_here = False
             lam *= 10.0
             if lam > 1e10:
                 conv = True  # no descent left at any step length: a stationary point to rounding
                 break
     return f, it, conv, cur
+
+
+@njit(cache=True, boundscheck=False, inline="always")
+def _same_row(a, k):
+    """a[k] == a[k - 1] exactly (a copy made by resampling)."""
+    for n in range(a.shape[1]):
+        if a[k, n] != a[k - 1, n]:
+            return False
+    return True
 
 
 @njit(parallel=True, cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
@@ -339,20 +408,26 @@ def lm_fast_kernel(x, theta0, offsets_mode, std, z, lo, hi, perm, plo, phi, pare
     """Fast bounded Levenberg–Marquardt, a chunk of particles per prange iteration.
 
     With ``offsets_mode`` the targets are x[k] = F(θ0[k]) + std ⊙ z[k], written into ``x``;
-    otherwise ``x`` is read. θ0 must be inside the box [lo, hi]. With ``want_pos`` the positions
-    (J, 3) of every point at the solution go to ``pos_out[k]``.
+    otherwise ``x`` is read. θ0 must be inside the box [lo, hi]. A run of equal rows of θ0 (the
+    copies of one particle that resampling puts side by side) shares one :func:`_parent`. With
+    ``want_pos`` the positions (J, 3) of every point at the solution go to ``pos_out[k]``.
     """
     N = theta0.shape[0]
     D = theta0.shape[1]
     J = parents.shape[0]
+    nnz = ee_nd.shape[0]
     for c in prange(n_chunks):
         k0 = (N * c) // n_chunks
         k1 = (N * (c + 1)) // n_chunks
         bufs = ((np.empty((J, 3)), np.empty((J, 3, 3)), np.empty((D, 3))),
+                (np.empty((J, 3)), np.empty((J, 3, 3)), np.empty((D, 3))),
                 (np.empty((J, 3)), np.empty((J, 3, 3)), np.empty((D, 3))))
         cb = np.empty((kmax, 3))
-        H = np.zeros((D, D))
-        A = np.zeros((D, D))
+        cbp = np.empty((nnz, 3))
+        Hp = np.zeros((D, D))
+        Ap = np.zeros((D, D))
+        Hown = np.zeros((D, D))
+        Aown = np.zeros((D, D))
         g = np.empty(D)
         step = np.empty(D)
         th = np.empty(D)
@@ -362,20 +437,22 @@ def lm_fast_kernel(x, theta0, offsets_mode, std, z, lo, hi, perm, plo, phi, pare
         active = np.zeros(D, dtype=np.bool_)
         fixed = np.zeros(D, dtype=np.bool_)
         dfix = np.empty(D)
+        parent_ok = False
         for k in range(k0, k1):
+            pos, R, waxis = bufs[2]
+            if k == k0 or not _same_row(theta0, k):
+                parent_ok = _parent(theta0[k], parents, offsets, starts, stops, kind, axis, dof_joint, ee,
+                                    ee_ptr, ee_nd, ee_pd, first, lam0, dmin, pos, R, waxis, cbp, Hp, Ap)
             for n in range(D):
                 th[n] = theta0[k, n]
-            pos, R, waxis = bufs[0]
-            _fk_exact(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis)
             xk = x[k]
             if offsets_mode:
                 _offset_targets(pos, ee, std, z[k], xk)
-            for p in range(D):
-                fixed[p] = False
-            f, it, conv, cur = _solve_one(xk, th, pth, pth2, th2, plo, phi, lo, hi, perm, parents, offsets,
-                                          starts, stops, kind, axis, dof_joint, ee, ee_ptr, ee_nd, ee_pd,
-                                          first, max_iter, gtol, ftol, lam0, dmin, eps_active, chord_ratio, bufs, cb,
-                                          H, A, g, step, active, fixed, dfix)
+            f, it, conv, cur = _solve_one(xk, th, pth, pth2, th2, plo, phi, perm, parents, offsets, starts,
+                                          stops, kind, axis, dof_joint, ee, ee_ptr, ee_nd, ee_pd, first,
+                                          max_iter, gtol, ftol, lam0, dmin, eps_active, chord_ratio, bufs,
+                                          cb, cbp, Hp, Ap, parent_ok, Hown, Aown, g, step, active, fixed,
+                                          dfix)
             for n in range(D):
                 theta_out[k, n] = th[n]
             f_out[k] = f
