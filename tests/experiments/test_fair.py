@@ -162,3 +162,14 @@ def test_brownian_from_a_library_walks_with_the_projected_variances(tiny):
     assert [c.name for c in fair.training_set("a", [_named(tiny, "a"), _named(tiny, "b")])] == ["b"]
     with pytest.raises(ValueError, match="training clip"):
         fair.train([])
+
+
+def test_paper_protocol_pins_the_exact_solver_and_the_fair_one_uses_the_default():
+    # the paper protocol's reproducibility guarantee: its runs use the exact "lm" projection, whose
+    # iterates its recorded rows were computed with; the fair protocol and explicit choices are free
+    paper = sw.SweepSpec(clips=(None,), frames=6)
+    assert paper.run_solver == "lm" and paper.track_config("projected", 10).solver == "lm"
+    assert paper.gt_config().solver == "lm" and paper.fingerprint()["solver"] is None
+    fair_spec = sw.SweepSpec(clips=(None,), frames=6, protocol="fair")
+    assert fair_spec.run_solver is None and fair_spec.track_config("projected", 10).solver is None
+    assert sw.SweepSpec(clips=(None,), frames=6, solver="lm-fast").run_solver == "lm-fast"

@@ -1,0 +1,169 @@
+"""The fast projection solver ``"lm-fast"``: kernel vs NumPy reference, copies sharing their start,
+exact positions and targets, optimality, scipy, and the projected prior's accuracy with it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.optimize import least_squares
+
+from artrack.core.humans import default_human, default_motion
+from artrack.core.kinematics import end_effector_jacobian, end_effector_positions, forward_kinematics
+from artrack.models.priors import ProjectedPrior
+from artrack.models.projection import project, project_offsets, projected_gradient
+from artrack.models.projection_fast import fast_structure
+
+SK = default_human()
+MOTION = default_motion()
+
+
+def _case(n, noise, seed, copies=1):
+    rng = np.random.default_rng(seed)
+    th0 = np.repeat(MOTION.theta[rng.integers(0, MOTION.n_frames, n)], copies, axis=0)
+    F = end_effector_positions(SK, th0).reshape(len(th0), -1)
+    return F + noise * rng.standard_normal(F.shape), th0
+
+
+def test_structure_is_a_post_order_with_the_envelope_of_jtj():
+    perm, ee_nd, ee_pd, first = fast_structure(SK)
+    assert sorted(perm) == list(range(SK.n_dof))
+    # a joint's DoFs come after those of every joint below it
+    where = np.empty_like(perm)
+    where[perm] = np.arange(len(perm))
+    moves = SK.dof_moves
+    for a in range(SK.n_dof):
+        for b in range(SK.n_dof):
+            if SK.dof_joint[b] != SK.dof_joint[a] and moves[a, SK.dof_joint[b]]:
+                assert where[a] > where[b]  # a moves b's joint: a is above b
+    # every non-zero of JᵀJ (permuted) lies in the lower envelope
+    _, J = end_effector_jacobian(SK, MOTION.theta[:3])
+    H = np.einsum("nid,nie->de", np.abs(J), np.abs(J))[np.ix_(perm, perm)]
+    for i in range(SK.n_dof):
+        assert np.all(H[i, :first[i]] == 0.0)
+    assert np.array_equal(perm[ee_pd], ee_nd)
+
+
+@pytest.mark.parametrize("noise", [0.003, 0.03])
+def test_kernel_equals_reference(noise):
+    x, th0 = _case(30, noise, 0)
+    a = project(SK, x, th0, "lm-fast", backend="numba")
+    b = project(SK, x, th0, "lm-fast", backend="numpy")
+    np.testing.assert_allclose(a.objective, b.objective, rtol=1e-7, atol=1e-14)
+    # positions to a micrometre (a flat valley leaves the last digits of a tight solve to rounding)
+    np.testing.assert_allclose(end_effector_positions(SK, a.theta), end_effector_positions(SK, b.theta), atol=1e-6)
+    assert np.mean(a.iterations == b.iterations) >= 0.9
+    # at the prior's loose tolerances a stopping test decided by rounding (an ill-conditioned step
+    # differs in the 11th digit between the envelope Cholesky and LAPACK) may stop one step apart
+    a = project(SK, x, th0, "lm-fast", backend="numba", gtol=1e-4, ftol=1e-3)
+    b = project(SK, x, th0, "lm-fast", backend="numpy", gtol=1e-4, ftol=1e-3)
+    close = np.isclose(a.objective, b.objective, rtol=1e-7, atol=1e-14)
+    assert close.mean() >= 0.9 and np.allclose(a.objective, b.objective, rtol=1e-2)
+    assert np.mean(a.iterations == b.iterations) >= 0.9
+
+
+def test_copies_share_their_start_and_get_the_same_result_as_alone():
+    # resampling puts the copies of a particle side by side; the kernel computes their common start once
+    x, th0 = _case(6, 0.02, 1, copies=5)
+    together = project(SK, x, th0, "lm-fast", want_positions=True, gtol=1e-4, ftol=1e-3)
+    for k in range(len(x)):
+        alone = project(SK, x[k:k + 1], th0[k:k + 1], "lm-fast", want_positions=True, gtol=1e-4, ftol=1e-3)
+        assert np.array_equal(alone.theta[0], together.theta[k])
+        assert alone.objective[0] == together.objective[k] and alone.iterations[0] == together.iterations[k]
+        assert np.array_equal(alone.positions[0], together.positions[k])
+
+
+def test_positions_and_targets_are_exact():
+    x, th0 = _case(20, 0.02, 2, copies=2)
+    res = project(SK, x, th0, "lm-fast", want_positions=True)
+    assert np.array_equal(res.positions, forward_kinematics(SK, res.theta))
+    rng = np.random.default_rng(3)
+    std = rng.uniform(0.005, 0.03, x.shape[1])
+    z = rng.standard_normal(x.shape)
+    xo, r = project_offsets(SK, th0, std, z, "lm-fast", want_positions=True)
+    assert np.array_equal(xo, end_effector_positions(SK, th0).reshape(len(th0), -1) + std * z)
+    same = project(SK, xo, th0, "lm-fast", want_positions=True)
+    assert np.array_equal(r.theta, same.theta) and np.array_equal(r.positions, same.positions)
+    # other solvers: the same targets, then their own solve
+    xl, rl = project_offsets(SK, th0, std, z, "lm")
+    assert np.array_equal(xl, xo) and np.array_equal(rl.theta, project(SK, xo, th0, "lm").theta)
+
+
+def test_agrees_with_lm_and_scipy_trf():
+    x, th0 = _case(6, 0.005, 3)
+    res = project(SK, x, th0, "lm-fast", gtol=1e-12, ftol=1e-15, max_iter=300)
+    lm = project(SK, x, th0, "lm", gtol=1e-12, ftol=1e-15, max_iter=300)
+    np.testing.assert_allclose(res.objective, lm.objective, rtol=1e-6)
+    for k in range(len(x)):
+        def fun(q):
+            return end_effector_positions(SK, q).ravel() - x[k]
+
+        def jac(q):
+            return end_effector_jacobian(SK, q)[1]
+
+        ref = least_squares(fun, th0[k], jac=jac, bounds=(SK.lower, SK.upper), method="trf",
+                            xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        assert res.objective[k] <= 2 * ref.cost * (1 + 1e-6) + 1e-15
+        assert res.objective[k] == pytest.approx(2 * ref.cost, rel=1e-3)
+
+
+def test_active_bound_satisfies_kkt():
+    th0 = MOTION.theta[:1].copy()
+    e = SK.dof_index("l_elbow.Rx")
+    th0[0, e] = -0.3
+    target = th0.copy()
+    target[0, e] = 0.6  # beyond the +5° limit
+    x = end_effector_positions(SK, target).reshape(1, -1)
+    res = project(SK, x, th0, "lm-fast", gtol=1e-12, max_iter=500)
+    assert res.theta[0, e] == pytest.approx(SK.upper[e])
+    assert np.abs(projected_gradient(SK, x, res.theta)).max() < 1e-6
+
+
+def test_zero_noise_is_fixed_point():
+    x, th0 = _case(5, 0.0, 4)
+    res = project(SK, x, th0, "lm-fast")
+    np.testing.assert_allclose(res.theta, th0, atol=1e-9)
+    assert np.all(res.iterations <= 1)
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), noise=st.floats(1e-4, 0.1), copies=st.integers(1, 3))
+def test_property_within_limits_never_worse_and_matches_reference(seed, noise, copies):
+    x, th0 = _case(4, noise, seed, copies)
+    a = project(SK, x, th0, "lm-fast", max_iter=40)
+    b = project(SK, x, th0, "lm-fast", backend="numpy", max_iter=40)
+    assert np.all(SK.within_limits(a.theta, atol=0.0))
+    f0 = np.sum((x - end_effector_positions(SK, th0).reshape(len(x), -1)) ** 2, axis=1)
+    assert np.all(a.objective <= f0 + 1e-15)
+    np.testing.assert_allclose(a.objective, b.objective, rtol=1e-6, atol=1e-13)
+
+
+def test_prior_samples_stay_within_one_percent_of_the_converged_objective():
+    # the claim the prior's looser tolerances rest on: over the projected prior's own samples the
+    # objective is on average within 1 % of a tight solve's (as close as the exact "lm" gets)
+    prior = ProjectedPrior.from_positions(SK, forward_kinematics(SK, MOTION.theta)[:, SK.end_effectors])
+    assert prior.solver == "lm-fast"
+    rng = np.random.default_rng(5)
+    th = np.repeat(MOTION.theta[rng.integers(0, MOTION.n_frames, 40)], 5, axis=0)
+    z = rng.standard_normal((len(th), 3 * SK.n_end_effectors))
+    gaps = {}
+    for solver in ("lm-fast", "lm"):
+        p = prior.with_solver(solver)
+        x, info = project_offsets(SK, th, prior.std, z, solver, **p.solver_options)
+        tight = project(SK, x, th, "lm", gtol=1e-12, ftol=1e-15, max_iter=300)
+        gaps[solver] = (info.objective - tight.objective) / tight.objective
+    assert gaps["lm-fast"].mean() < 0.01 and np.median(gaps["lm-fast"]) < 1e-3
+    assert gaps["lm-fast"].mean() < 3 * gaps["lm"].mean() + 1e-3
+
+
+def test_prior_sample_and_sample_positions_draw_the_same():
+    prior = ProjectedPrior.from_positions(SK, forward_kinematics(SK, MOTION.theta)[:, SK.end_effectors])
+    th = np.repeat(MOTION.theta[:4], 3, axis=0)
+    a = prior.sample(th, np.random.default_rng(6))
+    b, pos = prior.sample_positions(th, np.random.default_rng(6))
+    assert np.array_equal(a, b) and np.array_equal(pos, forward_kinematics(SK, b))
+    # the exact solver draws the same targets from the same stream
+    x = prior.draw_targets(th, np.random.default_rng(6))
+    lm = prior.with_solver("lm").sample(th, np.random.default_rng(6))
+    assert np.array_equal(lm, project(SK, x, th, "lm", **prior.with_solver("lm").solver_options).theta)
