@@ -48,8 +48,9 @@ def test_bench_priors_section_reports_every_prior_and_the_ratios(monkeypatch, da
     monkeypatch.setattr(section, "ROUNDS", 1)
     assert "priors" in bench.SECTIONS
     res = bench.run_section("priors")
-    for p in ("angular", "projected", "tangent", "brownian"):
+    for p in ("angular", "projected", "tangent", "brownian", "projected_exact"):
         assert res[f"{p}_ms"] > 0 and res[f"{p}_predict_ms"] >= 0 and res[f"{p}_weigh_ms"] >= 0
+    assert res["projected_exact_over_angular"] > 0 and res["projected_exact_iterations"] > 0
     # the ratio is of the unrounded times; the reported times are rounded to 1 µs (0.0005 ms each way)
     a, p = res["angular_ms"], res["projected_ms"]
     assert abs(res["projected_over_angular"] - p / a) <= 5e-4 + 5e-4 * (1 + p / a) / a

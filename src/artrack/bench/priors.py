@@ -14,7 +14,10 @@ before timing.
 Reported: ``angular_ms``, ``projected_ms``, ``tangent_ms``, ``brownian_ms`` and
 their ratios to the angular prior (``projected_over_angular`` is the claim's
 number: at most 1.3), each prior's ``<prior>_predict_ms`` and ``<prior>_weigh_ms``,
-and the projection's mean iterations.
+and the projection's mean iterations. The projected and Brownian priors use
+their default solver (``"lm-fast"``); ``projected_exact_ms`` and
+``projected_exact_over_angular`` time the projected prior with the exact
+``"lm"`` solver, which the sweep's paper protocol keeps for reproducibility.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ N_PARTICLES = 1500
 N_POINTS = 1000
 N_STEPS = 12
 ROUNDS = 3
-PRIORS = ("angular", "projected", "tangent", "brownian")
+PRIORS = ("angular", "projected", "tangent", "brownian", "projected_exact")
 
 
 def _steps(clip, prior, likelihood):
@@ -43,7 +46,8 @@ def run() -> dict:
     path, name = bench_clip_or_builtin()
     clip = prepare_clip(path, N_STEPS + 1, points=N_POINTS)
     likelihood = make_likelihood(clip)
-    priors = {p: learn_prior(p, clip) for p in PRIORS}
+    priors = {p: learn_prior(p, clip) for p in PRIORS[:-1]}
+    priors["projected_exact"] = learn_prior("projected", clip, solver="lm")
     for p in PRIORS:  # compile every kernel first
         _steps(clip, priors[p], likelihood)[:1]
     best = {p: None for p in PRIORS}
@@ -61,7 +65,8 @@ def run() -> dict:
     for p in PRIORS:
         out[f"{p}_predict_ms"] = round(best[p]["predict"], 3)
         out[f"{p}_weigh_ms"] = round(best[p]["weigh"], 3)
-    info = priors["projected"].last_info
-    out["projected_iterations"] = round(float(np.mean(info.iterations)), 2) if info is not None else None
+    for key in ("projected", "projected_exact"):
+        info = priors[key].last_info
+        out[f"{key}_iterations"] = round(float(np.mean(info.iterations)), 2) if info is not None else None
     out["brownian_steps"] = priors["brownian"].steps
     return out

@@ -25,7 +25,7 @@ def samples(
     scale: list[str] = typer.Option([], "--scale", help="NAME=FACTOR multiplying an end-effector's std "
                                     "(spatial priors) and/or a DoF's or a point's DoFs' std (angular), e.g. "
                                     "--scale l_ankle=0.1 --scale r_ankle=0.1. Repeatable."),
-    solver: str = typer.Option("lm", "--solver", help="Projection solver: lm or steepest."),
+    solver: str = typer.Option("lm", "--solver", help="Projection solver: lm, lm-fast or steepest."),
     seed: int = typer.Option(0, "--seed", help="Random seed."),
     joint_map: Path | None = joint_map_option(),
     scale_units: str | None = scale_units_option(),

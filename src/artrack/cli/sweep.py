@@ -111,7 +111,9 @@ def register(app: typer.Typer) -> None:
                                          help="'recorded' (the motion capture) or 'pf' (the paper's "
                                               "pseudo-ground-truth: a projected-prior filter)."),
         gt_particles: int = typer.Option(10000, "--gt-particles", help="Particles of the pseudo-ground-truth."),
-        solver: str | None = typer.Option(None, "--solver", help="Projection solver of the projected prior."),
+        solver: str | None = typer.Option(None, "--solver", help="Projection solver of the projected "
+                                                 "prior: lm-fast, lm or steepest (default: lm under the paper "
+                                                 "protocol, whose rows it reproduces; lm-fast under fair)."),
         resampling: str = typer.Option("systematic", "--resampling", help="Resampling scheme."),
         protocol: str = typer.Option("paper", "--protocol",
                                      help="'paper' (each prior learned on the clip it is scored on, as in the "

@@ -85,8 +85,8 @@ def register(app: typer.Typer) -> None:
                                                                  "the initial pose and the variances."),
         init_frame: int = typer.Option(0, "--init-frame", min=0, help="With --init: the frame to start from."),
         solver: str | None = typer.Option(None, "--solver", help="Projection solver of the projected prior "
-                                                                   "(default: the fast one; 'steepest' = "
-                                                                   "the paper's)."),
+                                                                   "(default: lm-fast; lm = the exact one of "
+                                                                   "earlier versions; steepest = the paper's)."),
         resampling: str = typer.Option("systematic", "--resampling",
                                        help="systematic, stratified, residual or multinomial."),
         ess_threshold: float = typer.Option(1.0, "--ess-threshold",

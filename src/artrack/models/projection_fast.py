@@ -120,8 +120,9 @@ def solve_fast(skeleton: Skeleton, x, theta0, opts: dict, want_positions: bool, 
     it = np.empty(N, dtype=np.int64)
     conv = np.empty(N, dtype=np.bool_)
     pos = np.empty((N if want_positions else 1, skeleton.n_joints, 3))
-    # a few chunks a thread: the scratch is allocated once a chunk, and the load stays balanced
-    n_chunks = max(1, min(N, 4 * numba.get_num_threads()))
+    # several chunks a thread: the scratch is allocated once a chunk, and particles that need more
+    # iterations than others do not leave a thread idle at the end
+    n_chunks = max(1, min(N, 8 * numba.get_num_threads()))
     kern.lm_fast_kernel(x, theta0, offsets_mode, std, z, lo, hi, perm, np.ascontiguousarray(lo[perm]),
                         np.ascontiguousarray(hi[perm]), parents, offsets, starts, stops, kind, axis, dof_joint,
                         ee, ee_ptr, ee_nd, ee_pd, first, kmax, int(opts["max_iter"]), float(opts["gtol"]),
