@@ -3,7 +3,7 @@
 The projected prior (Sec. 3) draws a point x ∈ R^{3L} near the current
 end-effector positions and maps it back onto the set of poses the skeleton can
 reach, M = F(Θ), by this bounded non-linear least-squares problem, started at
-θ_{t-1}. Two solvers, chosen by name:
+θ_{t-1}. Three solvers, chosen by name:
 
 ``"lm"`` (default)
     Levenberg–Marquardt with an ε-active set for the bounds (Bertsekas'
@@ -25,6 +25,12 @@ reach, M = F(Θ), by this bounded non-linear least-squares problem, started at
     Armijo test along the projection arc, f(θ(a)) ≤ f(θ) − 2σ gᵀ(θ(a) − θ)
     (σ = 1e-4), trying a = 2·(last accepted step) and halving up to
     ``max_backtrack`` times. Kept as the reference for the fast solver.
+``"lm-fast"``
+    The ``"lm"`` problem, rules and tolerances with one factorisation of JᵀJ
+    where ``"lm"`` makes one an iteration (chord steps, a stop on the
+    predicted decrease, start work shared by copies of a particle):
+    :mod:`artrack.models.projection_fast`. The projected prior's default;
+    ``"lm"`` stays as it was, bit for bit, for the sweep's paper protocol.
 
 Both stop when the projected gradient w = ‖P(θ − ∇f) − θ‖_∞ ≤ ``gtol``
 (first-order optimality with bounds), when an accepted step lowers f by no
@@ -148,7 +154,8 @@ def project(skeleton: Skeleton, x, theta0, method: str = "lm", *, backend: str =
     ----------
     x : (N, L, 3) or (N, 3L) target end-effector positions, metres
     theta0 : (N, D) starting poses (θ_{t-1} for the projected prior)
-    method : "lm" (bounded Levenberg–Marquardt, default) or "steepest" (the paper's)
+    method : "lm" (bounded Levenberg–Marquardt, default), "lm-fast" (:mod:`.projection_fast`) or
+        "steepest" (the paper's)
     backend : "numba" (fused kernel, default) or "numpy" (batched reference)
     want_positions : also return every point's position (N, J, 3) at the solution. The LM kernel
         keeps the forward kinematics of its last accepted iterate, so the particle filter can weigh

@@ -9,8 +9,11 @@ tolerances. It differs from the exact ``"lm"`` solver in what it recomputes:
   is a *chord* (simplified Gauss–Newton) step, δ = A⁻¹ g with the factor A of
   the last fresh step and its fixed set, so it costs one Jᵀr and a
   back-substitution. A fresh JᵀJ and factorisation are made when the active
-  set changes, when the chord step would leave the box, or when it fails to
-  lower f;
+  set changes, when the chord step would leave the box, when its predicted
+  decrease is above ``chord_ratio`` (0.1) times the last accepted step's (a
+  slow contraction), or when it fails to lower f. An accepted chord step with
+  a gain ratio below 0.25 renews the factor too; it does not move λ (the
+  damping follows the fresh steps) and does not stop the solve on ``ftol``;
 * before trying a step it compares the decrease the linear model predicts,
   pred = 2gᵀd − dᵀHd (d the clipped step), with ``ftol``·f: when even the
   model's best step gains less, the iterate is optimal to that tolerance and
@@ -19,12 +22,16 @@ tolerances. It differs from the exact ``"lm"`` solver in what it recomputes:
 * the stops on the projected gradient (``gtol``), on an accepted step's
   actual decrease (``ftol``) and on the damping (λ > 1e10) are unchanged.
 
-So from θ_{t-1} a typical particle of the projected prior takes one fresh
-step and one chord solve whose predicted gain is below ``ftol`` f: one JᵀJ,
-one factorisation, two forward kinematics. ``iterations`` counts linear solves
-(fresh or chord). The objective agrees with ``"lm"`` and with scipy's bounded
-least squares to the tolerance (tests); the iterates are not bit-identical to
-``"lm"``'s, which the paper protocol keeps for reproducibility.
+Copies of one particle, which resampling puts side by side in θ0, share the
+work that depends on θ0 alone: the forward kinematics, the Jacobian, JᵀJ and
+the factor of the first step (λ0, no DoF fixed). A particle then pays for its
+own Jᵀr, back-substitutions and trial kinematics: on the bench clip about
+three linear solves (one fresh, the rest chord, the last one the stop test),
+two forward kinematics and, for a third of the particles, one more JᵀJ and
+factorisation. ``iterations`` counts the linear solves. The objective agrees
+with ``"lm"`` and with scipy's bounded least squares to the tolerance (tests);
+the iterates are not bit-identical to ``"lm"``'s, which the paper protocol
+keeps for reproducibility.
 
 The compiled kernel (:mod:`artrack.models._projection_fast_numba`) also
 eliminates the DoFs in the tree's post-order, where the factor of JᵀJ keeps
