@@ -6,8 +6,9 @@ the 1500 particles' previous poses are the clip's fitted angles, cycled. One
 set of targets x ~ N(F(θ_{t-1}), Σ) is drawn with a fixed seed and projected
 by
 
-* ``ms``: :meth:`ProjectedPrior.sample` with its default solver (bounded LM,
-  fused Numba kernel), the time including the draw of x;
+* ``ms``: :meth:`ProjectedPrior.sample` with its default solver (``solver``:
+  ``"lm-fast"``, fused Numba kernel), the time including the draw of x;
+* ``exact_lm_ms``: the same with the exact ``"lm"`` solver (the paper protocol's);
 * ``steepest_ms``: the same with the paper's projected steepest descent;
 * ``scipy_ms``: ``scipy.optimize.least_squares(method="trf", bounds=...)``
   with the analytic Jacobian, one particle at a time, timed on the first
@@ -113,7 +114,10 @@ def run() -> dict:
     ms = best_of(lambda: prior.sample(theta_prev, np.random.default_rng(1)), repeat=9)
     steepest_ms = best_of(lambda: steep.sample(theta_prev, np.random.default_rng(1)), repeat=3)
     x = prior.draw_targets(theta_prev, np.random.default_rng(1))
-    fast = project(model, x, theta_prev, "lm", **prior.solver_options)
+    fast = project(model, x, theta_prev, prior.solver, **prior.solver_options)
+    exact_prior = prior.with_solver("lm")
+    exact_ms = best_of(lambda: exact_prior.sample(theta_prev, np.random.default_rng(1)), repeat=9)
+    exact = project(model, x, theta_prev, "lm", **exact_prior.solver_options)
     slow = project(model, x, theta_prev, "steepest", **steep.solver_options)
     n_sub = min(SCIPY_SUBSET, N_PARTICLES)
     scipy_obj, seconds = _scipy_project(model, x[:n_sub], theta_prev[:n_sub])
@@ -133,11 +137,15 @@ def run() -> dict:
         "scipy_public_api_subset": n_pub,
         "speedup_vs_scipy_public_api": public_ms / ms,
         "speedup_vs_steepest": steepest_ms / ms,
+        "solver": prior.solver,
+        "exact_lm_ms": exact_ms,
+        "exact_lm_objective": float(exact.objective.mean()),
         "objective": float(fast.objective.mean()),
         "steepest_objective": float(slow.objective.mean()),
         "scipy_objective": float(scipy_obj.mean()),
         "objective_subset": float(fast.objective[:n_sub].mean()),
         "objective_vs_scipy": float(fast.objective[:n_sub].mean() / scipy_obj.mean() - 1.0),
+        "exact_lm_objective_vs_scipy": float(exact.objective[:n_sub].mean() / scipy_obj.mean() - 1.0),
         "iterations": float(fast.iterations.mean()),
         "steepest_iterations": float(slow.iterations.mean()),
         "fit_residual_m": fit.residual_m,
