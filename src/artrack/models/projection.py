@@ -206,8 +206,9 @@ def project_offsets(skeleton: Skeleton, theta0, std, z, method: str = "lm", *, b
     """:func:`project` of the targets x = F(θ0) + std ⊙ z: ``(x (N, 3L), ProjectionResult)``.
 
     The projected prior's draw (paper Eq. 5) with the standard normals ``z`` (N, 3L) given and ``std``
-    (3L,) metres. x is rounded as NumPy's ``F + std * z``, whichever solver; ``"lm-fast"`` forms it
-    inside its kernel from the forward kinematics at θ0 that its first step needs anyway.
+    (3L,) metres, or (N, 3L) for a spread of each particle's own (the per-limb prior). x is rounded as
+    NumPy's ``F + std * z``, whichever solver; ``"lm-fast"`` forms it inside its kernel from the forward
+    kinematics at θ0 that its first step needs anyway.
     """
     if not isinstance(skeleton, Skeleton):
         raise TypeError(f"expected a Skeleton, got {type(skeleton).__name__}")
@@ -216,8 +217,11 @@ def project_offsets(skeleton: Skeleton, theta0, std, z, method: str = "lm", *, b
     L3 = 3 * skeleton.n_end_effectors
     std = np.asarray(std, dtype=np.float64)
     z = np.asarray(z, dtype=np.float64)
-    if std.shape != (L3,) or z.shape != (N, L3):
-        raise ArgumentError(f"std must have shape ({L3},) and z ({N}, {L3}), got {std.shape} and {z.shape}")
+    if std.shape not in ((L3,), (N, L3)) or z.shape != (N, L3):
+        raise ArgumentError(f"std must have shape ({L3},) or ({N}, {L3}) and z ({N}, {L3}), got {std.shape} "
+                            f"and {z.shape}")
+    if std.ndim == 2:  # one spread a particle: the kernel takes one std, and 1 · (std ⊙ z) is exact
+        std, z = np.ones(L3), std * z
     inside = np.all((th0 >= skeleton.lower) & (th0 <= skeleton.upper))
     if method == "lm-fast" and backend == "numba" and inside and np.all(np.isfinite(z)):
         from .projection_fast import solve_fast
