@@ -11,6 +11,7 @@ from scipy.optimize import least_squares
 
 from artrack.core.humans import default_human, default_motion
 from artrack.core.kinematics import end_effector_jacobian, end_effector_positions, forward_kinematics
+from artrack.errors import ArgumentError
 from artrack.models.priors import ProjectedPrior
 from artrack.models.projection import project, project_offsets, projected_gradient
 from artrack.models.projection_fast import fast_structure
@@ -88,6 +89,13 @@ def test_positions_and_targets_are_exact():
     # other solvers: the same targets, then their own solve
     xl, rl = project_offsets(SK, th0, std, z, "lm")
     assert np.array_equal(xl, xo) and np.array_equal(rl.theta, project(SK, xo, th0, "lm").theta)
+    # a spread of each particle's own (the per-limb prior): the same targets as NumPy's F + std ⊙ z
+    std_n = std * rng.uniform(0.1, 2.0, x.shape)
+    xn, rn = project_offsets(SK, th0, std_n, z, "lm-fast")
+    assert np.array_equal(xn, end_effector_positions(SK, th0).reshape(len(th0), -1) + std_n * z)
+    assert np.array_equal(rn.theta, project(SK, xn, th0, "lm-fast").theta)
+    with pytest.raises(ArgumentError, match=r"std must have shape \(45,\) or"):
+        project_offsets(SK, th0, std[:-1], z, "lm-fast")
 
 
 def test_agrees_with_lm_and_scipy_trf():
