@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..core._kinematics_numba import jacobian_column
-from ._projection_numba import _FAST, _clip, _fk_exact
+from ._projection_numba import _FAST, _clip, _fk_exact, clamp_crossed
 
 #: an accepted chord step whose gain ratio (actual / predicted decrease) is below this renews the factor
 CHORD_RHO = 0.25
@@ -173,20 +173,7 @@ def _fast_bounded_step(pth, H, g, active, plo, phi, lam, dmin, first, fixed, dfi
                             s -= _h_entry(H, first, i, j) * dfix[j]
                     out[i] = s
         _env_solve(A, first, out)
-        crossed = False
-        for p in range(D):
-            if fixed[p]:
-                continue
-            v = pth[p] + out[p]
-            if v < plo[p]:
-                fixed[p] = True
-                dfix[p] = plo[p] - pth[p]
-                crossed = True
-            elif v > phi[p]:
-                fixed[p] = True
-                dfix[p] = phi[p] - pth[p]
-                crossed = True
-        if not crossed:
+        if not clamp_crossed(pth, out, plo, phi, fixed, dfix):
             break
         clamped = True
     return True

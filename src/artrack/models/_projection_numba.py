@@ -151,6 +151,26 @@ def _damped_solve(H, g, fixed, dfix, lam, dmin, A, y, out):
     return True
 
 
+@njit(cache=True, boundscheck=False, inline="always")
+def clamp_crossed(th, step, lo, hi, fixed, dfix) -> bool:
+    """Clamp every free DoF whose ``th + step`` leaves the box [lo, hi] to the bound it crosses (fixed,
+    with that displacement in ``dfix``); True when one did (the free rest must then be solved again)."""
+    crossed = False
+    for n in range(th.shape[0]):
+        if fixed[n]:
+            continue
+        v = th[n] + step[n]
+        if v < lo[n]:
+            fixed[n] = True
+            dfix[n] = lo[n] - th[n]
+            crossed = True
+        elif v > hi[n]:
+            fixed[n] = True
+            dfix[n] = hi[n] - th[n]
+            crossed = True
+    return crossed
+
+
 @njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
 def _bounded_step(th, H, g, active, lo, hi, lam, dmin, fixed, dfix, A, y, out):
     """The bounded Gauss–Newton/LM step: ε-active DoFs stay, free DoFs whose step would leave the box
@@ -162,20 +182,7 @@ def _bounded_step(th, H, g, active, lo, hi, lam, dmin, fixed, dfix, A, y, out):
     for _ in range(D + 1):
         if not _damped_solve(H, g, fixed, dfix, lam, dmin, A, y, out):
             return False
-        crossed = False
-        for n in range(D):
-            if fixed[n]:
-                continue
-            v = th[n] + out[n]
-            if v < lo[n]:
-                fixed[n] = True
-                dfix[n] = lo[n] - th[n]
-                crossed = True
-            elif v > hi[n]:
-                fixed[n] = True
-                dfix[n] = hi[n] - th[n]
-                crossed = True
-        if not crossed:
+        if not clamp_crossed(th, out, lo, hi, fixed, dfix):
             break
     return True
 
