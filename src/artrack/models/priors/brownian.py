@@ -56,8 +56,12 @@ class BrownianPrior(ProjectedPrior):
             raise ArgumentError(f"steps must be a positive integer, got {steps!r}")
         super().__init__(skeleton, variances, solver, backend, **solver_options)
         self.steps = int(steps)
-        # the variance of each sub-step: Σ / k, so k independent steps add up to Σ to first order
-        self.step_std = self.std / np.sqrt(self.steps)
+
+    @property
+    def step_std(self):
+        """Each sub-step's std: the variance Σ / k, so k independent steps add up to Σ to first order
+        (derived from ``std``, so a per-particle ``std`` (N, 3L) gives per-particle sub-steps)."""
+        return self.std / np.sqrt(self.steps)
 
     def __repr__(self):
         return f"BrownianPrior({self.skeleton.name!r}, steps={self.steps}, solver={self.solver!r})"

@@ -157,9 +157,7 @@ class LimbScalePrior:
     def draw(self, theta, factors, rng: np.random.Generator) -> np.ndarray:
         """The base prior's draw from ``theta`` (N, D) with particle i's std × ``factors[i]`` (N, G)."""
         b = copy.copy(self.base)
-        b.std = self.base.std * factors[:, self.groups]
-        if hasattr(b, "step_std"):  # the Brownian walk's sub-steps
-            b.step_std = b.std / np.sqrt(b.steps)
+        b.std = self.base.std * factors[:, self.groups]  # (the Brownian walk derives its sub-steps' from it)
         out = b.sample(theta, rng)
         self.last_info = getattr(b, "last_info", None)
         return np.asarray(out, dtype=np.float64)
