@@ -82,10 +82,11 @@ def register(app: typer.Typer) -> None:
                 typer.echo(" ".join(str(k) for k in key[:5]) + f" E={100 * key[5]:.2f}cm max={100 * key[6]:.1f}cm")
             return
         with user_errors():
+            from ..errors import ArgumentError
             from ..experiments.generalise import FACTOR_CRITERIA
 
             if factor not in FACTOR_CRITERIA:
-                raise ValueError(f"--factor must be one of {', '.join(FACTOR_CRITERIA)}, got {factor!r}")
+                raise ArgumentError(f"--factor must be one of {', '.join(FACTOR_CRITERIA)}, got {factor!r}")
             training, motions = [], []
             for spec in clips:
                 path, _, start = str(spec).partition("@")

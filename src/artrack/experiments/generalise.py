@@ -99,10 +99,9 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
     ``velocity``: the DoFs with a velocity. ``cache``: a folder where the held-out libraries are kept
     (``without-NAME.json``) and read back on the next study.
     """
-    from ..models.priors.library import load_library, save_library
     import warnings
 
-    from ..models.priors.library import DEFAULT_DYNAMICS
+    from ..models.priors.library import DEFAULT_DYNAMICS, load_library, save_library
     from ..models.priors.limbscale import PerLimbLibrary
 
     if study not in STUDIES:
