@@ -53,6 +53,7 @@ __all__ = [
     "human_model",
     "skin_radii",
     "BUILTIN_LENGTHS",
+    "BUILTIN_STATURE",
 ]
 
 #: (name, parent, joint type, rotation axes in order)
@@ -199,7 +200,9 @@ def _build(lengths: dict, shoulder_offset, hip_offset, name: str, ground_truth=N
         ground_truth=ground_truth, name=name)
 
 
-#: the built-in adult's segment lengths and girdle offsets (left side), metres, for a stature of 1.75 m
+#: the built-in adult's stature, metres (:func:`default_human`)
+BUILTIN_STATURE = 1.75
+#: the built-in adult's segment lengths and girdle offsets (left side), metres, for :data:`BUILTIN_STATURE`
 BUILTIN_LENGTHS = dict(torso=0.50, head=0.16, upper_arm=0.29, forearm=0.26, thigh=0.43, shank=0.42)
 BUILTIN_SHOULDER = (0.18, 0.44, -0.01)
 BUILTIN_HIP = (0.09, -0.06, 0.0)

@@ -64,7 +64,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.humans import BUILTIN_HIP, BUILTIN_LENGTHS, BUILTIN_SHOULDER, human_model, skin_radii
+from ..core.humans import (BUILTIN_HIP, BUILTIN_LENGTHS, BUILTIN_SHOULDER, BUILTIN_STATURE, human_model,
+                           skin_radii)
 from ..core.kinematics import forward_kinematics
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
@@ -78,7 +79,6 @@ PARAMETERS = ("torso", "head", "shoulder_x", "shoulder_y", "upper_arm", "forearm
 _BOUNDS = {"torso": (0.75, 1.33), "head": (0.4, 1.5), "shoulder_x": (0.4, 1.5), "shoulder_y": (0.75, 1.33),
            "upper_arm": (0.75, 1.33), "forearm": (0.75, 1.33), "hip_x": (0.4, 1.5), "hip_y": (0.4, 1.5),
            "thigh": (0.75, 1.33), "shank": (0.75, 1.33)}
-_BUILTIN_STATURE = 1.75
 _SIGMA, _TAU = 0.03, 0.10
 _PROPORTION_SD = 0.15  # the weak pull towards the built-in proportions, as a log-ratio
 _SAMPLES = 5
@@ -87,7 +87,7 @@ _SAMPLES = 5
 def builtin_parameters(height: float) -> np.ndarray:
     """(10,) the built-in human's :data:`PARAMETERS` scaled to ``height`` metres."""
     L = BUILTIN_LENGTHS
-    s = height / _BUILTIN_STATURE
+    s = height / BUILTIN_STATURE
     return s * np.array([L["torso"], L["head"], BUILTIN_SHOULDER[0], BUILTIN_SHOULDER[1], L["upper_arm"],
                          L["forearm"], BUILTIN_HIP[0], -BUILTIN_HIP[1], L["thigh"], L["shank"]])
 
@@ -95,7 +95,7 @@ def builtin_parameters(height: float) -> np.ndarray:
 def body_from_parameters(p, height: float, name: str | None = None) -> Skeleton:
     """The tracking model of parameters ``p`` (10,), metres; ``height`` scales the skin radii's bounds."""
     p = np.asarray(p, float)
-    s = height / _BUILTIN_STATURE
+    s = height / BUILTIN_STATURE
     lengths = dict(torso=p[0], head=p[1], upper_arm=p[4], forearm=p[5], thigh=p[8], shank=p[9])
     return human_model(lengths, (p[2], p[3], BUILTIN_SHOULDER[2] * s), (p[6], -p[7], BUILTIN_HIP[2] * s),
                        name=name or f"stranger({height:.2f} m, fitted)", radius_scale=s)
@@ -107,7 +107,7 @@ class _Tree:
     def __init__(self, model: Skeleton, height: float):
         self.parents = np.asarray(model.parents)
         self.bones = np.asarray(model.bones)
-        self.s = height / _BUILTIN_STATURE
+        self.s = height / BUILTIN_STATURE
         ix = {n: i for i, n in enumerate(model.joint_names)}
         self.ix = ix
         self.sz, self.hz = BUILTIN_SHOULDER[2] * self.s, BUILTIN_HIP[2] * self.s

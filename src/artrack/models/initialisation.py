@@ -72,11 +72,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.humans import default_human
+from ..core.humans import BUILTIN_STATURE, default_human
 from ..core.kinematics import forward_kinematics
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
-from .body_fit import builtin_parameters, fit_body
+from .body_fit import PARAMETERS, builtin_parameters, fit_body
 from .annealing import (SearchScore, anneal, draw_global, follow, heading_sweep, limb_search, local, retarget,
                         set_heading, torso_heading)
 from .likelihood import HalfCylinderLikelihood
@@ -86,7 +86,7 @@ from .person import (UP_AXES, PersonNotFoundError, check_frame, estimate_height,
 __all__ = ["Initialisation", "initialise", "scaled_human", "stature", "DEFAULT_STATURE"]
 
 #: height of the built-in human, metres
-DEFAULT_STATURE = 1.75
+DEFAULT_STATURE = BUILTIN_STATURE
 _REST_HEAD_ANKLE = None  # the built-in human's rest (head − ankle) height, filled lazily
 
 
@@ -327,7 +327,8 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     if refine:
         # every bone length (left/right symmetric) and the poses of three frames, fitted jointly to the clouds
         frames_fit = [persons[t] for t in check]
-        start_poses = np.array([local(final, lik_for(final), persons[t], retarget(poses[t], model, final, floor_y),
+        lik_start = lik_for(final)
+        start_poses = np.array([local(final, lik_start, persons[t], retarget(poses[t], model, final, floor_y),
                                       rng, n=n_loc // 2)[0] for t in check])
         body = fit_body(final, [voxel_downsample(c, fit_points) for c in frames_fit], start_poses, height,
                         max_nfev=fit_iterations)
@@ -335,10 +336,13 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
         sizes["bones"] = {"factors": {k: round(v, 3) for k, v in body.factors.items()},
                           "cost": [round(body.cost_before, 1), round(body.cost_after, 1)],
                           "evaluations": body.evaluations, "seconds": round(body.seconds, 2)}
-        b = builtin_parameters(height)
+        b = dict(zip(PARAMETERS, builtin_parameters(height)))
         f = body.factors
-        arms = float((f["upper_arm"] * b[4] + f["forearm"] * b[5]) / (b[4] + b[5]))
-        legs = float((f["thigh"] * b[8] + f["shank"] * b[9]) / (b[8] + b[9]))
+
+        def length_factor(upper, lower):  # of the whole limb, for the diagnostics' arm and leg factors
+            return float((f[upper] * b[upper] + f[lower] * b[lower]) / (b[upper] + b[lower]))
+
+        arms, legs = length_factor("upper_arm", "forearm"), length_factor("thigh", "shank")
     tick["bones"] = time.perf_counter() - t0
     lik_final = lik_for(final)
     theta0, ll0 = local(final, lik_final, P0, start, rng, n=n_loc, layers=6)
