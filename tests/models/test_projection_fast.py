@@ -46,6 +46,32 @@ def test_structure_is_a_post_order_with_the_envelope_of_jtj():
     assert np.array_equal(perm[ee_pd], ee_nd)
 
 
+@pytest.mark.parametrize("shift", [0.0, 50.0])
+def test_tree_gradient_is_jacobian_transpose_residual(shift):
+    """The kernel's backward-pass Jᵀr equals the dense Jacobian's, also for a body 50 m from the origin
+    (positions are taken from the root, so the cancellation does not grow with the distance)."""
+    from artrack.models import _projection_fast_numba as kern
+    from artrack.models.projection import _structure
+
+    parents, offsets, starts, stops, kind, axis, dof_joint, ee, *_ = _structure(SK)
+    perm, *_ = fast_structure(SK)
+    rng = np.random.default_rng(3)
+    th = np.clip(MOTION.theta[rng.integers(0, MOTION.n_frames, 8)] + 0.3 * rng.standard_normal((8, SK.n_dof)),
+                 SK.lower, SK.upper)
+    th[:, SK.dof_kind == 1] += shift  # the root's translation DoFs move the whole body
+    sk = SK if shift == 0.0 else SK.with_limits(np.minimum(SK.lower, th.min(0)), np.maximum(SK.upper, th.max(0)))
+    F, Jac = end_effector_jacobian(sk, th, backend="numpy")
+    J, D = SK.n_joints, SK.n_dof
+    pos, R, waxis = np.empty((J, 3)), np.empty((J, 3, 3)), np.empty((D, 3))
+    S, M, g = np.empty((J, 3)), np.empty((J, 3)), np.empty(D)
+    for k in range(len(th)):
+        x = F[k].reshape(-1) + 0.05 * rng.standard_normal(F[k].size)
+        kern._fk_exact(th[k], parents, offsets, starts, stops, kind, axis, pos, R, waxis)
+        kern._gradient_tree(x, pos, waxis, parents, kind, dof_joint, ee, perm, S, M, g)
+        want = (Jac[k].T @ (x - F[k].reshape(-1)))[perm]
+        np.testing.assert_allclose(g, want, rtol=1e-9, atol=1e-12)
+
+
 @pytest.mark.parametrize("noise", [0.003, 0.03])
 def test_kernel_equals_reference(noise):
     x, th0 = _case(30, noise, 0)

@@ -11,6 +11,10 @@ problem and stopping tolerances:
 * one JᵀJ and one factorisation a particle in the usual case: after an accepted step the next
   step is a chord (simplified Gauss–Newton) step with the same factor, which costs a Jᵀr and a
   back-substitution; the solve stops when the step's predicted decrease is below ``ftol``·f;
+* Jᵀr, which every step needs, is one backward pass over the tree (:func:`_gradient_tree`, O(J + D))
+  rather than a sum over the Jacobian's columns; the columns are formed only where JᵀJ is;
+* the factor keeps the reciprocal of its diagonal, so that no division lies on the solves' and the
+  factorisation's dependency chains;
 * the forward kinematics is exact (not fast-math) throughout, so the positions at the solution
   are those of :func:`artrack.forward_kinematics`, bit for bit, and are handed out as they are;
 * the targets x = F(θ0) + σ ⊙ z can be formed inside (``offsets``), from the forward kinematics
@@ -90,9 +94,66 @@ def _gradient(xk, pos, waxis, kind, dof_joint, ee, ee_ptr, ee_nd, ee_pd, first, 
                     H[pa, ee_pd[q0 + b]] += a0 * cb[b, 0] + a1 * cb[b, 1] + a2 * cb[b, 2]
 
 
+@njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
+def _gradient_tree(xk, pos, waxis, parents, kind, dof_joint, ee, perm, S, M, g):
+    """g = Jᵀ(x − F) (permuted) by one backward pass over the tree, without the Jacobian's columns.
+
+    With r_l = x_l − F_l, q = p − p_root, S_j = Σ r_l and M_j = Σ q_l × r_l over the end-effectors l
+    in the subtree of point j (j included), a translation DoF of j has g = a · S_j and a rotation DoF
+    of j (world axis a) g = Σ_l a · ((q_l − q_j) × r_l) = a · (M_j − q_j × S_j): O(J + D) work instead
+    of one column per (end-effector, DoF) pair. Positions are taken from the root so that the
+    cancellation in M_j − q_j × S_j is bounded by the body's size, not by where it stands in the
+    room; the point j's own term, (q_j − q_j) × r_j = 0, cancels to rounding. ``S`` and ``M`` are
+    (J, 3) scratch."""
+    J = parents.shape[0]
+    for j in range(J):
+        for c in range(3):
+            S[j, c] = 0.0
+            M[j, c] = 0.0
+    for l in range(ee.shape[0]):
+        i = ee[l]
+        r0 = xk[3 * l] - pos[i, 0]
+        r1 = xk[3 * l + 1] - pos[i, 1]
+        r2 = xk[3 * l + 2] - pos[i, 2]
+        q0 = pos[i, 0] - pos[0, 0]
+        q1 = pos[i, 1] - pos[0, 1]
+        q2 = pos[i, 2] - pos[0, 2]
+        S[i, 0] += r0
+        S[i, 1] += r1
+        S[i, 2] += r2
+        M[i, 0] += q1 * r2 - q2 * r1
+        M[i, 1] += q2 * r0 - q0 * r2
+        M[i, 2] += q0 * r1 - q1 * r0
+    for j in range(J - 1, 0, -1):  # a point's parent precedes it
+        par = parents[j]
+        if par >= 0:
+            for c in range(3):
+                S[par, c] += S[j, c]
+                M[par, c] += M[j, c]
+    for p in range(perm.shape[0]):
+        n = perm[p]
+        j = dof_joint[n]
+        s0 = S[j, 0]
+        s1 = S[j, 1]
+        s2 = S[j, 2]
+        if kind[n] == 1:
+            g[p] = waxis[n, 0] * s0 + waxis[n, 1] * s1 + waxis[n, 2] * s2
+        else:
+            q0 = pos[j, 0] - pos[0, 0]
+            q1 = pos[j, 1] - pos[0, 1]
+            q2 = pos[j, 2] - pos[0, 2]
+            m0 = M[j, 0] - (q1 * s2 - q2 * s1)
+            m1 = M[j, 1] - (q2 * s0 - q0 * s2)
+            m2 = M[j, 2] - (q0 * s1 - q1 * s0)
+            g[p] = waxis[n, 0] * m0 + waxis[n, 1] * m1 + waxis[n, 2] * m2
+
+
 @njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST, inline="always")
 def _env_cholesky(A, first) -> bool:
-    """A = L Lᵀ in place on the envelope rows (row p holds columns first[p]..p); False if not definite."""
+    """A = L Lᵀ in place on the envelope rows (row p holds columns first[p]..p); False if not definite.
+
+    The diagonal is stored as its reciprocal, 1 / L[p, p]: the factorisation's and the solves' divisions,
+    which lie on the dependency chain of every row, become multiplications."""
     D = A.shape[0]
     for i in range(D):
         fi = first[i]
@@ -101,27 +162,28 @@ def _env_cholesky(A, first) -> bool:
             k0 = first[j] if first[j] > fi else fi
             for k in range(k0, j):
                 s -= A[i, k] * A[j, k]
-            A[i, j] = s / A[j, j]
+            A[i, j] = s * A[j, j]
         s = A[i, i]
         for k in range(fi, i):
             s -= A[i, k] * A[i, k]
         if not s > 0.0:
             return False
-        A[i, i] = np.sqrt(s)
+        A[i, i] = 1.0 / np.sqrt(s)
     return True
 
 
 @njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST, inline="always")
 def _env_solve(L, first, b):
-    """Solve L Lᵀ x = b in place on ``b`` with the envelope factor of :func:`_env_cholesky`."""
+    """Solve L Lᵀ x = b in place on ``b`` with the envelope factor of :func:`_env_cholesky`
+    (reciprocal diagonal)."""
     D = L.shape[0]
     for i in range(D):
         s = b[i]
         for k in range(first[i], i):
             s -= L[i, k] * b[k]
-        b[i] = s / L[i, i]
+        b[i] = s * L[i, i]
     for i in range(D - 1, -1, -1):
-        v = b[i] / L[i, i]
+        v = b[i] * L[i, i]
         b[i] = v
         for k in range(first[i], i):
             b[k] -= L[i, k] * v
@@ -250,7 +312,7 @@ def _parent(th, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_p
 @njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
 def _solve_one(xk, th, pth, pth2, th2, plo, phi, perm, parents, offsets, starts, stops, kind, axis,
                dof_joint, ee, ee_ptr, ee_nd, ee_pd, first, max_iter, gtol, ftol, lam0, dmin, eps_active,
-               chord_ratio, bufs, cb, cbp, Hp, Ap, parent_ok, Hown, Aown, g, step, active, fixed, dfix):
+               chord_ratio, bufs, cb, cbp, Hp, Ap, parent_ok, Hown, Aown, g, step, active, fixed, dfix, S, M):
     """One particle's solve from its parent's θ0 = ``th`` (in the box), whose kinematics is ``bufs[2]``
     and whose Jacobian columns, JᵀJ and undamped-set factor are ``cbp``, ``Hp``, ``Ap``.
 
@@ -260,16 +322,7 @@ def _solve_one(xk, th, pth, pth2, th2, plo, phi, perm, parents, offsets, starts,
     cur = 2
     pos = bufs[2][0]
     f = _objective(xk, pos, ee)
-    # g = Jᵀr at θ0 from the parent's columns
-    for p in range(D):
-        g[p] = 0.0
-    for l in range(ee.shape[0]):
-        i = ee[l]
-        r0 = xk[3 * l] - pos[i, 0]
-        r1 = xk[3 * l + 1] - pos[i, 1]
-        r2 = xk[3 * l + 2] - pos[i, 2]
-        for q in range(ee_ptr[l], ee_ptr[l + 1]):
-            g[ee_pd[q]] += cbp[q, 0] * r0 + cbp[q, 1] * r1 + cbp[q, 2] * r2
+    _gradient_tree(xk, pos, bufs[2][2], parents, kind, dof_joint, ee, perm, S, M, g)  # g = Jᵀr at θ0
     H = Hp  # JᵀJ of the model: the parent's until a fresh one is formed at a later iterate
     A = Ap  # the factor of the last fresh step: the parent's (no DoF fixed) until one is made here
     h_here = True  # H was computed at the current iterate
@@ -365,7 +418,7 @@ def _solve_one(xk, th, pth, pth2, th2, plo, phi, perm, parents, offsets, starts,
                 conv = True
                 break
             pos, R, waxis = bufs[cur]
-            _gradient(xk, pos, waxis, kind, dof_joint, ee, ee_ptr, ee_nd, ee_pd, first, False, cb, g, H)
+            _gradient_tree(xk, pos, waxis, parents, kind, dof_joint, ee, perm, S, M, g)
         elif chord:
             factor = False  # the stale model failed: a fresh factor at this iterate, same damping
         else:
@@ -424,6 +477,8 @@ def lm_fast_kernel(x, theta0, offsets_mode, std, z, lo, hi, perm, plo, phi, pare
         active = np.zeros(D, dtype=np.bool_)
         fixed = np.zeros(D, dtype=np.bool_)
         dfix = np.empty(D)
+        S = np.empty((J, 3))
+        M = np.empty((J, 3))
         parent_ok = False
         for k in range(k0, k1):
             pos, R, waxis = bufs[2]
@@ -439,7 +494,7 @@ def lm_fast_kernel(x, theta0, offsets_mode, std, z, lo, hi, perm, plo, phi, pare
                                           stops, kind, axis, dof_joint, ee, ee_ptr, ee_nd, ee_pd, first,
                                           max_iter, gtol, ftol, lam0, dmin, eps_active, chord_ratio, bufs,
                                           cb, cbp, Hp, Ap, parent_ok, Hown, Aown, g, step, active, fixed,
-                                          dfix)
+                                          dfix, S, M)
             for n in range(D):
                 theta_out[k, n] = th[n]
             f_out[k] = f
