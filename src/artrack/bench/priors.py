@@ -29,7 +29,7 @@ from .data import bench_clip_or_builtin
 N_PARTICLES = 1500
 N_POINTS = 1000
 N_STEPS = 12
-ROUNDS = 3
+ROUNDS = 5
 PRIORS = ("angular", "projected", "tangent", "brownian", "projected_exact")
 
 

@@ -61,20 +61,15 @@ def _objective(xk, pos, ee):
 
 
 @njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
-def _gradient(xk, pos, waxis, kind, dof_joint, ee, ee_ptr, ee_nd, ee_pd, first, want_h, cb, g, H):
-    """g = Jᵀ(x − F) (permuted) and, with ``want_h``, the envelope of the lower triangle of H = JᵀJ."""
-    D = g.shape[0]
+def _jtj(pos, waxis, kind, dof_joint, ee, ee_ptr, ee_nd, ee_pd, first, cb, H):
+    """The lower envelope of H = JᵀJ (permuted) at the kinematics ``pos``, ``waxis``; ``cb`` (kmax, 3)
+    holds one end-effector's Jacobian columns at a time."""
+    D = H.shape[0]
     for p in range(D):
-        g[p] = 0.0
-    if want_h:
-        for p in range(D):
-            for q in range(first[p], p + 1):
-                H[p, q] = 0.0
+        for q in range(first[p], p + 1):
+            H[p, q] = 0.0
     for l in range(ee.shape[0]):
         i = ee[l]
-        r0 = xk[3 * l] - pos[i, 0]
-        r1 = xk[3 * l + 1] - pos[i, 1]
-        r2 = xk[3 * l + 2] - pos[i, 2]
         q0 = ee_ptr[l]
         q1 = ee_ptr[l + 1]
         for q in range(q0, q1):
@@ -82,16 +77,14 @@ def _gradient(xk, pos, waxis, kind, dof_joint, ee, ee_ptr, ee_nd, ee_pd, first, 
             cb[q - q0, 0] = c0
             cb[q - q0, 1] = c1
             cb[q - q0, 2] = c2
-            g[ee_pd[q]] += c0 * r0 + c1 * r1 + c2 * r2
-        if want_h:
-            # ee_pd ascending within an end-effector: (pa, pb) with b <= a is in the lower triangle
-            for a in range(q1 - q0):
-                pa = ee_pd[q0 + a]
-                a0 = cb[a, 0]
-                a1 = cb[a, 1]
-                a2 = cb[a, 2]
-                for b in range(a + 1):
-                    H[pa, ee_pd[q0 + b]] += a0 * cb[b, 0] + a1 * cb[b, 1] + a2 * cb[b, 2]
+        # ee_pd ascending within an end-effector: (pa, pb) with b <= a is in the lower triangle
+        for a in range(q1 - q0):
+            pa = ee_pd[q0 + a]
+            a0 = cb[a, 0]
+            a1 = cb[a, 1]
+            a2 = cb[a, 2]
+            for b in range(a + 1):
+                H[pa, ee_pd[q0 + b]] += a0 * cb[b, 0] + a1 * cb[b, 1] + a2 * cb[b, 2]
 
 
 @njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
@@ -276,32 +269,13 @@ def _predicted(pth, pth2, step, g, H, plo, phi, first):
 
 @njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
 def _parent(th, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr, ee_nd, ee_pd, first,
-            lam0, dmin, pos, R, waxis, cbp, Hp, Ap) -> bool:
+            lam0, dmin, pos, R, waxis, cb, Hp, Ap) -> bool:
     """What every particle started at θ0 = ``th`` shares: the exact forward kinematics (pos, R, waxis),
-    the end-effector Jacobian columns ``cbp`` (one row per ``ee_pd`` entry), H = JᵀJ (lower envelope)
-    and the factor of H + λ0 diag(diag H + dmin) with no DoF fixed in ``Ap``. False when it is not
-    definite (every particle then makes its own bounded step)."""
+    H = JᵀJ (lower envelope) and the factor of H + λ0 diag(diag H + dmin) with no DoF fixed in ``Ap``.
+    False when it is not definite (every particle then makes its own bounded step)."""
     D = th.shape[0]
     _fk_exact(th, parents, offsets, starts, stops, kind, axis, pos, R, waxis)
-    for p in range(D):
-        for q in range(first[p], p + 1):
-            Hp[p, q] = 0.0
-    for l in range(ee.shape[0]):
-        i = ee[l]
-        q0 = ee_ptr[l]
-        q1 = ee_ptr[l + 1]
-        for q in range(q0, q1):
-            c0, c1, c2 = jacobian_column(ee_nd[q], i, kind, dof_joint, waxis, pos)
-            cbp[q, 0] = c0
-            cbp[q, 1] = c1
-            cbp[q, 2] = c2
-        for a in range(q0, q1):
-            pa = ee_pd[a]
-            a0 = cbp[a, 0]
-            a1 = cbp[a, 1]
-            a2 = cbp[a, 2]
-            for b in range(q0, a + 1):
-                Hp[pa, ee_pd[b]] += a0 * cbp[b, 0] + a1 * cbp[b, 1] + a2 * cbp[b, 2]
+    _jtj(pos, waxis, kind, dof_joint, ee, ee_ptr, ee_nd, ee_pd, first, cb, Hp)
     for p in range(D):
         for q in range(first[p], p):
             Ap[p, q] = Hp[p, q]
@@ -312,9 +286,9 @@ def _parent(th, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_p
 @njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
 def _solve_one(xk, th, pth, pth2, th2, plo, phi, perm, parents, offsets, starts, stops, kind, axis,
                dof_joint, ee, ee_ptr, ee_nd, ee_pd, first, max_iter, gtol, ftol, lam0, dmin, eps_active,
-               chord_ratio, bufs, cb, cbp, Hp, Ap, parent_ok, Hown, Aown, g, step, active, fixed, dfix, S, M):
+               chord_ratio, bufs, cb, Hp, Ap, parent_ok, Hown, Aown, g, step, active, fixed, dfix, S, M):
     """One particle's solve from its parent's θ0 = ``th`` (in the box), whose kinematics is ``bufs[2]``
-    and whose Jacobian columns, JᵀJ and undamped-set factor are ``cbp``, ``Hp``, ``Ap``.
+    and whose JᵀJ and undamped-set factor are ``Hp``, ``Ap``.
 
     Returns (f, iterations, converged, index of the buffer holding the solution's kinematics).
     """
@@ -369,8 +343,8 @@ def _solve_one(xk, th, pth, pth2, th2, plo, phi, perm, parents, offsets, starts,
         if not ok:
             if not h_here:
                 pos, R, waxis = bufs[cur]
-                H = Hown
-                _gradient(xk, pos, waxis, kind, dof_joint, ee, ee_ptr, ee_nd, ee_pd, first, True, cb, g, H)
+                H = Hown  # g is the current iterate's already
+                _jtj(pos, waxis, kind, dof_joint, ee, ee_ptr, ee_nd, ee_pd, first, cb, H)
                 h_here = True
             A = Aown
             ok = _fast_bounded_step(pth, H, g, active, plo, phi, lam, dmin, first, fixed, dfix, A, step)
@@ -455,7 +429,6 @@ def lm_fast_kernel(x, theta0, offsets_mode, std, z, lo, hi, perm, plo, phi, pare
     N = theta0.shape[0]
     D = theta0.shape[1]
     J = parents.shape[0]
-    nnz = ee_nd.shape[0]
     for c in prange(n_chunks):
         k0 = (N * c) // n_chunks
         k1 = (N * (c + 1)) // n_chunks
@@ -463,7 +436,6 @@ def lm_fast_kernel(x, theta0, offsets_mode, std, z, lo, hi, perm, plo, phi, pare
                 (np.empty((J, 3)), np.empty((J, 3, 3)), np.empty((D, 3))),
                 (np.empty((J, 3)), np.empty((J, 3, 3)), np.empty((D, 3))))
         cb = np.empty((kmax, 3))
-        cbp = np.empty((nnz, 3))
         Hp = np.zeros((D, D))
         Ap = np.zeros((D, D))
         Hown = np.zeros((D, D))
@@ -484,7 +456,7 @@ def lm_fast_kernel(x, theta0, offsets_mode, std, z, lo, hi, perm, plo, phi, pare
             pos, R, waxis = bufs[2]
             if k == k0 or not _same_row(theta0, k):
                 parent_ok = _parent(theta0[k], parents, offsets, starts, stops, kind, axis, dof_joint, ee,
-                                    ee_ptr, ee_nd, ee_pd, first, lam0, dmin, pos, R, waxis, cbp, Hp, Ap)
+                                    ee_ptr, ee_nd, ee_pd, first, lam0, dmin, pos, R, waxis, cb, Hp, Ap)
             for n in range(D):
                 th[n] = theta0[k, n]
             xk = x[k]
@@ -493,7 +465,7 @@ def lm_fast_kernel(x, theta0, offsets_mode, std, z, lo, hi, perm, plo, phi, pare
             f, it, conv, cur = _solve_one(xk, th, pth, pth2, th2, plo, phi, perm, parents, offsets, starts,
                                           stops, kind, axis, dof_joint, ee, ee_ptr, ee_nd, ee_pd, first,
                                           max_iter, gtol, ftol, lam0, dmin, eps_active, chord_ratio, bufs,
-                                          cb, cbp, Hp, Ap, parent_ok, Hown, Aown, g, step, active, fixed,
+                                          cb, Hp, Ap, parent_ok, Hown, Aown, g, step, active, fixed,
                                           dfix, S, M)
             for n in range(D):
                 theta_out[k, n] = th[n]
