@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..core._kinematics_numba import jacobian_column
-from ._projection_numba import _FAST, _clip, _fk_exact, clamp_crossed
+from ._projection_numba import _FAST, _clip, _fk_exact, add_jtj_lower, clamp_crossed
 
 #: an accepted chord step whose gain ratio (actual / predicted decrease) is below this renews the factor
 CHORD_RHO = 0.25
@@ -78,13 +78,7 @@ def _jtj(pos, waxis, kind, dof_joint, ee, ee_ptr, ee_nd, ee_pd, first, cb, H):
             cb[q - q0, 1] = c1
             cb[q - q0, 2] = c2
         # ee_pd ascending within an end-effector: (pa, pb) with b <= a is in the lower triangle
-        for a in range(q1 - q0):
-            pa = ee_pd[q0 + a]
-            a0 = cb[a, 0]
-            a1 = cb[a, 1]
-            a2 = cb[a, 2]
-            for b in range(a + 1):
-                H[pa, ee_pd[q0 + b]] += a0 * cb[b, 0] + a1 * cb[b, 1] + a2 * cb[b, 2]
+        add_jtj_lower(H, cb, ee_pd, q0, q1)
 
 
 @njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)

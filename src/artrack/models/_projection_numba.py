@@ -58,6 +58,19 @@ def _store(k, th, f, it, conv, theta_out, f_out, it_out, conv_out):
     conv_out[k] = conv
 
 
+@njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST, inline="always")
+def add_jtj_lower(H, cb, idx, q0, q1):
+    """H[idx[a], idx[b]] += cb[a] · cb[b] for b <= a: one end-effector's columns ``cb`` (its DoFs
+    idx[q0:q1], ascending) added to the lower triangle of JᵀJ. Shared by the exact and the fast kernel."""
+    for a in range(q1 - q0):
+        pa = idx[q0 + a]
+        a0 = cb[a, 0]
+        a1 = cb[a, 1]
+        a2 = cb[a, 2]
+        for b in range(a + 1):
+            H[pa, idx[q0 + b]] += a0 * cb[b, 0] + a1 * cb[b, 1] + a2 * cb[b, 2]
+
+
 @njit(cache=True, boundscheck=False, error_model="numpy", fastmath=_FAST)
 def _evaluate(th, x, parents, offsets, starts, stops, kind, axis, dof_joint, ee, ee_ptr, ee_dofs,
               mode, pos, R, waxis, cb, H, g):
@@ -92,13 +105,7 @@ def _evaluate(th, x, parents, offsets, starts, stops, kind, axis, dof_joint, ee,
             g[n] += c0 * r0 + c1 * r1 + c2 * r2
         if mode == 2:
             # ee_dofs is ascending, so (na, nb) with b <= a lands in the lower triangle
-            for a in range(q1 - q0):
-                na = ee_dofs[q0 + a]
-                a0 = cb[a, 0]
-                a1 = cb[a, 1]
-                a2 = cb[a, 2]
-                for b in range(a + 1):
-                    H[na, ee_dofs[q0 + b]] += a0 * cb[b, 0] + a1 * cb[b, 1] + a2 * cb[b, 2]
+            add_jtj_lower(H, cb, ee_dofs, q0, q1)
     return f
 
 
