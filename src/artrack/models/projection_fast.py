@@ -23,12 +23,13 @@ tolerances. It differs from the exact ``"lm"`` solver in what it recomputes:
   actual decrease (``ftol``) and on the damping (λ > 1e10) are unchanged.
 
 Copies of one particle, which resampling puts side by side in θ0, share the
-work that depends on θ0 alone: the forward kinematics, the Jacobian, JᵀJ and
-the factor of the first step (λ0, no DoF fixed). A particle then pays for its
-own Jᵀr, back-substitutions and trial kinematics: on the bench clip about
-three linear solves (one fresh, the rest chord, the last one the stop test),
-two forward kinematics and, for a third of the particles, one more JᵀJ and
-factorisation. ``iterations`` counts the linear solves. The objective agrees
+work that depends on θ0 alone: the forward kinematics, JᵀJ and the factor of
+the first step (λ0, no DoF fixed). A particle then pays for its own Jᵀr (one
+backward pass over the tree), back-substitutions and trial kinematics: at the
+prior's ftol = 1e-2 on the bench clip about 2.5 linear solves (the first with
+the shared factor, then chord steps, the last one the stop test), 1.8 forward
+kinematics and, for one particle in six, one more JᵀJ and factorisation.
+``iterations`` counts the linear solves. The objective agrees
 with ``"lm"`` and with scipy's bounded least squares to the tolerance (tests);
 the iterates are not bit-identical to ``"lm"``'s, which the paper protocol
 keeps for reproducibility.
