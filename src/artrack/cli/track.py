@@ -103,6 +103,9 @@ def register(app: typer.Typer) -> None:
         sigma: float = typer.Option(0.10, "--sigma", help="Likelihood noise scale σ, metres (tempered; "
                                                           "see TrackConfig)."),
         tau: float = typer.Option(0.25, "--tau", help="Likelihood distance threshold τ, metres."),
+        layers: int = typer.Option(1, "--layers", min=1, help="Annealed layers a frame (Deutscher et al. "
+                                                             "2000; each costs one more likelihood "
+                                                             "evaluation; 1 = the plain filter)."),
         out: Path = typer.Option(..., "--out", "-o", help="Output run folder: created, or replaced whole when it "
                                                          "is empty or a previous run folder (anything else is "
                                                          "refused)."),
@@ -132,7 +135,7 @@ def register(app: typer.Typer) -> None:
             k, points_path = _parse_points_option(points)
             config = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
                                  ess_threshold=ess_threshold, estimator=estimator, scale=parse_scales(scale),
-                                 sigma=sigma, tau=tau)
+                                 sigma=sigma, tau=tau, layers=layers)
             _checks.before_tracking(out, particles, k, frames, bvh, force)  # before any work: --out, memory
             if points_path is not None:
                 from ..io.pointclouds import load_point_clouds

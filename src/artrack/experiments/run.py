@@ -31,6 +31,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from ..filter import Tracker, check_options
+from ..filter.annealed import ALPHA, SHRINK
 from ..core.humans import LIMB_GROUPS, default_motion, ground_truth_positions
 from ..io.bvh import Motion, read_bvh
 from ..core.kinematics import forward_kinematics
@@ -115,6 +116,10 @@ class TrackConfig:
     500 particles, 2 seeds: on wave-both-hands the projected prior's error
     fell from 6.4 to 2.9 cm (angular 2.4 either way) and the mean ESS rose to
     ~190; on punch the errors stayed at 6.6-7.3 cm for all priors.
+
+    ``layers`` > 1 searches within every frame by annealed layers (:mod:`artrack.filter.annealed`:
+    ``anneal_alpha`` the surviving share, ``anneal_shrink`` the diffusion's factor per layer); 1 is the
+    paper's filter.
     """
 
     prior: str = "projected"
@@ -126,6 +131,9 @@ class TrackConfig:
     sigma: float = 0.10
     tau: float = 0.25
     scale: dict = field(default_factory=dict)
+    layers: int = 1
+    anneal_alpha: float = ALPHA
+    anneal_shrink: float = SHRINK
 
     def __post_init__(self):
         if self.prior not in PRIOR_NAMES:
@@ -135,6 +143,9 @@ class TrackConfig:
         check_count(self.particles, "particles", MAX_PARTICLES)
         check_sigma_tau(self.sigma, self.tau)
         check_options(self.resampling, self.ess_threshold, self.estimator)
+        from ..filter.annealed import AnnealSettings
+
+        AnnealSettings(self.layers, self.anneal_alpha, self.anneal_shrink)
         if self.solver is not None:
             from ..models.projection import SOLVERS
             if self.solver not in SOLVERS:
@@ -385,7 +396,8 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
     initial = clip.model.clip(clip.theta[0])
     tracker = Tracker(clip.model, prior, likelihood, config.particles, rng, initial,
                       resampling=config.resampling, ess_threshold=config.ess_threshold,
-                      estimator=config.estimator)
+                      estimator=config.estimator, layers=config.layers, anneal_alpha=config.anneal_alpha,
+                      anneal_shrink=config.anneal_shrink)
     T = clip.n_frames
     wall = time.perf_counter()
     estimates = tracker.run(clip.points[1:T], None if progress is None else (lambda i: progress(i + 1)))

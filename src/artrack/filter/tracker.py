@@ -47,6 +47,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..core.kinematics import forward_kinematics
+from .annealed import ALPHA, SHRINK, AnnealSettings, anneal_layers
 from .resampling import SCHEMES, effective_sample_size, log_normalise, resample
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
@@ -95,7 +96,9 @@ class Estimate:
     resampled : bool
     degenerate : bool — the weights had to be reset
     n_points : int — points used this frame
-    timings : dict — seconds spent in ``predict``, ``weigh``, ``estimate``, ``resample``
+    timings : dict — seconds spent in ``predict`` (with the annealed layers), ``weigh``, ``estimate``,
+        ``resample``
+    betas : tuple — the β of every annealed layer before the final one (empty without layers)
     """
 
     frame: int
@@ -107,6 +110,7 @@ class Estimate:
     degenerate: bool
     n_points: int
     timings: dict = field(default_factory=dict)
+    betas: tuple = ()
 
 
 def _check_points(points) -> np.ndarray:
@@ -155,12 +159,15 @@ class Tracker:
     estimator : "angles" (default, the paper's) or "positions"
     keep_history : keep every frame's :class:`Estimate` in ``history`` (off by
         default so that a live stream's memory stays constant)
+    layers : K ≥ 1 annealed layers a frame (:mod:`.annealed`; 1, the default, is the plain filter)
+    anneal_alpha, anneal_shrink : the layers' surviving share α and diffusion factor c
     """
 
     def __init__(self, model: Skeleton, prior: PriorLike, likelihood: LikelihoodLike, n_particles: int,
                  rng: np.random.Generator, initial_theta=None, *, initial_spread=0.0,
                  resampling: str = "systematic", ess_threshold: float = 1.0, estimator: str = "angles",
-                 keep_history: bool = False):
+                 keep_history: bool = False, layers: int = 1, anneal_alpha: float = ALPHA,
+                 anneal_shrink: float = SHRINK):
         if not isinstance(model, Skeleton):
             raise TypeError(f"model must be a Skeleton, got {type(model).__name__}")
         if not isinstance(prior, PriorLike):
@@ -173,6 +180,7 @@ class Tracker:
         if n != n_particles or n < 1:
             raise ArgumentError(f"n_particles must be a positive integer, got {n_particles!r}")
         check_options(resampling, ess_threshold, estimator)
+        self.anneal = AnnealSettings(layers, anneal_alpha, anneal_shrink)
         self.model, self.prior, self.likelihood = model, prior, likelihood
         self.n_particles, self.rng = n, rng
         self.resampling, self.ess_threshold, self.estimator = resampling, float(ess_threshold), estimator
@@ -224,6 +232,12 @@ class Tracker:
         if predicted.shape != self.particles.shape:
             raise ArgumentError(f"the prior returned shape {predicted.shape}, expected {self.particles.shape}")
         self.particles = predicted
+        betas = ()
+        if self.anneal.layers > 1 and len(pts):  # the layers' search within the frame (annealed.py)
+            self.particles, self.state, self.log_weights, betas = anneal_layers(
+                self.prior, self.likelihood, self.particles, self.state, self.log_weights, pts, self.rng,
+                self.anneal, self.resampling)
+            positions = None
         t1 = time.perf_counter()
         degenerate = False
         if len(pts):
@@ -264,7 +278,7 @@ class Tracker:
             resampled = True
         t4 = time.perf_counter()
         est = Estimate(frame=self.frame, theta=theta, positions=positions, ess=ess, log_likelihood=est_ll,
-                       resampled=resampled, degenerate=degenerate, n_points=len(pts),
+                       resampled=resampled, degenerate=degenerate, n_points=len(pts), betas=tuple(betas),
                        timings={"predict": t1 - t0, "weigh": t2 - t1, "estimate": t3 - t2,
                                 "resample": t4 - t3, "total": t4 - t0})
         if self.keep_history:

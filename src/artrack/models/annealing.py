@@ -16,7 +16,7 @@ import numpy as np
 from ..core.kinematics import forward_kinematics
 from ..core.skeleton import Skeleton
 
-__all__ = ["SearchScore", "anneal", "draw_global", "local", "limb_search", "heading_sweep", "follow", "retarget",
+__all__ = ["SearchScore", "anneal", "beta_for_ess", "draw_global", "local", "limb_search", "heading_sweep", "follow", "retarget",
            "torso_heading", "set_heading"]
 
 
@@ -75,8 +75,15 @@ def _systematic(w, rng):
     return np.searchsorted(c, (rng.random() + np.arange(n)) / n)
 
 
-def _weights_for_ess(ll, alpha):
-    """Normalised weights exp(β ll) with β chosen so that ESS ≈ α N (bisection on log β)."""
+def beta_for_ess(ll, alpha, max_beta=None):
+    """``(β, weights)``: normalised weights exp(β ll) (N,) with β chosen so that ESS ≈ α N (bisection on
+    log β in [−12, 6], 40 halvings).
+
+    ``ll`` (N,) log-likelihoods, finite or −inf (−inf gets weight 0; at least one must be finite).
+    ``max_beta``: an upper bound on β — where the weights exp(max_beta · ll) already keep an ESS of
+    α N or more, β = max_beta exactly (the tracker's annealed layers cap β at 1: a likelihood flatter
+    than the target needs no sharpening). Without it the bisection runs as the start search has it.
+    """
     n = len(ll)
     d = ll - ll.max()
 
@@ -85,6 +92,11 @@ def _weights_for_ess(ll, alpha):
         return w / w.sum()
 
     lo, hi = -12.0, 6.0
+    if max_beta is not None:
+        w = w_of(float(max_beta))
+        if 1.0 / np.sum(w * w) >= alpha * n:
+            return float(max_beta), w
+        hi = min(hi, float(np.log(max_beta)))
     for _ in range(40):
         mid = 0.5 * (lo + hi)
         w = w_of(np.exp(mid))
@@ -92,7 +104,12 @@ def _weights_for_ess(ll, alpha):
             lo = mid
         else:
             hi = mid
-    return w_of(np.exp(lo))
+    return float(np.exp(lo)), w_of(np.exp(lo))
+
+
+def _weights_for_ess(ll, alpha):
+    """Normalised weights exp(β ll) with β chosen so that ESS ≈ α N (bisection on log β)."""
+    return beta_for_ess(ll, alpha)[1]
 
 
 def anneal(model, lik, points, particles, rng, layers, alpha=0.5, noise_scale=0.6, mask=None):
