@@ -38,7 +38,7 @@ def register(app: typer.Typer) -> None:
         seed: int = typer.Option(0, "--seed", help="Seed of the calibration's sampling."),
         evaluate: str | None = typer.Option(None, "--evaluate",
                                             help="Instead of writing a library: a study (loo, calibration, "
-                                                 "seeds, dynamics) of priors learned without each clip; "
+                                                 "seeds, dynamics, layers) of priors learned without each clip; "
                                                  "--out gets the rows (JSON)."),
         priors: str = typer.Option("angular,projected,tangent", "--priors", help="With --evaluate."),
         particles: str = typer.Option("250", "--particles", "-n", help="With --evaluate: e.g. 50,250."),

@@ -10,7 +10,9 @@ the tracked clip itself) or with the uncalibrated library:
   ``"per-limb"``);
 * ``calibration``: calibrated vs uncalibrated library, per clip, prior and particle count;
 * ``seeds``: one prior over several filter seeds (E and the worst frame's error);
-* ``dynamics``: random walk vs constant velocity (which should be the default).
+* ``dynamics``: random walk vs constant velocity (which should be the default);
+* ``layers``: the annealed layers of :mod:`artrack.filter.annealed`, K = 1 … :data:`LAYERS` at the same
+  particle count N and at the same cost (K layers of N // K particles against one layer of N).
 
 :func:`run_study` returns JSON-ready rows; ``artrack learn --evaluate STUDY``
 runs it on the shared clips (or any) and writes them, so every number in the
@@ -29,7 +31,9 @@ from .run import TrackConfig, prepare_clip, run_tracking
 
 __all__ = ["STUDIES", "training_set", "held_out_library", "run_study"]
 
-STUDIES = ("loo", "calibration", "seeds", "dynamics")
+STUDIES = ("loo", "calibration", "seeds", "dynamics", "layers")
+#: the layer counts the ``layers`` study compares
+LAYERS = (1, 2, 3)
 #: how a held-out library's global calibration factor is chosen
 FACTOR_CRITERIA = ("energy", "tracking")
 
@@ -79,7 +83,8 @@ def held_out_library(training: dict, held: str, *, calibrate: bool = True, seed:
 def _row(clip, prior, particles, seed, source, dynamics, result):
     m = result.metrics
     return {"clip": clip.name, "prior": prior, "particles": particles, "seed": seed, "source": source,
-            "dynamics": dynamics, "frames": m["frames"], "error_m": m["error_m"],
+            "dynamics": dynamics, "layers": m["config"]["layers"], "frames": m["frames"], "error_m": m["error_m"],
+            "seconds_per_frame": m["seconds_per_frame"],
             "max_frame_error_m": m["max_frame_error_m"],
             "per_limb_error_m": {k: v["error_m"] for k, v in m["per_limb"].items()},
             "out_of_view_frames": len(m.get("out_of_view_frames", [])),
@@ -166,15 +171,21 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
                                  (prior, n, seed, "uncalibrated", lib.uncalibrated(), dyn)]
                         if table is not None:
                             runs += [(prior, n, seed, "calibrated-tracking", lib, dyn)]
+                    elif study == "layers":
+                        # equal N, then equal cost (K likelihood evaluations of N // K particles)
+                        runs += [(prior, n, seed, f"library, {k} layers", lib, dyn, k) for k in LAYERS]
+                        runs += [(prior, max(1, n // k), seed, f"library, {k} layers, equal cost", lib, dyn, k)
+                                 for k in LAYERS if k > 1]
                     elif study == "dynamics":
                         runs += [(prior, n, seed, "library", lib, "random-walk"),
                                  (prior, n, seed, "library", lib, "constant-velocity")]
                     else:
                         runs += [(prior, n, seed, "library", lib, dyn)]
-        for prior, n, seed, source, library, d in runs:
+        for prior, n, seed, source, library, d, *layers in runs:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                res = run_tracking(clip, TrackConfig(prior=prior, particles=n), seed, library=library, dynamics=d)
+                res = run_tracking(clip, TrackConfig(prior=prior, particles=n, layers=layers[0] if layers else 1),
+                                   seed, library=library, dynamics=d)
             rows.append(_row(clip, prior, n, seed, source, d, res))
             cal = {} if library is None else getattr(library, "calibration", {}).get(prior, {}).get(d) or {}
             rows[-1]["factor"] = cal.get("factor")

@@ -9,6 +9,12 @@ One step, for the points ``Z_t`` of a frame::
                multinomial resampling — every frame, or only when the
                effective sample size (ESS) falls below ``ess_threshold · N``
 
+With ``layers=K`` > 1 the prediction is followed by K − 1 annealed layers
+(Deutscher, Blake & Reid 2000; :mod:`.annealed`): the particles are resampled
+by a softened likelihood and moved again by the prior's own noise, shrunk per
+layer, before the weighing above — a search within the frame for motion faster
+than the prior's spread. ``layers=1`` (the default) is the filter above, bit for bit.
+
 The estimate is, as in the paper, the weighted average of the particles'
 angles, mapped through forward kinematics (``estimator="angles"``). The
 alternative ``estimator="positions"`` averages the particles' point positions

@@ -47,8 +47,8 @@ def scaled(prior, scale):
     if not hasattr(prior, "std") or hasattr(prior, "sample_state"):
         raise ArgumentError(f"{type(prior).__name__} has no noise scale (a first-order prior with a std)")
     s = np.asarray(scale, dtype=np.float64)
-    if not (np.all(np.isfinite(s)) and np.all(s >= 0)):
-        raise ArgumentError(f"the diffusion scale must be finite and >= 0, got {scale!r}")
+    if not (np.all(np.isfinite(s)) and np.all(s > 0)):
+        raise ArgumentError(f"the diffusion scale must be finite and > 0, got {scale!r}")
     b = copy.copy(prior)
     b.std = np.asarray(prior.std) * s
     return b
@@ -79,8 +79,8 @@ def diffuse(prior, theta, state, scale: float, rng: np.random.Generator):
 
     rng = check_rng(rng)
     s = float(scale)
-    if not (np.isfinite(s) and s >= 0):
-        raise ArgumentError(f"the diffusion scale must be a finite number >= 0, got {scale!r}")
+    if not (np.isfinite(s) and s > 0):
+        raise ArgumentError(f"the diffusion scale must be a finite number > 0, got {scale!r}")
     if hasattr(prior, "diffuse"):
         return prior.diffuse(theta, state, s, rng)
     th, _ = check_theta_prev(prior.skeleton, theta, "theta")

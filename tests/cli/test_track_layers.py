@@ -1,0 +1,32 @@
+"""``artrack track --layers K``: the annealed layers from the command line, recorded in the run folder."""
+
+from __future__ import annotations
+
+import json
+
+from typer.testing import CliRunner
+
+from artrack.cli import app
+
+runner = CliRunner()
+
+
+def test_layers_are_tracked_recorded_and_repeatable(data_dir, tmp_path):
+    clip = str(data_dir / "bandai" / "wave-left-hand_normal_001.bvh")
+    run = tmp_path / "run"
+    r = runner.invoke(app, ["track", clip, "-n", "12", "-t", "3", "--points", "200", "--prior", "angular",
+                            "--layers", "2", "-q", "-o", str(run)])
+    assert r.exit_code == 0, r.output
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["config"]["layers"] == 2 and metrics["tracked_frames"] == 2
+    assert "layers = 2" in (run / "config.toml").read_text()
+    again = tmp_path / "again"
+    r = runner.invoke(app, ["track", "--config", str(run / "config.toml"), "-o", str(again), "-q"])
+    assert r.exit_code == 0, r.output
+    assert json.loads((again / "metrics.json").read_text())["error_m"] == metrics["error_m"]
+
+
+def test_a_bad_layer_count_is_a_clean_error(data_dir, tmp_path):
+    clip = str(data_dir / "bandai" / "wave-left-hand_normal_001.bvh")
+    r = runner.invoke(app, ["track", clip, "-n", "8", "-t", "3", "--layers", "0", "-q", "-o", str(tmp_path / "x")])
+    assert r.exit_code == 2 and "--layers" in r.output and "Traceback" not in r.output
