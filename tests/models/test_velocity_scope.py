@@ -49,6 +49,22 @@ def test_root_scope_is_the_old_model(training):
         assert every.velocity[n] == pytest.approx(lib.velocity[n], rel=1e-12)
 
 
+def test_legs_scope_is_the_root_and_the_legs(training, tmp_path):
+    lib = fit_library(training, calibrate=False, velocity="legs")
+    model = training[0].model
+    want = sorted(set(root_dofs(model).tolist()) | {i for i, n in enumerate(model.dof_names)
+                                                   if n.split(".")[0][2:] in ("hip", "knee", "ankle")})
+    assert lib.velocity_scope == "legs" and lib.velocity_dofs(model).tolist() == want
+    assert not any(n.split(".")[0][2:] in ("shoulder", "elbow") for n in lib.velocity)
+    assert lib.make_prior("tangent", model, dynamics="constant-velocity").dofs.tolist() == want
+    # each DoF's statistics are its own: the same as with a velocity on every DoF
+    every = fit_library(training, calibrate=False, velocity="all")
+    for n in lib.velocity:
+        assert every.velocity[n] == pytest.approx(lib.velocity[n], rel=1e-12)
+    save_library(lib, tmp_path / "legs.json")
+    assert load_library(tmp_path / "legs.json").velocity_scope == "legs"
+
+
 def test_damping_is_the_least_squares_fit_pooled_within_clips(training):
     """ρ = Σ Δ_t Δ_{t-1} / Σ Δ_{t-1}² over both clips' own consecutive differences (never across clips)."""
     lib = fit_library(training, calibrate=False, velocity="all")

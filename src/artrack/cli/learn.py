@@ -56,8 +56,9 @@ def register(app: typer.Typer) -> None:
                                                              "(tracking error at 50 particles, leave-one-clip-out "
                                                              "over CLIPS; slower)."),
         velocity: str = typer.Option("root", "--velocity", help="DoFs with a velocity in the constant-velocity "
-                                                                "model: root (position and heading) or all "
-                                                                "(every DoF, its damping learned)."),
+                                                                "model: root (position and heading), all "
+                                                                "(every DoF, its damping learned) or legs "
+                                                                "(the root's and the legs')."),
         cache: Path | None = typer.Option(None, "--cache", help="With --evaluate: a folder that keeps the "
                                                                 "held-out libraries for the next study."),
         quiet: bool = typer.Option(False, "--quiet", "-q"),

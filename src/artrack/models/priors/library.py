@@ -79,7 +79,7 @@ PRIOR_NAMES = ("angular", "projected", "tangent")
 #: the dynamics ``artrack track`` uses with a library (the one that tracked the library's clips better)
 DEFAULT_DYNAMICS = "constant-velocity"
 #: which DoFs carry a velocity in a learned library (see :func:`fit_library`)
-VELOCITY_SCOPES = ("root", "all")
+VELOCITY_SCOPES = ("root", "all", "legs")
 DEFAULT_VELOCITY_SCOPE = "root"
 DEFAULT_LIBRARY_PATH = Path(__file__).with_name("data") / "default-library.json"
 _UP = 1  # world y is up (see DESIGN.md)
@@ -225,6 +225,19 @@ class PriorLibrary:
         return AdaptivePrior(prior, reference, self.frame_time * r)
 
 
+def velocity_scope_dofs(model: Skeleton, scope: str) -> np.ndarray:
+    """Indices of the DoFs that carry a velocity in a library learned with ``velocity=scope``."""
+    from ...core.humans import LIMB_GROUPS
+
+    if scope == "root":
+        return root_dofs(model)
+    if scope == "all":
+        return np.arange(model.n_dof)
+    legs = set(LIMB_GROUPS["left_leg"]) | set(LIMB_GROUPS["right_leg"])
+    leg = np.array([i for i, n in enumerate(model.dof_names) if n.rsplit(".", 1)[0] in legs], dtype=np.int64)
+    return np.union1d(root_dofs(model), leg).astype(np.int64)
+
+
 # ---------------------------------------------------------------------------------------------- learning
 @dataclass(frozen=True, eq=False)
 class TrainingClip:
@@ -338,7 +351,8 @@ def fit_library(motions, *, names=None, calibrate: bool = True, attribution=(), 
     pooling : "frames" (every frame of every clip counts the same) or "median" (the median over clips of
         each clip's second moment: a typical recording's spread, not the most active ones')
     velocity : which DoFs the constant-velocity model moves: "root" (the root's position and heading,
-        :func:`~.dynamics.root_dofs`) or "all" (every DoF, each with its own learned damping)
+        :func:`~.dynamics.root_dofs`), "all" (every DoF, each with its own learned damping) or "legs"
+        (the root's and the legs' DoFs: a walker's legs swing persistently, while gesturing arms reverse)
     """
     if pooling not in ("frames", "median"):
         raise ArgumentError(f"pooling must be 'frames' or 'median', got {pooling!r}")
@@ -349,7 +363,7 @@ def fit_library(motions, *, names=None, calibrate: bool = True, attribution=(), 
         raise ArgumentError(f"names has {len(names)} entries for {len(motions)} motions")
     clips = _clip_list(motions, names)
     model = clips[0].model
-    C = root_dofs(model) if scope == "root" else np.arange(model.n_dof)
+    C = velocity_scope_dofs(model, scope)
     dnames, enames = model.dof_names, model.end_effector_names
     rw_d = {n: [] for n in dnames}
     cv_d = {n: [] for n in dnames}
