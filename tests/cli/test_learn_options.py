@@ -30,5 +30,5 @@ def test_bad_options_are_clean_errors(data_dir, tmp_path):
     r = runner.invoke(app, ["learn", *_clips(data_dir), "--out", str(tmp_path / "x.json"), "--factor", "best"])
     assert r.exit_code == 2 and "--factor must be one of energy, tracking" in r.output
     r = runner.invoke(app, ["learn", *_clips(data_dir), "--out", str(tmp_path / "x.json"), "--no-calibrate",
-                            "-q", "--velocity", "legs"])
-    assert r.exit_code == 2 and "velocity must be one of root, all" in r.output
+                            "-q", "--velocity", "arms"])
+    assert r.exit_code == 2 and "velocity must be one of root, all, legs" in r.output

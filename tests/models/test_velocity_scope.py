@@ -79,8 +79,8 @@ def test_damping_is_the_least_squares_fit_pooled_within_clips(training):
 
 
 def test_bad_scope(training):
-    with pytest.raises(ArgumentError, match="velocity must be one of root, all"):
-        fit_library(training, calibrate=False, velocity="legs")
+    with pytest.raises(ArgumentError, match="velocity must be one of root, all, legs"):
+        fit_library(training, calibrate=False, velocity="arms")
 
 
 @settings(max_examples=8, deadline=None)
