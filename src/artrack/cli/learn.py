@@ -38,7 +38,7 @@ def register(app: typer.Typer) -> None:
         seed: int = typer.Option(0, "--seed", help="Seed of the calibration's sampling."),
         evaluate: str | None = typer.Option(None, "--evaluate",
                                             help="Instead of writing a library: a study (loo, calibration, "
-                                                 "seeds, dynamics) of priors learned without each clip; "
+                                                 "seeds, dynamics, layers) of priors learned without each clip; "
                                                  "--out gets the rows (JSON)."),
         priors: str = typer.Option("angular,projected,tangent", "--priors", help="With --evaluate."),
         particles: str = typer.Option("250", "--particles", "-n", help="With --evaluate: e.g. 50,250."),
@@ -56,8 +56,9 @@ def register(app: typer.Typer) -> None:
                                                              "(tracking error at 50 particles, leave-one-clip-out "
                                                              "over CLIPS; slower)."),
         velocity: str = typer.Option("root", "--velocity", help="DoFs with a velocity in the constant-velocity "
-                                                                "model: root (position and heading) or all "
-                                                                "(every DoF, its damping learned)."),
+                                                                "model: root (position and heading), all "
+                                                                "(every DoF, its damping learned) or legs "
+                                                                "(the root's and the legs')."),
         cache: Path | None = typer.Option(None, "--cache", help="With --evaluate: a folder that keeps the "
                                                                 "held-out libraries for the next study."),
         quiet: bool = typer.Option(False, "--quiet", "-q"),
