@@ -80,6 +80,8 @@ from .body_fit import PARAMETERS, builtin_parameters, fit_body
 from .annealing import (SearchScore, anneal, draw_global, follow, heading_sweep, limb_search, local, retarget,
                         set_heading, torso_heading)
 from .likelihood import HalfCylinderLikelihood
+from .facing import choose_sense, hands_forward
+from .limbs import limb_restarts
 from .person import (UP_AXES, PersonNotFoundError, check_frame, estimate_height, find_floor, find_person, principal_up, up_rotation,
                      voxel_downsample)
 
@@ -187,11 +189,17 @@ def _up_from_person(cloud, where) -> str:
     return best if best is not None else principal_up(cloud)
 
 
+def compare_fits(body, clouds, lik_for, rng, n_loc):
+    """A fitted body's summed search score over ``clouds`` (its poses polished by a local anneal each)."""
+    lik = lik_for(body.model)
+    return float(sum(local(body.model, lik, P, t, rng, n=n_loc // 2, layers=4)[1] for P, t in zip(clouds, body.poses)))
+
+
 # --------------------------------------------------------------------------- entry point
 def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", camera_centre=None,
                up: str | None = None, frames: int = 5, n_particles: int = 500, layers: int = 10,
                search_points: int = 600, refine: bool = True, source: str | None = None,
-               fit_points: int = 400, fit_iterations: int = 20) -> Initialisation:
+               fit_points: int = 400, fit_iterations: int = 20, restarts: int = 2) -> Initialisation:
     """Body size, place and pose of the person in the first frames of a sequence.
 
     Parameters
@@ -207,6 +215,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     refine : refine the body size over the frames (else the measured height alone)
     fit_points, fit_iterations : points a frame and solver iterations of the bone-length fit
         (:func:`artrack.models.body_fit.fit_body`)
+    restarts : independent pose searches per heading hypothesis (the best kept)
     source : the file the clouds came from, for error messages
     """
     import time
@@ -279,12 +288,17 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
         held = np.ones(model.n_dof, bool)
         held[iy] = False
         for h in (psi, psi + np.pi):
-            X = draw_global(model, n_particles // 2, centre, root_y, rng, heading=h, heading_spread=0.0)
-            t, _ = anneal(model, lik, P0, X, rng, layers, mask=held)
-            for _ in range(2):
+            tries = []
+            for _ in range(max(1, int(restarts))):  # independent searches: one that misses a limb or the torso
+                X = draw_global(model, n_particles // 2, centre, root_y, rng, heading=h, heading_spread=0.0)
+                t, _ = anneal(model, lik, P0, X, rng, layers, mask=held)
+                t, _ = limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
+                t, _ = local(model, lik, P0, t, rng, n=n_loc, layers=6, mask=held)
+                t, _, _ = limb_restarts(model, lik, P0, t, rng)
                 t, _ = limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
                 t, ll = local(model, lik, P0, t, rng, n=n_loc, layers=6, mask=held)
-            scored.append((ll, t))
+                tries.append((ll, t))
+            scored.append(max(tries, key=lambda c: c[0]))
     else:
         cands = [ta]
         for q in (1, 2, 3):
@@ -293,6 +307,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
             cands.append(anneal(model, lik, P0, X, rng, layers)[0])
         for t in cands:
             t, _ = limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
+            t, _, _ = limb_restarts(model, lik, P0, t, rng)
             t, ll = local(model, lik, P0, t, rng, n=n_loc, layers=6)
             scored.append((ll, t))
     scored.sort(key=lambda c: -c[0])
@@ -326,12 +341,29 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     start = retarget(poses[0], model, final, floor_y)
     if refine:
         # every bone length (left/right symmetric) and the poses of three frames, fitted jointly to the clouds
+        # ... for each of the two best heading hypotheses (the front/back ambiguity: with every side of the
+        # body seen, or a pose the built-in proportions fit badly, the search's ranking on the height-scaled
+        # built-in can be wrong): each gets its own body, and the better fit over the frames wins
         frames_fit = [persons[t] for t in check]
         lik_start = lik_for(final)
-        start_poses = np.array([local(final, lik_start, persons[t], retarget(poses[t], model, final, floor_y),
-                                      rng, n=n_loc // 2)[0] for t in check])
-        body = fit_body(final, [voxel_downsample(c, fit_points) for c in frames_fit], start_poses, height,
-                        max_nfev=fit_iterations)
+        small_fit = [voxel_downsample(c, fit_points) for c in frames_fit]
+        order = [best] + [i for i in range(len(followed)) if i != best]
+        fits = []
+        for i in order[:2]:
+            start_poses = np.array([local(final, lik_start, persons[t],
+                                          retarget(followed[i][0][t], model, final, floor_y), rng, n=n_loc // 2)[0]
+                                    for t in check])
+            body = fit_body(final, small_fit, start_poses, height, max_nfev=fit_iterations)
+            fits.append((compare_fits(body, frames_fit, lik_for, rng, n_loc), i, body))
+        fwd = [hands_forward(b.model, b.poses) for _, _, b in fits]
+        k, why = choose_sense([f[0] for f in fits], fwd, sum(len(c) for c in frames_fit))
+        sizes["hypotheses"] = [{"hypothesis": i, "heading_deg": round(float(np.rad2deg(b.poses[0][iy])) % 360, 1),
+                                "score": round(sc, 1), "hands_forward_m": round(w, 3)}
+                               for (sc, i, b), w in zip(fits, fwd)]
+        sizes["sense"] = {"kept": fits[k][1], "by": why}
+        _, pick, body = fits[k]
+        if pick != best:
+            best, poses = pick, followed[pick][0]
         final, start = body.model, body.poses[0]
         sizes["bones"] = {"factors": {k: round(v, 3) for k, v in body.factors.items()},
                           "cost": [round(body.cost_before, 1), round(body.cost_after, 1)],
@@ -347,6 +379,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     lik_final = lik_for(final)
     theta0, ll0 = local(final, lik_final, P0, start, rng, n=n_loc, layers=6)
     theta0, ll0 = limb_search(final, lik_final, P0, theta0, rng, n=n_loc // 2 + 10)
+    theta0, ll0, _ = limb_restarts(final, lik_final, P0, theta0, rng)
     theta0, ll0 = heading_sweep(final, lik_final, P0, theta0, rng, n=n_loc // 2)
     psi = torso_heading(P0, ground, stature(final), float(theta0[iy]))
     if psi is not None and abs(psi - theta0[iy]) <= np.deg2rad(45):

@@ -1,0 +1,118 @@
+"""Per-limb restarts of the start's pose search: every limb tried from a set of canonical configurations.
+
+The annealed search of :mod:`artrack.models.annealing` draws a limb's angles
+at random and keeps what the particles agree on; whether it finds an arm held
+forward, raised or bent depends on the draw (the random seed). The limbs are
+nearly independent given the torso (an arm's points say nothing about the
+other arm), so each limb is searched on its own, from a fixed set of
+configurations that spans what people do with their arms and legs — for an
+arm: hanging, forward, sideways and raised, each straight and with the
+elbow bent (the forearm turned in, forward or out); for a leg: straight,
+stepping forward or back, turned out, each straight and with the knee bent.
+Each configuration is refitted by a short anneal over that limb's DoFs only
+(the rest of the pose held), scored by the search's score
+(:class:`~artrack.models.annealing.SearchScore`) over one or several frames,
+and the best is kept per limb — a search of ``Σ_limbs C_limb`` fits, not the
+product. The configurations are deterministic, so what the search can reach
+no longer depends on the seed.
+
+Angles in radians, the left side's (the right side mirrors the abduction
+``Rz`` and the twist ``Ry``); ``Rx`` < 0 swings a limb forward (+Z of the
+body), the elbow flexes with ``Rx`` < 0 and the knee with ``Rx`` > 0 (the
+built-in human's conventions, :func:`artrack.core.humans.default_human`).
+
+Cost: with the defaults (24 arm and 12 leg configurations, ``n`` = 24
+particles, ``layers`` = 4), ``2 · (24 + 12) · 24 · 4`` ≈ 7,000 evaluations of
+the score a frame scored.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.skeleton import Skeleton
+from .annealing import anneal
+
+__all__ = ["LIMBS", "limb_configurations", "limb_restarts"]
+
+#: the limbs searched, each with its joints
+LIMBS = {"left arm": ("l_shoulder", "l_elbow"), "right arm": ("r_shoulder", "r_elbow"),
+         "left leg": ("l_hip", "l_knee"), "right leg": ("r_hip", "r_knee")}
+
+
+def _arm_grid():
+    out = []
+    # the upper arm: hanging, forward, forward-up, raised, sideways, sideways-forward
+    for rz, rx in ((0.0, 0.0), (0.0, -1.57), (0.0, -2.4), (0.3, -3.0), (1.57, 0.0), (1.2, -0.8)):
+        out.append({"shoulder.Rz": rz, "shoulder.Rx": rx, "shoulder.Ry": 0.0, "elbow.Rx": 0.0})
+        for ry in (-1.2, 0.0, 1.2):  # the forearm bent in, in the upper arm's swing plane, or out
+            out.append({"shoulder.Rz": rz, "shoulder.Rx": rx, "shoulder.Ry": ry, "elbow.Rx": -1.57})
+    return out
+
+
+def _leg_grid():
+    out = []
+    for rz, rx in ((0.0, 0.0), (0.0, -0.8), (0.0, 0.4), (0.45, 0.0), (0.3, -1.4), (0.0, -1.6)):
+        for knee in (0.0, 1.1):
+            out.append({"hip.Rz": rz, "hip.Rx": rx, "hip.Ry": 0.0, "knee.Rx": knee})
+    return out
+
+
+_GRIDS = {"arm": _arm_grid(), "leg": _leg_grid()}
+
+
+def limb_configurations(model: Skeleton, limb: str):
+    """The canonical configurations of one limb: ``(dofs (M,), values (C, M))``, clipped into the joint limits.
+
+    ``limb`` is a key of :data:`LIMBS`. Duplicates left by the clipping are removed.
+    """
+    side = "l" if limb.startswith("left") else "r"
+    grid = _GRIDS["arm" if limb.endswith("arm") else "leg"]
+    names = list(grid[0])
+    dofs = np.array([model.dof_index(f"{side}_{n}") for n in names])
+    sign = np.array([-1.0 if (side == "r" and n.split(".")[1] in ("Rz", "Ry")) else 1.0 for n in names])
+    V = np.array([[c[n] for n in names] for c in grid]) * sign
+    V = np.clip(V, model.lower[dofs], model.upper[dofs])
+    _, keep = np.unique(np.round(V, 6), axis=0, return_index=True)
+    return dofs, V[np.sort(keep)]
+
+
+def limb_restarts(model: Skeleton, lik, clouds, theta, rng: np.random.Generator, *, n: int = 24, layers: int = 4,
+                  limbs=tuple(LIMBS)):
+    """Every limb of ``theta`` re-searched from its canonical configurations; ``(theta, score, report)``.
+
+    ``clouds``: one cloud (K, 3) or a list of them (the same pose scored on each, summed: frames close in
+    time, e.g. the first three of a track). For each limb in turn every configuration (and the current
+    angles) is refitted by an anneal of ``n`` particles and ``layers`` layers over that limb's DoFs on the
+    first cloud, and the configuration with the best summed score over ``clouds`` replaces the limb's
+    angles. ``report`` gives, per limb, the index of the winner (-1: the current angles kept) and the gain.
+    """
+    if isinstance(clouds, np.ndarray):
+        clouds = [clouds]
+    clouds = list(clouds)
+    theta = np.asarray(theta, float).copy()
+
+    def total(X):
+        return sum(lik.log_likelihood(X, P) for P in clouds)
+
+    best = float(total(theta[None, :])[0])
+    report = {}
+    for limb in limbs:
+        joints = LIMBS[limb]
+        dofs, V = limb_configurations(model, limb)
+        limb_dofs = [d for d in range(model.n_dof) if model.joint_names[model.dof_joint[d]] in joints]
+        mask = np.zeros(model.n_dof, bool)
+        mask[limb_dofs] = True
+        fits = [theta.copy()]
+        for v in V:
+            X = np.repeat(theta[None, :], n, axis=0)
+            X[:, dofs] = v
+            X[1:, limb_dofs] += 0.15 * rng.standard_normal((n - 1, len(limb_dofs)))
+            fits.append(anneal(model, lik, clouds[0], model.clip(X), rng, layers, mask=mask)[0])
+        s = total(np.array(fits))
+        i = int(np.argmax(s))
+        report[limb] = {"winner": i - 1, "gain": float(s[i] - s[0])}
+        if s[i] > best:
+            theta, best = fits[i], float(s[i])
+    return theta, best, report
+
