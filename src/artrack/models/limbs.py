@@ -31,9 +31,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.skeleton import Skeleton
-from .annealing import anneal
 
-__all__ = ["LIMBS", "limb_configurations", "limb_restarts"]
+__all__ = ["LIMBS", "limb_configurations", "limb_restarts", "grouped_anneal"]
 
 #: the limbs searched, each with its joints
 LIMBS = {"left arm": ("l_shoulder", "l_elbow"), "right arm": ("r_shoulder", "r_elbow"),
@@ -103,16 +102,73 @@ def limb_restarts(model: Skeleton, lik, clouds, theta, rng: np.random.Generator,
         limb_dofs = [d for d in range(model.n_dof) if model.joint_names[model.dof_joint[d]] in joints]
         mask = np.zeros(model.n_dof, bool)
         mask[limb_dofs] = True
-        fits = [theta.copy()]
-        for v in V:
-            X = np.repeat(theta[None, :], n, axis=0)
-            X[:, dofs] = v
-            X[1:, limb_dofs] += 0.15 * rng.standard_normal((n - 1, len(limb_dofs)))
-            fits.append(anneal(model, lik, clouds[0], model.clip(X), rng, layers, mask=mask)[0])
-        s = total(np.array(fits))
+        X = np.repeat(np.repeat(theta[None, None, :], len(V), axis=0), n, axis=1)  # (C, n, D)
+        X[:, :, dofs] = V[:, None, :]
+        X[:, 1:, limb_dofs] += 0.15 * rng.standard_normal((len(V), n - 1, len(limb_dofs)))
+        fits = np.concatenate([theta[None, :], grouped_anneal(model, lik, clouds[0], X, rng, layers, mask)])
+        s = total(fits)
         i = int(np.argmax(s))
         report[limb] = {"winner": i - 1, "gain": float(s[i] - s[0])}
         if s[i] > best:
             theta, best = fits[i], float(s[i])
     return theta, best, report
 
+
+
+def grouped_anneal(model: Skeleton, lik, points, X, rng: np.random.Generator, layers: int, mask=None,
+                   alpha: float = 0.5, noise_scale: float = 0.6) -> np.ndarray:
+    """G annealed particle filters side by side: ``X`` (G, n, D) -> the best pose of each group (G, D).
+
+    The same layers as :func:`artrack.models.annealing.anneal` (β by the survival rate ``alpha``, systematic
+    resampling, diffusion by ``noise_scale`` × the group's own spread, floored at 5 mm and 0.01 rad, only
+    the ``mask`` DoFs moved), but every group weighs and resamples its own particles: a group is one start
+    refitted, not a competitor. All G·n particles are scored in one call of ``lik.log_likelihood``.
+    """
+    G, n, D = X.shape
+    lower = np.where(np.isfinite(model.lower), model.lower, -np.inf)
+    upper = np.where(np.isfinite(model.upper), model.upper, np.inf)
+    floor = np.where(model.dof_kind == 1, 0.005, 0.01)
+    X = np.clip(np.asarray(X, float), lower, upper)
+    best_l = np.full(G, -np.inf)
+    best_t = X[:, 0].copy()
+    for m in range(layers):
+        ll = lik.log_likelihood(X.reshape(G * n, D), points).reshape(G, n)
+        i = np.argmax(ll, axis=1)
+        better = ll[np.arange(G), i] > best_l
+        best_l[better] = ll[np.arange(G), i][better]
+        best_t[better] = X[np.arange(G), i][better]
+        if m == layers - 1:
+            break
+        W = _group_weights(ll, alpha)  # (G, n)
+        mean = np.einsum("gn,gnd->gd", W, X)
+        sd = np.sqrt(np.maximum(np.einsum("gn,gnd->gd", W, (X - mean[:, None]) ** 2), 0.0))
+        c = np.cumsum(W, axis=1)
+        c[:, -1] = 1.0
+        u = (rng.random((G, 1)) + np.arange(n)[None, :]) / n  # systematic resampling, per group
+        idx = np.minimum(np.array([np.searchsorted(c[g], u[g]) for g in range(G)]), n - 1)
+        Y = X[np.arange(G)[:, None], idx]
+        step = rng.standard_normal(Y.shape) * np.maximum(noise_scale * sd, floor)[:, None, :]
+        X = np.clip(Y + (step if mask is None else step * mask), lower, upper)
+    return best_t
+
+
+def _group_weights(ll, alpha):
+    """Per row of ``ll`` (G, n): normalised weights exp(β ll) with β such that ESS ≈ α n (bisection on log β).
+
+    The batched form of :func:`artrack.models.annealing._weights_for_ess` (same bracket, same 40 steps).
+    """
+    G, n = ll.shape
+    d = ll - ll.max(axis=1, keepdims=True)
+    d = np.where(np.isfinite(d), d, -np.inf)
+    lo, hi = np.full(G, -12.0), np.full(G, 6.0)
+
+    def w_of(logb):
+        w = np.exp(np.exp(logb)[:, None] * d)
+        return w / w.sum(axis=1, keepdims=True)
+
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        w = w_of(mid)
+        ok = 1.0 / np.sum(w * w, axis=1) > alpha * n
+        lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+    return w_of(lo)
