@@ -41,6 +41,7 @@ from .errors import (
     SweepSettingsError,
 )
 from .filter import Estimate, Tracker
+from .experiments.stranger import track_points, tracker_from_points
 from .io import read_bvh, write_bvh
 from .metrics import error, evaluate, smoothness
 from .models.fitting import FitResult, fit_angles
@@ -64,4 +65,6 @@ __all__ = [
     "project", "ProjectionResult", "initialise", "Initialisation",
     # tracking
     "Tracker", "Estimate", "error", "smoothness", "evaluate",
+    # a person nobody recorded: the start from the clouds alone (issue 10)
+    "tracker_from_points", "track_points",
 ]

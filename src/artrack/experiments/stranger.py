@@ -47,7 +47,8 @@ import numpy as np
 from ..errors import ArgumentError
 from .run import Clip, TrackConfig, prepare_clip, run_tracking
 
-__all__ = ["track_points", "simulate_stranger", "choose_skin", "stranger_dynamics", "WALKING_SPEED"]
+__all__ = ["track_points", "tracker_from_points", "simulate_stranger", "choose_skin", "stranger_dynamics",
+           "WALKING_SPEED"]
 
 #: root speed (m/s, horizontal, net over the initialisation's frames) from which the person is taken to walk:
 #: between a standing person's sway (under 0.1 m/s) and the slowest walking (about 0.5 m/s)
@@ -119,13 +120,7 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
         init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre,
                           up=up, frames=init_frames, source=source or name, **(init_options or {}))
     R = init.rotation
-    canon = []
-    for f in small:
-        P = np.asarray(f, float)
-        P = P[np.all(np.isfinite(P), axis=1)] @ R.T
-        if init.floor_height is not None:
-            P = P[P[:, 1] > init.floor_height + 0.03]
-        canon.append(P)
+    canon = [init.canonical_points(f) for f in small]
     centre = np.zeros(3) if camera_centre is None else R @ np.asarray(camera_centre, float).reshape(3)
     tr = None
     if truth is not None:
@@ -153,6 +148,57 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
         "seconds": d["seconds"],
         "max_points": k}
     return result, clip, init
+
+
+def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: str = "auto",
+                        camera_centre=None, up: str | None = None, max_points: int | None = None,
+                        init_frames: int = 5, frame_time: float = 1.0 / 30.0, library=None,
+                        dynamics: str | None = None, source: str | None = None, init_options: dict | None = None):
+    """A particle filter for a person nobody recorded, built from the first frames' clouds alone.
+
+    The Python API's counterpart of ``artrack track --points FILE`` without ``--init`` (the
+    ``Tracker.from_points`` of issue 10, here because it needs this layer's prior and dynamics choice;
+    :class:`~artrack.filter.tracker.Tracker` stays below the experiments): the model, its start pose (the
+    filter's particles at frame 0), the skin and the prior are chosen as :func:`track_points` chooses them.
+    Returns ``(tracker, initialisation)``. Feed the following frames as
+    ``tracker.step(initialisation.canonical_points(voxel_downsample(cloud, max_points)))``
+    (:func:`artrack.models.person.voxel_downsample`); estimates are in the canonical frame
+    (``positions @ initialisation.rotation`` is the input frame).
+
+    ``frames``: at least the first ``init_frames`` clouds (K_t, 3), metres, input frame; the other
+    arguments as for :func:`track_points`.
+    """
+    from ..filter.tracker import Tracker
+    from ..models.initialisation import initialise
+    from ..models.likelihood import HalfCylinderLikelihood
+    from ..models.person import DEFAULT_MAX_POINTS, voxel_downsample
+    from .run import resolve_library
+
+    frames = list(frames)
+    if not frames:
+        raise ArgumentError(f"{source or 'the point clouds'}: no frames to start from")
+    skin = choose_skin(skin, camera_centre)
+    k = DEFAULT_MAX_POINTS if max_points is None else int(max_points)
+    if k < 50:
+        raise ArgumentError(f"max_points must be at least 50, got {max_points}")
+    init_seq, track_seq = np.random.SeedSequence(seed).spawn(2)
+    small = [voxel_downsample(np.asarray(f, float), k) if len(f) else np.zeros((0, 3)) for f in frames[:init_frames]]
+    init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre, up=up,
+                      frames=init_frames, source=source, **(init_options or {}))
+    if library is None:
+        from ..models.priors.mixture import default_mixture
+
+        library = default_mixture()
+    if dynamics is None:
+        dynamics = stranger_dynamics(init.diagnostics.get("root_step_m"), frame_time)
+    prior = resolve_library(library).make_prior(config.prior, init.model, solver=config.solver,
+                                                scale=config.scale or None, dynamics=dynamics, frame_time=frame_time)
+    centre = None if camera_centre is None else init.rotation @ np.asarray(camera_centre, float).reshape(3)
+    likelihood = HalfCylinderLikelihood(init.model, centre, sigma=config.sigma, tau=config.tau, skin=skin)
+    tracker = Tracker(init.model, prior, likelihood, config.particles, np.random.default_rng(track_seq),
+                      init.model.clip(init.theta0), resampling=config.resampling,
+                      ess_threshold=config.ess_threshold, estimator=config.estimator)
+    return tracker, init
 
 
 # --------------------------------------------------------------------------- simulated strangers

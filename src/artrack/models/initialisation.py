@@ -166,6 +166,15 @@ class Initialisation:
         """Points (K, 3) of the input frame in the canonical frame."""
         return np.asarray(points, float) @ self.rotation.T
 
+    def canonical_points(self, points, floor_margin: float = 0.03) -> np.ndarray:
+        """What the tracker sees of a frame: the finite points in the canonical frame, those within
+        ``floor_margin`` (m) of the floor (where one was found) dropped."""
+        P = np.asarray(points, float).reshape(-1, 3)
+        P = P[np.all(np.isfinite(P), axis=1)] @ self.rotation.T
+        if self.floor_height is not None:
+            P = P[P[:, 1] > self.floor_height + floor_margin]
+        return P
+
 
 def _up_from_person(cloud, where) -> str:
     """"y" or "z" with no floor seen: the axis along which a person stands in the cloud.
