@@ -135,3 +135,27 @@ def test_a_walking_stranger_gets_the_velocity_model(data_dir):
     true_speed = np.linalg.norm((s["truth"][-1, 0] - s["truth"][0, 0])[[0, 2]]) / 3 * 30
     assert abs(init.diagnostics["root_step_m"] * 30 - true_speed) < 0.3, (init.diagnostics["root_step_m"], true_speed)
     assert stranger_dynamics(init.diagnostics["root_step_m"], 1 / 30) == "constant-velocity"
+
+
+def test_tracker_from_points_builds_the_filter_from_the_clouds_alone():
+    import artrack
+    from artrack.models.person import voxel_downsample
+
+    s = simulate_stranger(None, turn_deg=30.0, shift=(1.0, 0.0, 0.0), frames=3)  # the built-in motion
+    cheap = dict(n_particles=120, layers=5, refine=False, search_points=300)
+    tracker, init = artrack.tracker_from_points(s["clouds"][:2], config=TrackConfig(particles=60), seed=0,
+                                                camera_centre=s["camera_centre"], init_frames=2,
+                                                init_options=cheap)
+    assert tracker.model is init.model and tracker.n_particles == 60
+    np.testing.assert_allclose(tracker.particles, np.repeat(init.theta0[None], 60, axis=0))
+    assert "mixture" in type(tracker.prior).__name__.lower()  # the bundled mixture, not a recording's prior
+    assert tracker.likelihood.skin == "half"  # one camera, its centre known
+    # the filter continues from the start (the start's accuracy is the slow tests' business): the first
+    # step's estimate stays within a few cm of the start pose, in the same (canonical) frame as the start
+    from artrack.core.kinematics import forward_kinematics
+
+    est = tracker.step(init.canonical_points(voxel_downsample(s["clouds"][1], 1500)))
+    start = forward_kinematics(init.model, init.theta0[None])[0]
+    assert np.linalg.norm(est.positions - start, axis=1).mean() < 0.05
+    with pytest.raises(ArgumentError, match="no frames"):
+        artrack.tracker_from_points([], camera_centre=s["camera_centre"])

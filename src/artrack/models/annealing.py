@@ -48,6 +48,7 @@ class SearchScore:
         self.t = (np.arange(samples) + 0.5) / samples
         self.weight = weight
         self._tree = (None, None)
+        self._rays = (None, None, None)
 
     def log_likelihood(self, theta, points):
         from scipy.spatial import cKDTree
@@ -64,7 +65,37 @@ class SearchScore:
         tau, sig = self.lik.tau, self.lik.sigma
         c = np.minimum(np.maximum(d, 0.0), tau) ** 2 / (2 * sig * sig)
         w = self.weight * len(points) / (b.shape[0] * len(self.t))
+        if getattr(self.lik, "skin", "full") == "half":
+            c = c + self._free_space(S, points)
         return ll - w * c.sum(axis=(1, 2)) - (theta * theta) @ self.pose_w
+
+    def _free_space(self, S, points, k=4):
+        """Charges (N, B, S) for bone samples the one camera saw through: every ray of the cloud passing
+        within the bone's radius of the sample ends more than a radius (and 2σ) behind it.
+
+        A limb placed in front of observed points (an arm raised before the chest) explains those points
+        as well as the torso would, and the skin likelihood cannot tell; but a camera that saw the chest
+        there saw no arm in front of it. The rays are the directions from the camera centre to the points;
+        the ``k`` nearest to a sample's direction are checked (angles from a KD-tree of unit vectors).
+        """
+        from scipy.spatial import cKDTree
+
+        c = self.lik.camera_centre
+        if self._rays[0] is not points:
+            q = points - c
+            depth = np.linalg.norm(q, axis=1)
+            self._rays = (points, cKDTree(q / depth[:, None]), depth)
+        _, tree, depth = self._rays
+        v = S.reshape(-1, 3) - c
+        ds = np.linalg.norm(v, axis=1)
+        chord, j = tree.query(v / ds[:, None], k=k)
+        lateral = chord * ds[:, None]  # how far each ray passes from the sample (small angles)
+        r = np.broadcast_to(self.lik.radii[None, :, None], S.shape[:3]).reshape(-1)
+        near = lateral <= r[:, None]
+        behind = np.where(near, depth[j] - ds[:, None], np.inf).min(axis=1)  # the nearest near ray's end
+        gap = np.where(np.isfinite(behind), behind - r - 2 * self.lik.sigma, 0.0)
+        tau, sig = self.lik.tau, self.lik.sigma
+        return (np.minimum(np.maximum(gap, 0.0), tau) ** 2 / (2 * sig * sig)).reshape(S.shape[:3])
 
 
 # --------------------------------------------------------------------------- the annealed search
