@@ -80,3 +80,34 @@ def test_limb_restarts_find_an_arm_the_start_has_wrong():
     # the other limbs were right already: nothing there gets worse, the right arm stays down
     r = m.index("r_wrist")
     assert np.linalg.norm(forward_kinematics(m, theta[None])[0, r] - forward_kinematics(m, true[None])[0, r]) < 0.05
+
+
+def test_the_search_score_charges_a_limb_the_camera_saw_through():
+    # one camera in front; the person's arms hang. An arm raised before the chest lies on the chest's
+    # points (the skin likelihood and the coverage cannot tell), but the camera saw the chest through it
+    m = scaled_human(1.75)
+    true = m.zero_pose()
+    true[m.dof_index("pelvis.Ty")] = 0.95
+    cam = StereoCamera.from_look_at((0.0, 1.3, 3.0), (0.0, 1.0, 0.0))
+    P = simulate_points(m, true, cam, np.random.default_rng(0), 800)
+    half = SearchScore(m, HalfCylinderLikelihood(m, cam.centre, sigma=0.03, tau=0.10, skin="half"))
+    S_true = half._free_space(_samples(m, half, true), P)
+    assert S_true.sum() < 1.0  # nothing the camera saw lies behind the true body
+    raised = true.copy()
+    raised[m.dof_index("l_shoulder.Rx")] = -1.2  # the left arm forward, before the body
+    raised[m.dof_index("l_shoulder.Rz")] = -0.5  # and across the chest
+    S = half._free_space(_samples(m, half, raised), P)
+    arm = [i for i, (a, b) in enumerate(m.bones) if m.joint_names[b] in ("l_elbow", "l_wrist")]
+    assert S[0, arm].sum() > 20.0 and S[0, arm].sum() > 10 * S_true.sum()
+    # the full skin (no camera) has no such term
+    full = SearchScore(m, HalfCylinderLikelihood(m, None, sigma=0.03, tau=0.10, skin="full"))
+    assert not hasattr(full, "_rays") or full._rays[0] is None
+    full.log_likelihood(raised[None], P)
+    assert full._rays[0] is None
+
+
+def _samples(model, score, theta):
+    pos = forward_kinematics(model, theta[None])
+    b = model.bones
+    a, e = pos[:, b[:, 0]], pos[:, b[:, 1]]
+    return a[:, :, None, :] + score.t[None, None, :, None] * (e - a)[:, :, None, :]

@@ -34,6 +34,12 @@ class SearchScore:
     charged too; in the first frames of a track a person's limbs are rarely
     all hidden, and the tracker itself uses the likelihood alone.
 
+    With one camera (the half skin) a **free-space** term charges, like an
+    uncovered sample, every bone sample the camera saw through: all the rays
+    of the cloud passing within the bone's radius of it end behind it (see
+    :meth:`_free_space`). Without it an arm raised before the chest lies on
+    the chest's points and costs nothing.
+
     A weak Gaussian preference for natural poses (every non-root angle, σ =
     0.8 rad, weight 4: a few points' worth) breaks the front/back ambiguity of
     a cylinder body: seen from behind, a person's bent elbows and knees need

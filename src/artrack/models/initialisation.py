@@ -31,13 +31,16 @@ up axis. Steps (the first three are :mod:`artrack.models.person`):
    and says little about a turn of ±20° (a round torso), so the heading is
    measured from the cloud — the horizontal principal axis of the points at
    hip height is the hips' line (:func:`artrack.models.annealing.torso_heading`) — and both of its
-   senses are fitted with the heading held: an anneal (``n_particles / 2``),
-   then twice a limb-by-limb search (each limb's DoFs drawn over their box,
-   the rest held: partitioned sampling) and a local anneal. Both are followed
-   through the first ``frames`` frames (a local anneal a frame) and the
-   higher summed score wins. When the hips show no clear axis, four
-   quarter-turn hypotheses around the global anneal's answer are compared
-   instead;
+   senses are fitted with the heading held, each by ``restarts`` (default 2)
+   independent searches, the best kept: an anneal (``n_particles / 2``), a
+   limb-by-limb search (each limb's DoFs drawn over their box, the rest held:
+   partitioned sampling), a local anneal, the **per-limb restarts** of
+   :func:`artrack.models.limbs.limb_restarts` (every arm and leg refitted
+   from 24 / 12 canonical configurations — hanging, forward, raised, sideways,
+   bent — the best kept per limb), another limb-by-limb search and a local
+   anneal. Both senses are followed through the first ``frames`` frames (a
+   local anneal a frame). When the hips show no clear axis, four quarter-turn
+   hypotheses around the global anneal's answer are compared instead;
 6. **the body size, refined**: global scale factors ``0.88 … 1.12`` of the
    height (7 values) are each scored by the same local anneal over three of
    the first frames and the best kept (bounded: a child of 1.0 m and an adult
@@ -47,19 +50,26 @@ up axis. Steps (the first three are :mod:`artrack.models.person`):
    the poses of those three frames by robust least squares on the points'
    distances to the skin, the stature held at the height search's
    (:func:`artrack.models.body_fit.fit_body`, bounds from anthropometric
-   ranges), and the frame-0 pose is fitted once more on the final model
-   (local anneal, limb search, a heading sweep of ±30° and the hips' heading).
+   ranges). **Front or back**: the bone fit is made for the two best heading
+   hypotheses (both senses of the hips' line), each from its own poses, and
+   the one whose fitted body scores better over those frames is kept — a tie
+   (under 0.01 log units a point and frame) is settled by the side the hands
+   are on (:mod:`artrack.models.facing`); a sense must not lose only because
+   the built-in proportions fit it worse. The frame-0 pose is then fitted once
+   more on the final model (local anneal, limb search, the per-limb restarts,
+   a heading sweep of ±30° and the hips' heading).
 
 Cost, in score evaluations of one pose on ``search_points`` (600) points:
-the global anneal ``n_particles · layers`` (5,000) and the two held-heading
-fits ``2 · (n/2 · layers + 2 · 5 limbs · 0.3 n · 6 + 2 · 0.6 n · 6)`` (≈ 16,000),
+the global anneal ``n_particles · layers`` (5,000) and the held-heading
+fits ``2 senses · restarts · (n/2 · layers + 2 · 5 limbs · 0.3 n · 6 + 2 · 0.6 n · 6 + 7,000)``
+(≈ 60,000; the per-limb restarts' 7,000 in large batches, cheap per evaluation),
 the follow-up ``2 · frames · 0.4 n · 4`` (8,000), the height search
 ``7 · 3 · 0.4 n · 4`` (≈ 17,000), the bone fit's start (3 local anneals, ≈ 2,000)
-and the final fit (≈ 8,000): about 60,000 evaluations; plus the bone-length fit
+and the final fit (≈ 15,000): about 110,000 evaluations; plus two bone-length fits
 (``fit_iterations`` = 20 trust-region steps of ~40 evaluations of the
-least-squares residuals on ``fit_points`` = 400 points a frame, 2–4 s). In all
-10–30 s on two idle cores (the spread particles of the early layers defeat the
-likelihood's pruning); a deterministic function of the clouds and the ``rng``.
+least-squares residuals on ``fit_points`` = 400 points a frame, 2–4 s each). See
+the closing note of issue 10 for measured times (``artrack bench --section init``);
+a deterministic function of the clouds and the ``rng``.
 
 Shapes and units: clouds (K, 3) metres in the input frame; ``theta0`` (D,)
 in the canonical frame (``points @ rotation.T``, +Y up, the floor, if seen,
