@@ -302,22 +302,27 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     psi = torso_heading(P0, ground, height0, ya)
     n_loc = max(60, (3 * n_particles) // 5)  # the polishing anneals' size, in proportion to the search's
     scored = []
+    held = np.ones(model.n_dof, bool)
+    held[iy] = False
+
+    def search_sense(h, tries):
+        """The best of ``tries`` independent searches with the heading held at ``h``: (frame-0 score, pose)."""
+        out = []
+        for _ in range(max(1, int(tries))):  # independent searches: one that misses a limb or the torso
+            X = draw_global(model, n_particles // 2, centre, root_y, rng, heading=h, heading_spread=0.0)
+            t, _ = anneal(model, lik, P0, X, rng, layers, mask=held)
+            t, _ = limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
+            t, _ = local(model, lik, P0, t, rng, n=n_loc, layers=6, mask=held)
+            t, _, _ = limb_restarts(model, lik, P0, t, rng)
+            t, _ = limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
+            t, ll = local(model, lik, P0, t, rng, n=n_loc, layers=6, mask=held)
+            out.append((ll, t))
+        return max(out, key=lambda c: c[0])
+
     if psi is not None:
         # the hips' line fixes the heading up to a half-turn: both senses, each fitted with its heading held
-        held = np.ones(model.n_dof, bool)
-        held[iy] = False
         for h in (psi, psi + np.pi):
-            tries = []
-            for _ in range(max(1, int(restarts))):  # independent searches: one that misses a limb or the torso
-                X = draw_global(model, n_particles // 2, centre, root_y, rng, heading=h, heading_spread=0.0)
-                t, _ = anneal(model, lik, P0, X, rng, layers, mask=held)
-                t, _ = limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
-                t, _ = local(model, lik, P0, t, rng, n=n_loc, layers=6, mask=held)
-                t, _, _ = limb_restarts(model, lik, P0, t, rng)
-                t, _ = limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
-                t, ll = local(model, lik, P0, t, rng, n=n_loc, layers=6, mask=held)
-                tries.append((ll, t))
-            scored.append(max(tries, key=lambda c: c[0]))
+            scored.append(search_sense(h, restarts))
     else:
         cands = [ta]
         for q in (1, 2, 3):
@@ -367,19 +372,35 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
         lik_start = lik_for(final)
         small_fit = [voxel_downsample(c, fit_points) for c in frames_fit]
         order = [best] + [i for i in range(len(followed)) if i != best]
-        fits = []
-        for i in order[:2]:
+        def fit_hypothesis(frame_poses, i):
             start_poses = np.array([local(final, lik_start, persons[t],
-                                          retarget(followed[i][0][t], model, final, floor_y), rng, n=n_loc // 2)[0]
+                                          retarget(frame_poses[t], model, final, floor_y), rng, n=n_loc // 2)[0]
                                     for t in check])
             body = fit_body(final, small_fit, start_poses, height, max_nfev=fit_iterations)
-            fits.append((compare_fits(body, frames_fit, lik_for, rng, n_loc), i, body))
+            return compare_fits(body, frames_fit, lik_for, rng, n_loc), i, body
+
+        fits = [fit_hypothesis(followed[i][0], i) for i in order[:2]]
         fwd = [hands_forward(b.model, b.poses) for _, _, b in fits]
-        k, why = choose_sense([f[0] for f in fits], fwd, sum(len(c) for c in frames_fit))
+        n_pts = sum(len(c) for c in frames_fit)
+        k, why = choose_sense([f[0] for f in fits], fwd, n_pts)
+        second = None
+        if len(fits) == 2 and why == "score" and fwd[1 - k] > fwd[k] + 0.02:
+            # the score and the anatomy disagree (the losing sense has its hands in front, the winner behind):
+            # the pose search is the weak part (a missed limb or torso costs more than the front/back
+            # asymmetry gains), so the loser is searched again from scratch before the choice is final
+            j = 1 - k
+            h = float(followed[fits[j][1]][0][0][iy])
+            t = search_sense(h, restarts)[1]
+            again = fit_hypothesis(follow(model, lik, persons, t, rng, n=(2 * n_loc) // 3)[0], fits[j][1])
+            second = {"hypothesis": fits[j][1], "score_before": round(fits[j][0], 1), "score": round(again[0], 1)}
+            if again[0] > fits[j][0]:
+                fits[j] = again
+                fwd[j] = hands_forward(again[2].model, again[2].poses)
+                k, why = choose_sense([f[0] for f in fits], fwd, n_pts)
         sizes["hypotheses"] = [{"hypothesis": i, "heading_deg": round(float(np.rad2deg(b.poses[0][iy])) % 360, 1),
                                 "score": round(sc, 1), "hands_forward_m": round(w, 3)}
                                for (sc, i, b), w in zip(fits, fwd)]
-        sizes["sense"] = {"kept": fits[k][1], "by": why}
+        sizes["sense"] = {"kept": fits[k][1], "by": why, "searched_again": second}
         _, pick, body = fits[k]
         if pick != best:
             best, poses = pick, followed[pick][0]
