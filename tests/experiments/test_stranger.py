@@ -29,10 +29,11 @@ def _heading_error_deg(a, b):
     return abs(float(np.rad2deg(np.angle(np.exp(1j * (a - b))))))
 
 
-CASES = [
-    ("wave-both-hands_normal_001", 0.8, 40.0, 1),
-    ("wave-both-hands_normal_001", 1.2, 180.0, 1),
-    ("bye_normal_001", 1.0, 180.0, 4),   # fused clouds of four cameras, no floor, no camera centre
+CASES = [  # clip, scale, turn (deg), cameras, seed (of the start and the filter)
+    ("wave-both-hands_normal_001", 0.8, 40.0, 1, 0),
+    ("wave-both-hands_normal_001", 1.2, 180.0, 1, 0),
+    ("bye_normal_001", 1.0, 180.0, 4, 0),   # fused clouds of four cameras, no floor, no camera centre
+    ("bye_normal_001", 1.0, 180.0, 4, 1),   # the same at another seed: the front/back choice of a full skin
 ]
 _RUNS = {}
 
@@ -40,10 +41,10 @@ _RUNS = {}
 def _run(data_dir, case):
     """Simulate and track one stranger once per session (the start dominates the cost)."""
     if case not in _RUNS:
-        clip, scale, turn, cameras = case
+        clip, scale, turn, cameras, seed = case
         s = simulate_stranger(data_dir / "bandai" / f"{clip}.bvh", scale=scale, turn_deg=turn,
                               shift=(1.5, 0.0, -1.0), frames=FRAMES, cameras=cameras)
-        result, _, init = track_points(s["clouds"], config=CONFIG, seed=0, camera_centre=s["camera_centre"],
+        result, _, init = track_points(s["clouds"], config=CONFIG, seed=seed, camera_centre=s["camera_centre"],
                                        truth=s["truth"], name=clip, library=_mixture_without(clip))
         _RUNS[case] = (s, result, init)
     return _RUNS[case]
@@ -54,7 +55,7 @@ def _run(data_dir, case):
 @pytest.mark.parametrize("case", CASES)
 def test_simulated_stranger_is_found_sized_and_turned(data_dir, case):
     s, result, init = _run(data_dir, case)
-    clip, _, _, cameras = case
+    clip, _, _, cameras, _ = case
     assert result.metrics["skin"] == ("half" if cameras == 1 else "full")
     # the bundled mixture less the tracked recording, not the tracked clip
     assert result.metrics["prior_source"].startswith("mixture:") and "10 components" in result.metrics["prior_source"]
@@ -80,9 +81,9 @@ def test_simulated_stranger_is_found_sized_and_turned(data_dir, case):
 @pytest.mark.slow
 @pytest.mark.parametrize("case", CASES)
 def test_simulated_stranger_is_tracked_within_6cm(data_dir, case):
-    # issue 10's target, at seed 0 (4.2, 5.3, 4.9 cm). The start's global search is not yet robust to the
-    # seed: at seed 1 the wave x0.8 start puts the right arm 60 cm off and the fused bye start is turned
-    # 180°, and those two tracks stay > 6 cm (see the issue's note)
+    # issue 10's target, here at seed 0 for every case and at seed 1 for the fused one (the front/back
+    # choice of a full skin). Over seeds 0-2 the three cases reach it 8 times in 9: the wave x0.8 start at
+    # seed 2 still misses an arm (8.0 cm after 15 frames; the closing note of issue 10 has the table)
     _, result, _ = _run(data_dir, case)
     assert result.metrics["error_m"] <= 0.06, result.metrics["error_m"]
 
