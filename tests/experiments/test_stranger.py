@@ -29,10 +29,11 @@ def _heading_error_deg(a, b):
     return abs(float(np.rad2deg(np.angle(np.exp(1j * (a - b))))))
 
 
-CASES = [
-    ("wave-both-hands_normal_001", 0.8, 40.0, 1),
-    ("wave-both-hands_normal_001", 1.2, 180.0, 1),
-    ("bye_normal_001", 1.0, 180.0, 4),   # fused clouds of four cameras, no floor, no camera centre
+CASES = [  # clip, scale, turn (deg), cameras, seed (of the start and the filter)
+    ("wave-both-hands_normal_001", 0.8, 40.0, 1, 0),
+    ("wave-both-hands_normal_001", 1.2, 180.0, 1, 0),
+    ("bye_normal_001", 1.0, 180.0, 4, 0),   # fused clouds of four cameras, no floor, no camera centre
+    ("bye_normal_001", 1.0, 180.0, 4, 1),   # the same at another seed: the front/back choice of a full skin
 ]
 _RUNS = {}
 
@@ -40,10 +41,10 @@ _RUNS = {}
 def _run(data_dir, case):
     """Simulate and track one stranger once per session (the start dominates the cost)."""
     if case not in _RUNS:
-        clip, scale, turn, cameras = case
+        clip, scale, turn, cameras, seed = case
         s = simulate_stranger(data_dir / "bandai" / f"{clip}.bvh", scale=scale, turn_deg=turn,
                               shift=(1.5, 0.0, -1.0), frames=FRAMES, cameras=cameras)
-        result, _, init = track_points(s["clouds"], config=CONFIG, seed=0, camera_centre=s["camera_centre"],
+        result, _, init = track_points(s["clouds"], config=CONFIG, seed=seed, camera_centre=s["camera_centre"],
                                        truth=s["truth"], name=clip, library=_mixture_without(clip))
         _RUNS[case] = (s, result, init)
     return _RUNS[case]
@@ -54,7 +55,7 @@ def _run(data_dir, case):
 @pytest.mark.parametrize("case", CASES)
 def test_simulated_stranger_is_found_sized_and_turned(data_dir, case):
     s, result, init = _run(data_dir, case)
-    clip, _, _, cameras = case
+    clip, _, _, cameras, _ = case
     assert result.metrics["skin"] == ("half" if cameras == 1 else "full")
     # the bundled mixture less the tracked recording, not the tracked clip
     assert result.metrics["prior_source"].startswith("mixture:") and "10 components" in result.metrics["prior_source"]
@@ -80,9 +81,9 @@ def test_simulated_stranger_is_found_sized_and_turned(data_dir, case):
 @pytest.mark.slow
 @pytest.mark.parametrize("case", CASES)
 def test_simulated_stranger_is_tracked_within_6cm(data_dir, case):
-    # issue 10's target, at seed 0 (4.2, 5.3, 4.9 cm). The start's global search is not yet robust to the
-    # seed: at seed 1 the wave x0.8 start puts the right arm 60 cm off and the fused bye start is turned
-    # 180°, and those two tracks stay > 6 cm (see the issue's note)
+    # issue 10's target, here at seed 0 for every case and at seed 1 for the fused one (the front/back
+    # choice of a full skin). Over seeds 0-2 the three cases reach it 8 times in 9: the wave x0.8 start at
+    # seed 2 still misses an arm (8.0 cm after 15 frames; the closing note of issue 10 has the table)
     _, result, _ = _run(data_dir, case)
     assert result.metrics["error_m"] <= 0.06, result.metrics["error_m"]
 
@@ -135,3 +136,27 @@ def test_a_walking_stranger_gets_the_velocity_model(data_dir):
     true_speed = np.linalg.norm((s["truth"][-1, 0] - s["truth"][0, 0])[[0, 2]]) / 3 * 30
     assert abs(init.diagnostics["root_step_m"] * 30 - true_speed) < 0.3, (init.diagnostics["root_step_m"], true_speed)
     assert stranger_dynamics(init.diagnostics["root_step_m"], 1 / 30) == "constant-velocity"
+
+
+def test_tracker_from_points_builds_the_filter_from_the_clouds_alone():
+    import artrack
+    from artrack.models.person import voxel_downsample
+
+    s = simulate_stranger(None, turn_deg=30.0, shift=(1.0, 0.0, 0.0), frames=3)  # the built-in motion
+    cheap = dict(n_particles=120, layers=5, refine=False, search_points=300)
+    tracker, init = artrack.tracker_from_points(s["clouds"][:2], config=TrackConfig(particles=60), seed=0,
+                                                camera_centre=s["camera_centre"], init_frames=2,
+                                                init_options=cheap)
+    assert tracker.model is init.model and tracker.n_particles == 60
+    np.testing.assert_allclose(tracker.particles, np.repeat(init.theta0[None], 60, axis=0))
+    assert "mixture" in type(tracker.prior).__name__.lower()  # the bundled mixture, not a recording's prior
+    assert tracker.likelihood.skin == "half"  # one camera, its centre known
+    # the filter continues from the start (the start's accuracy is the slow tests' business): the first
+    # step's estimate stays within a few cm of the start pose, in the same (canonical) frame as the start
+    from artrack.core.kinematics import forward_kinematics
+
+    est = tracker.step(init.canonical_points(voxel_downsample(s["clouds"][1], 1500)))
+    start = forward_kinematics(init.model, init.theta0[None])[0]
+    assert np.linalg.norm(est.positions - start, axis=1).mean() < 0.05
+    with pytest.raises(ArgumentError, match="no frames"):
+        artrack.tracker_from_points([], camera_centre=s["camera_centre"])

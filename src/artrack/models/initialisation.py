@@ -31,13 +31,16 @@ up axis. Steps (the first three are :mod:`artrack.models.person`):
    and says little about a turn of ±20° (a round torso), so the heading is
    measured from the cloud — the horizontal principal axis of the points at
    hip height is the hips' line (:func:`artrack.models.annealing.torso_heading`) — and both of its
-   senses are fitted with the heading held: an anneal (``n_particles / 2``),
-   then twice a limb-by-limb search (each limb's DoFs drawn over their box,
-   the rest held: partitioned sampling) and a local anneal. Both are followed
-   through the first ``frames`` frames (a local anneal a frame) and the
-   higher summed score wins. When the hips show no clear axis, four
-   quarter-turn hypotheses around the global anneal's answer are compared
-   instead;
+   senses are fitted with the heading held, each by ``restarts`` (default 2)
+   independent searches, the best kept: an anneal (``n_particles / 2``), a
+   limb-by-limb search (each limb's DoFs drawn over their box, the rest held:
+   partitioned sampling), a local anneal, the **per-limb restarts** of
+   :func:`artrack.models.limbs.limb_restarts` (every arm and leg refitted
+   from 24 / 12 canonical configurations — hanging, forward, raised, sideways,
+   bent — the best kept per limb), another limb-by-limb search and a local
+   anneal. Both senses are followed through the first ``frames`` frames (a
+   local anneal a frame). When the hips show no clear axis, four quarter-turn
+   hypotheses around the global anneal's answer are compared instead;
 6. **the body size, refined**: global scale factors ``0.88 … 1.12`` of the
    height (7 values) are each scored by the same local anneal over three of
    the first frames and the best kept (bounded: a child of 1.0 m and an adult
@@ -47,19 +50,26 @@ up axis. Steps (the first three are :mod:`artrack.models.person`):
    the poses of those three frames by robust least squares on the points'
    distances to the skin, the stature held at the height search's
    (:func:`artrack.models.body_fit.fit_body`, bounds from anthropometric
-   ranges), and the frame-0 pose is fitted once more on the final model
-   (local anneal, limb search, a heading sweep of ±30° and the hips' heading).
+   ranges). **Front or back**: the bone fit is made for the two best heading
+   hypotheses (both senses of the hips' line), each from its own poses, and
+   the one whose fitted body scores better over those frames is kept — a tie
+   (under 0.01 log units a point and frame) is settled by the side the hands
+   are on (:mod:`artrack.models.facing`); a sense must not lose only because
+   the built-in proportions fit it worse. The frame-0 pose is then fitted once
+   more on the final model (local anneal, limb search, the per-limb restarts,
+   a heading sweep of ±30° and the hips' heading).
 
 Cost, in score evaluations of one pose on ``search_points`` (600) points:
-the global anneal ``n_particles · layers`` (5,000) and the two held-heading
-fits ``2 · (n/2 · layers + 2 · 5 limbs · 0.3 n · 6 + 2 · 0.6 n · 6)`` (≈ 16,000),
+the global anneal ``n_particles · layers`` (5,000) and the held-heading
+fits ``2 senses · restarts · (n/2 · layers + 2 · 5 limbs · 0.3 n · 6 + 2 · 0.6 n · 6 + 7,000)``
+(≈ 60,000; the per-limb restarts' 7,000 in large batches, cheap per evaluation),
 the follow-up ``2 · frames · 0.4 n · 4`` (8,000), the height search
 ``7 · 3 · 0.4 n · 4`` (≈ 17,000), the bone fit's start (3 local anneals, ≈ 2,000)
-and the final fit (≈ 8,000): about 60,000 evaluations; plus the bone-length fit
+and the final fit (≈ 15,000): about 110,000 evaluations; plus two bone-length fits
 (``fit_iterations`` = 20 trust-region steps of ~40 evaluations of the
-least-squares residuals on ``fit_points`` = 400 points a frame, 2–4 s). In all
-10–30 s on two idle cores (the spread particles of the early layers defeat the
-likelihood's pruning); a deterministic function of the clouds and the ``rng``.
+least-squares residuals on ``fit_points`` = 400 points a frame, 2–4 s each). See
+the closing note of issue 10 for measured times (``artrack bench --section init``);
+a deterministic function of the clouds and the ``rng``.
 
 Shapes and units: clouds (K, 3) metres in the input frame; ``theta0`` (D,)
 in the canonical frame (``points @ rotation.T``, +Y up, the floor, if seen,
@@ -80,6 +90,8 @@ from .body_fit import PARAMETERS, builtin_parameters, fit_body
 from .annealing import (SearchScore, anneal, draw_global, follow, heading_sweep, limb_search, local, retarget,
                         set_heading, torso_heading)
 from .likelihood import HalfCylinderLikelihood
+from .facing import choose_sense, hands_forward
+from .limbs import limb_restarts
 from .person import (UP_AXES, PersonNotFoundError, check_frame, estimate_height, find_floor, find_person, principal_up, up_rotation,
                      voxel_downsample)
 
@@ -164,6 +176,15 @@ class Initialisation:
         """Points (K, 3) of the input frame in the canonical frame."""
         return np.asarray(points, float) @ self.rotation.T
 
+    def canonical_points(self, points, floor_margin: float = 0.03) -> np.ndarray:
+        """What the tracker sees of a frame: the finite points in the canonical frame, those within
+        ``floor_margin`` (m) of the floor (where one was found) dropped."""
+        P = np.asarray(points, float).reshape(-1, 3)
+        P = P[np.all(np.isfinite(P), axis=1)] @ self.rotation.T
+        if self.floor_height is not None:
+            P = P[P[:, 1] > self.floor_height + floor_margin]
+        return P
+
 
 def _up_from_person(cloud, where) -> str:
     """"y" or "z" with no floor seen: the axis along which a person stands in the cloud.
@@ -187,11 +208,17 @@ def _up_from_person(cloud, where) -> str:
     return best if best is not None else principal_up(cloud)
 
 
+def compare_fits(body, clouds, lik_for, rng, n_loc):
+    """A fitted body's summed search score over ``clouds`` (its poses polished by a local anneal each)."""
+    lik = lik_for(body.model)
+    return float(sum(local(body.model, lik, P, t, rng, n=n_loc // 2, layers=4)[1] for P, t in zip(clouds, body.poses)))
+
+
 # --------------------------------------------------------------------------- entry point
 def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", camera_centre=None,
                up: str | None = None, frames: int = 5, n_particles: int = 500, layers: int = 10,
                search_points: int = 600, refine: bool = True, source: str | None = None,
-               fit_points: int = 400, fit_iterations: int = 20) -> Initialisation:
+               fit_points: int = 400, fit_iterations: int = 20, restarts: int = 2) -> Initialisation:
     """Body size, place and pose of the person in the first frames of a sequence.
 
     Parameters
@@ -207,6 +234,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     refine : refine the body size over the frames (else the measured height alone)
     fit_points, fit_iterations : points a frame and solver iterations of the bone-length fit
         (:func:`artrack.models.body_fit.fit_body`)
+    restarts : independent pose searches per heading hypothesis (the best kept)
     source : the file the clouds came from, for error messages
     """
     import time
@@ -274,17 +302,27 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     psi = torso_heading(P0, ground, height0, ya)
     n_loc = max(60, (3 * n_particles) // 5)  # the polishing anneals' size, in proportion to the search's
     scored = []
-    if psi is not None:
-        # the hips' line fixes the heading up to a half-turn: both senses, each fitted with its heading held
-        held = np.ones(model.n_dof, bool)
-        held[iy] = False
-        for h in (psi, psi + np.pi):
+    held = np.ones(model.n_dof, bool)
+    held[iy] = False
+
+    def search_sense(h, tries):
+        """The best of ``tries`` independent searches with the heading held at ``h``: (frame-0 score, pose)."""
+        out = []
+        for _ in range(max(1, int(tries))):  # independent searches: one that misses a limb or the torso
             X = draw_global(model, n_particles // 2, centre, root_y, rng, heading=h, heading_spread=0.0)
             t, _ = anneal(model, lik, P0, X, rng, layers, mask=held)
-            for _ in range(2):
-                t, _ = limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
-                t, ll = local(model, lik, P0, t, rng, n=n_loc, layers=6, mask=held)
-            scored.append((ll, t))
+            t, _ = limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
+            t, _ = local(model, lik, P0, t, rng, n=n_loc, layers=6, mask=held)
+            t, _, _ = limb_restarts(model, lik, P0, t, rng)
+            t, _ = limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
+            t, ll = local(model, lik, P0, t, rng, n=n_loc, layers=6, mask=held)
+            out.append((ll, t))
+        return max(out, key=lambda c: c[0])
+
+    if psi is not None:
+        # the hips' line fixes the heading up to a half-turn: both senses, each fitted with its heading held
+        for h in (psi, psi + np.pi):
+            scored.append(search_sense(h, restarts))
     else:
         cands = [ta]
         for q in (1, 2, 3):
@@ -293,6 +331,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
             cands.append(anneal(model, lik, P0, X, rng, layers)[0])
         for t in cands:
             t, _ = limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
+            t, _, _ = limb_restarts(model, lik, P0, t, rng)
             t, ll = local(model, lik, P0, t, rng, n=n_loc, layers=6)
             scored.append((ll, t))
     scored.sort(key=lambda c: -c[0])
@@ -326,12 +365,45 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     start = retarget(poses[0], model, final, floor_y)
     if refine:
         # every bone length (left/right symmetric) and the poses of three frames, fitted jointly to the clouds
+        # ... for each of the two best heading hypotheses (the front/back ambiguity: with every side of the
+        # body seen, or a pose the built-in proportions fit badly, the search's ranking on the height-scaled
+        # built-in can be wrong): each gets its own body, and the better fit over the frames wins
         frames_fit = [persons[t] for t in check]
         lik_start = lik_for(final)
-        start_poses = np.array([local(final, lik_start, persons[t], retarget(poses[t], model, final, floor_y),
-                                      rng, n=n_loc // 2)[0] for t in check])
-        body = fit_body(final, [voxel_downsample(c, fit_points) for c in frames_fit], start_poses, height,
-                        max_nfev=fit_iterations)
+        small_fit = [voxel_downsample(c, fit_points) for c in frames_fit]
+        order = [best] + [i for i in range(len(followed)) if i != best]
+        def fit_hypothesis(frame_poses, i):
+            start_poses = np.array([local(final, lik_start, persons[t],
+                                          retarget(frame_poses[t], model, final, floor_y), rng, n=n_loc // 2)[0]
+                                    for t in check])
+            body = fit_body(final, small_fit, start_poses, height, max_nfev=fit_iterations)
+            return compare_fits(body, frames_fit, lik_for, rng, n_loc), i, body
+
+        fits = [fit_hypothesis(followed[i][0], i) for i in order[:2]]
+        fwd = [hands_forward(b.model, b.poses) for _, _, b in fits]
+        n_pts = sum(len(c) for c in frames_fit)
+        k, why = choose_sense([f[0] for f in fits], fwd, n_pts)
+        second = None
+        if len(fits) == 2 and why == "score" and fwd[1 - k] > fwd[k] + 0.02:
+            # the score and the anatomy disagree (the losing sense has its hands in front, the winner behind):
+            # the pose search is the weak part (a missed limb or torso costs more than the front/back
+            # asymmetry gains), so the loser is searched again from scratch before the choice is final
+            j = 1 - k
+            h = float(followed[fits[j][1]][0][0][iy])
+            t = search_sense(h, restarts)[1]
+            again = fit_hypothesis(follow(model, lik, persons, t, rng, n=(2 * n_loc) // 3)[0], fits[j][1])
+            second = {"hypothesis": fits[j][1], "score_before": round(fits[j][0], 1), "score": round(again[0], 1)}
+            if again[0] > fits[j][0]:
+                fits[j] = again
+                fwd[j] = hands_forward(again[2].model, again[2].poses)
+                k, why = choose_sense([f[0] for f in fits], fwd, n_pts)
+        sizes["hypotheses"] = [{"hypothesis": i, "heading_deg": round(float(np.rad2deg(b.poses[0][iy])) % 360, 1),
+                                "score": round(sc, 1), "hands_forward_m": round(w, 3)}
+                               for (sc, i, b), w in zip(fits, fwd)]
+        sizes["sense"] = {"kept": fits[k][1], "by": why, "searched_again": second}
+        _, pick, body = fits[k]
+        if pick != best:
+            best, poses = pick, followed[pick][0]
         final, start = body.model, body.poses[0]
         sizes["bones"] = {"factors": {k: round(v, 3) for k, v in body.factors.items()},
                           "cost": [round(body.cost_before, 1), round(body.cost_after, 1)],
@@ -347,6 +419,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     lik_final = lik_for(final)
     theta0, ll0 = local(final, lik_final, P0, start, rng, n=n_loc, layers=6)
     theta0, ll0 = limb_search(final, lik_final, P0, theta0, rng, n=n_loc // 2 + 10)
+    theta0, ll0, _ = limb_restarts(final, lik_final, P0, theta0, rng)
     theta0, ll0 = heading_sweep(final, lik_final, P0, theta0, rng, n=n_loc // 2)
     psi = torso_heading(P0, ground, stature(final), float(theta0[iy]))
     if psi is not None and abs(psi - theta0[iy]) <= np.deg2rad(45):
