@@ -176,7 +176,11 @@ def test_the_page_reports_no_error_and_makes_no_request(page, tmp_path):
 def test_a_request_would_be_caught(page, tmp_path):
     # the checks above are not vacuous: a page that tries to load an image is blocked and says so
     bad = tmp_path / "bad.html"
-    bad.write_text(page.read_text().replace("<main>", '<main><img alt="" src="http://127.0.0.1:9/x.png">', 1))
+    # the image goes after the page's script, whose listener reports the violation: an image parsed
+    # before the listener exists may fire its event first (seen once on a loaded machine)
+    html = page.read_text()
+    assert html.count("</body>") == 1
+    bad.write_text(html.replace("</body>", '<img alt="" src="http://127.0.0.1:9/x.png"></body>'))
     body = _body(tmp_path, bad.as_uri())
     assert "127.0.0.1:9/x.png" in body.get("data-csp-violation", ""), body
     assert "data-error" in body
