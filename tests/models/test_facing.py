@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from artrack.errors import ArgumentError
 from artrack.models.facing import TIE_PER_POINT, choose_sense, hands_forward
 from artrack.models.initialisation import initialise, scaled_human
 from artrack.models.sensor import StereoCamera, simulate_points
@@ -39,7 +40,7 @@ def test_choose_sense_by_score_unless_a_tie():
     assert choose_sense([-100.0, -100.0 - 0.5 * tie], [-0.05, 0.08], pts) == (1, "hands")  # a tie: the hands
     assert choose_sense([-100.0, -100.0 - 0.5 * tie], [0.08, -0.05], pts) == (0, "score")
     assert choose_sense([-5.0], [0.0], pts) == (0, "score")
-    with pytest.raises(ValueError):
+    with pytest.raises(ArgumentError):
         choose_sense([-1.0, -2.0], [0.0], pts)
 
 

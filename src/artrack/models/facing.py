@@ -23,6 +23,7 @@ import numpy as np
 
 from ..core.kinematics import forward_kinematics
 from ..core.skeleton import Skeleton
+from ..errors import ArgumentError
 
 __all__ = ["hands_forward", "choose_sense", "TIE_PER_POINT"]
 
@@ -53,7 +54,8 @@ def choose_sense(scores, forward, points: int) -> tuple[int, str]:
     """
     scores = np.asarray(scores, float)
     if len(scores) != len(forward) or len(scores) == 0:
-        raise ValueError("one score and one hands_forward value per hypothesis")
+        raise ArgumentError(f"choose_sense needs one score and one hands_forward value per hypothesis, "
+                            f"got {len(scores)} and {len(forward)}")
     order = np.argsort(-scores)
     if len(scores) == 1 or scores[order[0]] - scores[order[1]] > TIE_PER_POINT * points:
         return int(order[0]), "score"
