@@ -39,7 +39,7 @@ _RUNS = {}
 
 
 def _run(data_dir, case):
-    """Simulate and track one stranger once per session (the start dominates the cost)."""
+    """Simulate and track one stranger (kept for the process's other tests of the same case)."""
     if case not in _RUNS:
         clip, scale, turn, cameras, seed = case
         s = simulate_stranger(data_dir / "bandai" / f"{clip}.bvh", scale=scale, turn_deg=turn,
@@ -53,7 +53,8 @@ def _run(data_dir, case):
 @needs_data
 @pytest.mark.slow
 @pytest.mark.parametrize("case", CASES)
-def test_simulated_stranger_is_found_sized_and_turned(data_dir, case):
+def test_simulated_stranger_is_found_sized_turned_and_tracked(data_dir, case):
+    # one test a case, not two: the start dominates the cost, and parallel workers would each pay for it
     s, result, init = _run(data_dir, case)
     clip, _, _, cameras, _ = case
     assert result.metrics["skin"] == ("half" if cameras == 1 else "full")
@@ -75,16 +76,9 @@ def test_simulated_stranger_is_found_sized_and_turned(data_dir, case):
             mid = 0.5 * (result.positions[t, b[:, 0]] + result.positions[t, b[:, 1]])
             d, _ = cKDTree(P @ init.rotation.T).query(mid)
             assert np.all(d <= model.radii + 0.08), (t, np.round(d - model.radii, 3))
-
-
-@needs_data
-@pytest.mark.slow
-@pytest.mark.parametrize("case", CASES)
-def test_simulated_stranger_is_tracked_within_6cm(data_dir, case):
     # issue 10's target, here at seed 0 for every case and at seed 1 for the fused one (the front/back
     # choice of a full skin). Over seeds 0-2 the three cases reach it 8 times in 9: the wave x0.8 start at
     # seed 2 still misses an arm (8.0 cm after 15 frames; the closing note of issue 10 has the table)
-    _, result, _ = _run(data_dir, case)
     assert result.metrics["error_m"] <= 0.06, result.metrics["error_m"]
 
 
