@@ -74,6 +74,27 @@ def choose_skin(skin: str, camera_centre) -> str:
     return skin
 
 
+def _downsampled(frames, max_points):
+    """``(k, clouds)``: the points a frame after voxel downsampling and the frames downsampled to it."""
+    from ..models.person import DEFAULT_MAX_POINTS, voxel_downsample
+
+    k = DEFAULT_MAX_POINTS if max_points is None else int(max_points)
+    if k < 50:
+        raise ArgumentError(f"max_points (--max-points) must be at least 50, got {max_points}")
+    return k, [voxel_downsample(np.asarray(f, float), k) if len(f) else np.zeros((0, 3)) for f in frames]
+
+
+def _library_and_dynamics(library, dynamics, init, frame_time):
+    """The stranger's defaults: the bundled mixture, and the dynamics from the root's motion at the start."""
+    if library is None:
+        from ..models.priors.mixture import default_mixture
+
+        library = default_mixture()
+    if dynamics is None:
+        dynamics = stranger_dynamics(init.diagnostics.get("root_step_m"), frame_time)
+    return library, dynamics
+
+
 def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: str = "auto", camera_centre=None,
                  up: str | None = None, max_points: int | None = None, init_frames: int = 5, truth=None,
                  name: str = "points", source: str | None = None, frame_time: float = 1.0 / 30.0,
@@ -103,18 +124,13 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
         the initialisation's frames)
     """
     from ..models.initialisation import initialise
-    from ..models.person import DEFAULT_MAX_POINTS, voxel_downsample
 
     frames = list(frames)
     if len(frames) < 2:
         raise ArgumentError(f"{source or name}: {len(frames)} frame(s); tracking needs at least 2")
     skin = choose_skin(skin, camera_centre)
-    k = DEFAULT_MAX_POINTS if max_points is None else int(max_points)
-    if k < 50:
-        raise ArgumentError(f"--max-points must be at least 50, got {max_points}")
-    ss = np.random.SeedSequence(seed)
-    init_seq, track_seq = ss.spawn(2)
-    small = [voxel_downsample(np.asarray(f, float), k) if len(f) else np.zeros((0, 3)) for f in frames]
+    k, small = _downsampled(frames, max_points)
+    init_seq, track_seq = np.random.SeedSequence(seed).spawn(2)
     init = initialisation
     if init is None:
         init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre,
@@ -131,12 +147,7 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
     if learn_from is not None:
         result = run_tracking(clip, config, track_seq, learn_from=learn_from, progress=progress)
     else:
-        if library is None:
-            from ..models.priors.mixture import default_mixture
-
-            library = default_mixture()
-        if dynamics is None:
-            dynamics = stranger_dynamics(init.diagnostics.get("root_step_m"), frame_time)
+        library, dynamics = _library_and_dynamics(library, dynamics, init, frame_time)
         result = run_tracking(clip, config, track_seq, library=library, dynamics=dynamics, progress=progress)
     d = init.diagnostics
     result.metrics["initialisation"] = {
@@ -171,26 +182,17 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
     from ..filter.tracker import Tracker
     from ..models.initialisation import initialise
     from ..models.likelihood import HalfCylinderLikelihood
-    from ..models.person import DEFAULT_MAX_POINTS, voxel_downsample
     from .run import resolve_library
 
     frames = list(frames)
     if not frames:
         raise ArgumentError(f"{source or 'the point clouds'}: no frames to start from")
     skin = choose_skin(skin, camera_centre)
-    k = DEFAULT_MAX_POINTS if max_points is None else int(max_points)
-    if k < 50:
-        raise ArgumentError(f"max_points must be at least 50, got {max_points}")
+    _, small = _downsampled(frames[:init_frames], max_points)
     init_seq, track_seq = np.random.SeedSequence(seed).spawn(2)
-    small = [voxel_downsample(np.asarray(f, float), k) if len(f) else np.zeros((0, 3)) for f in frames[:init_frames]]
     init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre, up=up,
                       frames=init_frames, source=source, **(init_options or {}))
-    if library is None:
-        from ..models.priors.mixture import default_mixture
-
-        library = default_mixture()
-    if dynamics is None:
-        dynamics = stranger_dynamics(init.diagnostics.get("root_step_m"), frame_time)
+    library, dynamics = _library_and_dynamics(library, dynamics, init, frame_time)
     prior = resolve_library(library).make_prior(config.prior, init.model, solver=config.solver,
                                                 scale=config.scale or None, dynamics=dynamics, frame_time=frame_time)
     centre = None if camera_centre is None else init.rotation @ np.asarray(camera_centre, float).reshape(3)

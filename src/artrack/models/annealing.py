@@ -141,7 +141,8 @@ def beta_for_ess(ll, alpha, max_beta=None):
             lo = mid
         else:
             hi = mid
-    return float(np.exp(lo)), w_of(np.exp(lo))
+    beta = float(np.exp(lo))
+    return beta, w_of(beta)
 
 
 def _weights_for_ess(ll, alpha):
