@@ -32,3 +32,32 @@ def test_bad_options_are_clean_errors(data_dir, tmp_path):
     r = runner.invoke(app, ["learn", *_clips(data_dir), "--out", str(tmp_path / "x.json"), "--no-calibrate",
                             "-q", "--velocity", "arms"])
     assert r.exit_code == 2 and "velocity must be one of root, all, legs" in r.output
+
+
+def test_regimes_learned_then_chosen_from_the_clouds(data_dir, tmp_path):
+    """``learn --regimes`` writes an in-place and a moving library; ``track --priors`` picks one by the clouds."""
+    import json
+
+    from artrack.models.priors.mixture import load_prior_library
+    from artrack.models.priors.regimes import RegimeLibrary
+
+    out = tmp_path / "regimes.json"
+    walk = str(data_dir / "bandai" / "walk_normal_001.bvh")
+    r = runner.invoke(app, ["learn", *_clips(data_dir), walk, "--out", str(out), "--no-calibrate", "--regimes"])
+    assert r.exit_code == 0, r.output
+    assert "in place: 2 stretches" in r.output
+    lib = load_prior_library(out)
+    assert isinstance(lib, RegimeLibrary) and lib.moving.n_clips == 3
+    assert [s.split("[")[0] for s in lib.in_place.provenance["stretches"]] == ["bye_normal_001",
+                                                                                "raise-up-both-hands_normal_001"]
+    for clip, regime, dynamics in ((_clips(data_dir)[0], "in-place", "random-walk"),
+                                   (walk, "moving", "constant-velocity")):
+        run = tmp_path / regime
+        r = runner.invoke(app, ["track", clip, "-n", "8", "-t", "12", "--prior", "angular", "-q", "-o", str(run),
+                                "--priors", str(out)])
+        assert r.exit_code == 0, r.output
+        m = json.loads((run / "metrics.json").read_text())
+        assert m["regime"]["regime"] == regime and m["dynamics"] == dynamics
+        assert m["prior_source"] == f"regimes:{out} (3 clips), {regime}"
+    r = runner.invoke(app, ["learn", *_clips(data_dir), "--out", str(out), "--regimes", "--mixture", "-q"])
+    assert r.exit_code == 2 and "at most one of --mixture and --regimes" in r.output

@@ -164,8 +164,14 @@ def prior_source(fit_from=None, learn_from_clip: bool = False, priors_file=None,
         library = load_prior_library(priors_file) if priors_file is not None else default_prior_library("pooled")
         if per_limb:
             if not isinstance(library, PriorLibrary):
-                raise ArgumentError(f"--per-limb needs a pooled prior library; {priors_file} is a mixture")
+                raise ArgumentError(f"--per-limb needs a pooled prior library; {priors_file} is a mixture or regime library")
             library = PerLimbLibrary(library)
+    from ..models.priors.regimes import RegimeLibrary
+
+    if isinstance(library, RegimeLibrary):
+        if per_limb:
+            raise ArgumentError("--per-limb is for a pooled library; a regime library chooses its own spread")
+        return None, library, dynamics  # None: each regime's own dynamics
     return None, library, DEFAULT_DYNAMICS if dynamics is None else dynamics
 
 

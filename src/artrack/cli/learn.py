@@ -51,6 +51,10 @@ def register(app: typer.Typer) -> None:
                                                               "each particle moves by one recording's statistics, "
                                                               "the filter picks which) instead of one pooled "
                                                               "library."),
+        regimes: bool = typer.Option(False, "--regimes", help="An in-place library (the stretches where the "
+                                                              "root stays under 0.3 m/s) and a moving one (all "
+                                                              "frames), chosen per track from the point clouds' "
+                                                              "speed, instead of one pooled library."),
         factor: str = typer.Option("energy", "--factor", help="How the calibration's global std factor is "
                                                              "chosen: energy (one-step energy score) or tracking "
                                                              "(tracking error at 50 particles, leave-one-clip-out "
@@ -64,7 +68,8 @@ def register(app: typer.Typer) -> None:
         quiet: bool = typer.Option(False, "--quiet", "-q"),
     ):
         """Learn the priors' variances, velocity model and calibration from CLIPS; write a library for
-        ``artrack track --priors FILE`` (with --mixture, one component a clip)."""
+        ``artrack track --priors FILE`` (with --mixture, one component a clip; with --regimes, an in-place
+        and a moving library)."""
         from ..io.bvh import read_bvh
         from ..models.priors.library import fit_library, prepare_training, save_library
 
@@ -102,6 +107,19 @@ def register(app: typer.Typer) -> None:
                     typer.echo(f"fitting {path} ({motion.n_frames} frames, {motion.frame_rate:g} Hz)", err=True)
                 training.append(prepare_training(motion, rate=rate))
                 motions.append(motion)
+            if mixture and regimes:
+                raise ArgumentError("give at most one of --mixture and --regimes")
+            if regimes:
+                from ..models.priors.regimes import fit_regimes, save_regimes
+
+                reg = fit_regimes(training, calibrate=calibrate, attribution=attribution or (), rate=rate, seed=seed,
+                                  velocity=velocity)
+                save_regimes(reg, out)
+                if not quiet:
+                    typer.echo(f"{out}: regimes of {reg.n_clips} clips; in place: "
+                               f"{len(reg.in_place.provenance['stretches'])} stretches, "
+                               f"{reg.in_place.provenance['frames']} frames under {reg.speed:g} m/s")
+                return
             if mixture:
                 from ..models.priors.mixture import fit_mixture, save_mixture
                 mix = fit_mixture(training, calibrate=calibrate, attribution=attribution or (), rate=rate, seed=seed,

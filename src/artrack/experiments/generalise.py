@@ -5,9 +5,10 @@ learned WITHOUT the tracked clip (leave-one-clip-out: the library of all the
 other clips), and compares with the paper's protocol (variances learned from
 the tracked clip itself) or with the uncalibrated library:
 
-* ``loo``: library vs the clip's own variances, per clip and prior (ratio of E), and the same library with
+* ``loo``: library vs the clip's own variances, per clip and prior (ratio of E), the same library with
   per-particle, per-limb spread (:class:`~artrack.models.priors.limbscale.PerLimbLibrary`, source
-  ``"per-limb"``);
+  ``"per-limb"``), and the regime library of the other clips (:mod:`artrack.models.priors.regimes`, source
+  ``"regimes"``: its regime chosen from the clouds, with each regime's dynamics unless ``dynamics`` is given);
 * ``calibration``: calibrated vs uncalibrated library, per clip, prior and particle count;
 * ``seeds``: one prior over several filter seeds (E and the worst frame's error);
 * ``dynamics``: random walk vs constant velocity (which should be the default);
@@ -83,7 +84,7 @@ def held_out_library(training: dict, held: str, *, calibrate: bool = True, seed:
 def _row(clip, prior, particles, seed, source, dynamics, result):
     m = result.metrics
     return {"clip": clip.name, "prior": prior, "particles": particles, "seed": seed, "source": source,
-            "dynamics": dynamics, "layers": m["config"]["layers"], "frames": m["frames"], "error_m": m["error_m"],
+            "dynamics": m.get("dynamics", dynamics), "regime": m.get("regime", {}).get("regime"), "layers": m["config"]["layers"], "frames": m["frames"], "error_m": m["error_m"],
             "seconds_per_frame": m["seconds_per_frame"],
             "max_frame_error_m": m["max_frame_error_m"],
             "per_limb_error_m": {k: v["error_m"] for k, v in m["per_limb"].items()},
@@ -106,7 +107,7 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
     """
     import warnings
 
-    from ..models.priors.library import DEFAULT_DYNAMICS, load_library, save_library
+    from ..models.priors.library import DEFAULT_DYNAMICS, DEFAULT_VELOCITY_SCOPE, load_library, save_library
     from ..models.priors.limbscale import PerLimbLibrary
 
     if study not in STUDIES:
@@ -117,7 +118,27 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
     training = training_set(paths, progress)
     names = [os.path.splitext(os.path.basename(str(p)))[0] for p in paths]
     todo = names if clips is None else [n for n in names if n in set(clips)]
-    libraries, prepared = {}, {}
+    libraries, prepared, regime_libraries = {}, {}, {}
+
+    def regimes_without(name):
+        """The regime library of every clip but ``name`` (:mod:`artrack.models.priors.regimes`)."""
+        from ..models.priors.mixture import load_prior_library
+        from ..models.priors.regimes import fit_regimes, save_regimes
+
+        if name not in regime_libraries:
+            path = None if cache is None else os.path.join(str(cache), f"regimes-without-{name}-{velocity or 'root'}.json")
+            if path is not None and os.path.isfile(path):
+                regime_libraries[name] = load_prior_library(path)
+            else:
+                if progress:
+                    progress(f"regime library without {name}")
+                regime_libraries[name] = fit_regimes([c for n, c in training.items() if n != name],
+                                                     velocity=velocity or DEFAULT_VELOCITY_SCOPE,
+                                                     calibration_frames=120, calibration_samples=6)
+                if path is not None:
+                    os.makedirs(str(cache), exist_ok=True)
+                    save_regimes(regime_libraries[name], path)
+        return regime_libraries[name]
 
     def library_without(name):
         if name not in libraries:
@@ -165,7 +186,8 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
                 for seed in seeds:
                     if study == "loo":
                         runs += [(prior, n, seed, "library", lib, dyn), (prior, n, seed, "clip", None, "random-walk"),
-                                 (prior, n, seed, "per-limb", PerLimbLibrary(lib), dyn)]
+                                 (prior, n, seed, "per-limb", PerLimbLibrary(lib), dyn),
+                                 (prior, n, seed, "regimes", regimes_without(name), dynamics)]
                     elif study == "calibration":
                         runs += [(prior, n, seed, "calibrated", energy, dyn),
                                  (prior, n, seed, "uncalibrated", lib.uncalibrated(), dyn)]

@@ -305,13 +305,14 @@ def recorded_clip(sequence, init, init_frame: int = 0, camera_centre=None) -> tu
 
 def resolve_library(library):
     """A :class:`~artrack.models.priors.library.PriorLibrary`, a
-    :class:`~artrack.models.priors.mixture.MixtureLibrary` or a :class:`~artrack.models.priors.limbscale.PerLimbLibrary`
-    from itself, a path, or ``"default"`` (the bundled source of :data:`~artrack.models.priors.mixture.DEFAULT_KIND`)."""
+    :class:`~artrack.models.priors.mixture.MixtureLibrary`, a :class:`~artrack.models.priors.limbscale.PerLimbLibrary`
+    or a :class:`~artrack.models.priors.regimes.RegimeLibrary` from itself, a path, or ``"default"`` (the bundled source of :data:`~artrack.models.priors.mixture.DEFAULT_KIND`)."""
     from ..models.priors.library import PriorLibrary
     from ..models.priors.limbscale import PerLimbLibrary
     from ..models.priors.mixture import MixtureLibrary, default_prior_library, load_prior_library as load_library
+    from ..models.priors.regimes import RegimeLibrary
 
-    if isinstance(library, (PriorLibrary, MixtureLibrary, PerLimbLibrary)):
+    if isinstance(library, (PriorLibrary, MixtureLibrary, PerLimbLibrary, RegimeLibrary)):
         return library
     if isinstance(library, str) and library == "default":
         return default_prior_library()
@@ -362,12 +363,15 @@ def make_likelihood(clip: Clip, sigma: float = TrackConfig.sigma, tau: float = T
 
 
 def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, learn_from: Clip | None = None,
-                 library=None, dynamics: str = "random-walk", progress=None, prior=None,
+                 library=None, dynamics: str | None = None, progress=None, prior=None,
                  warm_up: bool = True) -> TrackResult:
     """Track ``clip`` with ``config``; ``seed`` (int or SeedSequence) drives the filter alone.
 
     The prior is learned from ``learn_from`` (default: the clip itself, the paper's protocol), or taken from
-    ``library`` (see :func:`learn_prior`) with ``dynamics``; ``metrics["prior_source"]`` says which.
+    ``library`` (see :func:`learn_prior`) with ``dynamics`` (default the random walk);
+    ``metrics["prior_source"]`` says which. A :class:`~artrack.models.priors.regimes.RegimeLibrary` first
+    chooses its regime from the clip's point clouds (never its ground truth) and with it the library and,
+    unless ``dynamics`` is given, the dynamics; ``metrics["regime"]`` records the choice and the speed.
     ``warm_up`` first compiles (or loads) the Numba kernels on a three-frame
     slice (:mod:`artrack.experiments.warmup`), so that no reported speed
     includes the compiler; it changes no result.
@@ -375,8 +379,16 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
     """
     if not isinstance(clip, Clip):
         raise TypeError("run_tracking takes a Clip from prepare_clip")
+    regime = None
     if library is not None:
+        from ..models.priors.regimes import RegimeLibrary
+
         library = resolve_library(library)
+        if isinstance(library, RegimeLibrary):
+            regime = library.regime_of(clip.points[:clip.n_frames], clip.frame_time)
+            regime["source"] = f"{library.source}, {regime['regime']}"
+            library, dynamics = library.select(regime["regime"], dynamics)
+    dynamics = "random-walk" if dynamics is None else dynamics
     if warm_up:
         from .warmup import warm_up as _warm
         _warm(clip, config, learn_from, track=run_tracking, library=library, dynamics=dynamics, prior=prior)
@@ -388,7 +400,7 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
         prior = learn_prior(config.prior, clip, solver=config.solver, scale=config.scale, learn_from=learn_from,
                             library=library, dynamics=dynamics)
         if library is not None:
-            prior_source = library.source
+            prior_source = library.source if regime is None else regime["source"]
         else:
             src = clip if learn_from is None else learn_from
             prior_source = "clip:" + (src.source or src.name)
@@ -432,6 +444,8 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
         "config": asdict(config),
         "prior_source": prior_source, "dynamics": dynamics,
     }
+    if regime is not None:
+        metrics["regime"] = regime
     if clip.placement is not None:
         metrics["camera_placement"] = clip.placement
     if clip.visible is not None:

@@ -212,12 +212,13 @@ class PerLimbLibrary:
     uncalibrated (wave-left-hand, angular: 1.94 cm against 1.95), and 1.5–2× worse with the calibration.
     """
 
-    def __init__(self, library, **settings):
+    def __init__(self, library, *, calibrated: bool = False, **settings):
         from .library import PriorLibrary
 
         if not isinstance(library, PriorLibrary):
             raise TypeError(f"library must be a PriorLibrary, got {type(library).__name__}")
         self.library = library
+        self.calibrated = bool(calibrated)  # the library's calibration under the factors (default: not)
         self.settings = dict(settings)  # LimbScalePrior's keywords, checked when a prior is made
 
     def __repr__(self):
@@ -251,4 +252,4 @@ class PerLimbLibrary:
         :meth:`~.library.PriorLibrary.make_prior`, except ``calibrated``)."""
         kw.pop("calibrated", None)
         return limb_scale_prior(self.library, name, model, dynamics=dynamics, frame_time=frame_time,
-                                calibrated=False, settings=self.settings, **kw)
+                                calibrated=self.calibrated, settings=self.settings, **kw)
