@@ -23,15 +23,18 @@ def test_learn_then_track_with_priors(data_dir, tmp_path):
     assert [c["name"] for c in lib.provenance["clips"]] == ["bye_normal_001", "raise-up-both-hands_normal_001"]
     assert lib.provenance["attribution"] == ["Bandai Namco Research Motion Dataset, CC BY-NC 4.0"]
     for extra, source in ((["--priors", str(lib_path)], f"library:{lib_path} (2 clips)"),
-                          ([], "library:artrack-"),
+                          ([], "regimes:artrack-"),
+                          (["--pooled"], "library:artrack-"),
                           (["--learn-from-clip"], "clip:")):
-        out = tmp_path / ("run" + str(len(extra)))
+        out = tmp_path / ("run" + "".join(extra).replace("/", "_")[-20:])
         r = runner.invoke(app, ["track", clips[1], "-n", "12", "-t", "4", "--prior", "angular", "-q",
                                 "-o", str(out), *extra])
         assert r.exit_code == 0, r.output
         m = json.loads((out / "metrics.json").read_text())
         assert m["prior_source"].startswith(source)
-        assert m["dynamics"] == ("random-walk" if extra == ["--learn-from-clip"] else "constant-velocity")
+        # the default regimes: a person raising both hands in place gets the in-place random walk
+        assert m["dynamics"] == ("constant-velocity" if extra[:1] in (["--priors"], ["--pooled"]) else "random-walk")
+        assert ("regime" in m) == (extra == [])
         assert m["camera_placement"]["mode"] == "front" and m["out_of_view_frames"] == []
 
 

@@ -80,13 +80,16 @@ def register(app: typer.Typer) -> None:
                                                                          "instead of the bundled one."),
         dynamics: str | None = typer.Option(None, "--dynamics",
                                             help="random-walk or constant-velocity (library priors; default: "
-                                                 "the library's default, constant-velocity; with --points FILE "
-                                                 "and no --init: random-walk for a person standing still)."),
+                                                 "the bundled regimes' choice, random-walk for a person in "
+                                                 "place and constant-velocity for one who travels; a pooled "
+                                                 "library's is constant-velocity; with --points FILE and no "
+                                                 "--init: random-walk for a person standing still)."),
         per_limb: bool | None = typer.Option(None, "--per-limb/--pooled",
                                           help="Library priors with a per-particle std factor on each limb, "
                                                "selected by the filter (how much this person moves each "
-                                               "limb), or the pooled library as it is (default: "
-                                               "artrack.models.priors.mixture.DEFAULT_KIND)."),
+                                               "limb), or the pooled library as it is (default: the "
+                                               "bundled regimes, which use per-limb spread for a person "
+                                               "in place and the pooled library for one who travels)."),
         init: Path | None = typer.Option(None, "--init", help="With --points FILE: the BVH giving the model, "
                                                                  "the initial pose and the variances."),
         init_frame: int = typer.Option(0, "--init-frame", min=0, help="With --init: the frame to start from."),
