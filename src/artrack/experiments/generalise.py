@@ -118,41 +118,36 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
     training = training_set(paths, progress)
     names = [os.path.splitext(os.path.basename(str(p)))[0] for p in paths]
     todo = names if clips is None else [n for n in names if n in set(clips)]
-    libraries, prepared, regime_libraries = {}, {}, {}
+    libraries, prepared = {}, {}
+
+    def held_out(kind, name, fit, load, save):
+        """The ``kind`` library of every clip but ``name``: from memory, the cache folder, or ``fit()``."""
+        key = (kind, name)
+        if key not in libraries:
+            path = None if cache is None else os.path.join(str(cache), f"{kind}without-{name}-{velocity or 'root'}.json")
+            if path is not None and os.path.isfile(path):
+                libraries[key] = load(path)
+            else:
+                if progress:
+                    progress(f"{kind or 'library '}without {name}".replace("-", " "))
+                libraries[key] = fit()
+                if path is not None:
+                    os.makedirs(str(cache), exist_ok=True)
+                    save(libraries[key], path)
+        return libraries[key]
+
+    def library_without(name):
+        return held_out("", name, lambda: held_out_library(training, name, velocity=velocity), load_library,
+                        save_library)
 
     def regimes_without(name):
         """The regime library of every clip but ``name`` (:mod:`artrack.models.priors.regimes`)."""
         from ..models.priors.mixture import load_prior_library
         from ..models.priors.regimes import fit_regimes, save_regimes
 
-        if name not in regime_libraries:
-            path = None if cache is None else os.path.join(str(cache), f"regimes-without-{name}-{velocity or 'root'}.json")
-            if path is not None and os.path.isfile(path):
-                regime_libraries[name] = load_prior_library(path)
-            else:
-                if progress:
-                    progress(f"regime library without {name}")
-                regime_libraries[name] = fit_regimes([c for n, c in training.items() if n != name],
-                                                     velocity=velocity or DEFAULT_VELOCITY_SCOPE,
-                                                     calibration_frames=120, calibration_samples=6)
-                if path is not None:
-                    os.makedirs(str(cache), exist_ok=True)
-                    save_regimes(regime_libraries[name], path)
-        return regime_libraries[name]
-
-    def library_without(name):
-        if name not in libraries:
-            path = None if cache is None else os.path.join(str(cache), f"without-{name}-{velocity or 'root'}.json")
-            if path is not None and os.path.isfile(path):
-                libraries[name] = load_library(path)
-            else:
-                if progress:
-                    progress(f"library without {name}")
-                libraries[name] = held_out_library(training, name, velocity=velocity)
-                if path is not None:
-                    os.makedirs(str(cache), exist_ok=True)
-                    save_library(libraries[name], path)
-        return libraries[name]
+        return held_out("regimes-", name, lambda: fit_regimes(
+            [c for n, c in training.items() if n != name], velocity=velocity or DEFAULT_VELOCITY_SCOPE,
+            calibration_frames=120, calibration_samples=6), load_prior_library, save_regimes)
 
     def clip_of(name):
         if name not in prepared:
@@ -213,7 +208,7 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
             rows[-1]["factor"] = cal.get("factor")
             if progress:
                 r = rows[-1]
-                progress(f"{name} {prior} N={n} seed={seed} {source} {d}: E = {100 * r['error_m']:.2f} cm "
+                progress(f"{name} {prior} N={n} seed={seed} {source} {r['dynamics']}: E = {100 * r['error_m']:.2f} cm "
                          f"(max {100 * r['max_frame_error_m']:.1f} cm)")
     return rows
 
