@@ -120,6 +120,10 @@ class TrackConfig:
     ``layers`` > 1 searches within every frame by annealed layers (:mod:`artrack.filter.annealed`:
     ``anneal_alpha`` the surviving share, ``anneal_shrink`` the diffusion's factor per layer); 1 is the
     paper's filter.
+
+    ``start_velocity``: a second-order prior's first root velocities are drawn given the displacement of
+    the first two clouds (:mod:`artrack.models.priors.start`); False keeps the library's zero-mean draw.
+    A first-order prior (the paper's) has no velocity and is unaffected.
     """
 
     prior: str = "projected"
@@ -134,6 +138,7 @@ class TrackConfig:
     layers: int = 1
     anneal_alpha: float = ALPHA
     anneal_shrink: float = SHRINK
+    start_velocity: bool = True
 
     def __post_init__(self):
         if self.prior not in PRIOR_NAMES:
@@ -310,8 +315,9 @@ def resolve_library(library):
     from ..models.priors.library import PriorLibrary
     from ..models.priors.limbscale import PerLimbLibrary
     from ..models.priors.mixture import MixtureLibrary, default_prior_library, load_prior_library as load_library
+    from ..models.priors.regimes import RegimeLibrary
 
-    if isinstance(library, (PriorLibrary, MixtureLibrary, PerLimbLibrary)):
+    if isinstance(library, (PriorLibrary, MixtureLibrary, PerLimbLibrary, RegimeLibrary)):
         return library
     if isinstance(library, str) and library == "default":
         return default_prior_library()
@@ -399,6 +405,10 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
                       estimator=config.estimator, layers=config.layers, anneal_alpha=config.anneal_alpha,
                       anneal_shrink=config.anneal_shrink)
     T = clip.n_frames
+    if config.start_velocity and tracker.state is not None and len(clip.points) > 1:
+        from ..models.priors.start import start_velocity  # the subject's speed from the first two clouds
+
+        tracker.state = start_velocity(prior, tracker.state, clip.points[0], clip.points[1])
     wall = time.perf_counter()
     estimates = tracker.run(clip.points[1:T], None if progress is None else (lambda i: progress(i + 1)))
     wall = time.perf_counter() - wall
