@@ -19,7 +19,7 @@ def libraries():
     a = prepare_training(default_motion(40), "a")
     m = default_motion(50)
     th = m.theta.copy()
-    th[:, 0] += 2.0
+    th[:, 0] += 0.03 * np.arange(len(th))  # walking 0.9 m/s along x
     b = prepare_training(Motion(m.skeleton, th, m.frame_time), "b")
     return (fit_library([a, b], calibrate=False, velocity="legs"), fit_library([a, b], calibrate=False),
             a.model)
@@ -64,7 +64,7 @@ def test_the_library_makes_a_two_component_mixture_of_one_state_size(libraries):
     # the random walk has no velocity to choose by: the standing library's prior
     rw = lib.make_prior("angular", model)
     np.testing.assert_array_equal(rw.std, standing.make_prior("angular", model).std)
-    assert lib.source.startswith("regimes(moving=library:")
+    assert lib.source == "regimes:artrack-" + standing.provenance["artrack_version"] + " (moving and standing, 2 clips)"
 
 
 def test_libraries_of_two_skeletons_or_rates_are_refused(libraries):
@@ -75,3 +75,53 @@ def test_libraries_of_two_skeletons_or_rates_are_refused(libraries):
         RegimeLibrary(moving, replace(standing, frame_time=standing.frame_time / 2))
     with pytest.raises(TypeError):
         RegimeLibrary(moving, "standing.json")
+
+
+def _cloud(n=400, seed=0):
+    return np.random.default_rng(seed).normal([0.0, 1.0, 3.0], [0.2, 0.5, 0.1], (n, 3))
+
+
+def test_the_start_speed_is_the_posterior_mean_of_the_clouds_displacement(libraries):
+    from artrack.models.priors.regimes import start_speed
+    from artrack.models.priors.start import cloud_step
+
+    moving, _, model = libraries
+    cv = moving.make_prior("angular", model, dynamics="constant-velocity")
+    z0 = _cloud()
+    z1 = z0 + [0.03, 0.5, -0.04]  # 5 cm horizontally; the height is not a speed
+    d, r2 = cloud_step(z0, z1)
+    names = [model.dof_names[i] for i in cv.dofs]
+    gains = [cv.spread[names.index(f"{model.dof_names[0].rsplit('.', 1)[0]}.T{a}")] ** 2 for a in "xz"]
+    gains = [s2 / (s2 + r2[i]) for s2, i in zip(gains, (0, 2))]
+    want = np.hypot(gains[0] * d[0], gains[1] * d[2]) / 0.04
+    assert start_speed(cv, z0, z1, 0.04) == pytest.approx(want, rel=1e-12)
+    assert start_speed(cv, z0[:3], z1, 0.04) is None
+
+
+def test_the_regime_is_chosen_by_the_walking_speed(libraries):
+    from artrack.models.priors.regimes import WALKING_SPEED
+
+    moving, standing, model = libraries
+    lib = RegimeLibrary(moving, standing)
+    z0 = _cloud(2000)
+    assert lib.at_start(model, z0, z0, 1 / 30)[0] == "standing"
+    assert lib.at_start(model, z0, z0 + [0.05, 0.0, 0.0], 1 / 30)[0] == "moving"  # 1.5 m/s
+    name, speed = lib.at_start(model, z0, z0 + [0.05, 0.0, 0.0], 1 / 30)
+    assert speed > WALKING_SPEED and lib.regime(name) is moving
+    assert lib.at_start(model, z0[:2], z0[:2], 1 / 30) == ("standing", None)
+    with pytest.raises(ArgumentError):
+        lib.regime("running")
+    with pytest.raises(ArgumentError):
+        RegimeLibrary(moving, standing, choice="vote")
+
+
+def test_a_regimes_file_round_trips(libraries, tmp_path):
+    from artrack.models.priors.mixture import load_prior_library
+    from artrack.models.priors.regimes import save_regimes
+
+    moving, standing, _ = libraries
+    path = tmp_path / "r.json"
+    save_regimes(RegimeLibrary(moving, standing, switching=0.02), path)
+    back = load_prior_library(path)
+    assert isinstance(back, RegimeLibrary) and back.switching == 0.02 and back.path == str(path)
+    assert back.moving.velocity == moving.velocity and back.standing.variances == standing.variances

@@ -84,7 +84,6 @@ def test_a_mixture_starts_each_particle_by_its_components_model():
     got = start_velocity(mix, state, z0, z1)
     labels = mix.labels(state)
     np.testing.assert_array_equal(mix.labels(got), labels)
-    j = NAMES.index("Tx")
     for k, prior in enumerate((slow, fast)):
         idx = labels == k
         np.testing.assert_allclose(got[idx, :-1], start_velocity(prior, state[idx, :-1], z0, z1), atol=1e-15)

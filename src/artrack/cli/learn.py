@@ -57,8 +57,11 @@ def register(app: typer.Typer) -> None:
                                                              "over CLIPS; slower)."),
         velocity: str = typer.Option("root", "--velocity", help="DoFs with a velocity in the constant-velocity "
                                                                 "model: root (position and heading), all "
-                                                                "(every DoF, its damping learned) or legs "
-                                                                "(the root's and the legs')."),
+                                                                "(every DoF, its damping learned), legs "
+                                                                "(the root's and the legs') or regimes (two "
+                                                                "libraries in one file, legs and root: a "
+                                                                "moving and a standing regime the filter "
+                                                                "chooses between)."),
         cache: Path | None = typer.Option(None, "--cache", help="With --evaluate: a folder that keeps the "
                                                                 "held-out libraries for the next study."),
         quiet: bool = typer.Option(False, "--quiet", "-q"),
@@ -113,6 +116,20 @@ def register(app: typer.Typer) -> None:
                                f"switching {mix.switching:g} a frame")
                 return
             say = None if quiet else (lambda msg: typer.echo(msg, err=True))
+            if velocity == "regimes":
+                from ..models.priors.regimes import fit_regimes, save_regimes
+
+                if factor != "energy":
+                    raise ArgumentError("--velocity regimes calibrates by the energy score (--factor energy)")
+                regimes = fit_regimes(training, calibrate=calibrate, attribution=attribution or (), rate=rate,
+                                      seed=seed, progress=say)
+                save_regimes(regimes, out)
+                lib = regimes.standing
+                if not quiet:
+                    typer.echo(f"{out}: two regimes, moving (velocity on the root and the legs) and standing "
+                               f"(on the root), {lib.n_clips} clips; the standing regime's calibration:")
+                    _print_summary(lib, out)
+                return
             lib = fit_library(training, calibrate=calibrate, attribution=attribution or (), rate=rate, seed=seed,
                               velocity=velocity, progress=say)
             if calibrate and factor == "tracking":

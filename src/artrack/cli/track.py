@@ -106,6 +106,10 @@ def register(app: typer.Typer) -> None:
         layers: int = typer.Option(1, "--layers", min=1, help="Annealed layers a frame (Deutscher et al. "
                                                              "2000; each costs one more likelihood "
                                                              "evaluation; 1 = the plain filter)."),
+        start_velocity: bool = typer.Option(True, "--start-velocity/--no-start-velocity",
+                                            help="Constant velocity: start the root's velocity from the "
+                                                 "displacement of the first two clouds (two-point "
+                                                 "differencing) instead of the library's zero-mean spread."),
         out: Path = typer.Option(..., "--out", "-o", help="Output run folder: created, or replaced whole when it "
                                                          "is empty or a previous run folder (anything else is "
                                                          "refused)."),
@@ -135,7 +139,7 @@ def register(app: typer.Typer) -> None:
             k, points_path = _parse_points_option(points)
             config = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
                                  ess_threshold=ess_threshold, estimator=estimator, scale=parse_scales(scale),
-                                 sigma=sigma, tau=tau, layers=layers)
+                                 sigma=sigma, tau=tau, layers=layers, start_velocity=start_velocity)
             _checks.before_tracking(out, particles, k, frames, bvh, force)  # before any work: --out, memory
             if points_path is not None:
                 from ..io.pointclouds import load_point_clouds

@@ -383,6 +383,9 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
         raise TypeError("run_tracking takes a Clip from prepare_clip")
     if library is not None:
         library = resolve_library(library)
+    regime = _start_regime(clip, library, dynamics)  # a two-regime library: moving or standing, from the start
+    if regime is not None:
+        regimes, library = library, library.regime(regime["regime"])
     if warm_up:
         from .warmup import warm_up as _warm
         _warm(clip, config, learn_from, track=run_tracking, library=library, dynamics=dynamics, prior=prior)
@@ -394,7 +397,7 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
         prior = learn_prior(config.prior, clip, solver=config.solver, scale=config.scale, learn_from=learn_from,
                             library=library, dynamics=dynamics)
         if library is not None:
-            prior_source = library.source
+            prior_source = library.source if regime is None else f"{regimes.source}: {regime['regime']}"
         else:
             src = clip if learn_from is None else learn_from
             prior_source = "clip:" + (src.source or src.name)
@@ -442,6 +445,8 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
         "config": asdict(config),
         "prior_source": prior_source, "dynamics": dynamics,
     }
+    if regime is not None:
+        metrics["regime"] = regime
     if clip.placement is not None:
         metrics["camera_placement"] = clip.placement
     if clip.visible is not None:
@@ -457,6 +462,15 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
                        error_per_frame=m["error_per_frame_m"],
                        per_limb_error_per_frame={k: v["error_per_frame_m"] for k, v in m["per_limb"].items()},
                        fit_share=fit["share"], fit_distance=fit["distance"], lost=fit["lost"])
+
+
+def _start_regime(clip: Clip, library, dynamics: str) -> dict | None:
+    """``{"regime", "speed_m_s"}`` for a two-regime library that chooses at the start
+    (:meth:`artrack.models.priors.regimes.RegimeLibrary.at_start`), else None."""
+    if getattr(library, "choice", None) != "start" or dynamics != "constant-velocity" or len(clip.points) < 2:
+        return None
+    name, speed = library.at_start(clip.model, clip.points[0], clip.points[1], clip.frame_time)
+    return {"regime": name, "speed_m_s": speed}
 
 
 def _fit_measure(clip: Clip, positions, clouds) -> dict:

@@ -51,8 +51,9 @@ __all__ = ["track_points", "tracker_from_points", "simulate_stranger", "choose_s
            "WALKING_SPEED"]
 
 #: root speed (m/s, horizontal, net over the initialisation's frames) from which the person is taken to walk:
-#: between a standing person's sway (under 0.1 m/s) and the slowest walking (about 0.5 m/s)
-WALKING_SPEED = 0.3
+#: between a standing person's sway (under 0.1 m/s) and the slowest walking (about 0.5 m/s); one constant with
+#: the two-regime library's choice at the start
+from ..models.priors.regimes import WALKING_SPEED  # noqa: E402
 
 
 def stranger_dynamics(root_step_m, frame_time: float) -> str:

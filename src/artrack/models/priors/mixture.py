@@ -264,9 +264,13 @@ def load_prior_library(path):
     if isinstance(d, dict) and d.get("format") == LIBRARY_FORMAT:
         from dataclasses import replace
         return replace(_validate(d, where), path=where)
+    from .regimes import REGIMES_FORMAT, regimes_from_json
+
+    if isinstance(d, dict) and d.get("format") == REGIMES_FORMAT:
+        return regimes_from_json(d, where)
     if not isinstance(d, dict) or d.get("format") != MIXTURE_FORMAT:
-        raise LibraryError(f"{where}: not an artrack prior library (\"format\" is neither {LIBRARY_FORMAT!r} "
-                           f"nor {MIXTURE_FORMAT!r})")
+        raise LibraryError(f"{where}: not an artrack prior library (\"format\" is none of {LIBRARY_FORMAT!r}, "
+                           f"{MIXTURE_FORMAT!r}, {REGIMES_FORMAT!r})")
     if d.get("format_version") != MIXTURE_VERSION:
         raise LibraryError(f"{where}: mixture format version {d.get('format_version')!r}, this artrack reads "
                            f"{MIXTURE_VERSION} — rebuild it with `artrack learn --mixture`")
@@ -300,7 +304,7 @@ def default_mixture() -> MixtureLibrary:
 #: the standing clips from 8.8 to 6.2 cm and of run from 36-49 to 15-18 cm, but is worse on walk (12.7-14.8
 #: against 11.6-12.1 cm), walk-turn-left (angular 18.6 against 9.9 cm) and bow: an option (--per-limb) too
 DEFAULT_KIND = "pooled"
-KINDS = ("pooled", "mixture", "per-limb")
+KINDS = ("pooled", "mixture", "per-limb", "regimes")
 
 
 def default_prior_library(kind: str | None = None):
@@ -312,6 +316,9 @@ def default_prior_library(kind: str | None = None):
         raise ArgumentError(f"prior library kind must be one of {', '.join(KINDS)}, got {kind!r}")
     if kind == "mixture":
         return default_mixture()
+    if kind == "regimes":
+        from .regimes import default_regimes
+        return default_regimes()
     if kind == "per-limb":
         from .limbscale import PerLimbLibrary
         return PerLimbLibrary(default_library())
