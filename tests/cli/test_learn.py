@@ -23,7 +23,7 @@ def test_learn_then_track_with_priors(data_dir, tmp_path):
     assert [c["name"] for c in lib.provenance["clips"]] == ["bye_normal_001", "raise-up-both-hands_normal_001"]
     assert lib.provenance["attribution"] == ["Bandai Namco Research Motion Dataset, CC BY-NC 4.0"]
     for extra, source in ((["--priors", str(lib_path)], f"library:{lib_path} (2 clips)"),
-                          ([], "library:artrack-"),
+                          ([], "regimes:artrack-"),
                           (["--learn-from-clip"], "clip:")):
         out = tmp_path / ("run" + str(len(extra)))
         r = runner.invoke(app, ["track", clips[1], "-n", "12", "-t", "4", "--prior", "angular", "-q",
@@ -33,6 +33,8 @@ def test_learn_then_track_with_priors(data_dir, tmp_path):
         assert m["prior_source"].startswith(source)
         assert m["dynamics"] == ("random-walk" if extra == ["--learn-from-clip"] else "constant-velocity")
         assert m["camera_placement"]["mode"] == "front" and m["out_of_view_frames"] == []
+        if not extra:  # the bundled two regimes: a person raising both hands stands
+            assert m["regime"]["regime"] == "standing" and m["prior_source"].endswith(": standing")
 
 
 def test_bad_library_is_a_clean_error(data_dir, tmp_path):

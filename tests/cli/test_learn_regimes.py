@@ -31,7 +31,8 @@ def test_two_regimes_are_learned_into_one_file_and_tracked(data_dir, tmp_path):
                             "-o", str(run), "--priors", str(out), "--no-start-velocity"])
     assert r.exit_code == 0, r.output
     m = json.loads((run / "metrics.json").read_text())
-    assert m["prior_source"] == lib.source and m["dynamics"] == "constant-velocity"
+    assert m["prior_source"] == f"{lib.source}: moving" and m["dynamics"] == "constant-velocity"
+    assert m["regime"]["regime"] == "moving" and m["regime"]["speed_m_s"] > 0.3  # the walk, walking
     assert m["config"]["start_velocity"] is False
     assert "start-velocity = false" in (run / "config.toml").read_text()
 

@@ -302,8 +302,12 @@ def default_mixture() -> MixtureLibrary:
 #: raise-up-both-hands, bye) and ties on 2: not a better default, so it is an option (--priors). The per-limb
 #: spread (all three priors, constant velocity, 250 particles, 40 frames, seeds 0 and 1) lowers the mean E of
 #: the standing clips from 8.8 to 6.2 cm and of run from 36-49 to 15-18 cm, but is worse on walk (12.7-14.8
-#: against 11.6-12.1 cm), walk-turn-left (angular 18.6 against 9.9 cm) and bow: an option (--per-limb) too
-DEFAULT_KIND = "pooled"
+#: against 11.6-12.1 cm), walk-turn-left (angular 18.6 against 9.9 cm) and bow: an option (--per-limb) too.
+#: The two regimes (:mod:`.regimes`: the legs' velocity for a subject who moves at the start, the pooled
+#: library's root velocity for one who stands; projected prior, 500 particles, whole clips, leave-one-clip-out)
+#: take the run from 40.6 to 9.8-12.0 cm and walk-turn-left from 15.0 to 10.1-13.1 cm, and leave the standing
+#: clips with the pooled library's prior: the default
+DEFAULT_KIND = "regimes"
 KINDS = ("pooled", "mixture", "per-limb", "regimes")
 
 
