@@ -173,3 +173,32 @@ def test_bad_settings_are_argument_errors():
     for kw in ({"layers": 0}, {"layers": 1.5}, {"anneal_alpha": 1.0}, {"anneal_shrink": 0.0}):
         with pytest.raises(ArgumentError):
             Tracker(HUMAN, _prior(), PoseLikelihood(HUMAN.zero_pose()), 10, np.random.default_rng(0), **kw)
+
+
+def test_a_partitioned_layer_moves_only_its_dofs_and_their_velocities():
+    from artrack.filter.annealed import body_partitions
+    from artrack.models.priors.dynamics import root_dofs
+
+    parts = body_partitions(HUMAN)
+    assert np.array_equal(np.sort(np.concatenate(parts)), np.arange(HUMAN.n_dof))
+    assert set(root_dofs(HUMAN).tolist()) <= set(parts[0].tolist())
+    legs = {HUMAN.dof_names[i].rsplit(".", 1)[0] for i in parts[0]}
+    assert legs == {"pelvis", "l_hip", "l_knee", "r_hip", "r_knee"}
+    # the velocity is on the root (in partition 0) and on one arm DoF (in partition 1)
+    arm = int(np.flatnonzero([n.startswith("l_shoulder") for n in HUMAN.dof_names])[0])
+    dofs = np.r_[root_dofs(HUMAN), arm]
+    prior = ConstantVelocityPrior(AngularPrior(HUMAN, np.full(HUMAN.n_dof, 1e-3)), dofs, 0.9, 0.01, 0.01)
+    rng = np.random.default_rng(0)
+    th = np.repeat(HUMAN.zero_pose()[None], 40, axis=0)
+    state = prior.init_state(th, rng)
+    like = PoseLikelihood(HUMAN.zero_pose(), sigma=0.5)
+    out, st, _, betas = anneal_layers(prior, like, th, state, np.full(40, -np.log(40)), POINTS, rng,
+                                      AnnealSettings(2), partitions=parts)
+    assert len(betas) == 1
+    outside = parts[1]
+    # layer 1 moved partition 0 only: the others are the resampled particles' own (all equal here)
+    np.testing.assert_array_equal(out[:, outside], th[:, outside])
+    assert np.all(np.std(out[:, parts[0]], axis=0) > 0)
+    # the arm's velocity is a resampled copy of the input velocities, the root's were diffused
+    assert set(np.round(st[:, -1], 12)) <= set(np.round(state[:, -1], 12))
+    assert not set(np.round(st[:, 0], 12)) <= set(np.round(state[:, 0], 12))

@@ -119,7 +119,8 @@ class TrackConfig:
 
     ``layers`` > 1 searches within every frame by annealed layers (:mod:`artrack.filter.annealed`:
     ``anneal_alpha`` the surviving share, ``anneal_shrink`` the diffusion's factor per layer); 1 is the
-    paper's filter.
+    paper's filter; ``anneal_partitioned`` makes the layers search the root's and legs' DoFs, then the
+    others, in turn (:func:`artrack.filter.annealed.body_partitions`).
 
     ``start_velocity``: a second-order prior's first root velocities are drawn given the displacement of
     the first two clouds (:mod:`artrack.models.priors.start`); False keeps the library's zero-mean draw.
@@ -139,6 +140,7 @@ class TrackConfig:
     anneal_alpha: float = ALPHA
     anneal_shrink: float = SHRINK
     start_velocity: bool = True
+    anneal_partitioned: bool = False
 
     def __post_init__(self):
         if self.prior not in PRIOR_NAMES:
@@ -406,7 +408,7 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
     tracker = Tracker(clip.model, prior, likelihood, config.particles, rng, initial,
                       resampling=config.resampling, ess_threshold=config.ess_threshold,
                       estimator=config.estimator, layers=config.layers, anneal_alpha=config.anneal_alpha,
-                      anneal_shrink=config.anneal_shrink)
+                      anneal_shrink=config.anneal_shrink, anneal_partitions=_partitions(clip, config))
     T = clip.n_frames
     if config.start_velocity and tracker.state is not None and len(clip.points) > 1:
         from ..models.priors.start import start_velocity  # the subject's speed from the first two clouds
@@ -462,6 +464,14 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
                        error_per_frame=m["error_per_frame_m"],
                        per_limb_error_per_frame={k: v["error_per_frame_m"] for k, v in m["per_limb"].items()},
                        fit_share=fit["share"], fit_distance=fit["distance"], lost=fit["lost"])
+
+
+def _partitions(clip: Clip, config: TrackConfig):
+    if not config.anneal_partitioned:
+        return None
+    from ..filter.annealed import body_partitions
+
+    return body_partitions(clip.model)
 
 
 def _start_regime(clip: Clip, library, dynamics: str) -> dict | None:

@@ -28,6 +28,12 @@ Cost. ``K`` layers cost K likelihood evaluations and K − 1 extra draws of
 the prior's noise a frame (about K × the time of one layer): compare K layers
 of N/K particles with one layer of N.
 
+Partitioned layers (MacCormick & Isard, ECCV 2000; Deutscher & Reid, IJCV 2005). With ``partitions``
+(a list of DoF index arrays), layer m diffuses only the DoFs of partition (m − 1) mod P, the others keep
+the pose (and the velocity) the survivors had: each layer searches a few DoFs at a time, so that a good
+limb is not thrown away because another one drew badly. :func:`body_partitions` gives two: the root's
+and the legs' DoFs first (a walker's swing leg, where the search is needed most), then the rest.
+
 Degenerate layers. A frame without points, or a layer whose likelihood is −inf
 or NaN for every particle, is not annealed (nothing to select by); a NaN for
 some particles gives them weight 0.
@@ -44,7 +50,7 @@ from ..models.annealing import beta_for_ess
 from ..models.priors.diffusion import diffuse
 from .resampling import resample
 
-__all__ = ["AnnealSettings", "anneal_layers", "ALPHA", "SHRINK"]
+__all__ = ["AnnealSettings", "anneal_layers", "body_partitions", "ALPHA", "SHRINK"]
 
 #: share of the particles each intermediate layer keeps (its ESS / N): Deutscher et al.'s survival rate
 #: α = 0.5, the start search's (:func:`artrack.models.annealing.anneal`) too
@@ -70,6 +76,33 @@ class AnnealSettings:
             raise ArgumentError(f"the annealing's shrink factor must lie in (0, 1], got {self.shrink!r}")
 
 
+def body_partitions(model) -> list:
+    """``[root and legs DoFs, every other DoF]`` (index arrays) of a tracking skeleton."""
+    from ..models.priors.library import velocity_scope_dofs
+
+    first = velocity_scope_dofs(model, "legs")
+    rest = np.setdiff1d(np.arange(model.n_dof), first)
+    return [first, rest] if rest.size else [first]
+
+
+def _keep_outside(prior, part, before, after, state_before, state_after):
+    """``after`` with the DoFs outside ``part`` (and their velocities) as in ``before``."""
+    from ..models.priors.start import velocity_model
+
+    out = np.array(after, dtype=np.float64, copy=True)
+    outside = np.setdiff1d(np.arange(out.shape[1]), part)
+    out[:, outside] = before[:, outside]
+    if state_after is None:
+        return out, None
+    cv = velocity_model(prior)
+    cv = cv[0] if isinstance(cv, list) else cv
+    st = np.array(state_after, dtype=np.float64, copy=True)
+    if cv is not None:
+        cols = np.flatnonzero(~np.isin(cv.dofs, part))
+        st[:, cols] = np.asarray(state_before)[:, cols]
+    return out, st
+
+
 def _log_likelihood(likelihood, particles, points) -> np.ndarray:
     ll = np.asarray(likelihood.log_likelihood(particles, points), dtype=np.float64)
     if np.any(ll == np.inf):
@@ -78,7 +111,7 @@ def _log_likelihood(likelihood, particles, points) -> np.ndarray:
 
 
 def anneal_layers(prior, likelihood, particles, state, log_weights, points, rng: np.random.Generator,
-                  settings: AnnealSettings, scheme: str = "systematic"):
+                  settings: AnnealSettings, scheme: str = "systematic", partitions=None):
     """The intermediate layers 1 … K−1 of one frame (see the module docstring).
 
     Parameters
@@ -89,6 +122,7 @@ def anneal_layers(prior, likelihood, particles, state, log_weights, points, rng:
     state : (N, S) per-particle state or None
     log_weights : (N,) the filter's normalised log-weights before this frame's evidence
     points : (K, 3) metres, K ≥ 1
+    partitions : None (every layer diffuses every DoF) or a list of DoF index arrays (partitioned layers)
 
     Returns ``(particles, state, log_weights, betas)``: the particles of the final layer, their state,
     their log-weights before the final layer's likelihood (uniform after an intermediate resampling), and
@@ -115,8 +149,11 @@ def anneal_layers(prior, likelihood, particles, state, log_weights, points, rng:
         particles = particles[idx]
         if state is not None:
             state = state[idx]
-        particles, state = diffuse(prior, particles, state, settings.shrink ** m, rng)
-        particles = np.asarray(particles, dtype=np.float64)
+        moved, moved_state = diffuse(prior, particles, state, settings.shrink ** m, rng)
+        if partitions:
+            moved, moved_state = _keep_outside(prior, np.asarray(partitions[(m - 1) % len(partitions)]),
+                                               particles, moved, state, moved_state)
+        particles, state = np.asarray(moved, dtype=np.float64), moved_state
         log_weights = np.full(n, -np.log(n))
         betas.append(beta)
     return particles, state, log_weights, betas

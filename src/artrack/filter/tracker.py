@@ -167,13 +167,15 @@ class Tracker:
         default so that a live stream's memory stays constant)
     layers : K ≥ 1 annealed layers a frame (:mod:`.annealed`; 1, the default, is the plain filter)
     anneal_alpha, anneal_shrink : the layers' surviving share α and diffusion factor c
+    anneal_partitions : None, or DoF index arrays that the layers diffuse in turn (partitioned layers,
+        :func:`.annealed.body_partitions`)
     """
 
     def __init__(self, model: Skeleton, prior: PriorLike, likelihood: LikelihoodLike, n_particles: int,
                  rng: np.random.Generator, initial_theta=None, *, initial_spread=0.0,
                  resampling: str = "systematic", ess_threshold: float = 1.0, estimator: str = "angles",
                  keep_history: bool = False, layers: int = 1, anneal_alpha: float = ALPHA,
-                 anneal_shrink: float = SHRINK):
+                 anneal_shrink: float = SHRINK, anneal_partitions=None):
         if not isinstance(model, Skeleton):
             raise TypeError(f"model must be a Skeleton, got {type(model).__name__}")
         if not isinstance(prior, PriorLike):
@@ -187,6 +189,8 @@ class Tracker:
             raise ArgumentError(f"n_particles must be a positive integer, got {n_particles!r}")
         check_options(resampling, ess_threshold, estimator)
         self.anneal = AnnealSettings(layers, anneal_alpha, anneal_shrink)
+        self.anneal_partitions = None if anneal_partitions is None else [np.asarray(p, dtype=np.int64)
+                                                                         for p in anneal_partitions]
         self.model, self.prior, self.likelihood = model, prior, likelihood
         self.n_particles, self.rng = n, rng
         self.resampling, self.ess_threshold, self.estimator = resampling, float(ess_threshold), estimator
@@ -242,7 +246,7 @@ class Tracker:
         if self.anneal.layers > 1 and len(pts):  # the layers' search within the frame (annealed.py)
             self.particles, self.state, self.log_weights, betas = anneal_layers(
                 self.prior, self.likelihood, self.particles, self.state, self.log_weights, pts, self.rng,
-                self.anneal, self.resampling)
+                self.anneal, self.resampling, self.anneal_partitions)
             positions = None
         t1 = time.perf_counter()
         degenerate = False
