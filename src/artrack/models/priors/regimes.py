@@ -1,27 +1,43 @@
-"""Two motion regimes, moving and standing, chosen by the filter per particle (an interacting multiple model).
+"""Two motion regimes, moving and standing: chosen at the start from the subject's speed, or per particle.
 
 A library whose constant-velocity model moves the legs' DoFs too
 (``fit_library(velocity="legs")``) follows a walker's swinging legs; one whose
-velocity is on the root alone (``velocity="root"``, the paper's limbs as a
-random walk) suits a person standing in place, whose legs barely move and
-whose arms reverse. Measured (projected prior, 500 particles, libraries
-without the tracked clip, one layer): the legs' velocity takes the run from
-17.7 to 9.8 cm and walk-turn-left from 14.4 to 10.1 cm, but punch from 8.5 to
-12.1 cm. Which regime a person is in is not known in advance, and it changes
-(a person stops and starts walking).
+velocity is on the root alone (``velocity="root"``, the limbs as a random walk
+about the root's predicted motion) suits a person standing in place, whose
+legs barely move and whose arms reverse. Measured (projected prior, 500
+particles, libraries without the tracked clip, one layer, seed 0): the legs'
+velocity takes the run from 17.7 to 9.8 cm and walk-turn-left from 14.4 to
+10.1 cm, but punch from 8.5 to 12.1 cm. Which regime a person is in is not
+known in advance.
 
-:class:`RegimeLibrary` holds both libraries and makes a
-:class:`~.mixture.MixturePrior` of two components that the filter selects
-between, particle by particle (labels resampled with their particles,
-switching with :data:`~.mixture.SWITCHING` a frame):
+:class:`RegimeLibrary` holds both libraries (one file, format
+:data:`REGIMES_FORMAT`, ``artrack learn --velocity regimes``). Its
+:attr:`~RegimeLibrary.choice` says how a tracker picks the regime:
 
-* "moving": the legs library's prior, velocity on the root and the legs;
-* "standing": the root library's prior (its own variances: the limbs' motion
-  as noise about the root's predicted motion), with the same velocity columns
-  so that a particle keeps its root velocity across a switch — on the root
-  DoFs the root library's damping, spread and noise, on the legs' DoFs damping
-  0, spread 0 and noise 0: the legs' velocity is dropped on the first standing
-  step and the legs move by the base prior's noise alone.
+* ``"start"`` (the default): once, before the first step, from the root's
+  horizontal speed at the start — the posterior mean of the two-point
+  differencing of :mod:`.start` (the first two clouds' displacement weighed
+  against the library's velocity spread, so that noisy or sparse clouds count
+  for little): "moving" from :data:`WALKING_SPEED` (0.3 m/s) up, else
+  "standing" (:meth:`RegimeLibrary.at_start`;
+  :func:`artrack.experiments.run.run_tracking` records ``metrics["regime"]``).
+  A person who starts walking later keeps the standing regime's root velocity,
+  which follows a walk, without the legs' velocity.
+* ``"mixture"``: a :class:`~.mixture.MixturePrior` of both, which the filter
+  selects between particle by particle (labels resampled with their particles,
+  switching with :data:`~.mixture.SWITCHING` a frame), an interacting multiple
+  model. "moving" is the legs library's prior; "standing" is the root
+  library's prior with the same velocity columns, so that a particle keeps its
+  root velocity across a switch — on the root DoFs the root library's damping,
+  spread and noise, on the legs' DoFs damping 0, spread 0 and noise 0 (the
+  legs' velocity is dropped on the first standing step).
+  :meth:`RegimeLibrary.make_prior` gives it. Measured (one layer, seed 0) it
+  is worse than the choice at the start on five of six clips (walk-turn-left
+  14.2 against 10.1 cm, punch 10.6 against 8.5, wave-left-hand 12.6 against
+  9.5; 131_01 6.1 against 7.9 is its one win). A likely reason, not tested:
+  half the particles move by the wrong regime, and with a mean ESS of 2-26
+  of 500 the selection is greedy: the regime that fits one frame best wins
+  rather than the one that fits the motion.
 """
 
 from __future__ import annotations
