@@ -31,7 +31,8 @@ of N/K particles with one layer of N.
 Partitioned layers (MacCormick & Isard, ECCV 2000; Deutscher & Reid, IJCV 2005). With ``partitions``
 (a list of DoF index arrays), layer m diffuses only the DoFs of partition (m − 1) mod P, the others keep
 the pose (and the velocity) the survivors had: each layer searches a few DoFs at a time, so that a good
-limb is not thrown away because another one drew badly. :func:`body_partitions` gives two: the root's
+limb is not thrown away because another one drew badly. The diffusion's scale shrinks by ``shrink`` once
+every partition has had its layer (with two partitions and K = 3: both at 0.5). :func:`body_partitions` gives two: the root's
 and the legs' DoFs first (a walker's swing leg, where the search is needed most), then the rest.
 
 Degenerate layers. A frame without points, or a layer whose likelihood is −inf
@@ -149,7 +150,9 @@ def anneal_layers(prior, likelihood, particles, state, log_weights, points, rng:
         particles = particles[idx]
         if state is not None:
             state = state[idx]
-        moved, moved_state = diffuse(prior, particles, state, settings.shrink ** m, rng)
+        # partitioned: each partition in turn, the scale shrinking once every partition has had its turn
+        rounds = m if not partitions else (m - 1) // len(partitions) + 1
+        moved, moved_state = diffuse(prior, particles, state, settings.shrink ** rounds, rng)
         if partitions:
             moved, moved_state = _keep_outside(prior, np.asarray(partitions[(m - 1) % len(partitions)]),
                                                particles, moved, state, moved_state)
