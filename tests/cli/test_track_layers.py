@@ -30,3 +30,17 @@ def test_a_bad_layer_count_is_a_clean_error(data_dir, tmp_path):
     clip = str(data_dir / "bandai" / "wave-left-hand_normal_001.bvh")
     r = runner.invoke(app, ["track", clip, "-n", "8", "-t", "3", "--layers", "0", "-q", "-o", str(tmp_path / "x")])
     assert r.exit_code == 2 and "--layers" in r.output and "Traceback" not in r.output
+
+
+def test_a_bvh_clip_is_tracked_with_three_layers_by_default(data_dir, tmp_path):
+    from artrack.cli.track import SIMULATED_LAYERS
+
+    clip = str(data_dir / "bandai" / "wave-left-hand_normal_001.bvh")
+    run = tmp_path / "run"
+    r = runner.invoke(app, ["track", clip, "-n", "8", "-t", "3", "--points", "200", "--prior", "angular", "-q",
+                            "-o", str(run)])
+    assert r.exit_code == 0, r.output
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert SIMULATED_LAYERS == 3 and metrics["config"]["layers"] == 3
+    assert metrics["config"]["start_velocity"] is True
+    assert metrics["regime"]["regime"] == "standing"  # the bundled two regimes: a person waving stands

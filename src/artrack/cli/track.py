@@ -12,6 +12,13 @@ from ._config import config_extras, config_option
 from ..errors import ArgumentError
 
 
+#: annealed layers of ``artrack track CLIP.bvh`` by default. Measured leave-one-clip-out (projected prior,
+#: 500 particles, whole clips, seeds 0-2) 3 layers beat 1 on walk-turn-left, walk, 131_01, punch and
+#: wave-left-hand by 0.7-3 cm and lose 2 cm on run, at about 3 times the time a frame (issue 11's note).
+#: Recorded clouds (``--points FILE``) keep 1: issue 10's bound of 0.1 s a frame at the default particles.
+SIMULATED_LAYERS = 3
+
+
 def _parse_points_option(value: str):
     """--points is either K (an integer) or a recorded point-cloud file/directory."""
     try:
@@ -103,9 +110,10 @@ def register(app: typer.Typer) -> None:
         sigma: float = typer.Option(0.10, "--sigma", help="Likelihood noise scale σ, metres (tempered; "
                                                           "see TrackConfig)."),
         tau: float = typer.Option(0.25, "--tau", help="Likelihood distance threshold τ, metres."),
-        layers: int = typer.Option(1, "--layers", min=1, help="Annealed layers a frame (Deutscher et al. "
-                                                             "2000; each costs one more likelihood "
-                                                             "evaluation; 1 = the plain filter)."),
+        layers: int | None = typer.Option(None, "--layers", min=1,
+                                          help="Annealed layers a frame (Deutscher et al. 2000; each costs one "
+                                               "more likelihood evaluation; 1 = the plain filter; default: "
+                                               f"{SIMULATED_LAYERS} for a BVH clip, 1 for --points FILE)."),
         start_velocity: bool = typer.Option(True, "--start-velocity/--no-start-velocity",
                                             help="Constant velocity: start the root's velocity from the "
                                                  "displacement of the first two clouds (two-point "
@@ -137,6 +145,8 @@ def register(app: typer.Typer) -> None:
 
         with user_errors():
             k, points_path = _parse_points_option(points)
+            if layers is None:
+                layers = 1 if points_path is not None else SIMULATED_LAYERS
             config = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
                                  ess_threshold=ess_threshold, estimator=estimator, scale=parse_scales(scale),
                                  sigma=sigma, tau=tau, layers=layers, start_velocity=start_velocity)
