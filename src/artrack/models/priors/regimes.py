@@ -32,9 +32,10 @@ known in advance.
   spread and noise, on the legs' DoFs damping 0, spread 0 and noise 0 (the
   legs' velocity is dropped on the first standing step).
   :meth:`RegimeLibrary.make_prior` gives it. Measured (one layer, seed 0) it
-  is worse than the choice at the start on five of six clips (walk-turn-left
-  14.2 against 10.1 cm, punch 10.6 against 8.5, wave-left-hand 12.6 against
-  9.5; 131_01 6.1 against 7.9 is its one win). A likely reason, not tested:
+  is worse than the choice at the start on four of six clips (walk-turn-left
+  14.2 against 10.1 cm, run 12.3 against 9.8, punch 10.6 against 8.5,
+  wave-left-hand 12.6 against 9.5) and better on two (walk 12.7 against 13.2,
+  131_01 6.1 against 7.9). A likely reason, not tested:
   half the particles move by the wrong regime, and with a mean ESS of 2-26
   of 500 the selection is greedy: the regime that fits one frame best wins
   rather than the one that fits the motion.
