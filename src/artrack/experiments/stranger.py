@@ -120,7 +120,8 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
     learn_from : a clip the prior is learned from (the paper's random walk) instead of the library
     library : None (the bundled mixture, :func:`~artrack.models.priors.mixture.default_mixture`), a
         :class:`~artrack.models.priors.library.PriorLibrary` or
-        :class:`~artrack.models.priors.mixture.MixtureLibrary`, a path, or "default" (the pooled library)
+        :class:`~artrack.models.priors.mixture.MixtureLibrary`, a path, or "default" (``artrack track``'s bundled
+        default, :data:`~artrack.models.priors.mixture.DEFAULT_KIND`; two regimes: chosen by the root's speed)
     dynamics : the library prior's dynamics (default: :func:`stranger_dynamics` of the root's motion over
         the initialisation's frames)
     """
@@ -194,8 +195,13 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
     init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre, up=up,
                       frames=init_frames, source=source, **(init_options or {}))
     library, dynamics = _library_and_dynamics(library, dynamics, init, frame_time)
-    prior = resolve_library(library).make_prior(config.prior, init.model, solver=config.solver,
-                                                scale=config.scale or None, dynamics=dynamics, frame_time=frame_time)
+    library = resolve_library(library)
+    if getattr(library, "choice", None) == "start":  # two regimes: by the root's speed over the initialisation
+        step = init.diagnostics.get("root_step_m")
+        library = library.regime("moving" if step is not None and step / frame_time >= WALKING_SPEED
+                                 else "standing")
+    prior = library.make_prior(config.prior, init.model, solver=config.solver, scale=config.scale or None,
+                               dynamics=dynamics, frame_time=frame_time)
     centre = None if camera_centre is None else init.rotation @ np.asarray(camera_centre, float).reshape(3)
     likelihood = HalfCylinderLikelihood(init.model, centre, sigma=config.sigma, tau=config.tau, skin=skin)
     tracker = Tracker(init.model, prior, likelihood, config.particles, np.random.default_rng(track_seq),
