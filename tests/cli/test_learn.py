@@ -36,6 +36,8 @@ def test_learn_then_track_with_priors(data_dir, tmp_path):
         assert m["dynamics"] == ("constant-velocity" if extra[:1] in (["--priors"], ["--pooled"]) else "random-walk")
         assert ("regime" in m) == (extra == [])
         assert m["camera_placement"]["mode"] == "front" and m["out_of_view_frames"] == []
+        if not extra:  # the bundled two regimes: a person raising both hands stands
+            assert m["regime"]["regime"] == "standing" and m["prior_source"].endswith(": standing")
 
 
 def test_bad_library_is_a_clean_error(data_dir, tmp_path):

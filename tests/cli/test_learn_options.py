@@ -35,7 +35,7 @@ def test_bad_options_are_clean_errors(data_dir, tmp_path):
 
 
 def test_regimes_learned_then_chosen_from_the_clouds(data_dir, tmp_path):
-    """``learn --regimes`` writes an in-place and a moving library; ``track --priors`` picks one by the clouds."""
+    """``learn --regimes`` writes a moving and a standing library; ``track --priors`` picks one by the clouds."""
     import json
 
     from artrack.models.priors.mixture import load_prior_library
@@ -45,19 +45,19 @@ def test_regimes_learned_then_chosen_from_the_clouds(data_dir, tmp_path):
     walk = str(data_dir / "bandai" / "walk_normal_001.bvh")
     r = runner.invoke(app, ["learn", *_clips(data_dir), walk, "--out", str(out), "--no-calibrate", "--regimes"])
     assert r.exit_code == 0, r.output
-    assert "in place: 2 stretches" in r.output
+    assert "standing: 2 stretches" in r.output
     lib = load_prior_library(out)
-    assert isinstance(lib, RegimeLibrary) and lib.moving.n_clips == 3
-    assert [s.split("[")[0] for s in lib.in_place.provenance["stretches"]] == ["bye_normal_001",
+    assert isinstance(lib, RegimeLibrary) and lib.moving.n_clips == 3 and lib.choice == "clouds"
+    assert [s.split("[")[0] for s in lib.standing.provenance["stretches"]] == ["bye_normal_001",
                                                                                 "raise-up-both-hands_normal_001"]
-    for clip, regime, dynamics in ((_clips(data_dir)[0], "in-place", "random-walk"),
+    for clip, regime, dynamics in ((_clips(data_dir)[0], "standing", "random-walk"),
                                    (walk, "moving", "constant-velocity")):
         run = tmp_path / regime
         r = runner.invoke(app, ["track", clip, "-n", "8", "-t", "12", "--prior", "angular", "-q", "-o", str(run),
-                                "--priors", str(out)])
+                                "--priors", str(out), "--layers", "1"])
         assert r.exit_code == 0, r.output
         m = json.loads((run / "metrics.json").read_text())
-        assert m["regime"]["regime"] == regime and m["dynamics"] == dynamics
-        assert m["prior_source"] == f"regimes:{out} (3 clips), {regime}"
+        assert m["regime"]["regime"] == regime and m["regime"]["choice"] == "clouds"
+        assert m["dynamics"] == dynamics and m["prior_source"] == f"{lib.source}: {regime}"
     r = runner.invoke(app, ["learn", *_clips(data_dir), "--out", str(out), "--regimes", "--mixture", "-q"])
     assert r.exit_code == 2 and "at most one of --mixture and --regimes" in r.output

@@ -15,7 +15,7 @@ def test_loo_rows_and_cache(data_dir, tmp_path):
     rows = run_study("loo", paths, **kw)
     assert [(r["source"], r["dynamics"], r["regime"]) for r in rows] == [
         ("library", "constant-velocity", None), ("clip", "random-walk", None),
-        ("per-limb", "constant-velocity", None), ("regimes", "random-walk", "in-place")]
+        ("per-limb", "constant-velocity", None), ("regimes", "random-walk", "standing")]
     assert all(r["clip"] == "bye_normal_001" and r["frames"] == 5 and r["error_m"] > 0 for r in rows)
     assert sorted(os.listdir(tmp_path)) == ["regimes-without-bye_normal_001-root.json",
                                             "without-bye_normal_001-root.json"]

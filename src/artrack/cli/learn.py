@@ -51,25 +51,27 @@ def register(app: typer.Typer) -> None:
                                                               "each particle moves by one recording's statistics, "
                                                               "the filter picks which) instead of one pooled "
                                                               "library."),
-        regimes: bool = typer.Option(False, "--regimes", help="An in-place library (the stretches where the "
-                                                              "root stays under 0.3 m/s) and a moving one (all "
-                                                              "frames), chosen per track from the point clouds' "
-                                                              "speed, instead of one pooled library."),
+        regimes: bool = typer.Option(False, "--regimes", help="Two libraries in one file: a moving one (every "
+                                                              "frame, velocity on the root and the legs) and a "
+                                                              "standing one (the stretches where the root stays "
+                                                              "under 0.3 m/s), chosen per track from the point "
+                                                              "clouds' speed, instead of one pooled library."),
         factor: str = typer.Option("energy", "--factor", help="How the calibration's global std factor is "
                                                              "chosen: energy (one-step energy score) or tracking "
                                                              "(tracking error at 50 particles, leave-one-clip-out "
                                                              "over CLIPS; slower)."),
         velocity: str = typer.Option("root", "--velocity", help="DoFs with a velocity in the constant-velocity "
                                                                 "model: root (position and heading), all "
-                                                                "(every DoF, its damping learned) or legs "
-                                                                "(the root's and the legs')."),
+                                                                "(every DoF, its damping learned), legs "
+                                                                "(the root's and the legs') or regimes (the "
+                                                                "same as --regimes)."),
         cache: Path | None = typer.Option(None, "--cache", help="With --evaluate: a folder that keeps the "
                                                                 "held-out libraries for the next study."),
         quiet: bool = typer.Option(False, "--quiet", "-q"),
     ):
         """Learn the priors' variances, velocity model and calibration from CLIPS; write a library for
-        ``artrack track --priors FILE`` (with --mixture, one component a clip; with --regimes, an in-place
-        and a moving library)."""
+        ``artrack track --priors FILE`` (with --mixture, one component a clip; with --regimes, a moving and
+        a standing library)."""
         from ..io.bvh import read_bvh
         from ..models.priors.library import fit_library, prepare_training, save_library
 
@@ -107,18 +109,22 @@ def register(app: typer.Typer) -> None:
                     typer.echo(f"fitting {path} ({motion.n_frames} frames, {motion.frame_rate:g} Hz)", err=True)
                 training.append(prepare_training(motion, rate=rate))
                 motions.append(motion)
+            regimes = regimes or velocity == "regimes"  # --velocity regimes: the same two libraries
             if mixture and regimes:
                 raise ArgumentError("give at most one of --mixture and --regimes")
             if regimes:
                 from ..models.priors.regimes import fit_regimes, save_regimes
 
+                if factor != "energy":
+                    raise ArgumentError("--regimes calibrates by the energy score (--factor energy)")
                 reg = fit_regimes(training, calibrate=calibrate, attribution=attribution or (), rate=rate, seed=seed,
-                                  velocity=velocity)
+                                  progress=None if quiet else (lambda msg: typer.echo(msg, err=True)))
                 save_regimes(reg, out)
                 if not quiet:
-                    typer.echo(f"{out}: regimes of {reg.n_clips} clips; in place: "
-                               f"{len(reg.in_place.provenance['stretches'])} stretches, "
-                               f"{reg.in_place.provenance['frames']} frames under {reg.speed:g} m/s")
+                    typer.echo(f"{out}: two regimes of {reg.n_clips} clips; moving: velocity on the root and the "
+                               f"legs; standing: {len(reg.standing.provenance['stretches'])} stretches, "
+                               f"{reg.standing.provenance['frames']} frames; the standing regime's calibration:")
+                    _print_summary(reg.standing, out)
                 return
             if mixture:
                 from ..models.priors.mixture import fit_mixture, save_mixture

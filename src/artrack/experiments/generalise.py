@@ -107,7 +107,7 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
     """
     import warnings
 
-    from ..models.priors.library import DEFAULT_DYNAMICS, DEFAULT_VELOCITY_SCOPE, load_library, save_library
+    from ..models.priors.library import DEFAULT_DYNAMICS, load_library, save_library
     from ..models.priors.limbscale import PerLimbLibrary
 
     if study not in STUDIES:
@@ -146,8 +146,8 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
         from ..models.priors.regimes import fit_regimes, save_regimes
 
         return held_out("regimes-", name, lambda: fit_regimes(
-            [c for n, c in training.items() if n != name], velocity=velocity or DEFAULT_VELOCITY_SCOPE,
-            calibration_frames=120, calibration_samples=6), load_prior_library, save_regimes)
+            [c for n, c in training.items() if n != name], calibration_frames=120, calibration_samples=6),
+            load_prior_library, save_regimes)
 
     def clip_of(name):
         if name not in prepared:

@@ -45,14 +45,14 @@ import os
 import numpy as np
 
 from ..errors import ArgumentError
+from ..models.priors.speed import WALKING_SPEED
 from .run import Clip, TrackConfig, prepare_clip, run_tracking
 
 __all__ = ["track_points", "tracker_from_points", "simulate_stranger", "choose_skin", "stranger_dynamics",
            "WALKING_SPEED"]
 
-#: root speed (m/s, horizontal, net over the initialisation's frames) from which the person is taken to walk:
-#: between a standing person's sway (under 0.1 m/s) and the slowest walking (about 0.5 m/s)
-WALKING_SPEED = 0.3
+# WALKING_SPEED (m/s, horizontal, net over the initialisation's frames), from which the person is taken to
+# walk, is the regimes' (models/priors/speed.py): between a standing person's sway and the slowest walking
 
 
 def stranger_dynamics(root_step_m, frame_time: float) -> str:
@@ -119,7 +119,8 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
     learn_from : a clip the prior is learned from (the paper's random walk) instead of the library
     library : None (the bundled mixture, :func:`~artrack.models.priors.mixture.default_mixture`), a
         :class:`~artrack.models.priors.library.PriorLibrary` or
-        :class:`~artrack.models.priors.mixture.MixtureLibrary`, a path, or "default" (the pooled library)
+        :class:`~artrack.models.priors.mixture.MixtureLibrary`, a path, or "default" (``artrack track``'s bundled
+        default, :data:`~artrack.models.priors.mixture.DEFAULT_KIND`; two regimes: chosen by the root's speed)
     dynamics : the library prior's dynamics (default: :func:`stranger_dynamics` of the root's motion over
         the initialisation's frames)
     """
@@ -182,6 +183,7 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
     from ..filter.tracker import Tracker
     from ..models.initialisation import initialise
     from ..models.likelihood import HalfCylinderLikelihood
+    from ..models.priors.regimes import RegimeLibrary
     from .run import resolve_library
 
     frames = list(frames)
@@ -193,8 +195,14 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
     init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre, up=up,
                       frames=init_frames, source=source, **(init_options or {}))
     library, dynamics = _library_and_dynamics(library, dynamics, init, frame_time)
-    prior = resolve_library(library).make_prior(config.prior, init.model, solver=config.solver,
-                                                scale=config.scale or None, dynamics=dynamics, frame_time=frame_time)
+    library = resolve_library(library)
+    if isinstance(library, RegimeLibrary) and library.choice != "mixture":
+        # two regimes, for a tracker that sees one frame at a time: by the root's speed over the start's frames
+        step = init.diagnostics.get("root_step_m")
+        regime = "moving" if step is not None and step / frame_time >= WALKING_SPEED else "standing"
+        library, dynamics = library.select(regime, dynamics)
+    prior = library.make_prior(config.prior, init.model, solver=config.solver, scale=config.scale or None,
+                               dynamics=dynamics, frame_time=frame_time)
     centre = None if camera_centre is None else init.rotation @ np.asarray(camera_centre, float).reshape(3)
     likelihood = HalfCylinderLikelihood(init.model, centre, sigma=config.sigma, tau=config.tau, skin=skin)
     tracker = Tracker(init.model, prior, likelihood, config.particles, np.random.default_rng(track_seq),
