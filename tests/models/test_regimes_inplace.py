@@ -60,7 +60,7 @@ def test_select_and_choose(regimes):
     body = _blob(np.random.default_rng(2))
     slow = regimes.choose(model, [body + [0.2 * FT * t, 0, 0] for t in range(30)], FT)
     assert slow == {"regime": "standing", "speed_m_s": pytest.approx(0.2, rel=1e-9), "threshold_m_s": 0.3,
-                    "window_s": 1.0, "choice": "clouds"}
+                    "window_s": 2.0, "choice": "clouds"}
     assert regimes.choose(model, [body] * 30, FT)["regime"] == "standing"
     assert regimes.choose(model, [body + [0.4 * FT * t, 0, 0] for t in range(30)], FT)["regime"] == "moving"
     unknown = regimes.choose(model, [body], FT)

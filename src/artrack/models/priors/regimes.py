@@ -33,7 +33,7 @@ records ``metrics["regime"]``):
 
 * ``"clouds"`` (the default): once, from the whole input's point clouds, never
   its ground truth (:func:`~.speed.cloud_speed`: the 90th percentile of the
-  clouds' horizontal median's speed over one second): "moving" from
+  clouds' horizontal median's speed over two seconds): "moving" from
   :data:`~.speed.WALKING_SPEED` up, and when it cannot be measured. A person
   who stands, then walks, is tracked as moving.
 * ``"start"``: once, before the first step, from the root's horizontal speed at
@@ -74,7 +74,7 @@ from ...errors import ArgumentError, LibraryError
 from .dynamics import ConstantVelocityPrior
 from .library import DEFAULT_DYNAMICS, PriorLibrary, _clip_list, _to_json, _validate
 from .mixture import SWITCHING, MixturePrior
-from .speed import WALKING_SPEED, WINDOW, cloud_speed, in_place_segments
+from .speed import TRAVEL_WINDOW, WALKING_SPEED, WINDOW, cloud_speed, in_place_segments
 
 __all__ = ["RegimeLibrary", "standing_component", "start_speed", "fit_regimes", "CHOICES", "WALKING_SPEED",
            "save_regimes", "regimes_from_json", "default_regimes", "REGIMES", "REGIMES_FORMAT", "DEFAULT_REGIMES_PATH"]
@@ -173,10 +173,10 @@ class RegimeLibrary:
         """``{"regime", "speed_m_s", "threshold_m_s", "window_s"}`` for a track of ``clouds`` (the whole
         input; :func:`~.speed.cloud_speed`); "moving" when the speed cannot be measured (fewer than two
         frames with points), the regime that does not lose a walker."""
-        v = cloud_speed(clouds, frame_time, WINDOW)
+        v = cloud_speed(clouds, frame_time, TRAVEL_WINDOW)
         regime = "standing" if np.isfinite(v) and v < WALKING_SPEED else "moving"
         return {"regime": regime, "speed_m_s": None if not np.isfinite(v) else v, "threshold_m_s": WALKING_SPEED,
-                "window_s": WINDOW}
+                "window_s": TRAVEL_WINDOW}
 
     def choose(self, model: Skeleton, clouds, frame_time: float) -> dict | None:
         """The regime of a track of ``clouds`` by :attr:`choice` (a dict with ``"regime"``, ``"speed_m_s"``

@@ -6,10 +6,10 @@ averaged over :data:`WINDOW` seconds, stays under :data:`WALKING_SPEED`
 (:func:`in_place_segments`); and a track decides whether its subject travels
 from its point clouds, never from ground truth (:func:`cloud_speed`): the
 horizontal median of every frame's points, its displacement over
-:data:`WINDOW` seconds, and the :data:`QUANTILE` of that speed over the
+:data:`TRAVEL_WINDOW` seconds, and the :data:`QUANTILE` of that speed over the
 input. A person who gestures, bows or kicks moves that median by centimetres
-a second (0.02-0.17 m/s on the shared clips); one who walks at the slowest
-pace (about 0.5 m/s) by decimetres (walks: 1.1-2.5 m/s).
+a second (0.01-0.17 m/s on the shared clips); one who walks at the slowest
+pace (about 0.5 m/s) by decimetres (walks: 0.9-2.5 m/s).
 """
 
 from __future__ import annotations
@@ -21,14 +21,20 @@ import numpy as np
 from ...errors import ArgumentError
 from .library import TrainingClip
 
-__all__ = ["WALKING_SPEED", "WINDOW", "MIN_SEGMENT", "QUANTILE", "root_speeds", "in_place_segments",
+__all__ = ["WALKING_SPEED", "WINDOW", "TRAVEL_WINDOW", "MIN_SEGMENT", "QUANTILE", "root_speeds", "in_place_segments",
            "cloud_speed"]
 
 #: horizontal speed (m/s) from which a person is taken to travel: between a standing person's sway and
 #: gestures (under 0.1 m/s) and the slowest walking (about 0.5 m/s); a modelling choice, not fitted to any clip
 WALKING_SPEED = 0.3
-#: seconds over which a speed is averaged: one gait cycle, so that a step's sway does not count as travel
+#: seconds over which a recording's root speed is averaged to find its in-place stretches: one gait cycle,
+#: so that a step's sway does not count as travel
 WINDOW = 1.0
+#: seconds over which a track's travel is measured from its clouds: two gait cycles, so that a person who
+#: steps forward and back (a kick, a punch with a lunge) nets little, while the slowest walker (0.5 m/s) nets
+#: a metre. On the shared clips the 90th percentile is 0.01-0.17 m/s for the people in place and 0.9-2.5 for
+#: the walks and the run (over 1 s: up to 0.33 for kick, which is why it is not 1 s)
+TRAVEL_WINDOW = 2.0
 #: shortest in-place stretch (frames) used for learning: the constant-velocity statistics need three frames
 MIN_SEGMENT = 3
 #: share of a clip's windowed speeds under the clip's speed (the 90th percentile: a person who walks for a
@@ -75,7 +81,7 @@ def in_place_segments(clip: TrainingClip, speed: float = WALKING_SPEED, window: 
     return out
 
 
-def cloud_speed(clouds, frame_time: float, window: float = WINDOW) -> float:
+def cloud_speed(clouds, frame_time: float, window: float = TRAVEL_WINDOW) -> float:
     """How fast the person in ``clouds`` travels (m/s), from the points alone (see the module docstring).
 
     ``clouds``: a sequence of (K_t, 3) point arrays, metres, y up. Frames without points are skipped (the
