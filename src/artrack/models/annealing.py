@@ -40,19 +40,35 @@ class SearchScore:
     :meth:`_free_space`). Without it an arm raised before the chest lies on
     the chest's points and costs nothing.
 
+    An **overlap** term (:mod:`artrack.models.overlap`) charges two parts'
+    solids sharing space (an arm folded onto the face, laid into the chest or
+    through the other arm; a leg through the other leg) at the scale
+    ``overlap_sigma`` (1 cm), each mover sample weighted like a coverage
+    sample: the cylinders never fit a body exactly, and without it a limb can
+    explain the surplus points of a head or chest larger than the model's
+    while its own few points (an arm hanging half hidden beside the body) are
+    explained nearly as well by the torso. A third of the sensor's σ, so that
+    a configuration no body can take costs more than a misfit of the same
+    size (measured on wave ×0.8 at 40°, seed 2, issue 10: at 3 cm the per-limb
+    restarts kept a forearm inside the head at one of three seeds, at 1 cm at
+    none).
+
     A weak Gaussian preference for natural poses (every non-root angle, σ =
     0.8 rad, weight 4: a few points' worth) breaks the front/back ambiguity of
     a cylinder body: seen from behind, a person's bent elbows and knees need
     the shoulders and hips twisted far from rest.
     """
 
-    def __init__(self, model, lik, samples=5, weight=0.5, pose_sd=0.8, pose_weight=4.0):
+    def __init__(self, model, lik, samples=5, weight=0.5, pose_sd=0.8, pose_weight=4.0, overlap_sigma=0.01):
+        from .overlap import Overlap
+
         self.model, self.lik = model, lik
         # a weak preference for natural poses: limb and trunk angles near the rest pose
         sel = np.array([model.joint_types[j] != "root" for j in model.dof_joint])
         self.pose_w = np.where(sel, pose_weight / (2 * pose_sd ** 2), 0.0)
         self.t = (np.arange(samples) + 0.5) / samples
         self.weight = weight
+        self.overlap = None if overlap_sigma is None else Overlap(model, self.t, overlap_sigma, lik.tau)
         self._tree = (None, None)
         self._rays = (None, None, None)
 
@@ -73,7 +89,10 @@ class SearchScore:
         w = self.weight * len(points) / (b.shape[0] * len(self.t))
         if getattr(self.lik, "skin", "full") == "half":
             c = c + self._free_space(S, points)
-        return ll - w * c.sum(axis=(1, 2)) - (theta * theta) @ self.pose_w
+        c = c.sum(axis=(1, 2))
+        if self.overlap is not None:
+            c = c + self.overlap.charge(pos)
+        return ll - w * c - (theta * theta) @ self.pose_w
 
     def _free_space(self, S, points, k=4):
         """Charges (N, B, S) for bone samples the one camera saw through: every ray of the cloud passing
