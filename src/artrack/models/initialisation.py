@@ -25,8 +25,9 @@ up axis. Steps (the first three are :mod:`artrack.models.person`):
    noise of 0.6 × the particles' own spread per DoF (shrinking as they agree,
    floored at 5 mm and 0.01 rad). The best pose seen is kept. The score
    ``s`` is the skin likelihood at sensor level (σ = 3 cm, τ = 10 cm) plus a
-   coverage term (the limbs must lie on points) and a weak natural-pose term
-   (see :class:`artrack.models.annealing.SearchScore`);
+   coverage term (the limbs must lie on points), an overlap term (two parts'
+   solids must not share space: :mod:`artrack.models.overlap`) and a weak
+   natural-pose term (see :class:`artrack.models.annealing.SearchScore`);
 5. **the heading**: a cylinder body looks alike from the front and the back
    and says little about a turn of ±20° (a round torso), so the heading is
    measured from the cloud — the horizontal principal axis of the points at
