@@ -30,7 +30,8 @@ def _heading_error_deg(a, b):
 
 
 CASES = [  # clip, scale, turn (deg), cameras, seed (of the start and the filter)
-    ("wave-both-hands_normal_001", 0.8, 40.0, 1, 0),
+    ("wave-both-hands_normal_001", 0.8, 40.0, 1, 2),  # seed 2: the start folded an arm onto the face before
+                                                      # the overlap term (models/overlap.py)
     ("wave-both-hands_normal_001", 1.2, 180.0, 1, 0),
     ("bye_normal_001", 1.0, 180.0, 4, 0),   # fused clouds of four cameras, no floor, no camera centre
     ("bye_normal_001", 1.0, 180.0, 4, 1),   # the same at another seed: the front/back choice of a full skin
@@ -76,9 +77,9 @@ def test_simulated_stranger_is_found_sized_turned_and_tracked(data_dir, case):
             mid = 0.5 * (result.positions[t, b[:, 0]] + result.positions[t, b[:, 1]])
             d, _ = cKDTree(P @ init.rotation.T).query(mid)
             assert np.all(d <= model.radii + 0.08), (t, np.round(d - model.radii, 3))
-    # issue 10's target, here at seed 0 for every case and at seed 1 for the fused one (the front/back
-    # choice of a full skin). Over seeds 0-2 the three cases reach it 8 times in 9: the wave x0.8 start at
-    # seed 2 still misses an arm (8.0 cm after 15 frames; the closing note of issue 10 has the table)
+    # issue 10's target, here at one seed a case (for wave x0.8 the seed whose start missed an arm before the
+    # overlap term) and at seed 1 for the fused one (the front/back choice of a full skin). Over seeds 0-2
+    # the three cases reach it 9 times in 9 (3.5-5.9 cm; the closing note of issue 10 has the table)
     assert result.metrics["error_m"] <= 0.06, result.metrics["error_m"]
 
 

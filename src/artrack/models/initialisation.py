@@ -235,7 +235,8 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     refine : refine the body size over the frames (else the measured height alone)
     fit_points, fit_iterations : points a frame and solver iterations of the bone-length fit
         (:func:`artrack.models.body_fit.fit_body`)
-    restarts : independent pose searches per heading hypothesis (the best kept)
+    restarts : independent pose searches per heading hypothesis (the best kept); 1 halves the search's
+        largest stage, but on wave x0.8 at 40° (issue 10) it chose the wrong sense at seeds 0 and 1 (179°)
     source : the file the clouds came from, for error messages
     """
     import time
