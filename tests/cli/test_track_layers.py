@@ -43,4 +43,15 @@ def test_a_bvh_clip_is_tracked_with_three_layers_by_default(data_dir, tmp_path):
     metrics = json.loads((run / "metrics.json").read_text())
     assert SIMULATED_LAYERS == 3 and metrics["config"]["layers"] == 3
     assert metrics["config"]["start_velocity"] is True
+    assert metrics["config"]["anneal_partitioned"] is False
     assert metrics["regime"]["regime"] == "standing"  # the bundled two regimes: a person waving stands
+
+
+def test_partitioned_layers_from_the_command_line(data_dir, tmp_path):
+    clip = str(data_dir / "bandai" / "wave-left-hand_normal_001.bvh")
+    run = tmp_path / "run"
+    r = runner.invoke(app, ["track", clip, "-n", "8", "-t", "3", "--points", "200", "--prior", "angular", "-q",
+                            "--partitioned", "-o", str(run)])
+    assert r.exit_code == 0, r.output
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["config"]["anneal_partitioned"] is True and metrics["config"]["layers"] == 3

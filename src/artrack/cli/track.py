@@ -17,6 +17,11 @@ from ..errors import ArgumentError
 #: wave-left-hand by 0.7-3 cm and lose 2 cm on run, at about 3 times the time a frame (issue 11's note).
 #: Recorded clouds (``--points FILE``) keep 1: issue 10's bound of 0.1 s a frame at the default particles.
 SIMULATED_LAYERS = 3
+#: whether the layers are partitioned (root and legs, then the rest: :func:`artrack.filter.annealed.body_partitions`)
+#: by default. Measured as above (3 layers) against every DoF in every layer: walk-turn-left 8.30 against
+#: 8.95 cm, run 11.38 against 13.09 (seeds 0-2), but walk 12.45 against 12.18, punch 8.35 against 7.28 and
+#: wave-left-hand 7.48 against 6.69 (seed 0): an option
+SIMULATED_PARTITIONED = False
 
 
 def _parse_points_option(value: str):
@@ -114,6 +119,10 @@ def register(app: typer.Typer) -> None:
                                           help="Annealed layers a frame (Deutscher et al. 2000; each costs one "
                                                "more likelihood evaluation; 1 = the plain filter; default: "
                                                f"{SIMULATED_LAYERS} for a BVH clip, 1 for --points FILE)."),
+        partitioned: bool = typer.Option(SIMULATED_PARTITIONED, "--partitioned/--all-dofs",
+                                         help="With --layers > 1: the layers search the root's and legs' "
+                                              "DoFs, then the others, in turn (partitioned sampling), or "
+                                              "every DoF in every layer."),
         start_velocity: bool = typer.Option(True, "--start-velocity/--no-start-velocity",
                                             help="Constant velocity: start the root's velocity from the "
                                                  "displacement of the first two clouds (two-point "
@@ -149,7 +158,8 @@ def register(app: typer.Typer) -> None:
                 layers = 1 if points_path is not None else SIMULATED_LAYERS
             config = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
                                  ess_threshold=ess_threshold, estimator=estimator, scale=parse_scales(scale),
-                                 sigma=sigma, tau=tau, layers=layers, start_velocity=start_velocity)
+                                 sigma=sigma, tau=tau, layers=layers, start_velocity=start_velocity,
+                                 anneal_partitioned=partitioned)
             _checks.before_tracking(out, particles, k, frames, bvh, force)  # before any work: --out, memory
             if points_path is not None:
                 from ..io.pointclouds import load_point_clouds
