@@ -101,7 +101,8 @@ def register(app: typer.Typer) -> None:
                                                "selected by the filter (how much this person moves each "
                                                "limb), or the pooled library as it is (default: the "
                                                "bundled regimes, which use per-limb spread for a person "
-                                               "in place and the pooled library for one who travels)."),
+                                               "in place and a velocity on the legs for one who "
+                                               "travels)."),
         init: Path | None = typer.Option(None, "--init", help="With --points FILE: the BVH giving the model, "
                                                                  "the initial pose and the variances."),
         init_frame: int = typer.Option(0, "--init-frame", min=0, help="With --init: the frame to start from."),
