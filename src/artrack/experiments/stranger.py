@@ -55,13 +55,18 @@ __all__ = ["track_points", "tracker_from_points", "simulate_stranger", "choose_s
 # walk, is the regimes' (models/priors/speed.py): between a standing person's sway and the slowest walking
 
 
+def _walks(root_step_m, frame_time: float) -> bool:
+    """Whether the root's step over the start's frames (metres, None: unknown) is a walker's."""
+    return root_step_m is not None and root_step_m / frame_time >= WALKING_SPEED
+
+
 def stranger_dynamics(root_step_m, frame_time: float) -> str:
     """"random-walk" for a person standing (root speed under :data:`WALKING_SPEED`), else "constant-velocity"."""
     from ..models.priors.library import DEFAULT_DYNAMICS
 
     if root_step_m is None:
         return DEFAULT_DYNAMICS
-    return "random-walk" if root_step_m / frame_time < WALKING_SPEED else DEFAULT_DYNAMICS
+    return DEFAULT_DYNAMICS if _walks(root_step_m, frame_time) else "random-walk"
 
 def choose_skin(skin: str, camera_centre) -> str:
     """"half" or "full" from ``skin`` ("half", "full", "auto": half exactly when the camera centre is known)."""
@@ -198,8 +203,7 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
     library = resolve_library(library)
     if isinstance(library, RegimeLibrary) and library.choice != "mixture":
         # two regimes, for a tracker that sees one frame at a time: by the root's speed over the start's frames
-        step = init.diagnostics.get("root_step_m")
-        regime = "moving" if step is not None and step / frame_time >= WALKING_SPEED else "standing"
+        regime = "moving" if _walks(init.diagnostics.get("root_step_m"), frame_time) else "standing"
         library, dynamics = library.select(regime, dynamics)
     prior = library.make_prior(config.prior, init.model, solver=config.solver, scale=config.scale or None,
                                dynamics=dynamics, frame_time=frame_time)

@@ -69,7 +69,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...core.skeleton import TRANSLATION, Skeleton
+from ...core.skeleton import Skeleton
 from ...errors import ArgumentError, LibraryError
 from .dynamics import ConstantVelocityPrior
 from .library import DEFAULT_DYNAMICS, PriorLibrary, _clip_list, _to_json, _validate
@@ -148,8 +148,7 @@ class RegimeLibrary:
         return f"regimes:{label} (moving and standing, {self.n_clips} clips)"
 
     def uncalibrated(self) -> RegimeLibrary:
-        return RegimeLibrary(self.moving.uncalibrated(), self.standing.uncalibrated(), self.switching, self.path,
-                             self.choice)
+        return dataclasses.replace(self, moving=self.moving.uncalibrated(), standing=self.standing.uncalibrated())
 
     def check_model(self, model: Skeleton) -> None:
         self.moving.check_model(model)
@@ -223,18 +222,13 @@ class RegimeLibrary:
 def start_speed(cv: ConstantVelocityPrior, points0, points1, frame_time: float) -> float | None:
     """The root's horizontal speed (m/s) at the start: the posterior mean of :mod:`.start` (the clouds'
     displacement weighed against ``cv``'s velocity spread), or None when a cloud is too sparse."""
-    from .start import _update, cloud_step
+    from .start import _update, cloud_step, root_translations
 
     step = cloud_step(points0, points1)
     if step is None:
         return None
     v = _update(cv, np.zeros((1, cv.state_dim)), step[0], step[1], np.array([0.0, 1.0, 0.0]))[0]
-    model = cv.skeleton
-    root = int(np.flatnonzero(np.asarray(model.parents) < 0)[0])
-    moved = np.zeros(3)
-    for j, dof in enumerate(cv.dofs):
-        if model.dof_joint[dof] == root and model.dof_kind[dof] == TRANSLATION:
-            moved += v[j] * np.asarray(model.dof_axis[dof], dtype=np.float64)
+    moved = sum((v[j] * a for j, a in root_translations(cv)), np.zeros(3))
     return float(np.hypot(moved[0], moved[2]) / float(frame_time))
 
 

@@ -96,15 +96,18 @@ def velocity_model(prior):
     return None
 
 
-def _update(cv, v: np.ndarray, d: np.ndarray, r2: np.ndarray, up: np.ndarray) -> np.ndarray:
-    """Posterior draws (n, |C|) of ``cv``'s velocities ``v`` given the displacement ``d`` (variance ``r2``)."""
+def root_translations(cv) -> list:
+    """``[(j, axis)]``: the velocity columns ``j`` of ``cv`` that translate the root, with their (3,) axes."""
     model = cv.skeleton
     root = int(np.flatnonzero(np.asarray(model.parents) < 0)[0])
+    return [(j, np.asarray(model.dof_axis[dof], dtype=np.float64)) for j, dof in enumerate(cv.dofs)
+            if model.dof_joint[dof] == root and model.dof_kind[dof] == TRANSLATION]
+
+
+def _update(cv, v: np.ndarray, d: np.ndarray, r2: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """Posterior draws (n, |C|) of ``cv``'s velocities ``v`` given the displacement ``d`` (variance ``r2``)."""
     out = np.array(v, dtype=np.float64, copy=True)
-    for j, dof in enumerate(cv.dofs):
-        if model.dof_joint[dof] != root or model.dof_kind[dof] != TRANSLATION:
-            continue
-        a = np.asarray(model.dof_axis[dof], dtype=np.float64)
+    for j, a in root_translations(cv):
         if abs(a @ up) > 1e-6:  # the up axis: left to the library's draw
             continue
         s2 = float(cv.spread[j]) ** 2
