@@ -22,6 +22,9 @@ SIMULATED_LAYERS = 3
 #: 8.95 cm, run 11.38 against 13.09 (seeds 0-2), but walk 12.45 against 12.18, punch 8.35 against 7.28 and
 #: wave-left-hand 7.48 against 6.69 (seed 0): an option
 SIMULATED_PARTITIONED = False
+#: whether ``artrack track`` searches the best particle again part by part every frame
+#: (:class:`artrack.models.recovery.BodyPartRecovery`), for a BVH clip and for recorded clouds alike
+RECOVERY = True
 
 
 def _parse_points_option(value: str):
@@ -127,6 +130,11 @@ def register(app: typer.Typer) -> None:
                                          help="With --layers > 1: the layers search the root's and legs' "
                                               "DoFs, then the others, in turn (partitioned sampling), or "
                                               "every DoF in every layer."),
+        recovery: bool = typer.Option(RECOVERY, "--recovery/--no-recovery",
+                                      help="Every frame, search the best particle again part by part (the "
+                                           "torso, then each limb) against the points and put the result in "
+                                           "place of the worst particles: keeps up with limbs that move "
+                                           "faster than the prior's spread (off: the paper's filter)."),
         start_velocity: bool = typer.Option(True, "--start-velocity/--no-start-velocity",
                                             help="Constant velocity: start the root's velocity from the "
                                                  "displacement of the first two clouds (two-point "
@@ -163,7 +171,7 @@ def register(app: typer.Typer) -> None:
             config = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
                                  ess_threshold=ess_threshold, estimator=estimator, scale=parse_scales(scale),
                                  sigma=sigma, tau=tau, layers=layers, start_velocity=start_velocity,
-                                 anneal_partitioned=partitioned)
+                                 anneal_partitioned=partitioned, recovery=recovery)
             _checks.before_tracking(out, particles, k, frames, bvh, force)  # before any work: --out, memory
             if points_path is not None:
                 from ..io.pointclouds import load_point_clouds

@@ -125,6 +125,10 @@ class TrackConfig:
     ``start_velocity``: a second-order prior's first root velocities are drawn given the displacement of
     the first two clouds (:mod:`artrack.models.priors.start`); False keeps the library's zero-mean draw.
     A first-order prior (the paper's) has no velocity and is unaffected.
+
+    ``recovery``: after weighing, the best particle is searched again part by part (torso, then each limb)
+    against the frame's points, and the result replaces a few of the worst particles
+    (:class:`artrack.models.recovery.BodyPartRecovery`); off in the paper's protocol.
     """
 
     prior: str = "projected"
@@ -141,6 +145,7 @@ class TrackConfig:
     anneal_shrink: float = SHRINK
     start_velocity: bool = True
     anneal_partitioned: bool = False
+    recovery: bool = False
 
     def __post_init__(self):
         if self.prior not in PRIOR_NAMES:
@@ -369,6 +374,15 @@ def make_likelihood(clip: Clip, sigma: float = TrackConfig.sigma, tau: float = T
                                   skin=getattr(clip, "skin", "half"))
 
 
+def _recovery(clip: Clip, config: TrackConfig, likelihood):
+    """The body-part recovery of ``config.recovery`` for ``clip``, or None."""
+    if not config.recovery:
+        return None
+    from ..models.recovery import BodyPartRecovery
+
+    return BodyPartRecovery(clip.model, likelihood, frame_time=clip.frame_time)
+
+
 def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, learn_from: Clip | None = None,
                  library=None, dynamics: str | None = None, progress=None, prior=None,
                  warm_up: bool = True) -> TrackResult:
@@ -419,7 +433,8 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
     tracker = Tracker(clip.model, prior, likelihood, config.particles, rng, initial,
                       resampling=config.resampling, ess_threshold=config.ess_threshold,
                       estimator=config.estimator, layers=config.layers, anneal_alpha=config.anneal_alpha,
-                      anneal_shrink=config.anneal_shrink, anneal_partitions=_partitions(clip, config))
+                      anneal_shrink=config.anneal_shrink, anneal_partitions=_partitions(clip, config),
+                      recovery=_recovery(clip, config, likelihood))
     T = clip.n_frames
     if config.start_velocity and tracker.state is not None and len(clip.points) > 1:
         from ..models.priors.start import start_velocity  # the subject's speed from the first two clouds
@@ -460,6 +475,8 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
     }
     if regime is not None:
         metrics["regime"] = regime
+    if tracker.recovery is not None:  # how often the part-by-part search beat the best particle
+        metrics["recovered_frames"] = int(tracker.recovered)
     if clip.placement is not None:
         metrics["camera_placement"] = clip.placement
     if clip.visible is not None:

@@ -169,13 +169,19 @@ class Tracker:
     anneal_alpha, anneal_shrink : the layers' surviving share α and diffusion factor c
     anneal_partitions : None, or DoF index arrays that the layers diffuse in turn (partitioned layers,
         :func:`.annealed.body_partitions`)
+    recovery : None, or a search within the frame (:class:`artrack.models.recovery.BodyPartRecovery`: anything
+        with ``search(theta (D,), points, rng, score, motion) -> (theta_r, score_r)`` and ``n_inject(N) -> M``;
+        ``motion`` is the estimate's last step θ̂_{t-1} − θ̂_{t-2}, None at first): after
+        weighing, the best particle is searched again part by part and, when the result explains the points
+        better, it replaces the M lowest-weighted particles (weighed by the likelihood like the others, each
+        with the best particle's state). None (the default) is the filter above, bit for bit.
     """
 
     def __init__(self, model: Skeleton, prior: PriorLike, likelihood: LikelihoodLike, n_particles: int,
                  rng: np.random.Generator, initial_theta=None, *, initial_spread=0.0,
                  resampling: str = "systematic", ess_threshold: float = 1.0, estimator: str = "angles",
                  keep_history: bool = False, layers: int = 1, anneal_alpha: float = ALPHA,
-                 anneal_shrink: float = SHRINK, anneal_partitions=None):
+                 anneal_shrink: float = SHRINK, anneal_partitions=None, recovery=None):
         if not isinstance(model, Skeleton):
             raise TypeError(f"model must be a Skeleton, got {type(model).__name__}")
         if not isinstance(prior, PriorLike):
@@ -191,6 +197,11 @@ class Tracker:
         self.anneal = AnnealSettings(layers, anneal_alpha, anneal_shrink)
         self.anneal_partitions = None if anneal_partitions is None else [np.asarray(p, dtype=np.int64)
                                                                          for p in anneal_partitions]
+        if recovery is not None and not (callable(getattr(recovery, "search", None)) and
+                                         callable(getattr(recovery, "n_inject", None))):
+            raise TypeError("recovery must have search(theta, points, rng, score, motion) and n_inject(n) methods")
+        self.recovery = recovery
+        self.recovered = 0  # frames at which the recovery's pose was injected
         self.model, self.prior, self.likelihood = model, prior, likelihood
         self.n_particles, self.rng = n, rng
         self.resampling, self.ess_threshold, self.estimator = resampling, float(ess_threshold), estimator
@@ -207,6 +218,8 @@ class Tracker:
         if np.any(spread > 0):
             particles = model.clip(particles + rng.standard_normal(particles.shape) * spread)
         self.particles = particles
+        # the last two estimates, the first the initial pose: the recovery continues their motion
+        self.previous_thetas = [model.clip(theta0)[0]]
         # a second-order prior (models/priors/dynamics.py) carries a state per particle, e.g. its velocity
         self.state = prior.init_state(particles, rng) if hasattr(prior, "init_state") else None
         self.log_weights = np.full(n, -np.log(n))
@@ -254,6 +267,8 @@ class Tracker:
             loglik = np.asarray(self.likelihood.log_likelihood(self.particles, pts) if positions is None
                                 else self.likelihood.log_likelihood_positions(positions, pts), dtype=np.float64)
             log_w = self.log_weights + loglik
+            if self.recovery is not None:
+                log_w = self._recover(log_w, loglik, pts)
         else:
             log_w = self.log_weights
         # a particle whose likelihood is NaN is invalid, not evidence: it gets weight 0
@@ -273,6 +288,7 @@ class Tracker:
         ess = effective_sample_size(weights)
         t2 = time.perf_counter()
         theta, positions = self._estimate(weights)
+        self.previous_thetas = (self.previous_thetas + [theta])[-2:]
         if len(pts):
             est_ll = float(np.asarray(self.likelihood.log_likelihood(theta[None, :], pts))[0])
         else:
@@ -295,6 +311,31 @@ class Tracker:
             self.history.append(est)
         self.frame += 1
         return est
+
+    def _recover(self, log_w, loglik, pts):
+        """The recovery's pose in place of the lowest-weighted particles; the new log-weights (N,)."""
+        log_w = np.where(np.isnan(log_w), -np.inf, log_w)  # an invalid particle is replaced first
+        if not np.isfinite(log_w).any():
+            return log_w
+        best = int(np.argmax(log_w))
+        last = self.previous_thetas
+        motion = None if len(last) < 2 else last[-1] - last[-2]
+        theta, score = self.recovery.search(self.particles[best], pts, self.rng, float(loglik[best]), motion)
+        if not (np.isfinite(score) and score > loglik[best]):
+            return log_w
+        # the M lowest-weighted particles, never the best one unless it is the only one
+        m = self.recovery.n_inject(self.n_particles)
+        order = np.argsort(log_w, kind="stable")
+        worst = order[:m] if self.n_particles == 1 else order[order != best][:min(m, self.n_particles - 1)]
+        self.particles = self.particles.copy()
+        self.particles[worst] = theta
+        if self.state is not None:
+            self.state = self.state.copy()
+            self.state[worst] = self.state[best]
+        log_w = log_w.copy()
+        log_w[worst] = self.log_weights[worst] + score
+        self.recovered += 1
+        return log_w
 
     def run(self, frames, progress=None) -> list[Estimate]:
         """Step through an iterable of point clouds; ``progress(i)`` is called after each frame."""

@@ -123,8 +123,14 @@ def grouped_anneal(model: Skeleton, lik, points, X, rng: np.random.Generator, la
     resampling, diffusion by ``noise_scale`` × the group's own spread, floored at 5 mm and 0.01 rad, only
     the ``mask`` DoFs moved), but every group weighs and resamples its own particles: a group is one start
     refitted, not a competitor. All G·n particles are scored in one call of ``lik.log_likelihood``.
+    ``mask``: None (every DoF), (D,) bool (the same DoFs for every group) or (G, D) bool (its own for each).
     """
     G, n, D = X.shape
+    if mask is not None:
+        mask = np.asarray(mask, dtype=float)
+        if mask.shape not in ((D,), (G, D)):
+            raise ValueError(f"mask must have shape ({D},) or ({G}, {D}), got {mask.shape}")
+        mask = mask if mask.ndim == 1 else mask[:, None, :]
     lower = np.where(np.isfinite(model.lower), model.lower, -np.inf)
     upper = np.where(np.isfinite(model.upper), model.upper, np.inf)
     floor = np.where(model.dof_kind == 1, 0.005, 0.01)

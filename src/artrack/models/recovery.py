@@ -1,0 +1,193 @@
+"""Body-part recovery within a frame: each part of the best particle searched again against the cloud.
+
+A motion prior learned on other people spreads each limb as much as THEY
+moved it; an arm that rises 10 cm a frame, a kick or a fast step moves
+further than that spread, and the filter falls behind. The annealed layers
+(:mod:`artrack.filter.annealed`) search the whole pose at once with the
+prior's own (shrunk) noise, so they fall behind too. The body's parts are
+nearly independent given the torso (an arm's points say nothing about the
+other arm), so each part can be searched on its own, cheaply:
+
+1. the torso group (the root's position and rotation, the spine and the
+   neck) of the frame's best particle θ* is refitted by a short annealed
+   search over those DoFs alone (:func:`~artrack.models.limbs.grouped_anneal`),
+   the limbs held;
+2. the four limbs (shoulder and elbow, hip and knee) are refitted side by side,
+   one group each, from the result; each limb's winner replaces the limb's
+   angles when it scores better with the other limbs held;
+3. the combined pose θ_r, if it explains the cloud better than θ*
+   (log p(Z | θ_r) > log p(Z | θ*)), replaces the ``inject`` share of the
+   particles with the lowest weights, each keeping θ*'s velocity; they are
+   weighed like every other particle.
+
+The search's spread per DoF is a bound on how far a person moves in one
+frame, not a learned variance: :data:`LIMB_STEP` rad for a limb's angles,
+:data:`TORSO_STEP` rad for the torso's and :data:`ROOT_STEP` m for the root's
+position, for frames :data:`REFERENCE_FRAME_TIME` apart (scaled linearly with
+the frame time, floored by the anneal at 5 mm and 0.01 rad).
+
+What it changes. The filter's proposal becomes a mixture of the prior and
+this data-driven jump; the injected particles are weighed by the likelihood
+alone, so the filter no longer samples the prior's posterior exactly — the
+trade a tracker makes to keep up with motion its prior has not seen
+(particle injection from a detector, as in Isard & Blake's ICONDENSATION,
+without its importance correction). The paper's protocol never uses it
+(``TrackConfig.recovery`` is off there).
+
+Cost: ``(1 + 4) · n · layers`` evaluations of the likelihood a frame in two
+batches (``n`` = 24, ``layers`` = 3: 360, against 1500 for 500 particles
+and 3 annealed layers).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.skeleton import TRANSLATION, Skeleton
+from ..errors import ArgumentError
+from .limbs import LIMBS, grouped_anneal
+
+__all__ = ["BodyPartRecovery", "TORSO_JOINTS", "LIMB_STEP", "TORSO_STEP", "ROOT_STEP", "REFERENCE_FRAME_TIME"]
+
+#: the joints of the torso group, besides the root (the spine, the neck); absent ones are skipped
+TORSO_JOINTS = ("spine", "neck")
+#: how far (std) a limb's angles are searched from the best particle's, radians a reference frame
+LIMB_STEP = 0.15
+#: the torso's rotations, radians a reference frame
+TORSO_STEP = 0.05
+#: the root's position, metres a reference frame
+ROOT_STEP = 0.03
+#: what a group's refit must gain, in nats of the log-likelihood per DoF it moves, to be kept (Akaike's
+#: penalty: a fit of k free parameters to noise alone gains about k/2 nats on average, so a gain below k is
+#: the likelihood's own wiggle, not a limb the filter lost)
+PENALTY = 1.0
+#: when the torso group is searched: before the limbs, after them, or not at all
+TORSO_ORDERS = ("before", "after", "off")
+TORSO_ORDER = "before"
+#: the frame time the steps are given for (30 Hz)
+REFERENCE_FRAME_TIME = 1.0 / 30.0
+
+
+def _dofs_of(model: Skeleton, joints) -> np.ndarray:
+    names = set(joints)
+    return np.array([d for d in range(model.n_dof) if model.joint_names[model.dof_joint[d]] in names], dtype=np.int64)
+
+
+class BodyPartRecovery:
+    """The search of the module docstring for ``model`` and ``likelihood`` (anything with
+    ``log_likelihood(theta (N, D), points (K, 3)) -> (N,)``).
+
+    Parameters
+    ----------
+    frame_time : seconds between frames (the steps scale with it)
+    n : particles a group's search runs with (≥ 2)
+    layers : the searches' annealed layers (≥ 1)
+    inject : share of the filter's particles that the recovered pose replaces, in (0, 1]
+    """
+
+    def __init__(self, model: Skeleton, likelihood, *, frame_time: float = REFERENCE_FRAME_TIME, n: int = 24,
+                 layers: int = 3, inject: int = 1, torso: str | None = None, penalty: float | None = None):
+        if not isinstance(model, Skeleton):
+            raise TypeError(f"model must be a Skeleton, got {type(model).__name__}")
+        if not (np.isfinite(frame_time) and frame_time > 0):
+            raise ArgumentError(f"frame_time must be positive, got {frame_time}")
+        if int(n) != n or n < 2:
+            raise ArgumentError(f"the recovery's search needs n >= 2 particles, got {n}")
+        if int(layers) != layers or layers < 1:
+            raise ArgumentError(f"the recovery's search needs layers >= 1, got {layers}")
+        if isinstance(inject, bool) or int(inject) != inject or inject < 1:
+            raise ArgumentError(f"inject must be a number of particles >= 1, got {inject}")
+        torso = TORSO_ORDER if torso is None else torso
+        if torso not in TORSO_ORDERS:
+            raise ArgumentError(f"torso must be one of {', '.join(TORSO_ORDERS)}, got {torso!r}")
+        self.torso = torso
+        penalty = PENALTY if penalty is None else penalty
+        if not (np.isfinite(penalty) and penalty >= 0):
+            raise ArgumentError(f"penalty must be a finite number of nats >= 0, got {penalty}")
+        self.penalty = float(penalty)
+        self.model, self.likelihood = model, likelihood
+        self.n, self.layers, self.inject = int(n), int(layers), int(inject)
+        r = float(frame_time) / REFERENCE_FRAME_TIME
+        root = int(np.flatnonzero(np.asarray(model.parents) < 0)[0])
+        torso = np.concatenate([_dofs_of(model, (model.joint_names[root],)), _dofs_of(model, TORSO_JOINTS)])
+        self.groups = {"torso": np.unique(torso)}
+        for limb, joints in LIMBS.items():
+            dofs = _dofs_of(model, joints)
+            if dofs.size:
+                self.groups[limb] = dofs
+        kind = np.asarray(model.dof_kind)
+        step = np.where(kind == TRANSLATION, ROOT_STEP, TORSO_STEP)
+        limb_dofs = np.concatenate([d for k, d in self.groups.items() if k != "torso"] or [np.zeros(0, np.int64)])
+        step[limb_dofs] = LIMB_STEP
+        self.step = step * r
+        self.last_report: dict | None = None
+
+    def __repr__(self):
+        return f"BodyPartRecovery({self.model.name!r}, n={self.n}, layers={self.layers}, inject={self.inject})"
+
+    def n_inject(self, n_particles: int) -> int:
+        """How many of ``n_particles`` the recovered pose replaces: ``inject``, at most all of them."""
+        return min(self.inject, int(n_particles))
+
+    def _search(self, theta, groups, points, rng, ahead=None):
+        """Every group in ``groups`` refitted from ``theta`` side by side: (G, D) winners.
+
+        ``ahead`` (D,): a second start, the motion continued; half of each group's particles start there.
+        """
+        D = self.model.n_dof
+        G = len(groups)
+        mask = np.zeros((G, D), bool)
+        for g, dofs in enumerate(groups):
+            mask[g, dofs] = True
+        X = np.repeat(np.repeat(theta[None, None, :], G, axis=0), self.n, axis=1)  # (G, n, D)
+        if ahead is not None:
+            h = self.n // 2
+            X[:, h:] = np.where(mask[:, None, :], ahead[None, None, :], X[:, h:])
+            X[:, h + 1:] += rng.standard_normal((G, self.n - h - 1, D)) * self.step * mask[:, None, :]
+            X[:, 1:h] += rng.standard_normal((G, h - 1, D)) * self.step * mask[:, None, :]
+        else:
+            X[:, 1:] += rng.standard_normal((G, self.n - 1, D)) * self.step * mask[:, None, :]
+        # the first particle of each group is θ itself: a search never ends worse than it started
+        return grouped_anneal(self.model, self.likelihood, points, X, rng, self.layers, mask)
+
+    def _torso(self, theta, score, points, rng, report):
+        torso = self._search(theta, [self.groups["torso"]], points, rng)[0]
+        s = float(self.likelihood.log_likelihood(torso[None, :], points)[0])
+        report["torso"] = s - score
+        return (torso, s) if s - score > self.penalty * len(self.groups["torso"]) else (theta, score)
+
+    def search(self, theta, points, rng: np.random.Generator, score: float | None = None, motion=None):
+        """``(theta_r (D,), score_r)``: the pose refitted part by part, and log p(Z | theta_r).
+
+        ``score``: log p(Z | theta) when the caller has it. ``motion`` (D,): the estimate's last step
+        (θ̂_{t-1} − θ̂_{t-2}); the limbs are then also searched from ``theta + motion``, so that a limb that
+        keeps moving is met where it goes. ``last_report`` gives each group's gain.
+        """
+        theta = self.model.clip(np.asarray(theta, dtype=np.float64).reshape(-1))
+        ahead = None
+        if motion is not None:
+            ahead = self.model.clip(theta + np.asarray(motion, dtype=np.float64).reshape(-1))
+        lik = self.likelihood
+        if score is None:
+            score = float(lik.log_likelihood(theta[None, :], points)[0])
+        report = {"start": score}
+        if self.torso == "before":
+            theta, score = self._torso(theta, score, points, rng, report)
+        names = [k for k in self.groups if k != "torso"]
+        if names:
+            winners = self._search(theta, [self.groups[k] for k in names], points, rng, ahead)
+            combined = theta.copy()
+            # each winner against the pose it started from; the limbs are independent, so gains add
+            gains = np.asarray(lik.log_likelihood(winners, points), dtype=np.float64) - score
+            for k, w, gain in zip(names, winners, gains):
+                report[k] = float(gain)
+                if gain > self.penalty * len(self.groups[k]):
+                    combined[self.groups[k]] = w[self.groups[k]]
+            s = float(lik.log_likelihood(combined[None, :], points)[0])
+            if s > score:
+                theta, score = combined, s
+        if self.torso == "after":
+            theta, score = self._torso(theta, score, points, rng, report)
+        report["end"] = score
+        self.last_report = report
+        return theta, score
