@@ -33,7 +33,7 @@ def test_a_bad_layer_count_is_a_clean_error(data_dir, tmp_path):
 
 
 def test_a_bvh_clip_is_tracked_with_three_layers_by_default(data_dir, tmp_path):
-    from artrack.cli.track import SIMULATED_LAYERS
+    from artrack.experiments.run import USER_LAYERS as SIMULATED_LAYERS
 
     clip = str(data_dir / "bandai" / "wave-left-hand_normal_001.bvh")
     run = tmp_path / "run"
@@ -44,6 +44,7 @@ def test_a_bvh_clip_is_tracked_with_three_layers_by_default(data_dir, tmp_path):
     assert SIMULATED_LAYERS == 3 and metrics["config"]["layers"] == 3
     assert metrics["config"]["start_velocity"] is True
     assert metrics["config"]["anneal_partitioned"] is False
+    assert metrics["config"]["recovery"] is True and 0 <= metrics["recovered_frames"] <= 3
     assert metrics["regime"]["regime"] == "standing"  # the bundled two regimes: a person waving stands
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from artrack.experiments.run import TrackConfig
+from artrack.experiments.run import TrackConfig, user_config
 from artrack.experiments.stranger import choose_skin, simulate_stranger, stranger_dynamics, track_points
 from artrack.errors import ArgumentError
 from artrack.models.initialisation import stature
@@ -12,17 +12,23 @@ from artrack.models.person import PersonNotFoundError
 from ..conftest import needs_data
 
 FRAMES = 16  # the start and 15 tracked frames
-CONFIG = TrackConfig()  # the default particle count, as a user would run it
+CONFIG = user_config()  # artrack track's settings: the default particles, 3 layers, the body-part recovery
+_HELD_OUT = {}
 
 
-def _mixture_without(clip):
-    """The bundled mixture less the tracked recording's component: a prior that never saw this person."""
-    from artrack.models.priors.mixture import MixtureLibrary, default_mixture
+def _regimes_without(data_dir, clip):
+    """The two regimes learned from every shared recording but the tracked one: a prior that never saw this
+    person (uncalibrated, for speed: the standing regime these strangers get uses no calibration)."""
+    if clip not in _HELD_OUT:
+        from artrack.io.bvh import read_bvh
+        from artrack.models.priors.library import prepare_training
+        from artrack.models.priors.regimes import fit_regimes
 
-    mix = default_mixture()
-    keep = tuple(c for c in mix.components if all(d["name"] != clip for d in c.provenance.get("clips", [])))
-    assert len(keep) == len(mix.components) - 1
-    return MixtureLibrary(keep, mix.switching)
+        paths = sorted((data_dir / "bandai").glob("*.bvh")) + sorted((data_dir / "cmu").glob("*.bvh"))
+        clips = [prepare_training(read_bvh(p), p.stem) for p in paths if p.stem != clip]
+        assert len(clips) == len(paths) - 1
+        _HELD_OUT[clip] = fit_regimes(clips, calibrate=False)
+    return _HELD_OUT[clip]
 
 
 def _heading_error_deg(a, b):
@@ -46,7 +52,7 @@ def _run(data_dir, case):
         s = simulate_stranger(data_dir / "bandai" / f"{clip}.bvh", scale=scale, turn_deg=turn,
                               shift=(1.5, 0.0, -1.0), frames=FRAMES, cameras=cameras)
         result, _, init = track_points(s["clouds"], config=CONFIG, seed=seed, camera_centre=s["camera_centre"],
-                                       truth=s["truth"], name=clip, library=_mixture_without(clip))
+                                       truth=s["truth"], name=clip, library=_regimes_without(data_dir, clip))
         _RUNS[case] = (s, result, init)
     return _RUNS[case]
 
@@ -59,9 +65,10 @@ def test_simulated_stranger_is_found_sized_turned_and_tracked(data_dir, case):
     s, result, init = _run(data_dir, case)
     clip, _, _, cameras, _ = case
     assert result.metrics["skin"] == ("half" if cameras == 1 else "full")
-    # the bundled mixture less the tracked recording, not the tracked clip
-    assert result.metrics["prior_source"].startswith("mixture:") and "10 components" in result.metrics["prior_source"]
-    assert result.metrics["dynamics"] == "random-walk"  # these strangers stand still
+    # the two regimes learned without the tracked recording; these strangers stand still
+    assert result.metrics["prior_source"].startswith("regimes:") and "10 clips" in result.metrics["prior_source"]
+    assert result.metrics["regime"]["regime"] == "standing" and result.metrics["dynamics"] == "random-walk"
+    assert result.metrics["config"]["layers"] == 3 and result.metrics["config"]["recovery"] is True
     true_h = stature(s["model"])
     assert abs(init.height - true_h) / true_h <= 0.05, (init.height, true_h)
     assert _heading_error_deg(init.heading, s["heading"]) <= 20.0, (np.rad2deg(init.heading),
@@ -79,7 +86,8 @@ def test_simulated_stranger_is_found_sized_turned_and_tracked(data_dir, case):
             assert np.all(d <= model.radii + 0.08), (t, np.round(d - model.radii, 3))
     # issue 10's target, here at one seed a case (for wave x0.8 the seed whose start missed an arm before the
     # overlap term) and at seed 1 for the fused one (the front/back choice of a full skin). Over seeds 0-2
-    # the three cases reach it 9 times in 9 (3.5-5.9 cm; the closing note of issue 10 has the table)
+    # these three cases and two more (raising both hands, a punch side-on) reach it 15 times in 15 (3.6-5.8
+    # cm; the closing note of issue 10 has the table)
     assert result.metrics["error_m"] <= 0.06, result.metrics["error_m"]
 
 
@@ -139,12 +147,14 @@ def test_tracker_from_points_builds_the_filter_from_the_clouds_alone():
 
     s = simulate_stranger(None, turn_deg=30.0, shift=(1.0, 0.0, 0.0), frames=3)  # the built-in motion
     cheap = dict(n_particles=120, layers=5, refine=False, search_points=300)
-    tracker, init = artrack.tracker_from_points(s["clouds"][:2], config=TrackConfig(particles=60), seed=0,
+    tracker, init = artrack.tracker_from_points(s["clouds"][:2], config=user_config(particles=60), seed=0,
                                                 camera_centre=s["camera_centre"], init_frames=2,
                                                 init_options=cheap)
     assert tracker.model is init.model and tracker.n_particles == 60
     np.testing.assert_allclose(tracker.particles, np.repeat(init.theta0[None], 60, axis=0))
-    assert "mixture" in type(tracker.prior).__name__.lower()  # the bundled mixture, not a recording's prior
+    # the bundled regimes' standing one (per-limb spread), not a recording's prior; the config's settings
+    assert type(tracker.prior).__name__ == "LimbScalePrior"
+    assert tracker.anneal.layers == 3 and tracker.recovery is not None
     assert tracker.likelihood.skin == "half"  # one camera, its centre known
     # the filter continues from the start (the start's accuracy is the slow tests' business): the first
     # step's estimate stays within a few cm of the start pose, in the same (canonical) frame as the start

@@ -60,12 +60,16 @@ def test_streaming_api_equals_track_command(tmp_path, wave_path):
                             "--points", "400", "--seed", "3", "--out", str(out), "--quiet", "--learn-from-clip"])
     assert r.exit_code == 0, r.output
     saved = np.load(out / "estimate.npz")
-    # the same run by hand, one frame at a time (with the command's default annealed layers)
-    from artrack.cli.track import SIMULATED_LAYERS
+    # the same run by hand, one frame at a time (with the command's default annealed layers and recovery)
+    from artrack.experiments.run import USER_LAYERS, USER_RECOVERY
+    from artrack.models.recovery import BodyPartRecovery
 
     clip = prepare_clip(wave_path, 12, points=400)
-    tracker = Tracker(clip.model, learn_prior("projected", clip), make_likelihood(clip), 64,
-                      np.random.default_rng(np.random.SeedSequence(3)), clip.theta[0], layers=SIMULATED_LAYERS)
+    lik = make_likelihood(clip)
+    assert USER_RECOVERY
+    tracker = Tracker(clip.model, learn_prior("projected", clip), lik, 64,
+                      np.random.default_rng(np.random.SeedSequence(3)), clip.theta[0], layers=USER_LAYERS,
+                      recovery=BodyPartRecovery(clip.model, lik, frame_time=clip.frame_time))
     thetas = [clip.theta[0]] + [tracker.step(p).theta for p in clip.points[1:]]
     np.testing.assert_array_equal(np.array(thetas), saved["theta"])
     # every output is there and consistent

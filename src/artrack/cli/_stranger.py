@@ -50,9 +50,9 @@ def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_
                             "from (the bundled prior library is used; --fit-from CLIP learns from another clip)")
     learn_from, library, dyn = prior_source(fit_from, False, priors_file, dynamics, per_limb=per_limb)
     if fit_from is None and priors_file is None and per_limb is None:
-        library = None  # the stranger's default: the bundled mixture (experiments.stranger.track_points)
+        library = None  # the stranger's default: the bundled regimes (experiments.stranger.track_points)
     if dynamics is None and learn_from is None:
-        dyn = None  # chosen from the root's motion over the first frames (stranger_dynamics)
+        dyn = None  # the regime's, or from the root's motion over the first frames (stranger_dynamics)
 
     from ..experiments.stranger import track_points
     from ..io.pointclouds import load_point_clouds

@@ -10,21 +10,14 @@ from . import _checks
 from ._common import ProgressBar, joint_map_option, prior_source, read_motion, scale_units_option, user_errors
 from ._config import config_extras, config_option
 from ..errors import ArgumentError
+from ..experiments.run import USER_LAYERS, USER_RECOVERY
 
 
-#: annealed layers of ``artrack track CLIP.bvh`` by default. Measured leave-one-clip-out (projected prior,
-#: 500 particles, whole clips, seeds 0-2) 3 layers beat 1 on walk-turn-left, walk, 131_01, punch and
-#: wave-left-hand by 0.7-3 cm and lose 2 cm on run, at about 3 times the time a frame (issue 11's note).
-#: Recorded clouds (``--points FILE``) keep 1: issue 10's bound of 0.1 s a frame at the default particles.
-SIMULATED_LAYERS = 3
 #: whether the layers are partitioned (root and legs, then the rest: :func:`artrack.filter.annealed.body_partitions`)
 #: by default. Measured as above (3 layers) against every DoF in every layer: walk-turn-left 8.30 against
 #: 8.95 cm, run 11.38 against 13.09 (seeds 0-2), but walk 12.45 against 12.18, punch 8.35 against 7.28 and
 #: wave-left-hand 7.48 against 6.69 (seed 0): an option
 SIMULATED_PARTITIONED = False
-#: whether ``artrack track`` searches the best particle again part by part every frame
-#: (:class:`artrack.models.recovery.BodyPartRecovery`), for a BVH clip and for recorded clouds alike
-RECOVERY = True
 
 
 def _parse_points_option(value: str):
@@ -125,12 +118,12 @@ def register(app: typer.Typer) -> None:
         layers: int | None = typer.Option(None, "--layers", min=1,
                                           help="Annealed layers a frame (Deutscher et al. 2000; each costs one "
                                                "more likelihood evaluation; 1 = the plain filter; default: "
-                                               f"{SIMULATED_LAYERS} for a BVH clip, 1 for --points FILE)."),
+                                               f"{USER_LAYERS})."),
         partitioned: bool = typer.Option(SIMULATED_PARTITIONED, "--partitioned/--all-dofs",
                                          help="With --layers > 1: the layers search the root's and legs' "
                                               "DoFs, then the others, in turn (partitioned sampling), or "
                                               "every DoF in every layer."),
-        recovery: bool = typer.Option(RECOVERY, "--recovery/--no-recovery",
+        recovery: bool = typer.Option(USER_RECOVERY, "--recovery/--no-recovery",
                                       help="Every frame, search the best particle again part by part (the "
                                            "torso, then each limb) against the points and put the result in "
                                            "place of the worst particles: keeps up with limbs that move "
@@ -167,7 +160,7 @@ def register(app: typer.Typer) -> None:
         with user_errors():
             k, points_path = _parse_points_option(points)
             if layers is None:
-                layers = 1 if points_path is not None else SIMULATED_LAYERS
+                layers = USER_LAYERS
             config = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
                                  ess_threshold=ess_threshold, estimator=estimator, scale=parse_scales(scale),
                                  sigma=sigma, tau=tau, layers=layers, start_velocity=start_velocity,

@@ -40,7 +40,8 @@ from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
 
 __all__ = ["Clip", "TrackConfig", "TrackResult", "prepare_clip", "learn_prior", "run_tracking", "resolve_library",
-           "PRIOR_NAMES", "PAPER_PRIORS", "DEFAULT_PARTICLES", "OutOfViewWarning"]
+           "PRIOR_NAMES", "PAPER_PRIORS", "DEFAULT_PARTICLES", "OutOfViewWarning", "user_config", "USER_LAYERS",
+           "USER_RECOVERY"]
 
 #: every prior a run can use; a sweep's seeds use the index here, so new priors go at the END
 #: (the seeds of every existing run stay as they were)
@@ -48,6 +49,14 @@ PRIOR_NAMES = ("angular", "projected", "tangent", "brownian")
 #: the paper's three priors (its claims compare these; a sweep runs them by default)
 PAPER_PRIORS = PRIOR_NAMES[:3]
 DEFAULT_PARTICLES = 500
+#: annealed layers of a user's track (``artrack track``, :func:`user_config`), of a BVH clip and of recorded
+#: clouds alike; :class:`TrackConfig` itself keeps the paper's 1. Measured leave-one-clip-out (projected prior,
+#: 500 particles, whole clips, seeds 0-2) 3 layers beat 1 on walk-turn-left, walk, 131_01, punch and
+#: wave-left-hand by 0.7-3 cm and lose 2 cm on run, at about 3 times the time a frame (issue 11's note)
+USER_LAYERS = 3
+#: whether a user's track searches the best particle again part by part every frame
+#: (:class:`artrack.models.recovery.BodyPartRecovery`); the paper's filter does not
+USER_RECOVERY = True
 
 
 class OutOfViewWarning(UserWarning):
@@ -364,6 +373,17 @@ def learn_prior(name: str, clip: Clip, *, solver: str | None = None, scale: dict
     cls = priors.PRIORS[name]
     kwargs = {"solver": solver} if (name in ("projected", "brownian") and solver) else {}
     return cls.from_positions(clip.model, src.truth, scales=scale or None, **kwargs)
+
+
+def user_config(**overrides) -> TrackConfig:
+    """The settings ``artrack track`` runs with (not the paper's): :data:`USER_LAYERS` annealed layers and
+    the body-part recovery (:data:`USER_RECOVERY`); keywords override any field of :class:`TrackConfig`.
+
+    Measured on simulated strangers (issue 10's five cases × seeds 0-2, E after 15 frames, priors learned
+    without the clip): every one of the 15 runs at or under 6 cm (3.6-5.8), against 11 of 15 with the
+    bundled mixture, one layer and no recovery (raising both hands: 10.7-11.8 cm)."""
+    kw = {"layers": USER_LAYERS, "recovery": USER_RECOVERY, **overrides}
+    return TrackConfig(**kw)
 
 
 def make_likelihood(clip: Clip, sigma: float = TrackConfig.sigma, tau: float = TrackConfig.tau):

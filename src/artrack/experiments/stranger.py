@@ -12,20 +12,27 @@
 4. the skin: ``"half"`` when a camera centre is known (one camera: the
    paper's half-cylinders), else ``"full"`` (fused multi-camera clouds see
    every side); ``skin=`` overrides;
-5. the prior comes from the bundled **mixture** of motion models
-   (:func:`artrack.models.priors.mixture.default_mixture`: one component a
-   shared recording, each scaled to the person's stature; the filter picks
-   the components that fit) — never from the clip being tracked. The pooled
-   library (one Gaussian over all recordings) must let every body part move
-   as much as in any of them, and on a person standing and gesturing it shakes
-   the whole body: with the true body and start pose, 8.8-11.8 cm of error
-   after 15 frames on the shared wave clip against 2.8-4.7 cm for the mixture
-   (its component of that clip removed). The **dynamics**: the random walk when
-   the root moved less than :data:`WALKING_SPEED` over the initialisation's
-   first frames (a person standing: a velocity model lets wrong velocities
-   persist and drifts), else the library's constant velocity (a person who
-   walks; the random walk falls behind by metres). ``learn_from`` (another
-   clip), ``library`` or ``dynamics`` override them;
+5. the prior comes from the bundled **two regimes**
+   (:func:`artrack.models.priors.regimes.default_regimes`, as for ``artrack
+   track CLIP.bvh``): "standing" (the recordings' in-place stretches, per-limb
+   spread, the random walk) or "moving" (every frame, a velocity on the root
+   and the legs), chosen from the clouds' speed — never from the clip being
+   tracked. The pooled library (one Gaussian over all recordings) must let
+   every body part move as much as in any of them, and on a person standing
+   and gesturing it shakes the whole body (8.8-11.8 cm after 15 frames on the
+   shared wave clip, true body and start). Before the regimes, the default was
+   the bundled **mixture** of motion models
+   (:func:`artrack.models.priors.mixture.default_mixture`); with another
+   library than the regimes the **dynamics** are the random walk when the root
+   moved less than :data:`WALKING_SPEED` over the initialisation's first
+   frames, else the library's constant velocity. ``learn_from`` (another
+   clip), ``library`` or ``dynamics`` override them. The filter's settings are
+   ``config``'s; :func:`artrack.experiments.run.user_config` gives
+   ``artrack track``'s (3 annealed layers and the body-part recovery of
+   :mod:`artrack.models.recovery`: issue 10's five simulated strangers at
+   seeds 0-2, priors learned without the clip, E after 15 frames at or under
+   6 cm in all 15 runs, against 11 of 15 with the mixture, one layer and no
+   recovery);
 6. :func:`artrack.experiments.run.run_tracking` tracks from frame 0. Its
    metrics carry the ground-truth-free fit measure (share of points near the
    skin, mean distance) of every frame and the lost frames.
@@ -90,12 +97,13 @@ def _downsampled(frames, max_points):
 
 
 def _library_and_dynamics(library, dynamics, init, frame_time):
-    """The stranger's defaults: the bundled mixture, and the dynamics from the root's motion at the start."""
-    if library is None:
-        from ..models.priors.mixture import default_mixture
+    """The stranger's defaults: the bundled two regimes (which choose their own dynamics), or for any other
+    library the dynamics from the root's motion at the start."""
+    from ..models.priors.regimes import RegimeLibrary, default_regimes
 
-        library = default_mixture()
-    if dynamics is None:
+    if library is None:
+        library = default_regimes()
+    if dynamics is None and not isinstance(library, RegimeLibrary):
         dynamics = stranger_dynamics(init.diagnostics.get("root_step_m"), frame_time)
     return library, dynamics
 
@@ -122,12 +130,12 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
     initialisation : an :class:`~artrack.models.initialisation.Initialisation` of these clouds to
         start from instead of searching again
     learn_from : a clip the prior is learned from (the paper's random walk) instead of the library
-    library : None (the bundled mixture, :func:`~artrack.models.priors.mixture.default_mixture`), a
-        :class:`~artrack.models.priors.library.PriorLibrary` or
-        :class:`~artrack.models.priors.mixture.MixtureLibrary`, a path, or "default" (``artrack track``'s bundled
-        default, :data:`~artrack.models.priors.mixture.DEFAULT_KIND`; two regimes: chosen by the root's speed)
-    dynamics : the library prior's dynamics (default: :func:`stranger_dynamics` of the root's motion over
-        the initialisation's frames)
+    library : None (the bundled two regimes, :func:`~artrack.models.priors.regimes.default_regimes`: standing
+        or moving, chosen from the clouds), a :class:`~artrack.models.priors.library.PriorLibrary`,
+        :class:`~artrack.models.priors.mixture.MixtureLibrary` or
+        :class:`~artrack.models.priors.regimes.RegimeLibrary`, a path, or "default"
+    dynamics : the library prior's dynamics (default: the regime's; for another library
+        :func:`stranger_dynamics` of the root's motion over the initialisation's frames)
     """
     from ..models.initialisation import initialise
 
@@ -209,9 +217,15 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
                                dynamics=dynamics, frame_time=frame_time)
     centre = None if camera_centre is None else init.rotation @ np.asarray(camera_centre, float).reshape(3)
     likelihood = HalfCylinderLikelihood(init.model, centre, sigma=config.sigma, tau=config.tau, skin=skin)
+    recovery = None
+    if config.recovery:
+        from ..models.recovery import BodyPartRecovery
+
+        recovery = BodyPartRecovery(init.model, likelihood, frame_time=frame_time)
     tracker = Tracker(init.model, prior, likelihood, config.particles, np.random.default_rng(track_seq),
                       init.model.clip(init.theta0), resampling=config.resampling,
-                      ess_threshold=config.ess_threshold, estimator=config.estimator)
+                      ess_threshold=config.ess_threshold, estimator=config.estimator, layers=config.layers,
+                      anneal_alpha=config.anneal_alpha, anneal_shrink=config.anneal_shrink, recovery=recovery)
     return tracker, init
 
 

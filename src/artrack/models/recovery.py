@@ -57,10 +57,12 @@ LIMB_STEP = 0.15
 TORSO_STEP = 0.05
 #: the root's position, metres a reference frame
 ROOT_STEP = 0.03
-#: what a group's refit must gain, in nats of the log-likelihood per DoF it moves, to be kept (Akaike's
-#: penalty: a fit of k free parameters to noise alone gains about k/2 nats on average, so a gain below k is
-#: the likelihood's own wiggle, not a limb the filter lost)
-PENALTY = 1.0
+#: what a group's refit must gain, in nats of the log-likelihood per DoF it moves, to be kept. Akaike's
+#: penalty (1: a fit of k free parameters to noise alone gains about k/2 nats on average) keeps the gentle
+#: gestures' tracks where they were without the search, but measured (seed 0, 500 particles, 3 layers) it
+#: loses more than that on fast motion: punch 7.8-10.1 cm at 0.25-1 against 5.7 ungated, run 5.9-7.5
+#: against 5.6. So every gain counts by default.
+PENALTY = 0.0
 #: when the torso group is searched: before the limbs, after them, or not at all
 TORSO_ORDERS = ("before", "after", "off")
 TORSO_ORDER = "before"
