@@ -12,9 +12,12 @@ not counted.
 A second case, ``large_cloud``, is the real sensors' load: fused clouds of
 16,000 points a frame (eight simulated cameras around the subject, 2,000 points
 each, no camera centre: the full-cylinder skin), voxel-downsampled at input to
-:data:`artrack.models.person.DEFAULT_MAX_POINTS` and tracked with the default
-:data:`artrack.experiments.run.DEFAULT_PARTICLES` particles; its time a frame
-includes the downsampling.
+:data:`artrack.models.person.DEFAULT_MAX_POINTS` and tracked as ``artrack track
+--points`` does: the default :data:`artrack.experiments.run.DEFAULT_PARTICLES`
+particles, :data:`~artrack.experiments.run.USER_LAYERS` annealed layers and the
+body-part recovery (:func:`artrack.experiments.run.user_config`); its time a
+frame includes the downsampling. ``large_cloud_plain_ms`` is the same with the
+paper's filter (one layer, no recovery).
 """
 
 from __future__ import annotations
@@ -65,25 +68,35 @@ LARGE_STEPS = 10
 def _large_cloud(path, clip) -> dict:
     import time
 
-    from ..experiments.run import DEFAULT_PARTICLES, learn_prior
+    from ..experiments.run import DEFAULT_PARTICLES, learn_prior, user_config
     from ..experiments.stranger import simulate_stranger
     from ..filter import Tracker
     from ..models.likelihood import HalfCylinderLikelihood
     from ..models.person import DEFAULT_MAX_POINTS, voxel_downsample
+    from ..models.recovery import BodyPartRecovery
 
     s = simulate_stranger(path, frames=LARGE_STEPS + 1, points=LARGE_POINTS // 8, cameras=8)
     prior = learn_prior("projected", clip)
     lik = HalfCylinderLikelihood(clip.model, None, sigma=0.10, tau=0.25, skin="full")
-    tr = Tracker(clip.model, prior, lik, DEFAULT_PARTICLES, np.random.default_rng(0), clip.theta[0])
-    tr.step(voxel_downsample(s["clouds"][1], DEFAULT_MAX_POINTS))  # warm-up
-    tr = Tracker(clip.model, prior, lik, DEFAULT_PARTICLES, np.random.default_rng(0), clip.theta[0])
-    times, kept = [], []
-    for P in s["clouds"][1:]:
-        t0 = time.perf_counter()
-        small = voxel_downsample(P, DEFAULT_MAX_POINTS)
-        tr.step(small)
-        times.append(time.perf_counter() - t0)
-        kept.append(len(small))
-    ms = 1e3 * float(np.median(times))
+    user = user_config()
+
+    def tracker(plain):
+        rec = None if plain or not user.recovery else BodyPartRecovery(clip.model, lik, frame_time=clip.frame_time)
+        return Tracker(clip.model, prior, lik, DEFAULT_PARTICLES, np.random.default_rng(0), clip.theta[0],
+                       layers=1 if plain else user.layers, recovery=rec)
+
+    out = {}
+    for plain in (False, True):
+        tracker(plain).step(voxel_downsample(s["clouds"][1], DEFAULT_MAX_POINTS))  # warm-up
+        tr = tracker(plain)
+        times, kept = [], []
+        for P in s["clouds"][1:]:
+            t0 = time.perf_counter()
+            small = voxel_downsample(P, DEFAULT_MAX_POINTS)
+            tr.step(small)
+            times.append(time.perf_counter() - t0)
+            kept.append(len(small))
+        out["plain_ms" if plain else "ms"] = round(1e3 * float(np.median(times)), 2)
     return {"input_points": int(np.median([len(P) for P in s["clouds"][1:]])), "kept_points": int(np.median(kept)),
-            "particles": DEFAULT_PARTICLES, "skin": "full", "ms": round(ms, 2), "fps": round(1e3 / ms, 1)}
+            "particles": DEFAULT_PARTICLES, "skin": "full", "layers": user.layers, "recovery": user.recovery,
+            **out, "fps": round(1e3 / out["ms"], 1)}
