@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from artrack.experiments.run import TrackConfig, user_config
+from artrack.experiments.run import user_config
 from artrack.experiments.stranger import choose_skin, simulate_stranger, stranger_dynamics, track_points
 from artrack.errors import ArgumentError
 from artrack.models.initialisation import stature
