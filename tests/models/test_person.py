@@ -90,6 +90,21 @@ def test_person_is_found_among_clutter_and_its_height_measured():
     assert 1.6 < h < 1.8  # the built-in human is 1.75 m; the cloud's top is its head sphere
 
 
+@pytest.mark.parametrize("turn", [0.0, 90.0, 120.0])
+def test_a_person_with_hanging_arms_is_not_a_wall_front_on_or_in_profile(turn):
+    # the built-in motion's arms hang at the sides: seen in profile it fills its outline and its head is as
+    # deep as its chest (fill 0.77, top/middle 0.95 at 120°); only its depth tells it from a wall
+    from artrack.experiments.stranger import simulate_stranger
+    from artrack.models.person import MAX_WALL_THICKNESS, _thickness
+
+    s = simulate_stranger(None, scale=1.1, turn_deg=turn, shift=(1.5, 0.0, -1.0), frames=2)
+    C, info = find_person(s["clouds"][0], None, "stranger.npz (frame 0)")
+    assert [c["person"] for c in info["clusters"]][:1] == [True]
+    assert info["clusters"][0]["thickness_m"] > MAX_WALL_THICKNESS
+    wall = _wall(np.random.default_rng(0), -1.0, 0.5, -1.0)
+    assert _thickness(voxel_downsample(wall, voxel=0.03)) < 0.05
+
+
 def test_no_person_is_a_clear_error():
     rng = np.random.default_rng(4)
     scene = np.concatenate([_box(rng, (0, 0, 0), (0.6, 0.7, 0.5)), _wall(rng, -1.0, 0.5, -1.0)])

@@ -39,7 +39,9 @@ The first half of a start from the clouds alone (the pose search is
    (arms spread), and not a filled rectangle (seen face-on, a piece of wall
    fills its outline and is as wide at the top as in the middle; a person
    fills less than :data:`MAX_FILL` of it or is narrower at the head, see
-   :func:`_fill`). The largest such component is the
+   :func:`_fill`, and its points lie within :data:`MAX_WALL_THICKNESS` of a
+   vertical plane; a person in profile with hanging arms fills its outline and
+   has a head as deep as its chest, but a body is not flat). The largest such component is the
    person; stray points, boxes and walls are ignored. None: a
    :class:`PersonNotFoundError` naming the frame and what was found.
 5. **Height** (:func:`estimate_height`): the vertical extent of the person
@@ -73,6 +75,11 @@ MIN_POINTS = 50
 MAX_FILL = 0.75
 #: ... and has a top at least this wide against its middle (a person's head is narrower than the shoulders)
 MAX_TOP = 0.7
+#: ... and is this thin (m): the 5-95 % spread of its points across their main vertical plane. A wall's
+#: points lie on a plane (5 cm at 3 m, with the stereo noise); a body's seen surface curves round a torso
+#: and limbs (14-15 cm for a person with hanging arms, front-on or in profile), and a person in profile
+#: fills its outline and has a head as deep as its chest, so fill and top alone would call it a wall
+MAX_WALL_THICKNESS = 0.10
 
 
 class PersonNotFoundError(PointCloudError):
@@ -314,6 +321,16 @@ def _fill(Q, cell=None):
     return fill, float(wt / max(wm, 1e-6))
 
 
+def _thickness(Q) -> float:
+    """The 5-95 % spread (m) of a cluster's points across its main vertical plane (a wall: its noise)."""
+    if len(Q) < 3:
+        return 0.0
+    xz = Q[:, [0, 2]] - Q[:, [0, 2]].mean(axis=0)
+    normal = np.linalg.eigh(np.cov(xz.T))[1][:, 0]  # the horizontal direction of least spread
+    d = xz @ normal
+    return float(np.percentile(d, 95) - np.percentile(d, 5))
+
+
 def find_person(points, floor_height: float | None, where: str = "the cloud", *, link: float = 0.10):
     """The person's points (canonical frame, Y up) and a description of every cluster judged.
 
@@ -338,15 +355,18 @@ def find_person(points, floor_height: float | None, where: str = "the cloud", *,
         height = float(np.percentile(C[:, 1], 99.5)) - lo
         width = float(np.max(np.ptp(C[:, [0, 2]], axis=0)))
         fill, top = _fill(C)
-        wall = fill >= MAX_FILL and top >= MAX_TOP
+        thickness = _thickness(C)
+        wall = fill >= MAX_FILL and top >= MAX_TOP and thickness <= MAX_WALL_THICKNESS
         ok = PERSON_HEIGHT[0] <= height <= PERSON_HEIGHT[1] and width <= PERSON_WIDTH and not wall
         judged.append({"points": int(counts[lab]), "height_m": round(height, 3), "width_m": round(width, 3),
-                       "fill": round(fill, 3), "top_width_ratio": round(top, 3), "person": bool(ok)})
+                       "fill": round(fill, 3), "top_width_ratio": round(top, 3),
+                       "thickness_m": round(thickness, 3), "person": bool(ok)})
         if ok and best is None:
             best = C
     if best is None:
         desc = "; ".join(f"{j['points']} pts, {j['height_m']:.2f} m tall, {j['width_m']:.2f} m wide, "
-                         f"fills {100 * j['fill']:.0f}% of its outline, top/middle width {j['top_width_ratio']:.2f}" for j in judged[:4]) or "none"
+                         f"fills {100 * j['fill']:.0f}% of its outline, top/middle width {j['top_width_ratio']:.2f}, "
+                         f"{100 * j['thickness_m']:.0f} cm thick" for j in judged[:4]) or "none"
         raise PersonNotFoundError(
             f"{where}: no cluster of a person's size ({PERSON_HEIGHT[0]}–{PERSON_HEIGHT[1]} m tall, at most "
             f"{PERSON_WIDTH} m across, not a filled rectangle like a wall); largest clusters: {desc}")
