@@ -96,6 +96,10 @@ class Clip:
         return len(self.points) if self.points else self.theta.shape[0]
 
 
+#: TrackConfig.head: the skin's head ("joint": the paper's; "measured": from the first cloud; "auto")
+HEADS = ("auto", "joint", "measured")
+
+
 @dataclass(frozen=True)
 class TrackConfig:
     """Settings of one tracking run (everything but the data and the seed).
@@ -125,6 +129,11 @@ class TrackConfig:
     ``start_velocity``: a second-order prior's first root velocities are drawn given the displacement of
     the first two clouds (:mod:`artrack.models.priors.start`); False keeps the library's zero-mean draw.
     A first-order prior (the paper's) has no velocity and is unaffected.
+
+    ``head``: how far the skin reaches beyond the recorded head point (a BVH "head" joint is not the top of
+    the head; :func:`artrack.models.likelihood.measure_head_extension`): "joint" (the paper's skin, ending at
+    the point), "measured" (from the first cloud at the initial pose) or "auto" (measured when the prior
+    comes from a library, the paper's skin when it is learned from a clip: the paper's protocol unchanged).
     """
 
     prior: str = "projected"
@@ -141,8 +150,11 @@ class TrackConfig:
     anneal_shrink: float = SHRINK
     start_velocity: bool = True
     anneal_partitioned: bool = False
+    head: str = "auto"
 
     def __post_init__(self):
+        if self.head not in HEADS:
+            raise ArgumentError(f"head must be one of {', '.join(HEADS)}, got {self.head!r}")
         if self.prior not in PRIOR_NAMES:
             raise ArgumentError(f"prior must be one of {', '.join(PRIOR_NAMES)}, got {self.prior!r}")
         from .resources import MAX_PARTICLES, check_count, check_sigma_tau  # physical ranges, in one place
@@ -361,12 +373,25 @@ def learn_prior(name: str, clip: Clip, *, solver: str | None = None, scale: dict
     return cls.from_positions(clip.model, src.truth, scales=scale or None, **kwargs)
 
 
-def make_likelihood(clip: Clip, sigma: float = TrackConfig.sigma, tau: float = TrackConfig.tau):
+def make_likelihood(clip: Clip, sigma: float = TrackConfig.sigma, tau: float = TrackConfig.tau,
+                    head_extension: float = 0.0):
     """The filter's likelihood for ``clip``: half-cylinders facing its camera, tempered σ and τ (metres)."""
     from ..models.likelihood import HalfCylinderLikelihood
 
     return HalfCylinderLikelihood(clip.model, clip.camera_centre, sigma=sigma, tau=tau,
-                                  skin=getattr(clip, "skin", "half"))
+                                  skin=getattr(clip, "skin", "half"), head_extension=head_extension)
+
+
+def head_extension(clip: Clip, config: TrackConfig, library) -> float:
+    """The skin's head extension (m) of a track of ``clip`` by ``config.head`` (0 when it cannot be measured)."""
+    from ..models.likelihood import measure_head_extension
+
+    if config.head == "joint" or (config.head == "auto" and library is None) or not clip.points:
+        return 0.0
+    pose = np.asarray(forward_kinematics(clip.model, clip.model.clip(clip.theta[0]))).reshape(-1, clip.model.n_joints, 3)
+    ext = measure_head_extension(clip.model, pose[0], clip.points[0])
+    return 0.0 if ext is None else ext
+
 
 
 def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, learn_from: Clip | None = None,
@@ -414,7 +439,8 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
         else:
             src = clip if learn_from is None else learn_from
             prior_source = "clip:" + (src.source or src.name)
-    likelihood = make_likelihood(clip, config.sigma, config.tau)
+    head = head_extension(clip, config, library)
+    likelihood = make_likelihood(clip, config.sigma, config.tau, head)
     initial = clip.model.clip(clip.theta[0])
     tracker = Tracker(clip.model, prior, likelihood, config.particles, rng, initial,
                       resampling=config.resampling, ess_threshold=config.ess_threshold,
@@ -440,7 +466,7 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
     stage = {k: np.array([e.timings[k] for e in estimates]) for k in estimates[0].timings}
     ess = np.array([e.ess for e in estimates])
     spf = wall / (T - 1)
-    fit = _fit_measure(clip, pos[1:], clip.points[1:T])
+    fit = _fit_measure(clip, pos[1:], clip.points[1:T], head)
     metrics = {
         "clip": clip.name, "prior": config.prior, "particles": config.particles, "frames": T,
         "tracked_frames": T - 1, "seed": None if not isinstance(seed, (int, np.integer)) else int(seed),
@@ -456,7 +482,7 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
         "per_limb": {k: {"error_m": v["error_m"], "smoothness_m": v["smoothness_m"]}
                      for k, v in m["per_limb"].items()},
         "config": asdict(config),
-        "prior_source": prior_source, "dynamics": dynamics,
+        "prior_source": prior_source, "dynamics": dynamics, "head_extension_m": head,
     }
     if regime is not None:
         metrics["regime"] = regime
@@ -485,13 +511,14 @@ def _partitions(clip: Clip, config: TrackConfig):
     return body_partitions(clip.model)
 
 
-def _fit_measure(clip: Clip, positions, clouds) -> dict:
+def _fit_measure(clip: Clip, positions, clouds, head_extension: float = 0.0) -> dict:
     """The ground-truth-free fit of every tracked frame (see :func:`artrack.models.likelihood.skin_fit`)."""
     import warnings
 
     from ..models.likelihood import FIT_LOST_SHARE, FIT_NEAR, LostTrackWarning, skin_fit
 
-    share, dist = skin_fit(clip.model, positions, clouds, clip.camera_centre, skin=getattr(clip, "skin", "half"))
+    share, dist = skin_fit(clip.model, positions, clouds, clip.camera_centre, skin=getattr(clip, "skin", "half"),
+                           head_extension=head_extension)
     lost = share < FIT_LOST_SHARE
     frames = [int(i) + 1 for i in np.flatnonzero(lost)]
     if frames:

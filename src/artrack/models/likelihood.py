@@ -66,6 +66,19 @@ nearer than τ: every particle's bone lies within δ of the particles' mean
 bone, so a point farther than ``r_b + τ + δ`` from the mean bone cannot lower
 its capped term through that bone. The pruning is exact.
 
+The head above the head point
+-----------------------------
+A recording's "head" joint is not the top of the head: Bandai's sits at the
+skull's base (its end site has zero length), CMU's a head's height below its
+end site. The skin of the neck -> head bone stops at that point, so the points
+of the skull above it are explained only by a model lifted towards them: on
+the shared walk the likelihood of the true pose shifted vertically peaks
+4 cm above it, and the tracker's whole body floats 4-9 cm high.
+``head_extension`` (m) prolongs the skin of that bone beyond the head point
+along the bone; :func:`measure_head_extension` measures it per person from a
+cloud at a known pose (the crown's height above the head point). The default,
+0, is the paper's skin.
+
 Units: metres. Shapes: ``starts``, ``ends`` (N, B, 3); ``radii`` (B,);
 ``points`` (K, 3); the result (N,) float64. An empty cloud (K = 0) carries no
 evidence: every particle gets log-likelihood 0.
@@ -87,7 +100,11 @@ __all__ = [
     "FIT_NEAR",
     "FIT_LOST_SHARE",
     "LostTrackWarning",
+    "head_bones",
+    "measure_head_extension",
+    "MAX_HEAD_EXTENSION",
     "skin_fit",
+    "skin_segments",
     "log_likelihood_segments",
     "skin_distance_squared",
 ]
@@ -111,6 +128,87 @@ SKINS = ("half", "full")
 #: skin; a frame where fewer than FIT_LOST_SHARE of the points are is lost
 FIT_NEAR = 0.03
 FIT_LOST_SHARE = 0.2
+
+
+#: the longest head extension (m) a measurement may give: a human head is under 0.3 m from chin to crown
+MAX_HEAD_EXTENSION = 0.30
+#: :func:`measure_head_extension`'s quantile of the heights of the points above the head point (the top of a
+#: noisy skull: not the maximum, which one outlier sets) and the fewest points it needs
+HEAD_QUANTILE = 0.95
+HEAD_MIN_POINTS = 8
+
+
+def head_bones(skeleton: Skeleton) -> np.ndarray:
+    """Indices of the bones that end at a leaf point named like a head (``"head"`` in its name)."""
+    names = [n.lower() for n in skeleton.joint_names]
+    return np.array([b for b, (_, j) in enumerate(skeleton.bones)
+                     if "head" in names[j] and not skeleton.children[j]], dtype=np.int64)
+
+
+def _check_extension(head_extension):
+    if isinstance(head_extension, bool) or not isinstance(head_extension, (int, float, np.floating, np.integer)):
+        raise TypeError(f"head_extension must be a number of metres, got {type(head_extension).__name__}")
+    if not (np.isfinite(head_extension) and 0 <= head_extension <= MAX_HEAD_EXTENSION):
+        raise ArgumentError(f"head_extension must lie in [0, {MAX_HEAD_EXTENSION}] m, got {head_extension}")
+    return float(head_extension)
+
+
+def skin_segments(skeleton: Skeleton, positions, head_extension: float = 0.0):
+    """Bone starts and ends (N, B, 3) of the skin from point positions (N, J, 3): the bones, with every head
+    bone (:func:`head_bones`) prolonged by ``head_extension`` m beyond its end, along the bone."""
+    pos = np.asarray(positions, dtype=np.float64)
+    if pos.ndim == 2:
+        pos = pos[None]
+    J = skeleton.n_joints
+    if pos.ndim != 3 or pos.shape[1:] != (J, 3):
+        raise ArgumentError(f"positions must have shape (N, {J}, 3), got {np.shape(positions)}")
+    bones = skeleton.bones
+    a, e = pos[:, bones[:, 0]], pos[:, bones[:, 1]]
+    ext = _check_extension(head_extension)
+    hb = head_bones(skeleton)
+    if ext > 0 and hb.size:
+        d = e[:, hb] - a[:, hb]
+        n = np.linalg.norm(d, axis=-1, keepdims=True)
+        e = e.copy()
+        e[:, hb] += np.where(n > _EPS, d / np.where(n > _EPS, n, 1.0), 0.0) * ext
+    return a, e
+
+
+def measure_head_extension(skeleton: Skeleton, positions, points, quantile: float = HEAD_QUANTILE,
+                           min_points: int = HEAD_MIN_POINTS) -> float | None:
+    """How far (m) the person's head reaches beyond the head point, from a cloud at a known pose.
+
+    ``positions`` (J, 3) is the pose (the first frame's, which a tracker is given), ``points`` (K, 3) the
+    cloud of that frame. The points within twice the head bone's radius of its axis line and beyond the
+    head point are the skull above it; the extension is the ``quantile`` of their distances beyond the head
+    point along the bone (depth noise moves a point along its ray, across the axis of an upright head, so the
+    heights are nearly noise-free), capped at :data:`MAX_HEAD_EXTENSION`. None when the skeleton has no head
+    bone or fewer than ``min_points`` such points are seen (a head out of view, a sparse cloud): the caller
+    keeps the joint's skin (0).
+    """
+    hb = head_bones(skeleton)
+    if hb.size == 0:
+        return None
+    pos = np.asarray(positions, dtype=np.float64)
+    if pos.shape != (skeleton.n_joints, 3):
+        raise ArgumentError(f"positions must have shape ({skeleton.n_joints}, 3), got {pos.shape}")
+    P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    P = P[np.all(np.isfinite(P), axis=1)]
+    found = []
+    for b in hb:
+        i, j = skeleton.bones[b]
+        d = pos[j] - pos[i]
+        n = np.linalg.norm(d)
+        if n < _EPS:
+            continue
+        u = d / n
+        rel = P - pos[j]
+        s = rel @ u
+        rho = np.linalg.norm(rel - s[:, None] * u, axis=1)
+        above = s[(s > 0) & (rho <= 2.0 * skeleton.radii[b]) & (s <= MAX_HEAD_EXTENSION)]
+        if above.size >= min_points:
+            found.append(float(np.quantile(above, quantile)))
+    return min(max(found), MAX_HEAD_EXTENSION) if found else None
 
 
 class LostTrackWarning(RuntimeWarning):
@@ -264,10 +362,13 @@ class HalfCylinderLikelihood:
     backend : "numba" or "numpy"
     skin : "half" (default) or "full" — the closed cylinders of a fused
         multi-camera cloud; then ``camera_centre`` may be None (it is ignored)
+    head_extension : metres the head bone's skin reaches beyond the head point (0: the paper's skin; see
+        :func:`measure_head_extension`)
     """
 
     def __init__(self, skeleton: Skeleton, camera_centre, sigma: float = DEFAULT_SIGMA,
-                 tau: float = DEFAULT_TAU, radii=None, backend: str = "numba", skin: str = "half"):
+                 tau: float = DEFAULT_TAU, radii=None, backend: str = "numba", skin: str = "half",
+                 head_extension: float = 0.0):
         if not isinstance(skeleton, Skeleton):
             raise TypeError(f"expected a Skeleton, got {type(skeleton).__name__}")
         if backend not in ("numba", "numpy"):
@@ -284,6 +385,7 @@ class HalfCylinderLikelihood:
         self.tau = float(tau)
         self.radii = np.asarray(skeleton.radii if radii is None else radii, dtype=np.float64).reshape(-1)
         self.backend = backend
+        self.head_extension = _check_extension(head_extension)
         if skeleton.n_bones == 0:
             raise ArgumentError(f"skeleton {skeleton.name!r} has no bones to carry a skin")
         # Validate once so a bad parameter fails at construction, not mid-filter.
@@ -292,18 +394,12 @@ class HalfCylinderLikelihood:
 
     def __repr__(self):
         return (f"HalfCylinderLikelihood({self.skeleton.name!r}, camera_centre={self.camera_centre.tolist()}, "
-                f"sigma={self.sigma}, tau={self.tau}, backend={self.backend!r}, skin={self.skin!r})")
+                f"sigma={self.sigma}, tau={self.tau}, backend={self.backend!r}, skin={self.skin!r}, "
+                f"head_extension={self.head_extension})")
 
     def segments(self, positions):
-        """Bone starts and ends (N, B, 3) from point positions (N, J, 3)."""
-        pos = np.asarray(positions, dtype=np.float64)
-        if pos.ndim == 2:
-            pos = pos[None]
-        J = self.skeleton.n_joints
-        if pos.ndim != 3 or pos.shape[1:] != (J, 3):
-            raise ArgumentError(f"positions must have shape (N, {J}, 3), got {np.shape(positions)}")
-        bones = self.skeleton.bones
-        return pos[:, bones[:, 0]], pos[:, bones[:, 1]]
+        """Skin segment starts and ends (N, B, 3) from point positions (N, J, 3) (:func:`skin_segments`)."""
+        return skin_segments(self.skeleton, positions, self.head_extension)
 
     def log_likelihood_positions(self, positions, points) -> np.ndarray:
         """(N,) log-likelihoods from positions (N, J, 3) already computed, metres."""
@@ -321,7 +417,7 @@ class HalfCylinderLikelihood:
 
 
 def skin_fit(skeleton: Skeleton, positions, clouds, camera_centre=None, skin: str = "half",
-             near: float = FIT_NEAR) -> tuple[np.ndarray, np.ndarray]:
+             near: float = FIT_NEAR, head_extension: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """A ground-truth-free fit measure of a track: per frame, how much of the cloud the skin explains.
 
     Parameters
@@ -331,6 +427,7 @@ def skin_fit(skeleton: Skeleton, positions, clouds, camera_centre=None, skin: st
     clouds : T clouds (K_t, 3), metres
     camera_centre : (3,) metres (the half skin's camera), or None for the full skin
     near : metres
+    head_extension : metres, the tracker's (:class:`HalfCylinderLikelihood`)
 
     Returns
     -------
@@ -343,14 +440,13 @@ def skin_fit(skeleton: Skeleton, positions, clouds, camera_centre=None, skin: st
     c = np.zeros(3) if camera_centre is None else camera_centre
     share = np.full(len(pos), np.nan)
     dist = np.full(len(pos), np.nan)
-    b = skeleton.bones
     for t, P in enumerate(clouds):
         P = np.asarray(P, dtype=np.float64).reshape(-1, 3)
         P = P[np.all(np.isfinite(P), axis=1)]
         if len(P) == 0:
             continue
-        d = np.sqrt(skin_distance_squared(pos[t:t + 1, b[:, 0]], pos[t:t + 1, b[:, 1]], skeleton.radii, P, c,
-                                          skin)[0])
+        a, e = skin_segments(skeleton, pos[t:t + 1], head_extension)
+        d = np.sqrt(skin_distance_squared(a, e, skeleton.radii, P, c, skin)[0])
         share[t] = float(np.mean(d <= near))
         dist[t] = float(np.mean(d))
     return share, dist
