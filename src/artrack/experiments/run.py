@@ -393,7 +393,6 @@ def head_extension(clip: Clip, config: TrackConfig, library) -> float:
     return 0.0 if ext is None else ext
 
 
-
 def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, learn_from: Clip | None = None,
                  library=None, dynamics: str | None = None, progress=None, prior=None,
                  warm_up: bool = True) -> TrackResult:
