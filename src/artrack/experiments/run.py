@@ -392,8 +392,9 @@ def user_config(**overrides) -> TrackConfig:
     the body-part recovery (:data:`USER_RECOVERY`); keywords override any field of :class:`TrackConfig`.
 
     Measured on simulated strangers (issue 10's five cases × seeds 0-2, E after 15 frames, priors learned
-    without the clip): every one of the 15 runs at or under 6 cm (3.6-5.8), against 11 of 15 with the
-    bundled mixture, one layer and no recovery (raising both hands: 10.7-11.8 cm)."""
+    without the clip, the head's skin measured: :attr:`TrackConfig.head`): every one of the 15 runs at or
+    under 6 cm (3.0-5.5), against 11 of 15 with the bundled mixture, one layer and no recovery (raising both
+    hands: 10.7-11.8 cm)."""
     kw = {"layers": USER_LAYERS, "recovery": USER_RECOVERY, **overrides}
     return TrackConfig(**kw)
 

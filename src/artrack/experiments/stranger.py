@@ -31,8 +31,8 @@
    ``artrack track``'s (3 annealed layers and the body-part recovery of
    :mod:`artrack.models.recovery`: issue 10's five simulated strangers at
    seeds 0-2, priors learned without the clip, E after 15 frames at or under
-   6 cm in all 15 runs, against 11 of 15 with the mixture, one layer and no
-   recovery);
+   6 cm in all 15 runs, 3.0-5.5 cm with the head's skin measured, against 11
+   of 15 with the mixture, one layer and no recovery);
 6. :func:`artrack.experiments.run.run_tracking` tracks from frame 0. Its
    metrics carry the ground-truth-free fit measure (share of points near the
    skin, mean distance) of every frame and the lost frames.
