@@ -126,7 +126,7 @@ def register(app: typer.Typer) -> None:
         recovery: bool = typer.Option(USER_RECOVERY, "--recovery/--no-recovery",
                                       help="Every frame, search the best particle again part by part (the "
                                            "torso, then each limb) against the points and put the result in "
-                                           "place of the worst particles: keeps up with limbs that move "
+                                           "place of the worst particle: keeps up with limbs that move "
                                            "faster than the prior's spread (off: the paper's filter)."),
         start_velocity: bool = typer.Option(True, "--start-velocity/--no-start-velocity",
                                             help="Constant velocity: start the root's velocity from the "
