@@ -35,9 +35,9 @@ def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_
                    learn_from_clip: bool = False, per_limb: bool | None = None):
     """Load, initialise, track and save; returns the result (its metrics hold the initialisation).
 
-    The prior: the bundled mixture (or ``--priors FILE``) with the dynamics
-    chosen from the root's motion (or ``--dynamics``), or learned from
-    ``--fit-from CLIP`` (the paper's random walk);
+    The prior: the bundled two regimes (standing or moving, chosen from the
+    clouds, each with its dynamics; ``--priors FILE`` and ``--dynamics`` to
+    change them), or learned from ``--fit-from CLIP`` (the paper's random walk);
     ``--learn-from-clip`` has no clip to learn from here.
     """
     from rich.console import Console
