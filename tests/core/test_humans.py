@@ -39,6 +39,13 @@ def test_default_human_structure():
     assert np.all(sk.radii > 0.02) and np.all(sk.radii < 0.2)
 
 
+def test_joint_dofs_are_the_named_points_dofs_in_dof_order():
+    m = default_human()
+    got = m.joint_dofs(("r_elbow", "l_shoulder", "no_such_point"))
+    assert [m.dof_names[d] for d in got] == ["l_shoulder.Rz", "l_shoulder.Rx", "l_shoulder.Ry", "r_elbow.Rx"]
+    assert got.dtype == np.int64 and m.joint_dofs(()).shape == (0,)
+
+
 def test_elbow_and_knee_bend_the_anatomical_way():
     sk = default_human()
     theta = sk.zero_pose()

@@ -244,6 +244,12 @@ class Skeleton:
         except ValueError:
             raise KeyError(f"skeleton {self.name!r} has no degree of freedom named {name!r}") from None
 
+    def joint_dofs(self, joints) -> np.ndarray:
+        """Indices (in DoF order) of the degrees of freedom of the points named in ``joints``; names the
+        skeleton lacks have none."""
+        names = set(joints)
+        return np.array([d for d, j in enumerate(self.dof_joint) if self.joint_names[j] in names], dtype=np.int64)
+
     @cached_property
     def children(self) -> tuple:
         """Tuple of child index tuples, one per point."""

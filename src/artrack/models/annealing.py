@@ -255,7 +255,7 @@ def limb_search(model, lik, points, theta, rng, n=250, layers=6):
     """Each limb searched over its joint box (the rest held): partitioned sampling (Deutscher 2000's sequel)."""
     best_l = float(lik.log_likelihood(theta[None, :], points)[0])
     for joints in _LIMBS.values():
-        dofs = [d for d in range(model.n_dof) if model.joint_names[model.dof_joint[d]] in joints]
+        dofs = model.joint_dofs(joints)
         X = np.repeat(theta[None, :], n, axis=0)
         for d in dofs:
             lo, hi = model.lower[d], model.upper[d]

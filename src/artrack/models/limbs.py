@@ -99,7 +99,7 @@ def limb_restarts(model: Skeleton, lik, clouds, theta, rng: np.random.Generator,
     for limb in limbs:
         joints = LIMBS[limb]
         dofs, V = limb_configurations(model, limb)
-        limb_dofs = [d for d in range(model.n_dof) if model.joint_names[model.dof_joint[d]] in joints]
+        limb_dofs = model.joint_dofs(joints)
         mask = np.zeros(model.n_dof, bool)
         mask[limb_dofs] = True
         X = np.repeat(np.repeat(theta[None, None, :], len(V), axis=0), n, axis=1)  # (C, n, D)

@@ -80,11 +80,6 @@ TORSO_ORDER = "before"
 REFERENCE_FRAME_TIME = 1.0 / 30.0
 
 
-def _dofs_of(model: Skeleton, joints) -> np.ndarray:
-    names = set(joints)
-    return np.array([d for d in range(model.n_dof) if model.joint_names[model.dof_joint[d]] in names], dtype=np.int64)
-
-
 class BodyPartRecovery:
     """The search of the module docstring for ``model`` and ``likelihood`` (anything with
     ``log_likelihood(theta (N, D), points (K, 3)) -> (N,)``).
@@ -123,10 +118,10 @@ class BodyPartRecovery:
         self.n, self.layers, self.inject = int(n), int(layers), int(inject)
         r = float(frame_time) / REFERENCE_FRAME_TIME
         root = int(np.flatnonzero(np.asarray(model.parents) < 0)[0])
-        trunk = np.concatenate([_dofs_of(model, (model.joint_names[root],)), _dofs_of(model, TORSO_JOINTS)])
-        self.groups = {"torso": np.unique(trunk)}
+        trunk = model.joint_dofs((model.joint_names[root], *TORSO_JOINTS))
+        self.groups = {"torso": trunk}
         for limb, joints in LIMBS.items():
-            dofs = _dofs_of(model, joints)
+            dofs = model.joint_dofs(joints)
             if dofs.size:
                 self.groups[limb] = dofs
         kind = np.asarray(model.dof_kind)
