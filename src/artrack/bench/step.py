@@ -68,22 +68,20 @@ LARGE_STEPS = 10
 def _large_cloud(path, clip) -> dict:
     import time
 
-    from ..experiments.run import DEFAULT_PARTICLES, learn_prior, user_config
+    from ..experiments.run import DEFAULT_PARTICLES, TrackConfig, learn_prior, make_tracker, user_config
     from ..experiments.stranger import simulate_stranger
-    from ..filter import Tracker
     from ..models.likelihood import HalfCylinderLikelihood
     from ..models.person import DEFAULT_MAX_POINTS, voxel_downsample
-    from ..models.recovery import BodyPartRecovery
 
     s = simulate_stranger(path, frames=LARGE_STEPS + 1, points=LARGE_POINTS // 8, cameras=8)
     prior = learn_prior("projected", clip)
     lik = HalfCylinderLikelihood(clip.model, None, sigma=0.10, tau=0.25, skin="full")
-    user = user_config()
+    user = user_config(particles=DEFAULT_PARTICLES)
 
     def tracker(plain):
-        rec = None if plain or not user.recovery else BodyPartRecovery(clip.model, lik, frame_time=clip.frame_time)
-        return Tracker(clip.model, prior, lik, DEFAULT_PARTICLES, np.random.default_rng(0), clip.theta[0],
-                       layers=1 if plain else user.layers, recovery=rec)
+        config = TrackConfig(particles=DEFAULT_PARTICLES) if plain else user
+        return make_tracker(clip.model, prior, lik, config, np.random.default_rng(0), clip.theta[0],
+                            clip.frame_time)
 
     out = {}
     for plain in (False, True):

@@ -41,7 +41,7 @@ from ..errors import ArgumentError
 
 __all__ = ["Clip", "TrackConfig", "TrackResult", "prepare_clip", "learn_prior", "run_tracking", "resolve_library",
            "PRIOR_NAMES", "PAPER_PRIORS", "DEFAULT_PARTICLES", "OutOfViewWarning", "user_config", "USER_LAYERS",
-           "USER_RECOVERY"]
+           "USER_RECOVERY", "make_tracker"]
 
 #: every prior a run can use; a sweep's seeds use the index here, so new priors go at the END
 #: (the seeds of every existing run stay as they were)
@@ -419,13 +419,20 @@ def head_extension(clip: Clip, config: TrackConfig, library) -> float:
     return 0.0 if ext is None else ext
 
 
-def _recovery(clip: Clip, config: TrackConfig, likelihood):
-    """The body-part recovery of ``config.recovery`` for ``clip``, or None."""
-    if not config.recovery:
-        return None
-    from ..models.recovery import BodyPartRecovery
+def make_tracker(model: Skeleton, prior, likelihood, config: TrackConfig, rng: np.random.Generator, initial,
+                 frame_time: float) -> Tracker:
+    """The particle filter of ``config`` (particles, resampling, estimator, annealed layers and their
+    partitions, the body-part recovery) for ``model``, started at the pose ``initial`` (D,); ``frame_time``
+    (s) scales the recovery's search."""
+    recovery = None
+    if config.recovery:
+        from ..models.recovery import BodyPartRecovery
 
-    return BodyPartRecovery(clip.model, likelihood, frame_time=clip.frame_time)
+        recovery = BodyPartRecovery(model, likelihood, frame_time=frame_time)
+    return Tracker(model, prior, likelihood, config.particles, rng, initial, resampling=config.resampling,
+                   ess_threshold=config.ess_threshold, estimator=config.estimator, layers=config.layers,
+                   anneal_alpha=config.anneal_alpha, anneal_shrink=config.anneal_shrink,
+                   anneal_partitions=_partitions(model, config), recovery=recovery)
 
 
 def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, learn_from: Clip | None = None,
@@ -476,11 +483,7 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
     head = head_extension(clip, config, library)
     likelihood = make_likelihood(clip, config.sigma, config.tau, head)
     initial = clip.model.clip(clip.theta[0])
-    tracker = Tracker(clip.model, prior, likelihood, config.particles, rng, initial,
-                      resampling=config.resampling, ess_threshold=config.ess_threshold,
-                      estimator=config.estimator, layers=config.layers, anneal_alpha=config.anneal_alpha,
-                      anneal_shrink=config.anneal_shrink, anneal_partitions=_partitions(clip, config),
-                      recovery=_recovery(clip, config, likelihood))
+    tracker = make_tracker(clip.model, prior, likelihood, config, rng, initial, clip.frame_time)
     T = clip.n_frames
     if config.start_velocity and tracker.state is not None and len(clip.points) > 1:
         from ..models.priors.start import start_velocity  # the subject's speed from the first two clouds
@@ -540,12 +543,12 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
                        fit_share=fit["share"], fit_distance=fit["distance"], lost=fit["lost"])
 
 
-def _partitions(clip: Clip, config: TrackConfig):
+def _partitions(model: Skeleton, config: TrackConfig):
     if not config.anneal_partitioned:
         return None
     from ..filter.annealed import body_partitions
 
-    return body_partitions(clip.model)
+    return body_partitions(model)
 
 
 def _fit_measure(clip: Clip, positions, clouds, head_extension: float = 0.0) -> dict:

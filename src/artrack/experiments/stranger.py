@@ -193,11 +193,10 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
     ``frames``: at least the first ``init_frames`` clouds (K_t, 3), metres, input frame; the other
     arguments as for :func:`track_points`.
     """
-    from ..filter.tracker import Tracker
     from ..models.initialisation import initialise
     from ..models.likelihood import HalfCylinderLikelihood
     from ..models.priors.regimes import RegimeLibrary
-    from .run import resolve_library
+    from .run import make_tracker, resolve_library
 
     frames = list(frames)
     if not frames:
@@ -217,15 +216,8 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
                                dynamics=dynamics, frame_time=frame_time)
     centre = None if camera_centre is None else init.rotation @ np.asarray(camera_centre, float).reshape(3)
     likelihood = HalfCylinderLikelihood(init.model, centre, sigma=config.sigma, tau=config.tau, skin=skin)
-    recovery = None
-    if config.recovery:
-        from ..models.recovery import BodyPartRecovery
-
-        recovery = BodyPartRecovery(init.model, likelihood, frame_time=frame_time)
-    tracker = Tracker(init.model, prior, likelihood, config.particles, np.random.default_rng(track_seq),
-                      init.model.clip(init.theta0), resampling=config.resampling,
-                      ess_threshold=config.ess_threshold, estimator=config.estimator, layers=config.layers,
-                      anneal_alpha=config.anneal_alpha, anneal_shrink=config.anneal_shrink, recovery=recovery)
+    tracker = make_tracker(init.model, prior, likelihood, config, np.random.default_rng(track_seq),
+                           init.model.clip(init.theta0), frame_time)
     return tracker, init
 
 

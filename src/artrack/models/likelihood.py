@@ -165,8 +165,8 @@ def skin_segments(skeleton: Skeleton, positions, head_extension: float = 0.0):
     bones = skeleton.bones
     a, e = pos[:, bones[:, 0]], pos[:, bones[:, 1]]
     ext = _check_extension(head_extension)
-    hb = head_bones(skeleton)
-    if ext > 0 and hb.size:
+    hb = head_bones(skeleton) if ext > 0 else ()  # the paper's skin (0) on the filter's hot path: no search
+    if len(hb):
         d = e[:, hb] - a[:, hb]
         n = np.linalg.norm(d, axis=-1, keepdims=True)
         e = e.copy()
