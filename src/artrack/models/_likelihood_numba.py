@@ -89,10 +89,11 @@ _FASTMATH = {"contract"}
 
 
 @njit(cache=True, parallel=True, fastmath=False, boundscheck=False)
-def _prepare(starts, ends, radii, points, camera_centre, tau, ntask, full):
+def _prepare(starts, ends, radii, points, camera_centre, taus, ntask, full):
     """Everything the kernel needs, from the validated inputs.
 
-    Coordinates are shifted to the points' centroid. The particles are sorted by
+    ``taus`` (K,) is each point's reach: τ, or τ √(1 + g_k) for the ray-weighted distance (which is at least
+    the Euclidean one over √(1 + g_k)). Coordinates are shifted to the points' centroid. The particles are sorted by
     ``max_b δ_nb``; sorted position ``i`` goes to task ``i % ntask`` at slot
     ``i // ntask``, each task's slots padded with far-away dummies to a multiple
     of :data:`_ALIGN`. Returns ``(pts (K, 3), P (ntask, B, 10, Nt), order (N,),
@@ -243,7 +244,7 @@ def _prepare(starts, ends, radii, points, camera_centre, tau, ntask, full):
             px = dx - t * wx
             py = dy - t * wy
             pz = dz - t * wz
-            thr = np.sqrt(px * px + py * py + pz * pz) - radii[b] - tau - _MARGIN
+            thr = np.sqrt(px * px + py * py + pz * pz) - radii[b] - taus[k] - _MARGIN
             if thr > runmax[b, N - 1]:
                 continue  # farther than τ from this bone for every particle
             # first i with runmax[b, i] >= thr
@@ -324,18 +325,131 @@ def _kernel(P, radii, pts, ncand, cand_bone, cand_first, order, tau2, scale, out
                 out[order[i]] = scale * acc[j]
 
 
-def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau, full=False):
-    """(N,) log-likelihoods; inputs already validated (see :func:`artrack.models.likelihood.log_likelihood_segments`)."""
+@njit(cache=True, parallel=True, fastmath=_FASTMATH, boundscheck=False)
+def _kernel_ray(P, radii, pts, rays, gain, ncand, cand_bone, cand_first, order, tau2, scale, out):
+    """:func:`_kernel` with the depth noise along each point's ray (``rays`` (K, 3) unit, ``gain`` (K,)): the
+    reference's ray-weighted distance (:func:`artrack.models.likelihood.skin_distance_squared`), rearranged
+    from the bone's midpoint as in :func:`_kernel` (``s = h + L/2``)."""
+    ntask = P.shape[0]
+    Nt = P.shape[3]
+    N = out.shape[0]
+    K = pts.shape[0]
+    for tk in prange(ntask):
+        acc = np.zeros(Nt)
+        tmp = np.empty(Nt)
+        for k in range(K):
+            zx = pts[k, 0]
+            zy = pts[k, 1]
+            zz = pts[k, 2]
+            wx = rays[k, 0]
+            wy = rays[k, 1]
+            wz = rays[k, 2]
+            gk = gain[k]
+            beta = gk / (1.0 + gk)
+            inv1g = 1.0 / (1.0 + gk)
+            for i in range(Nt):
+                tmp[i] = tau2
+            for c in range(ncand[k]):
+                f = cand_first[k, c]
+                g0 = (f - tk + ntask - 1) // ntask if f > tk else 0
+                g0 = g0 // _ALIGN * _ALIGN
+                b = cand_bone[k, c]
+                r = radii[b]
+                Mx = P[tk, b, 0, g0:]
+                My = P[tk, b, 1, g0:]
+                Mz = P[tk, b, 2, g0:]
+                Ux = P[tk, b, 3, g0:]
+                Uy = P[tk, b, 4, g0:]
+                Uz = P[tk, b, 5, g0:]
+                Vx = P[tk, b, 6, g0:]
+                Vy = P[tk, b, 7, g0:]
+                Vz = P[tk, b, 8, g0:]
+                Hh = P[tk, b, 9, g0:]
+                tm = tmp[g0:]
+                for i in range(Nt - g0):
+                    H = Hh[i]
+                    dx = zx - Mx[i]
+                    dy = zy - My[i]
+                    dz = zz - Mz[i]
+                    h = dx * Ux[i] + dy * Uy[i] + dz * Uz[i]
+                    q2 = dx * dx + dy * dy + dz * dz - h * h
+                    x = dx * Vx[i] + dy * Vy[i] + dz * Vz[i]
+                    uw = wx * Ux[i] + wy * Uy[i] + wz * Uz[i]
+                    vw = wx * Vx[i] + wy * Vy[i] + wz * Vz[i]
+                    dw = dx * wx + dy * wy + dz * wz            # from the midpoint
+                    qw = dw - h * uw
+                    front = x >= 0.0
+                    xn = min(x, 0.0)
+                    xx = xn * xn
+                    side = np.sqrt(max(q2 - xx, 0.0))           # ρ on the camera side, y on the hidden side
+                    t = side - r
+                    tp = max(t, 0.0)
+                    g = abs(h) - H
+                    ep = max(g, 0.0)
+                    sg = 1.0 if h >= 0.0 else -1.0
+                    pw = (qw - xn * vw) / side if side > 1e-12 else 0.0
+                    wall = xx + ep * ep + t * t
+                    cap = xx + g * g + tp * tp
+                    rw_wall = sg * ep * uw + xn * vw + t * pw
+                    rw_cap = sg * g * uw + xn * vw + tp * pw
+                    den = cap + gk * rw_cap * rw_cap
+                    cap_w = cap * cap / den if den > 0.0 else 0.0
+                    if front:
+                        den = wall + gk * rw_wall * rw_wall
+                        wall_w = wall * wall / den if den > 0.0 else 0.0
+                    else:
+                        # the nearer silhouette line, in the noise's metric (the reference's formula)
+                        s = h + H
+                        ow = r * (qw - x * vw) / side if side > 1e-12 else 0.0
+                        e0w = dw + H * uw - ow
+                        e0e0 = s * s + x * x + t * t
+                        uMu = 1.0 - beta * uw * uw
+                        uMe = s - beta * uw * e0w
+                        sl = min(max(uMe / uMu, 0.0), 2.0 * H)
+                        wall_w = max(e0e0 - beta * e0w * e0w - 2.0 * sl * uMe + sl * sl * uMu, 0.0)
+                    d2 = min(wall_w, cap_w)
+                    m = np.sqrt(max(1.0 - uw * uw, 0.0))
+                    if m > 1e-6:
+                        along = qw / m
+                        lat2 = q2 - along * along
+                        if lat2 <= r * r:
+                            delta = (along + np.sqrt(max(r * r - lat2, 0.0))) / m
+                            sh = h + H - delta * uw
+                            if sh >= 0.0 and sh <= 2.0 * H:
+                                d2 = min(d2 if front else np.inf, delta * delta * inv1g)
+                    tm[i] = min(tm[i], d2)
+            for i in range(Nt):
+                acc[i] += tmp[i]
+        for j in range(Nt):
+            i = tk + j * ntask
+            if i < N:
+                out[order[i]] = scale * acc[j]
+
+
+def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau, full=False, gain=None):
+    """(N,) log-likelihoods; inputs already validated (see :func:`artrack.models.likelihood.log_likelihood_segments`).
+
+    ``gain`` (K,): the depth noise's variance along each point's ray over σ² (the ray-weighted distance;
+    :func:`artrack.models.likelihood.ray_gains`), or None for the paper's distance."""
     N = starts.shape[0]
-    if N == 0 or points.shape[0] == 0:
+    K = points.shape[0]
+    if N == 0 or K == 0:
         return np.zeros(N)  # no particles, or no evidence
     ntask = max(1, min(numba.get_num_threads(), N))
     r = np.ascontiguousarray(radii, dtype=np.float64)
+    pts_in = np.ascontiguousarray(points, dtype=np.float64)
+    cam = np.ascontiguousarray(camera_centre, dtype=np.float64)
+    taus = np.full(K, float(tau)) if gain is None else float(tau) * np.sqrt(1.0 + np.asarray(gain, np.float64))
     pts, P, order, ncand, cand_bone, cand_first = _prepare(
         np.ascontiguousarray(starts, dtype=np.float64), np.ascontiguousarray(ends, dtype=np.float64), r,
-        np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(camera_centre, dtype=np.float64),
-        float(tau), ntask, bool(full))
+        pts_in, cam, taus, ntask, bool(full))
     out = np.empty(N)
-    _kernel(P, r, pts, ncand, cand_bone, cand_first, order, float(tau) * float(tau), -1.0 / (2.0 * sigma * sigma),
-            out)
+    scale = -1.0 / (2.0 * sigma * sigma)
+    if gain is None:
+        _kernel(P, r, pts, ncand, cand_bone, cand_first, order, float(tau) * float(tau), scale, out)
+    else:
+        rays = pts_in - cam
+        rays = np.ascontiguousarray(rays / np.maximum(np.linalg.norm(rays, axis=1, keepdims=True), 1e-12))
+        _kernel_ray(P, r, pts, rays, np.ascontiguousarray(gain, dtype=np.float64), ncand, cand_bone, cand_first,
+                    order, float(tau) * float(tau), scale, out)
     return out

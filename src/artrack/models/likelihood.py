@@ -118,6 +118,8 @@ DEFAULT_SIGMA = 0.03
 DEFAULT_TAU = 0.10
 
 _EPS = 1e-12
+#: a ray within ~1e-6 rad of a bone's axis has no defined entry into its wall
+_RAY_EPS = 1e-6
 
 #: the skins: "half" (one camera sees the half of every limb facing it, the
 #: paper's) and "full" (the closed cylinder: fused multi-camera clouds)
@@ -253,7 +255,8 @@ def _check_inputs(starts, ends, radii, points, camera_centre, sigma, tau):
 
 
 # --------------------------------------------------------------------------- reference
-def skin_distance_squared(starts, ends, radii, points, camera_centre, skin: str = "half") -> np.ndarray:
+def skin_distance_squared(starts, ends, radii, points, camera_centre, skin: str = "half",
+                          ray_gain=None) -> np.ndarray:
     """Squared distance D² from every point to the half- (or full-) cylinder skin (NumPy reference).
 
     Parameters
@@ -263,6 +266,9 @@ def skin_distance_squared(starts, ends, radii, points, camera_centre, skin: str 
     points : (K, 3) metres
     camera_centre : (3,) metres (ignored by the full skin)
     skin : "half" (default) or "full"
+    ray_gain : (K,) or None — per point, the depth noise's variance along its camera ray over σ²
+        (:func:`ray_gains`); then every skin piece's D² is weighed by it (``D⁴ / (D² + g (r·w)²)``, see
+        "Depth noise along the ray" in the module docstring). None: the paper's Euclidean distance.
 
     Returns
     -------
@@ -275,6 +281,10 @@ def skin_distance_squared(starts, ends, radii, points, camera_centre, skin: str 
     c = np.asarray(camera_centre, dtype=np.float64)
     N, B, _ = starts.shape
     best = np.full((N, points.shape[0]), np.inf)
+    if ray_gain is not None:
+        gain = np.asarray(ray_gain, dtype=np.float64).reshape(-1)
+        w = points - c
+        w = w / np.maximum(np.linalg.norm(w, axis=1, keepdims=True), _EPS)   # (K, 3) unit rays
     for b in range(B):
         a = starts[:, b]                                   # (N, 3)
         axis = ends[:, b] - a
@@ -301,20 +311,81 @@ def skin_distance_squared(starts, ends, radii, points, camera_centre, skin: str 
         caps_front = d_cap ** 2 + np.maximum(rho - r, 0.0) ** 2
         curved_back = e_ax ** 2 + x * x + (y - r) ** 2
         caps_back = d_cap ** 2 + x * x + np.maximum(y - r, 0.0) ** 2
-        d2 = np.where(front, np.minimum(curved_front, caps_front), np.minimum(curved_back, caps_back))
+        if ray_gain is None:
+            d2 = np.where(front, np.minimum(curved_front, caps_front), np.minimum(curved_back, caps_back))
+        else:
+            # the residual r = z − (nearest point of the piece), dotted with the point's ray w: an axial part
+            # along u, the part along v behind the axis (hidden side), and a radial part along the unit
+            # direction of q − x_n v (0 where that is 0: an on-axis point has no defined direction)
+            xn = np.where(front, 0.0, x)
+            side = np.where(front, rho, y)                  # |q − x_n v|
+            radial = side - r
+            s_near = np.clip(s, 0.0, Ln)                    # the wall's nearest axial position
+            s_end = np.where(s < 0.5 * Ln, 0.0, Ln)         # the nearer end disk
+            uw = np.einsum("kj,nj->nk", w, u)
+            vw = np.einsum("kj,nj->nk", w, v)
+            qw = np.einsum("nkj,kj->nk", d, w) - s * uw
+            pw = np.where(side > _EPS, (qw - xn * vw) / np.where(side > _EPS, side, 1.0), 0.0)
+            rw_wall = (s - s_near) * uw + xn * vw + radial * pw
+            rw_cap = (s - s_end) * uw + xn * vw + np.maximum(radial, 0.0) * pw
+            wall = np.where(front, curved_front, curved_back)
+            cap = np.where(front, caps_front, caps_back)
+            # the hidden side's wall is the two silhouette lines: the exact distance, in the noise's metric
+            # M = I − β w wᵀ (β = g / (1 + g)), from the point to the nearer one, o + σ u with σ ∈ [0, L]
+            beta = gain / (1.0 + gain)
+            ysafe = np.where(y > _EPS, y, 1.0)
+            ow = np.where(y > _EPS, r * (qw - x * vw) / ysafe, 0.0)       # o·w, o = ±r t̂ (the nearer line)
+            e0w = np.einsum("nkj,kj->nk", d, w) - ow
+            e0e0 = s * s + x * x + (y - r) ** 2
+            uMu = 1.0 - beta * uw * uw
+            uMe = s - beta * uw * e0w
+            sig_ = np.clip(uMe / uMu, 0.0, Ln)
+            line = np.maximum(e0e0 - beta * e0w * e0w - 2.0 * sig_ * uMe + sig_ * sig_ * uMu, 0.0)
+            wall_w = np.where(front, _ray_weighted(wall, rw_wall, gain), line)
+            d2 = np.minimum(wall_w, _ray_weighted(cap, rw_cap, gain))
+            # the point slid along its ray to where that ray first enters the cylinder's wall: in the plane
+            # across the axis the ray's direction is w − (u·w) u, of length m; the point lies `along` it from
+            # the ray's nearest approach to the axis, at `lat` from the axis
+            m = np.sqrt(np.maximum(1.0 - uw * uw, 0.0))
+            ok_m = m > _RAY_EPS
+            along = qw / np.where(ok_m, m, 1.0)
+            lat2 = q2 - along * along
+            chord = np.sqrt(np.maximum(r * r - lat2, 0.0))
+            delta = (along + chord) / np.where(ok_m, m, 1.0)     # behind the entry point, along the ray (m)
+            s_hit = s - delta * uw
+            hit = ok_m & (lat2 <= r * r) & (s_hit >= 0.0) & (s_hit <= Ln)
+            # a point whose ray enters the wall was measured there: its depth residual explains it (and, on the
+            # camera side, its distance to the skin's tangent plane); the hidden side's silhouettes do not
+            d2 = np.where(hit, np.minimum(np.where(front, d2, np.inf), delta * delta / (1.0 + gain)), d2)
         d2 = np.where(ok[:, None], d2, np.inf)
         np.minimum(best, d2, out=best)
     return best
 
 
-def _reference(starts, ends, radii, points, c, sigma, tau, skin="half"):
-    d2 = skin_distance_squared(starts, ends, radii, points, c, skin)
+def _ray_weighted(d2, rw, gain):
+    """``D⁴ / (D² + g (r·w)²)``: the squared distance, in σ's metres, from a point to the tangent plane at its
+    nearest skin point under noise σ² I + g σ² w wᵀ (0 on the skin)."""
+    den = d2 + gain * rw * rw
+    return np.where(den > 0, d2 * d2 / np.where(den > 0, den, 1.0), 0.0)
+
+
+def ray_gains(points, camera_centre, depth_noise: float, sigma: float) -> np.ndarray:
+    """(K,) per point, ``(κ R²)² / σ²``: the variance of its depth noise along its ray (κ = ``depth_noise``,
+    1/m; R its range from ``camera_centre``, m) over the likelihood's σ² (m)."""
+    P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    R2 = np.sum((P - np.asarray(camera_centre, dtype=np.float64)) ** 2, axis=1)
+    return (float(depth_noise) * R2) ** 2 / float(sigma) ** 2
+
+
+def _reference(starts, ends, radii, points, c, sigma, tau, skin="half", gain=None):
+    d2 = skin_distance_squared(starts, ends, radii, points, c, skin, gain)
     return -np.sum(np.minimum(d2, tau * tau), axis=1) / (2.0 * sigma * sigma)
 
 
 # --------------------------------------------------------------------------- functional core
 def log_likelihood_segments(starts, ends, radii, points, camera_centre, sigma: float = DEFAULT_SIGMA,
-                            tau: float = DEFAULT_TAU, backend: str = "numba", skin: str = "half") -> np.ndarray:
+                            tau: float = DEFAULT_TAU, backend: str = "numba", skin: str = "half",
+                            depth_noise: float = 0.0) -> np.ndarray:
     """log p(Z | θ) of N skins given as bone segments.
 
     Parameters
@@ -326,6 +397,8 @@ def log_likelihood_segments(starts, ends, radii, points, camera_centre, sigma: f
     sigma, tau : noise scale and distance threshold, metres
     backend : "numba" (default, pruned parallel kernel) or "numpy" (reference)
     skin : "half" (default, the paper's) or "full" (closed cylinders; the camera centre is ignored)
+    depth_noise : κ (1/m), the camera's depth noise σ_z = κ R² at range R; > 0 weighs every point's residual
+        along its ray by it ("Depth noise along the ray" above; the half skin only). 0: the paper's distance.
 
     Returns
     -------
@@ -334,16 +407,30 @@ def log_likelihood_segments(starts, ends, radii, points, camera_centre, sigma: f
     _check_skin(skin)
     if camera_centre is None and skin == "full":
         camera_centre = np.zeros(3)
+    depth_noise = _check_depth_noise(depth_noise, skin)
     starts, ends, radii, points, c = _check_inputs(starts, ends, radii, points, camera_centre, sigma, tau)
     N = starts.shape[0]
     if points.shape[0] == 0 or N == 0:
         return np.zeros(N)
+    gain = ray_gains(points, c, depth_noise, sigma) if depth_noise > 0 else None
     if backend == "numpy":
-        return _reference(starts, ends, radii, points, c, float(sigma), float(tau), skin)
+        return _reference(starts, ends, radii, points, c, float(sigma), float(tau), skin, gain)
     if backend == "numba":
         from ._likelihood_numba import log_likelihood_pruned
-        return log_likelihood_pruned(starts, ends, radii, points, c, float(sigma), float(tau), full=skin == "full")
+        return log_likelihood_pruned(starts, ends, radii, points, c, float(sigma), float(tau), full=skin == "full",
+                                     gain=gain)
     raise ArgumentError(f"backend must be 'numba' or 'numpy', got {backend!r}")
+
+
+def _check_depth_noise(depth_noise, skin):
+    if isinstance(depth_noise, bool) or not isinstance(depth_noise, (int, float, np.floating, np.integer)):
+        raise TypeError(f"depth_noise must be a number (1/m), got {type(depth_noise).__name__}")
+    if not (np.isfinite(depth_noise) and depth_noise >= 0):
+        raise ArgumentError(f"depth_noise must be a finite coefficient >= 0 (1/m), got {depth_noise}")
+    if depth_noise > 0 and skin != "half":
+        raise ArgumentError("depth_noise weighs a point along its ray to one camera: it needs the half skin "
+                            "(a fused cloud's rays are unknown)")
+    return float(depth_noise)
 
 
 # --------------------------------------------------------------------------- skeleton front-end
@@ -368,7 +455,7 @@ class HalfCylinderLikelihood:
 
     def __init__(self, skeleton: Skeleton, camera_centre, sigma: float = DEFAULT_SIGMA,
                  tau: float = DEFAULT_TAU, radii=None, backend: str = "numba", skin: str = "half",
-                 head_extension: float = 0.0):
+                 head_extension: float = 0.0, depth_noise: float = 0.0):
         if not isinstance(skeleton, Skeleton):
             raise TypeError(f"expected a Skeleton, got {type(skeleton).__name__}")
         if backend not in ("numba", "numpy"):
@@ -386,6 +473,7 @@ class HalfCylinderLikelihood:
         self.radii = np.asarray(skeleton.radii if radii is None else radii, dtype=np.float64).reshape(-1)
         self.backend = backend
         self.head_extension = _check_extension(head_extension)
+        self.depth_noise = _check_depth_noise(depth_noise, skin)
         if skeleton.n_bones == 0:
             raise ArgumentError(f"skeleton {skeleton.name!r} has no bones to carry a skin")
         # Validate once so a bad parameter fails at construction, not mid-filter.
@@ -405,7 +493,7 @@ class HalfCylinderLikelihood:
         """(N,) log-likelihoods from positions (N, J, 3) already computed, metres."""
         a, e = self.segments(positions)
         return log_likelihood_segments(a, e, self.radii, points, self.camera_centre, self.sigma, self.tau,
-                                       backend=self.backend, skin=self.skin)
+                                       backend=self.backend, skin=self.skin, depth_noise=self.depth_noise)
 
     def log_likelihood(self, theta, points) -> np.ndarray:
         """(N,) log-likelihoods of poses ``theta`` (N, D) (or (D,) -> (1,)) given points (K, 3)."""
