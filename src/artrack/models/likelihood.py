@@ -483,7 +483,7 @@ class HalfCylinderLikelihood:
     def __repr__(self):
         return (f"HalfCylinderLikelihood({self.skeleton.name!r}, camera_centre={self.camera_centre.tolist()}, "
                 f"sigma={self.sigma}, tau={self.tau}, backend={self.backend!r}, skin={self.skin!r}, "
-                f"head_extension={self.head_extension})")
+                f"head_extension={self.head_extension}, depth_noise={self.depth_noise})")
 
     def segments(self, positions):
         """Skin segment starts and ends (N, B, 3) from point positions (N, J, 3) (:func:`skin_segments`)."""
