@@ -156,6 +156,14 @@ def test_tracker_from_points_builds_the_filter_from_the_clouds_alone():
     assert type(tracker.prior).__name__ == "LimbScalePrior"
     assert tracker.anneal.layers == 3 and tracker.recovery is not None
     assert tracker.likelihood.skin == "half"  # one camera, its centre known
+    # track_points's likelihood: the head measured on the first cloud at the start pose; no depth noise given
+    from artrack.core.kinematics import forward_kinematics as fk
+    from artrack.models.likelihood import measure_head_extension
+
+    first = init.canonical_points(voxel_downsample(s["clouds"][0], 1500))
+    crown = measure_head_extension(init.model, fk(init.model, init.theta0[None])[0], first)
+    assert crown is not None and tracker.likelihood.head_extension == crown
+    assert tracker.likelihood.depth_noise == 0.0
     # the filter continues from the start (the start's accuracy is the slow tests' business): the first
     # step's estimate stays within a few cm of the start pose, in the same (canonical) frame as the start
     from artrack.core.kinematics import forward_kinematics
@@ -165,3 +173,13 @@ def test_tracker_from_points_builds_the_filter_from_the_clouds_alone():
     assert np.linalg.norm(est.positions - start, axis=1).mean() < 0.05
     with pytest.raises(ArgumentError, match="no frames"):
         artrack.tracker_from_points([], camera_centre=s["camera_centre"])
+    with pytest.raises(ArgumentError, match="depth_noise"):
+        artrack.tracker_from_points(s["clouds"][:2], camera_centre=s["camera_centre"], depth_noise=-1.0)
+    noisy, _ = artrack.tracker_from_points(s["clouds"][:2], config=user_config(particles=20), seed=0,
+                                           camera_centre=s["camera_centre"], init_frames=2, init_options=cheap,
+                                           depth_noise=0.0016)
+    assert noisy.likelihood.depth_noise == 0.0016
+    off, _ = artrack.tracker_from_points(s["clouds"][:2], config=user_config(particles=20, rays="off"), seed=0,
+                                         camera_centre=s["camera_centre"], init_frames=2, init_options=cheap,
+                                         depth_noise=0.0016)
+    assert off.likelihood.depth_noise == 0.0

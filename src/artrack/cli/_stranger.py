@@ -32,7 +32,7 @@ def camera_centre_of(seq):
 
 def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_points, up, out: Path,
                    quiet: bool, progress_factory, *, fit_from=None, priors_file=None, dynamics=None,
-                   learn_from_clip: bool = False, per_limb: bool | None = None):
+                   learn_from_clip: bool = False, per_limb: bool | None = None, depth_noise: float | None = None):
     """Load, initialise, track and save; returns the result (its metrics hold the initialisation).
 
     The prior: the bundled two regimes (standing or moving, chosen from the
@@ -54,6 +54,7 @@ def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_
     if dynamics is None and learn_from is None:
         dyn = None  # the regime's, or from the root's motion over the first frames (stranger_dynamics)
 
+    from ..experiments.run import sequence_depth_noise
     from ..experiments.stranger import track_points
     from ..io.pointclouds import load_point_clouds
     from ..io.rundir import save_run
@@ -71,7 +72,9 @@ def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_
                                               camera_centre=camera_centre_of(seq), up=up, max_points=max_points,
                                               truth=truth, name=name, source=str(points_path),
                                               frame_time=seq.frame_time, learn_from=learn_from, library=library,
-                                              dynamics=dyn, progress=bar)
+                                              dynamics=dyn, progress=bar,
+                                              depth_noise=sequence_depth_noise(seq) if depth_noise is None
+                                              else depth_noise)
     from ._config import config_extras
     save_run(out, result, clip, extras=config_extras())
     console = Console(stderr=True)

@@ -150,6 +150,17 @@ def register(app: typer.Typer) -> None:
         up: str | None = typer.Option(None, "--up", help="With --points FILE and no --init: the up axis "
                                                          "(y, z, -y, -z; default: found from the floor or "
                                                          "the cloud's shape)."),
+        depth_noise: float | None = typer.Option(None, "--depth-noise", min=0.0,
+                                                 help="With --points FILE: the sensor's depth noise k (1/m; "
+                                                      "sigma_z = k z^2 at depth z; a Kinect v1's is about "
+                                                      "0.0016, 4 cm at 5 m). With the camera centre (the half "
+                                                      "skin) and a library prior the likelihood weighs each "
+                                                      "point along its ray by it. A simulated clip uses its "
+                                                      "camera's."),
+        rays: str = typer.Option("auto", "--rays", help="Weigh each point's residual along its camera ray by "
+                                                        "the depth noise: auto (with a library prior), camera "
+                                                        "(always, when the noise is known) or off (the paper's "
+                                                        "distance)."),
     ):
         """Track a clip (simulated stereo camera) or a recorded point-cloud sequence; write DIR/metrics.json,
         estimate.npz, estimate.bvh, error.png and config.toml (repeat the run with --config DIR/config.toml)."""
@@ -164,8 +175,11 @@ def register(app: typer.Typer) -> None:
             config = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
                                  ess_threshold=ess_threshold, estimator=estimator, scale=parse_scales(scale),
                                  sigma=sigma, tau=tau, layers=layers, start_velocity=start_velocity,
-                                 anneal_partitioned=partitioned, recovery=recovery)
+                                 anneal_partitioned=partitioned, recovery=recovery, rays=rays)
             _checks.before_tracking(out, particles, k, frames, bvh, force)  # before any work: --out, memory
+            if depth_noise is not None and points_path is None:
+                raise ArgumentError("--depth-noise is for recorded points (--points FILE); a simulated clip "
+                                    "uses its camera's")
             if points_path is not None:
                 from ..io.pointclouds import load_point_clouds
                 if bvh is not None:
@@ -176,7 +190,8 @@ def register(app: typer.Typer) -> None:
                     result = track_stranger(points_path, frames, config, seed, skin, max_points, up, out, quiet,
                                             lambda n, label: ProgressBar(n, label, not quiet), fit_from=fit_from,
                                             priors_file=priors_file, dynamics=dynamics,
-                                            learn_from_clip=learn_from_clip, per_limb=per_limb)
+                                            learn_from_clip=learn_from_clip, per_limb=per_limb,
+                                            depth_noise=depth_noise)
                     if not quiet:
                         _print_summary(result.metrics, out)
                     return
@@ -186,7 +201,7 @@ def register(app: typer.Typer) -> None:
                     seq.frames = seq.frames[:frames]
                     if seq.truth is not None:
                         seq.truth = seq.truth[:frames]
-                clip, learn = recorded_clip(seq, init, init_frame)
+                clip, learn = recorded_clip(seq, init, init_frame, depth_noise=depth_noise)
             else:
                 if init is not None:
                     raise ArgumentError("--init is for recorded points (--points FILE)")

@@ -83,6 +83,8 @@ class Clip:
     placement : where the simulated camera stands (:func:`artrack.models.framing.frame_path`), or None
     visible : (T,) fraction of the recorded points inside the camera's image per frame, or None
     skin : "half" (one camera at ``camera_centre``) or "full" (fused clouds, no single viewpoint)
+    depth_noise : the sensor's depth noise κ (1/m, σ_z = κ z²) when it is known without a camera model (a
+        recorded cloud's sensor), or None (the camera model's, or unknown)
     """
 
     name: str
@@ -99,6 +101,7 @@ class Clip:
     placement: dict | None = None
     visible: np.ndarray | None = None
     skin: str = "half"
+    depth_noise: float | None = None
 
     @property
     def n_frames(self) -> int:
@@ -107,6 +110,9 @@ class Clip:
 
 #: TrackConfig.head: the skin's head ("joint": the paper's; "measured": from the first cloud; "auto")
 HEADS = ("auto", "joint", "measured")
+#: TrackConfig.rays: the likelihood's depth noise along each point's ray ("off": the paper's distance;
+#: "camera": the clip's camera model's; "auto")
+RAYS = ("auto", "camera", "off")
 
 
 @dataclass(frozen=True)
@@ -147,6 +153,12 @@ class TrackConfig:
     the head; :func:`artrack.models.likelihood.measure_head_extension`): "joint" (the paper's skin, ending at
     the point), "measured" (from the first cloud at the initial pose) or "auto" (measured when the prior
     comes from a library, the paper's skin when it is learned from a clip: the paper's protocol unchanged).
+
+    ``rays``: whether the likelihood weighs each point's residual along its camera ray by the camera's depth
+    noise σ_z = κ z² (:mod:`artrack.models.likelihood`, "Depth noise along the ray"; κ from the clip's
+    camera, :attr:`artrack.models.sensor.StereoCamera.depth_noise`): "off" (the paper's Euclidean distance),
+    "camera" (always, when the clip has a camera model) or "auto" (as "camera" when the prior comes from a
+    library, "off" when it is learned from the clip: the paper's protocol unchanged).
     """
 
     prior: str = "projected"
@@ -165,10 +177,13 @@ class TrackConfig:
     anneal_partitioned: bool = False
     recovery: bool = False
     head: str = "auto"
+    rays: str = "auto"
 
     def __post_init__(self):
         if self.head not in HEADS:
             raise ArgumentError(f"head must be one of {', '.join(HEADS)}, got {self.head!r}")
+        if self.rays not in RAYS:
+            raise ArgumentError(f"rays must be one of {', '.join(RAYS)}, got {self.rays!r}")
         if self.prior not in PRIOR_NAMES:
             raise ArgumentError(f"prior must be one of {', '.join(PRIOR_NAMES)}, got {self.prior!r}")
         from .resources import MAX_PARTICLES, check_count, check_sigma_tau  # physical ranges, in one place
@@ -294,7 +309,7 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
                 placement=placement, visible=visible)
 
 
-def recorded_clip(sequence, init, init_frame: int = 0, camera_centre=None) -> tuple:
+def recorded_clip(sequence, init, init_frame: int = 0, camera_centre=None, depth_noise: float | None = None) -> tuple:
     """A clip of recorded point clouds, started from frame ``init_frame`` of the BVH ``init``.
 
     Parameters
@@ -304,6 +319,8 @@ def recorded_clip(sequence, init, init_frame: int = 0, camera_centre=None) -> tu
         pose and (by default) the prior's variances
     camera_centre : (3,) metres; default the sequence's camera, else the origin
         (point clouds in the camera's own frame)
+    depth_noise : the sensor's depth noise κ (1/m, σ_z = κ z²), or None (the file's camera's,
+        :func:`sequence_depth_noise`, else unknown): ``Clip.depth_noise``
 
     Returns ``(clip, learn_clip)``: the clip to track, and the fitted
     recording to learn the prior from. The clip's ``truth`` is the sequence's
@@ -332,8 +349,33 @@ def recorded_clip(sequence, init, init_frame: int = 0, camera_centre=None) -> tu
     clip = Clip(name=name, model=learn.model, theta=learn.theta[init_frame:init_frame + 1], truth=truth,
                 fit_residual_m=learn.fit_residual_m, points=list(sequence.frames), camera=None,
                 camera_centre=centre, frame_time=sequence.frame_time, source=sequence.source,
-                recorded=learn.recorded)
+                recorded=learn.recorded,
+                depth_noise=sequence_depth_noise(sequence) if depth_noise is None else check_depth_noise(depth_noise))
     return clip, learn
+
+
+def sequence_depth_noise(sequence) -> float | None:
+    """The depth noise κ (1/m) of the stereo camera a point-cloud file names (``artrack simulate`` writes its
+    ``fx``, ``baseline`` and ``sigma_disparity``), or None when the file does not say."""
+    cam = getattr(sequence, "camera", None)
+    if not isinstance(cam, dict) or not all(k in cam for k in ("fx", "baseline", "sigma_disparity")):
+        return None
+    try:
+        kappa = float(cam["sigma_disparity"]) / (float(cam["fx"]) * float(cam["baseline"]))
+    except (TypeError, ValueError, ZeroDivisionError):
+        return None
+    return kappa if np.isfinite(kappa) and kappa >= 0 else None
+
+
+def check_depth_noise(depth_noise):
+    """A sensor's depth noise κ (1/m): None (unknown) or a finite number >= 0 (an :class:`ArgumentError`
+    naming it otherwise)."""
+    if depth_noise is None:
+        return None
+    if isinstance(depth_noise, bool) or not isinstance(depth_noise, (int, float, np.integer, np.floating)) \
+            or not (np.isfinite(depth_noise) and depth_noise >= 0):
+        raise ArgumentError(f"depth_noise must be a finite coefficient >= 0 (1/m: sigma_z = k z^2), got {depth_noise!r}")
+    return float(depth_noise)
 
 
 def resolve_library(library):
@@ -400,12 +442,28 @@ def user_config(**overrides) -> TrackConfig:
 
 
 def make_likelihood(clip: Clip, sigma: float = TrackConfig.sigma, tau: float = TrackConfig.tau,
-                    head_extension: float = 0.0):
-    """The filter's likelihood for ``clip``: half-cylinders facing its camera, tempered σ and τ (metres)."""
+                    head_extension: float = 0.0, depth_noise: float = 0.0):
+    """The filter's likelihood for ``clip``: half-cylinders facing its camera, tempered σ and τ (metres),
+    the head's extension (m) and the depth noise κ (1/m) along the rays (0: the paper's distance)."""
     from ..models.likelihood import HalfCylinderLikelihood
 
     return HalfCylinderLikelihood(clip.model, clip.camera_centre, sigma=sigma, tau=tau,
-                                  skin=getattr(clip, "skin", "half"), head_extension=head_extension)
+                                  skin=getattr(clip, "skin", "half"), head_extension=head_extension,
+                                  depth_noise=depth_noise)
+
+
+def ray_noise(clip: Clip, config: TrackConfig, library) -> float:
+    """The depth noise κ (1/m) the likelihood weighs each ray by, per ``config.rays``: the clip's own
+    (``Clip.depth_noise``), else its camera model's, else 0 (the paper's distance; also for a fused cloud)."""
+    if config.rays == "off" or (config.rays == "auto" and library is None):
+        return 0.0
+    if getattr(clip, "skin", "half") != "half":
+        return 0.0
+    known = getattr(clip, "depth_noise", None)  # (clips pickled before the field have none)
+    if known is not None:
+        return float(known)
+    camera = getattr(clip, "camera", None)
+    return 0.0 if camera is None else camera.depth_noise
 
 
 def head_extension(clip: Clip, config: TrackConfig, library) -> float:
@@ -481,7 +539,8 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
             src = clip if learn_from is None else learn_from
             prior_source = "clip:" + (src.source or src.name)
     head = head_extension(clip, config, library)
-    likelihood = make_likelihood(clip, config.sigma, config.tau, head)
+    kappa = ray_noise(clip, config, library)
+    likelihood = make_likelihood(clip, config.sigma, config.tau, head, kappa)
     initial = clip.model.clip(clip.theta[0])
     tracker = make_tracker(clip.model, prior, likelihood, config, rng, initial, clip.frame_time)
     T = clip.n_frames
@@ -521,6 +580,7 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
                      for k, v in m["per_limb"].items()},
         "config": asdict(config),
         "prior_source": prior_source, "dynamics": dynamics, "head_extension_m": head,
+        "depth_noise_per_m": kappa,
     }
     if regime is not None:
         metrics["regime"] = regime

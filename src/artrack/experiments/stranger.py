@@ -53,7 +53,7 @@ import numpy as np
 
 from ..errors import ArgumentError
 from ..models.priors.speed import WALKING_SPEED
-from .run import Clip, TrackConfig, prepare_clip, run_tracking
+from .run import Clip, TrackConfig, check_depth_noise, prepare_clip, run_tracking
 
 __all__ = ["track_points", "tracker_from_points", "simulate_stranger", "choose_skin", "stranger_dynamics",
            "WALKING_SPEED"]
@@ -112,7 +112,7 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
                  up: str | None = None, max_points: int | None = None, init_frames: int = 5, truth=None,
                  name: str = "points", source: str | None = None, frame_time: float = 1.0 / 30.0,
                  init_options: dict | None = None, initialisation=None, learn_from: Clip | None = None,
-                 library=None, dynamics: str | None = None, progress=None):
+                 library=None, dynamics: str | None = None, progress=None, depth_noise: float | None = None):
     """Initialise from the clouds alone, then track; returns ``(result, clip, initialisation)``.
 
     Parameters
@@ -136,9 +136,12 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
         :class:`~artrack.models.priors.regimes.RegimeLibrary`, a path, or "default"
     dynamics : the library prior's dynamics (default: the regime's; for another library
         :func:`stranger_dynamics` of the root's motion over the initialisation's frames)
+    depth_noise : the sensor's depth noise κ (1/m, σ_z = κ z²) or None (unknown): with a camera centre (the
+        half skin) the likelihood weighs each point along its ray by it (``TrackConfig.rays``)
     """
     from ..models.initialisation import initialise
 
+    depth_noise = check_depth_noise(depth_noise)
     frames = list(frames)
     if len(frames) < 2:
         raise ArgumentError(f"{source or name}: {len(frames)} frame(s); tracking needs at least 2")
@@ -157,7 +160,7 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
         tr = np.asarray(truth, float) @ R.T
     clip = Clip(name=name, model=init.model, theta=init.theta0[None, :], truth=tr, fit_residual_m=0.0,
                 points=canon, camera=None, camera_centre=centre, frame_time=frame_time, source=source,
-                recorded=None, skin=skin)
+                recorded=None, skin=skin, depth_noise=depth_noise)
     if learn_from is not None:
         result = run_tracking(clip, config, track_seq, learn_from=learn_from, progress=progress)
     else:
@@ -178,7 +181,8 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
 def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: str = "auto",
                         camera_centre=None, up: str | None = None, max_points: int | None = None,
                         init_frames: int = 5, frame_time: float = 1.0 / 30.0, library=None,
-                        dynamics: str | None = None, source: str | None = None, init_options: dict | None = None):
+                        dynamics: str | None = None, source: str | None = None, init_options: dict | None = None,
+                        depth_noise: float | None = None):
     """A particle filter for a person nobody recorded, built from the first frames' clouds alone.
 
     The Python API's counterpart of ``artrack track --points FILE`` without ``--init`` (the
@@ -191,13 +195,15 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
     (``positions @ initialisation.rotation`` is the input frame).
 
     ``frames``: at least the first ``init_frames`` clouds (K_t, 3), metres, input frame; the other
-    arguments as for :func:`track_points`.
+    arguments as for :func:`track_points`. The likelihood is :func:`track_points`'s: the skin's head measured
+    on the first cloud (``config.head``) and, given ``depth_noise`` and the half skin, the rays weighed by it
+    (``config.rays``).
     """
     from ..models.initialisation import initialise
-    from ..models.likelihood import HalfCylinderLikelihood
     from ..models.priors.regimes import RegimeLibrary
-    from .run import make_tracker, resolve_library
+    from .run import head_extension, make_likelihood, make_tracker, ray_noise, resolve_library
 
+    depth_noise = check_depth_noise(depth_noise)
     frames = list(frames)
     if not frames:
         raise ArgumentError(f"{source or 'the point clouds'}: no frames to start from")
@@ -214,8 +220,13 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
         library, dynamics = library.select(regime, dynamics)
     prior = library.make_prior(config.prior, init.model, solver=config.solver, scale=config.scale or None,
                                dynamics=dynamics, frame_time=frame_time)
-    centre = None if camera_centre is None else init.rotation @ np.asarray(camera_centre, float).reshape(3)
-    likelihood = HalfCylinderLikelihood(init.model, centre, sigma=config.sigma, tau=config.tau, skin=skin)
+    centre = np.zeros(3) if camera_centre is None else init.rotation @ np.asarray(camera_centre, float).reshape(3)
+    # the clip track_points would track, for its likelihood's choices (the first frame is enough)
+    first = Clip(name=source or "points", model=init.model, theta=init.theta0[None, :], truth=None,
+                 fit_residual_m=0.0, points=[init.canonical_points(small[0])], camera=None, camera_centre=centre,
+                 frame_time=frame_time, source=source, recorded=None, skin=skin, depth_noise=depth_noise)
+    likelihood = make_likelihood(first, config.sigma, config.tau, head_extension(first, config, library),
+                                 ray_noise(first, config, library))
     tracker = make_tracker(init.model, prior, likelihood, config, np.random.default_rng(track_seq),
                            init.model.clip(init.theta0), frame_time)
     return tracker, init

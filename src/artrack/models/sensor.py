@@ -197,6 +197,11 @@ class StereoCamera:
         """Stereo depth noise σ_z = z² σ_d / (f B) at depth ``z`` (m)."""
         return depth_noise_sigma(z, self.fx, self.baseline, self.sigma_disparity)
 
+    @property
+    def depth_noise(self) -> float:
+        """κ = σ_d / (f B) (1/m): the depth noise is σ_z = κ z² (the likelihood's ``depth_noise``)."""
+        return float(self.sigma_disparity / (self.fx * self.baseline))
+
     # ---------------------------------------------------------------- serialisation
     def to_dict(self) -> dict:
         return dict(width=self.width, height=self.height, fx=self.fx, fy=self.fy, cx=self.cx, cy=self.cy,
