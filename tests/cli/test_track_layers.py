@@ -56,3 +56,25 @@ def test_partitioned_layers_from_the_command_line(data_dir, tmp_path):
     assert r.exit_code == 0, r.output
     metrics = json.loads((run / "metrics.json").read_text())
     assert metrics["config"]["anneal_partitioned"] is True and metrics["config"]["layers"] == 3
+
+
+def test_the_rays_are_weighed_by_the_cameras_noise_by_default_and_can_be_switched_off(data_dir, tmp_path):
+    """The library prior (the default for a BVH clip) weighs each point along its ray by the simulated
+    camera's depth noise; --rays off is the paper's distance; --depth-noise is for recorded points."""
+    from artrack.models.sensor import StereoCamera
+
+    clip = str(data_dir / "bandai" / "wave-left-hand_normal_001.bvh")
+    got = {}
+    for rays in ("auto", "off"):
+        run = tmp_path / rays
+        r = runner.invoke(app, ["track", clip, "-n", "8", "-t", "3", "--points", "200", "--rays", rays, "-q",
+                                "-o", str(run)])
+        assert r.exit_code == 0, r.output
+        got[rays] = json.loads((run / "metrics.json").read_text())
+    assert got["auto"]["depth_noise_per_m"] == StereoCamera().depth_noise
+    assert got["off"]["depth_noise_per_m"] == 0.0 and got["off"]["config"]["rays"] == "off"
+    r = runner.invoke(app, ["track", clip, "-n", "8", "-t", "3", "--depth-noise", "0.002", "-q",
+                            "-o", str(tmp_path / "x")])
+    assert r.exit_code == 2 and "--depth-noise" in r.output and "Traceback" not in r.output
+    r = runner.invoke(app, ["track", clip, "-n", "8", "-t", "3", "--rays", "never", "-q", "-o", str(tmp_path / "y")])
+    assert r.exit_code == 2 and "rays" in r.output and "Traceback" not in r.output

@@ -59,6 +59,12 @@ The full-cylinder skin (``full=True``) is the same kernel with every camera
 direction ``v`` set to 0: then ``x = 0`` and the camera-side formula (the
 distance to the closed cylinder) applies to every point, as in the reference.
 
+The depth noise along the rays (``gain`` given: :func:`_kernel_ray`) is the same loop with each point's
+unit ray and gain g_k, and the reference's ray-weighted terms (the entry into the wall, the tangent planes,
+the hidden side's silhouette lines in the noise's metric); they have branches, so that loop is not
+vectorised. Its pruning reach is τ √(1 + g_k) per point (every weighted term is at least the Euclidean one
+over 1 + g_k), so it stays exact.
+
 Degenerate bones (length < 1e-12 m) carry no skin: their midpoint is moved to
 1e100 m with zero axis and camera direction, which makes their D² ~1e200, far
 above τ², without a branch. When the camera centre is on a bone's axis line,

@@ -79,6 +79,48 @@ along the bone; :func:`measure_head_extension` measures it per person from a
 cloud at a known pose (the crown's height above the head point). The default,
 0, is the paper's skin.
 
+Depth noise along the ray
+-------------------------
+A stereo (or structured-light) camera measures a point's depth along its
+pixel's ray, and the error of that depth grows as its square: σ_z = κ z²
+(κ = σ_d / (f B) for stereo, :attr:`artrack.models.sensor.StereoCamera.depth_noise`).
+Across the ray the error is a fraction of a pixel. At 3 m the default camera's
+σ_z is ~1.4 cm, below the filter's σ; on the shared 8 m walk filmed from the
+side it is 11-14 cm, larger than every limb's radius, and the paper's
+Euclidean distance is then biased: a point scattered behind a limb's axis is
+explained by the limb's silhouette line (``√(x² + r²)``), more cheaply than one
+scattered as far in front (``|x − r|``), so the likelihood's peak moves the
+limb towards the camera (a vertical limb of radius 7 cm at 8.3 m: +1.6 to
++2.0 cm; the whole walker: +4.3 cm).
+
+``depth_noise = κ > 0`` models the measurement instead: the noise of point
+``k`` is ``σ² I + σ_ray,k² w_k w_kᵀ``, with ``w_k`` its unit ray from the camera
+centre, ``σ_ray,k = κ R_k²`` (``R_k`` its range: the depth along the optical
+axis is not known to the likelihood; the two differ by the cosine of the
+angle off the axis, ≤ 15 % in a 64° field of view) and ``g_k = σ_ray,k² / σ²``.
+Every skin piece's squared distance is then measured in σ's metres under that
+noise (M = I − β w wᵀ, β = g / (1 + g)):
+
+* **where the point's ray enters the bone's cylinder wall** (at axial position
+  in [0, L]), the point was measured there: its depth residual Δ along the
+  ray gives ``Δ² / (1 + g)``, on either side of the axis; on the camera side
+  the tangent-plane term below may be smaller and is kept, the hidden side's
+  silhouettes are not used for such a point;
+* **otherwise**, on the camera side, the wall and end disks: the distance to
+  the tangent plane at the nearest skin point, ``D⁴ / (D² + g (r·w)²)``, with
+  ``r`` the residual to that point (of length D);
+* on the hidden side, the wall is its two silhouette lines: the exact
+  distance under M to the nearer segment ``o + σ u``, ``σ ∈ [0, L]``; the end
+  disks as on the camera side.
+
+Every term is at least the Euclidean one over ``1 + g`` (the entry point and
+the silhouette lie on the skin), so the kernel's pruning stays exact with the
+reach ``τ √(1 + g_k)``. The limb above then peaks within 2 mm of the truth,
+the walker at +3.3 cm (the rest is the union of bones: a point scattered
+behind the near arm is explained by the torso behind it). 0, the default,
+is the paper's distance (and the paper's protocol uses it); κ > 0 needs the
+half skin (a fused cloud has no single ray per point).
+
 Units: metres. Shapes: ``starts``, ``ends`` (N, B, 3); ``radii`` (B,);
 ``points`` (K, 3); the result (N,) float64. An empty cloud (K = 0) carries no
 evidence: every particle gets log-likelihood 0.
