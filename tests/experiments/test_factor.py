@@ -74,6 +74,13 @@ def test_choose_factor_by_tracking_records_its_criterion():
     again = choose_factor_by_tracking(lib, training, paths, priors=("angular",), factors=(0.8, 1.5), particles=8,
                                       frames=4)
     assert again.calibration == out.calibration  # deterministic: seeded
+    # judged under the user's filter by default (the one a library serves), or the one given
+    assert "3 layer(s), the recovery, rays auto" in cal["criterion"]
+    from artrack.experiments.run import TrackConfig
+
+    paper = choose_factor_by_tracking(lib, training, paths, priors=("angular",), factors=(0.8, 1.5), particles=8,
+                                      frames=4, config=TrackConfig())
+    assert "filter: 1 layer(s), rays auto" in paper.calibration["angular"]["constant-velocity"]["criterion"]
 
 
 def test_choose_factor_needs_two_clips_and_a_calibration():

@@ -21,6 +21,12 @@ see, which is how a library is used. The log makes the criterion scale-free
 (a clip tracked to 2 cm counts as much as a run tracked to 30 cm), and a lost
 track costs as much as it should.
 
+The clips are tracked by the filter the library will serve: ``config``, by default the user's
+(:func:`artrack.experiments.run.user_config`: annealed layers, the body-part recovery, the measured head,
+the rays) at the reference count. A factor chosen under the paper's one-layer filter is not the one a
+filter that searches every frame needs: the search, not only the prior's spread, sets how far a particle
+reaches.
+
 Cost: clips × factors × seeds tracking runs of ``frames`` frames; at the
 default 50 particles, 30 frames and one seed, a few seconds a clip and factor.
 """
@@ -58,6 +64,20 @@ def best_factor(errors: dict) -> float:
     return min(score, key=lambda g: (score[g], abs(np.log(g))))
 
 
+def _config(config, prior: str, particles: int):
+    """The criterion's filter: ``config`` (default the user's) with ``prior`` and ``particles``."""
+    from .run import user_config
+
+    base = user_config() if config is None else config
+    return replace(base, prior=prior, particles=int(particles))
+
+
+def _filter_name(config) -> str:
+    c = _config(config, "projected", 1)
+    extras = [f"{c.layers} layer(s)"] + (["the recovery"] if c.recovery else []) + [f"rays {c.rays}"]
+    return "filter: " + ", ".join(extras)
+
+
 def _with_factor(lib, name, dynamics, g):
     cal = {k: {d: dict(c) for d, c in v.items()} for k, v in lib.calibration.items()}
     cal[name][dynamics]["factor"] = float(g)
@@ -67,7 +87,7 @@ def _with_factor(lib, name, dynamics, g):
 def choose_factor_by_tracking(lib, training: dict, paths: dict, *, priors=("angular", "projected", "tangent"),
                               dynamics=("constant-velocity",), factors=TRACKING_FACTORS,
                               particles: int = REFERENCE_PARTICLES, frames: int = 30, seeds=(0,),
-                              progress=None):
+                              progress=None, config=None):
     """``lib`` with the global factor of ``priors`` × ``dynamics`` chosen by leave-one-clip-out tracking.
 
     Parameters
@@ -76,12 +96,14 @@ def choose_factor_by_tracking(lib, training: dict, paths: dict, *, priors=("angu
     training : ``{clip name: TrainingClip}`` (what ``lib`` was learned from; two at least)
     paths : ``{clip name: BVH path or Motion}`` of the same clips, to film and track
     factors, particles, frames, seeds : the criterion's grid, reference count, window and filter seeds
+    config : the filter's :class:`~artrack.experiments.run.TrackConfig` (its prior and particle count are set
+        here); default :func:`~artrack.experiments.run.user_config`
 
     The calibration entry of every prior and dynamics gets ``factor`` g*, ``criterion``, and
     ``tracking_log_error`` ``{g: mean log E}`` (E in metres).
     """
     from ..models.priors.library import fit_library
-    from .run import TrackConfig, prepare_clip, run_tracking
+    from .run import prepare_clip, run_tracking
 
     names = [n for n in training if n in paths]
     if len(names) < 2:
@@ -105,7 +127,7 @@ def choose_factor_by_tracking(lib, training: dict, paths: dict, *, priors=("angu
                     for seed in seeds:
                         with warnings.catch_warnings():
                             warnings.simplefilter("ignore")
-                            res = run_tracking(clip, TrackConfig(prior=name, particles=particles), seed,
+                            res = run_tracking(clip, _config(config, name, particles), seed,
                                                library=inner, dynamics=dyn, warm_up=False)
                         errors[float(g)].append(max(float(res.metrics["error_m"]), 1e-6))
                 if progress:
@@ -114,14 +136,14 @@ def choose_factor_by_tracking(lib, training: dict, paths: dict, *, priors=("angu
             out = _with_factor(out, name, dyn, best)
             out.calibration[name][dyn].update({
                 "criterion": f"tracking error, leave-one-clip-out over the training clips ({particles} particles, "
-                             f"first {frames} frames, {len(seeds)} seed(s)): min mean log E",
+                             f"first {frames} frames, {len(seeds)} seed(s), {_filter_name(config)}): min mean log E",
                 "tracking_log_error": {str(g): float(np.mean(np.log(e))) for g, e in errors.items()}})
     return out
 
 
 def factor_table(libraries: dict, clips: dict, *, priors=("angular", "projected", "tangent"),
                  dynamics=("constant-velocity",), factors=TRACKING_FACTORS, particles: int = REFERENCE_PARTICLES,
-                 seeds=(0,), progress=None) -> dict:
+                 seeds=(0,), progress=None, config=None) -> dict:
     """``{prior: {dynamics: {g: {clip: mean E}}}}``: each clip tracked by ITS held-out library at every factor.
 
     ``libraries`` maps clip name -> the calibrated library learned without that clip; ``clips`` maps the
@@ -129,8 +151,9 @@ def factor_table(libraries: dict, clips: dict, *, priors=("angular", "projected"
     every held-out clip h of a leave-one-out study (:func:`factor_without`): choosing h's factor from the
     other clips' rows never tracks h (h's statistics are in those clips' libraries, though — an
     approximation of the nested choice that :func:`choose_factor_by_tracking` makes, at 1/K of its cost).
+    ``config``: the filter, as for :func:`choose_factor_by_tracking`.
     """
-    from .run import TrackConfig, run_tracking
+    from .run import run_tracking
 
     table = {}
     for name in priors:
@@ -144,7 +167,7 @@ def factor_table(libraries: dict, clips: dict, *, priors=("angular", "projected"
                     for seed in seeds:
                         with warnings.catch_warnings():
                             warnings.simplefilter("ignore")
-                            res = run_tracking(clip, TrackConfig(prior=name, particles=particles), seed,
+                            res = run_tracking(clip, _config(config, name, particles), seed,
                                                library=inner, dynamics=dyn, warm_up=False)
                         e.append(max(float(res.metrics["error_m"]), 1e-6))
                     row[k] = float(np.mean(e))
