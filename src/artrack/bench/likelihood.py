@@ -4,7 +4,9 @@ N = 1500 particles around a true pose of the tracking skeleton of
 ``wave-both-hands_normal_001.bvh`` (or the built-in motion when the shared data
 are absent), K = 1000 points from the simulated stereo camera. Reports the
 pruned Numba kernel (``ms``) against the NumPy reference (``reference_ms``)
-in the same run, and checks that they agree. The 1-minute load average when
+in the same run, and checks that they agree. ``rays_ms`` is the tracker's likelihood with the camera's depth
+noise along the rays (the default with a library prior), ``rays_reference_ms`` its NumPy reference and
+``rays_max_rel_diff`` their agreement. The 1-minute load average when
 the section starts and the compiled kernel's thread count are reported with
 the timings: on a shared machine they say how far ``ms`` can be trusted.
 """
@@ -23,7 +25,7 @@ N_POINTS = 1000
 
 
 def setup(n_particles: int = N_PARTICLES, n_points: int = N_POINTS, seed: int = 0, frame: int = 100):
-    """(likelihood, positions (N, J, 3), points (K, 3), clip name) for the benchmark."""
+    """(likelihood, positions (N, J, 3), points (K, 3), clip name, the camera's depth noise κ (1/m))."""
     from ..core.humans import ground_truth_positions
     from ..models.likelihood import HalfCylinderLikelihood
     from ..models.sensor import StereoCamera, simulate_points_from_positions
@@ -39,7 +41,7 @@ def setup(n_particles: int = N_PARTICLES, n_points: int = N_POINTS, seed: int = 
     # filter's cloud looks like after a prediction step.
     positions = truth[frame][None] + rng.normal(0.0, 0.03, (n_particles,) + truth[frame].shape)
     like = HalfCylinderLikelihood(model, camera.centre)
-    return like, positions, points, clip
+    return like, positions, points, clip, camera.depth_noise
 
 
 def run() -> dict:
@@ -49,7 +51,7 @@ def run() -> dict:
 
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
 
-    like, positions, points, clip = setup()
+    like, positions, points, clip, kappa = setup()
     ref = HalfCylinderLikelihood(like.skeleton, like.camera_centre, like.sigma, like.tau, backend="numpy")
     fast_ms = best_of(lambda: like.log_likelihood_positions(positions, points), repeat=15)
     ref_ms = best_of(lambda: ref.log_likelihood_positions(positions, points), repeat=2)
@@ -60,6 +62,15 @@ def run() -> dict:
     from ..experiments.run import TrackConfig
     filt = HalfCylinderLikelihood(like.skeleton, like.camera_centre, TrackConfig.sigma, TrackConfig.tau)
     filter_ms = best_of(lambda: filt.log_likelihood_positions(positions, points), repeat=15)
+    rays = HalfCylinderLikelihood(like.skeleton, like.camera_centre, TrackConfig.sigma, TrackConfig.tau,
+                                  depth_noise=kappa)
+    rays_ref = HalfCylinderLikelihood(like.skeleton, like.camera_centre, TrackConfig.sigma, TrackConfig.tau,
+                                      depth_noise=kappa, backend="numpy")
+    rays_ms = best_of(lambda: rays.log_likelihood_positions(positions, points), repeat=15)
+    rays_ref_ms = best_of(lambda: rays_ref.log_likelihood_positions(positions, points), repeat=2)
+    a = rays.log_likelihood_positions(positions, points)
+    b = rays_ref.log_likelihood_positions(positions, points)
+    rays_rel = float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)))
     return {
         "ms": fast_ms,
         "reference_ms": ref_ms,
@@ -74,6 +85,10 @@ def run() -> dict:
         "filter_settings_ms": filter_ms,
         "filter_sigma": TrackConfig.sigma,
         "filter_tau": TrackConfig.tau,
+        "rays_ms": rays_ms,
+        "rays_reference_ms": rays_ref_ms,
+        "rays_max_rel_diff": rays_rel,
+        "depth_noise_per_m": kappa,
         "threads": int(numba.get_num_threads()),
         "load_avg_1min": float(load),
     }

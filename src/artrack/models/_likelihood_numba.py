@@ -61,8 +61,8 @@ distance to the closed cylinder) applies to every point, as in the reference.
 
 The depth noise along the rays (``gain`` given: :func:`_kernel_ray`) is the same loop with each point's
 unit ray and gain g_k, and the reference's ray-weighted terms (the entry into the wall, the tangent planes,
-the hidden side's silhouette lines in the noise's metric); they have branches, so that loop is not
-vectorised. Its pruning reach is τ √(1 + g_k) per point (every weighted term is at least the Euclidean one
+the hidden side's silhouette lines in the noise's metric), every term computed and the right one selected
+(no branches, safe denominators). Its pruning reach is τ √(1 + g_k) per point (every weighted term is at least the Euclidean one
 over 1 + g_k), so it stays exact.
 
 Degenerate bones (length < 1e-12 m) carry no skin: their midpoint is moved to
@@ -384,45 +384,52 @@ def _kernel_ray(P, radii, pts, rays, gain, ncand, cand_bone, cand_first, order, 
                     vw = wx * Vx[i] + wy * Vy[i] + wz * Vz[i]
                     dw = dx * wx + dy * wy + dz * wz            # from the midpoint
                     qw = dw - h * uw
-                    front = x >= 0.0
+                    # branch-free (selects, safe denominators), so that the loop vectorises
+                    fr = 1.0 if x >= 0.0 else 0.0             # camera side
                     xn = min(x, 0.0)
                     xx = xn * xn
-                    side = np.sqrt(max(q2 - xx, 0.0))           # ρ on the camera side, y on the hidden side
+                    side2 = max(q2 - xx, 0.0)
+                    side = np.sqrt(side2)                       # ρ on the camera side, y on the hidden side
                     t = side - r
                     tp = max(t, 0.0)
                     g = abs(h) - H
                     ep = max(g, 0.0)
                     sg = 1.0 if h >= 0.0 else -1.0
-                    pw = (qw - xn * vw) / side if side > 1e-12 else 0.0
+                    has_side = 1.0 if side > 1e-12 else 0.0
+                    inv_side = has_side / max(side, 1e-12)
+                    pw = (qw - xn * vw) * inv_side
                     wall = xx + ep * ep + t * t
                     cap = xx + g * g + tp * tp
                     rw_wall = sg * ep * uw + xn * vw + t * pw
                     rw_cap = sg * g * uw + xn * vw + tp * pw
                     den = cap + gk * rw_cap * rw_cap
-                    cap_w = cap * cap / den if den > 0.0 else 0.0
-                    if front:
-                        den = wall + gk * rw_wall * rw_wall
-                        wall_w = wall * wall / den if den > 0.0 else 0.0
-                    else:
-                        # the nearer silhouette line, in the noise's metric (the reference's formula)
-                        s = h + H
-                        ow = r * (qw - x * vw) / side if side > 1e-12 else 0.0
-                        e0w = dw + H * uw - ow
-                        e0e0 = s * s + x * x + t * t
-                        uMu = 1.0 - beta * uw * uw
-                        uMe = s - beta * uw * e0w
-                        sl = min(max(uMe / uMu, 0.0), 2.0 * H)
-                        wall_w = max(e0e0 - beta * e0w * e0w - 2.0 * sl * uMe + sl * sl * uMu, 0.0)
+                    cap_w = cap * cap / max(den, 1e-300) if den > 0.0 else 0.0
+                    den = wall + gk * rw_wall * rw_wall
+                    wall_f = wall * wall / max(den, 1e-300) if den > 0.0 else 0.0
+                    # the hidden side: the nearer silhouette line, in the noise's metric (the reference's formula)
+                    s = h + H
+                    ow = r * (qw - x * vw) * inv_side
+                    e0w = dw + H * uw - ow
+                    e0e0 = s * s + x * x + t * t
+                    uMu = 1.0 - beta * uw * uw
+                    uMe = s - beta * uw * e0w
+                    sl = min(max(uMe / uMu, 0.0), 2.0 * H)
+                    wall_b = max(e0e0 - beta * e0w * e0w - 2.0 * sl * uMe + sl * sl * uMu, 0.0)
+                    wall_w = wall_f if fr > 0.0 else wall_b
                     d2 = min(wall_w, cap_w)
-                    m = np.sqrt(max(1.0 - uw * uw, 0.0))
-                    if m > 1e-6:
-                        along = qw / m
-                        lat2 = q2 - along * along
-                        if lat2 <= r * r:
-                            delta = (along + np.sqrt(max(r * r - lat2, 0.0))) / m
-                            sh = h + H - delta * uw
-                            if sh >= 0.0 and sh <= 2.0 * H:
-                                d2 = min(d2 if front else np.inf, delta * delta * inv1g)
+                    # the entry of the point's ray into the wall
+                    m2 = max(1.0 - uw * uw, 0.0)
+                    m = np.sqrt(m2)
+                    ok = m > 1e-6
+                    inv_m = 1.0 / max(m, 1e-6)
+                    along = qw * inv_m
+                    lat2 = q2 - along * along
+                    delta = (along + np.sqrt(max(r * r - lat2, 0.0))) * inv_m
+                    sh = s - delta * uw
+                    hit = ok and lat2 <= r * r and sh >= 0.0 and sh <= 2.0 * H
+                    entry = delta * delta * inv1g
+                    kept = d2 if fr > 0.0 else np.inf
+                    d2 = min(kept, entry) if hit else d2
                     tm[i] = min(tm[i], d2)
             for i in range(Nt):
                 acc[i] += tmp[i]
