@@ -269,12 +269,29 @@ def _prepare(starts, ends, radii, points, camera_centre, taus, ntask, full):
     return pts, P, order, ncand, cand_bone, cand_first
 
 
+@njit(cache=True, inline="always")
+def _first_slot(f, tk, ntask):
+    """The first slot of task ``tk`` at sorted position >= ``f``, rounded down to a multiple of
+    :data:`_ALIGN` (evaluating a few more particles is harmless)."""
+    g0 = (f - tk + ntask - 1) // ntask if f > tk else 0
+    return g0 // _ALIGN * _ALIGN
+
+
+@njit(cache=True, inline="always")
+def _scatter(acc, order, tk, ntask, scale, out):
+    """Task ``tk``'s sums (slot j = sorted position tk + j·ntask) into ``out`` in the input order, scaled."""
+    N = out.shape[0]
+    for j in range(acc.shape[0]):
+        i = tk + j * ntask
+        if i < N:
+            out[order[i]] = scale * acc[j]
+
+
 @njit(cache=True, parallel=True, fastmath=_FASTMATH, boundscheck=False)
 def _kernel(P, radii, pts, ncand, cand_bone, cand_first, order, tau2, scale, out):
     """``out[n] = scale · Σ_k min(D², τ²)`` for every particle ``n``."""
     ntask = P.shape[0]
     Nt = P.shape[3]
-    N = out.shape[0]
     K = pts.shape[0]
     for tk in prange(ntask):
         acc = np.zeros(Nt)
@@ -286,11 +303,7 @@ def _kernel(P, radii, pts, ncand, cand_bone, cand_first, order, tau2, scale, out
             for i in range(Nt):
                 tmp[i] = tau2
             for c in range(ncand[k]):
-                f = cand_first[k, c]
-                # first slot of this task at sorted position >= f, rounded down to
-                # a multiple of _ALIGN (evaluating a few more particles is harmless)
-                g0 = (f - tk + ntask - 1) // ntask if f > tk else 0
-                g0 = g0 // _ALIGN * _ALIGN
+                g0 = _first_slot(cand_first[k, c], tk, ntask)
                 b = cand_bone[k, c]
                 r = radii[b]
                 # Views from g0 on, so that the loop index starts at 0 and is provably
@@ -325,10 +338,7 @@ def _kernel(P, radii, pts, ncand, cand_bone, cand_first, order, tau2, scale, out
                     tm[i] = min(tm[i], d2)
             for i in range(Nt):
                 acc[i] += tmp[i]
-        for j in range(Nt):
-            i = tk + j * ntask
-            if i < N:
-                out[order[i]] = scale * acc[j]
+        _scatter(acc, order, tk, ntask, scale, out)
 
 
 @njit(cache=True, parallel=True, fastmath=_FASTMATH, boundscheck=False)
@@ -338,7 +348,6 @@ def _kernel_ray(P, radii, pts, rays, gain, ncand, cand_bone, cand_first, order, 
     from the bone's midpoint as in :func:`_kernel` (``s = h + L/2``)."""
     ntask = P.shape[0]
     Nt = P.shape[3]
-    N = out.shape[0]
     K = pts.shape[0]
     for tk in prange(ntask):
         acc = np.zeros(Nt)
@@ -356,9 +365,7 @@ def _kernel_ray(P, radii, pts, rays, gain, ncand, cand_bone, cand_first, order, 
             for i in range(Nt):
                 tmp[i] = tau2
             for c in range(ncand[k]):
-                f = cand_first[k, c]
-                g0 = (f - tk + ntask - 1) // ntask if f > tk else 0
-                g0 = g0 // _ALIGN * _ALIGN
+                g0 = _first_slot(cand_first[k, c], tk, ntask)
                 b = cand_bone[k, c]
                 r = radii[b]
                 Mx = P[tk, b, 0, g0:]
@@ -433,10 +440,7 @@ def _kernel_ray(P, radii, pts, rays, gain, ncand, cand_bone, cand_first, order, 
                     tm[i] = min(tm[i], d2)
             for i in range(Nt):
                 acc[i] += tmp[i]
-        for j in range(Nt):
-            i = tk + j * ntask
-            if i < N:
-                out[order[i]] = scale * acc[j]
+        _scatter(acc, order, tk, ntask, scale, out)
 
 
 def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau, full=False, gain=None):
