@@ -18,6 +18,11 @@ particles, :data:`~artrack.experiments.run.USER_LAYERS` annealed layers and the
 body-part recovery (:func:`artrack.experiments.run.user_config`); its time a
 frame includes the downsampling. ``large_cloud_plain_ms`` is the same with the
 paper's filter (one layer, no recovery).
+
+A third case, ``user``, is ``artrack track CLIP.bvh``'s filter on the first clip: the default number of
+particles, annealed layers, the body-part recovery and the likelihood's depth noise along the rays
+(the camera's κ; ``user_no_rays_ms`` without it), the prior still learned from the clip so that only the
+filter differs. Its time a frame is the median over the steps.
 """
 
 from __future__ import annotations
@@ -58,7 +63,30 @@ def run() -> dict:
         out[f"{stage}_ms"] = round(1e3 * float(np.median([r.timings[stage] for r in records])), 3)
     out["mean_ess"] = round(float(np.mean([r.ess for r in records])), 1)
     out.update({f"large_cloud_{k}": v for k, v in _large_cloud(path, clip).items()})
+    out.update({f"user_{k}": v for k, v in _user(clip, prior).items()})
     return out
+
+
+def _user(clip, prior) -> dict:
+    from ..experiments.run import DEFAULT_PARTICLES, make_likelihood, make_tracker, user_config
+
+    config = user_config(particles=DEFAULT_PARTICLES)
+    out = {}
+    for rays in (True, False):
+        kappa = clip.camera.depth_noise if rays else 0.0
+        lik = make_likelihood(clip, config.sigma, config.tau, 0.0, kappa)
+
+        def tracker():
+            return make_tracker(clip.model, prior, lik, config, np.random.default_rng(0), clip.theta[0],
+                                clip.frame_time)
+
+        tracker().step(clip.points[1])  # warm-up: compiles the kernels
+        tr = tracker()
+        total = [tr.step(clip.points[t]).timings["total"] for t in range(1, clip.n_frames)]
+        out["ms" if rays else "no_rays_ms"] = round(1e3 * float(np.median(total)), 2)
+        if rays:
+            out["depth_noise_per_m"] = kappa
+    return {"particles": DEFAULT_PARTICLES, "layers": config.layers, "recovery": config.recovery, **out}
 
 
 LARGE_POINTS = 16000
