@@ -370,12 +370,14 @@ def sequence_depth_noise(sequence) -> float | None:
 def check_depth_noise(depth_noise):
     """A sensor's depth noise κ (1/m): None (unknown) or a finite number >= 0 (an :class:`ArgumentError`
     naming it otherwise)."""
+    from ..models.likelihood import check_depth_noise as check
+
     if depth_noise is None:
         return None
-    if isinstance(depth_noise, bool) or not isinstance(depth_noise, (int, float, np.integer, np.floating)) \
-            or not (np.isfinite(depth_noise) and depth_noise >= 0):
-        raise ArgumentError(f"depth_noise must be a finite coefficient >= 0 (1/m: sigma_z = k z^2), got {depth_noise!r}")
-    return float(depth_noise)
+    try:
+        return check(depth_noise)
+    except TypeError as e:  # a user's value: one kind of error for every way it is wrong
+        raise ArgumentError(str(e)) from None
 
 
 def resolve_library(library):

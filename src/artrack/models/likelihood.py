@@ -138,6 +138,8 @@ __all__ = [
     "DEFAULT_SIGMA",
     "DEFAULT_TAU",
     "HalfCylinderLikelihood",
+    "check_depth_noise",
+    "ray_gains",
     "SKINS",
     "FIT_NEAR",
     "FIT_LOST_SHARE",
@@ -366,7 +368,8 @@ def skin_distance_squared(starts, ends, radii, points, camera_centre, skin: str 
             s_end = np.where(s < 0.5 * Ln, 0.0, Ln)         # the nearer end disk
             uw = np.einsum("kj,nj->nk", w, u)
             vw = np.einsum("kj,nj->nk", w, v)
-            qw = np.einsum("nkj,kj->nk", d, w) - s * uw
+            dw = np.einsum("nkj,kj->nk", d, w)
+            qw = dw - s * uw
             pw = np.where(side > _EPS, (qw - xn * vw) / np.where(side > _EPS, side, 1.0), 0.0)
             rw_wall = (s - s_near) * uw + xn * vw + radial * pw
             rw_cap = (s - s_end) * uw + xn * vw + np.maximum(radial, 0.0) * pw
@@ -377,7 +380,7 @@ def skin_distance_squared(starts, ends, radii, points, camera_centre, skin: str 
             beta = gain / (1.0 + gain)
             ysafe = np.where(y > _EPS, y, 1.0)
             ow = np.where(y > _EPS, r * (qw - x * vw) / ysafe, 0.0)       # o·w, o = ±r t̂ (the nearer line)
-            e0w = np.einsum("nkj,kj->nk", d, w) - ow
+            e0w = dw - ow
             e0e0 = s * s + x * x + (y - r) ** 2
             uMu = 1.0 - beta * uw * uw
             uMe = s - beta * uw * e0w
@@ -449,7 +452,7 @@ def log_likelihood_segments(starts, ends, radii, points, camera_centre, sigma: f
     _check_skin(skin)
     if camera_centre is None and skin == "full":
         camera_centre = np.zeros(3)
-    depth_noise = _check_depth_noise(depth_noise, skin)
+    depth_noise = check_depth_noise(depth_noise, skin)
     starts, ends, radii, points, c = _check_inputs(starts, ends, radii, points, camera_centre, sigma, tau)
     N = starts.shape[0]
     if points.shape[0] == 0 or N == 0:
@@ -464,7 +467,9 @@ def log_likelihood_segments(starts, ends, radii, points, camera_centre, sigma: f
     raise ArgumentError(f"backend must be 'numba' or 'numpy', got {backend!r}")
 
 
-def _check_depth_noise(depth_noise, skin):
+def check_depth_noise(depth_noise, skin: str = "half") -> float:
+    """``depth_noise`` (κ, 1/m) as a float, or a TypeError / ArgumentError naming what is wrong with it (a
+    number >= 0; > 0 needs the half skin)."""
     if isinstance(depth_noise, bool) or not isinstance(depth_noise, (int, float, np.floating, np.integer)):
         raise TypeError(f"depth_noise must be a number (1/m), got {type(depth_noise).__name__}")
     if not (np.isfinite(depth_noise) and depth_noise >= 0):
@@ -515,7 +520,7 @@ class HalfCylinderLikelihood:
         self.radii = np.asarray(skeleton.radii if radii is None else radii, dtype=np.float64).reshape(-1)
         self.backend = backend
         self.head_extension = _check_extension(head_extension)
-        self.depth_noise = _check_depth_noise(depth_noise, skin)
+        self.depth_noise = check_depth_noise(depth_noise, skin)
         if skeleton.n_bones == 0:
             raise ArgumentError(f"skeleton {skeleton.name!r} has no bones to carry a skin")
         # Validate once so a bad parameter fails at construction, not mid-filter.
