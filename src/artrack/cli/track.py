@@ -155,7 +155,9 @@ def register(app: typer.Typer) -> None:
                                                       "sigma_z = k z^2 at depth z; a Kinect v1's is about "
                                                       "0.0016, 4 cm at 5 m). With the camera centre (the half "
                                                       "skin) and a library prior the likelihood weighs each "
-                                                      "point along its ray by it. A simulated clip uses its "
+                                                      "point along its ray by it. Default: the file's "
+                                                      "stereo camera's when it names one (artrack simulate "
+                                                      "writes it), else none. A simulated clip uses its "
                                                       "camera's."),
         rays: str = typer.Option("auto", "--rays", help="Weigh each point's residual along its camera ray by "
                                                         "the depth noise: auto (with a library prior), camera "
