@@ -38,10 +38,13 @@ from ..core.kinematics import forward_kinematics
 from ..metrics import evaluate, smoothness
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
+from .likelihood_settings import check_depth_noise, head_extension, ray_noise, sequence_depth_noise
 
 __all__ = ["Clip", "TrackConfig", "TrackResult", "prepare_clip", "learn_prior", "run_tracking", "resolve_library",
            "PRIOR_NAMES", "PAPER_PRIORS", "DEFAULT_PARTICLES", "OutOfViewWarning", "user_config", "USER_LAYERS",
-           "USER_RECOVERY", "make_tracker"]
+           "USER_RECOVERY", "make_tracker", "make_likelihood",
+           # re-exported from .likelihood_settings
+           "head_extension", "ray_noise", "sequence_depth_noise", "check_depth_noise"]
 
 #: every prior a run can use; a sweep's seeds use the index here, so new priors go at the END
 #: (the seeds of every existing run stay as they were)
@@ -354,32 +357,6 @@ def recorded_clip(sequence, init, init_frame: int = 0, camera_centre=None, depth
     return clip, learn
 
 
-def sequence_depth_noise(sequence) -> float | None:
-    """The depth noise κ (1/m) of the stereo camera a point-cloud file names (``artrack simulate`` writes its
-    ``fx``, ``baseline`` and ``sigma_disparity``), or None when the file does not say."""
-    cam = getattr(sequence, "camera", None)
-    if not isinstance(cam, dict) or not all(k in cam for k in ("fx", "baseline", "sigma_disparity")):
-        return None
-    try:
-        kappa = float(cam["sigma_disparity"]) / (float(cam["fx"]) * float(cam["baseline"]))
-    except (TypeError, ValueError, ZeroDivisionError):
-        return None
-    return kappa if np.isfinite(kappa) and kappa >= 0 else None
-
-
-def check_depth_noise(depth_noise):
-    """A sensor's depth noise κ (1/m): None (unknown) or a finite number >= 0 (an :class:`ArgumentError`
-    naming it otherwise)."""
-    from ..models.likelihood import check_depth_noise as check
-
-    if depth_noise is None:
-        return None
-    try:
-        return check(depth_noise)
-    except TypeError as e:  # a user's value: one kind of error for every way it is wrong
-        raise ArgumentError(str(e)) from None
-
-
 def resolve_library(library):
     """A :class:`~artrack.models.priors.library.PriorLibrary`, a
     :class:`~artrack.models.priors.mixture.MixtureLibrary`, a :class:`~artrack.models.priors.limbscale.PerLimbLibrary`
@@ -452,31 +429,6 @@ def make_likelihood(clip: Clip, sigma: float = TrackConfig.sigma, tau: float = T
     return HalfCylinderLikelihood(clip.model, clip.camera_centre, sigma=sigma, tau=tau,
                                   skin=getattr(clip, "skin", "half"), head_extension=head_extension,
                                   depth_noise=depth_noise)
-
-
-def ray_noise(clip: Clip, config: TrackConfig, library) -> float:
-    """The depth noise κ (1/m) the likelihood weighs each ray by, per ``config.rays``: the clip's own
-    (``Clip.depth_noise``), else its camera model's, else 0 (the paper's distance; also for a fused cloud)."""
-    if config.rays == "off" or (config.rays == "auto" and library is None):
-        return 0.0
-    if getattr(clip, "skin", "half") != "half":
-        return 0.0
-    known = getattr(clip, "depth_noise", None)  # (clips pickled before the field have none)
-    if known is not None:
-        return float(known)
-    camera = getattr(clip, "camera", None)
-    return 0.0 if camera is None else camera.depth_noise
-
-
-def head_extension(clip: Clip, config: TrackConfig, library) -> float:
-    """The skin's head extension (m) of a track of ``clip`` by ``config.head`` (0 when it cannot be measured)."""
-    from ..models.likelihood import measure_head_extension
-
-    if config.head == "joint" or (config.head == "auto" and library is None) or not clip.points:
-        return 0.0
-    pose = np.asarray(forward_kinematics(clip.model, clip.model.clip(clip.theta[0]))).reshape(-1, clip.model.n_joints, 3)
-    ext = measure_head_extension(clip.model, pose[0], clip.points[0])
-    return 0.0 if ext is None else ext
 
 
 def make_tracker(model: Skeleton, prior, likelihood, config: TrackConfig, rng: np.random.Generator, initial,

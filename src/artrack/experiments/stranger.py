@@ -53,7 +53,8 @@ import numpy as np
 
 from ..errors import ArgumentError
 from ..models.priors.speed import WALKING_SPEED
-from .run import Clip, TrackConfig, check_depth_noise, prepare_clip, run_tracking
+from .likelihood_settings import check_depth_noise
+from .run import Clip, TrackConfig, prepare_clip, run_tracking
 
 __all__ = ["track_points", "tracker_from_points", "simulate_stranger", "choose_skin", "stranger_dynamics",
            "WALKING_SPEED"]
@@ -201,7 +202,8 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
     """
     from ..models.initialisation import initialise
     from ..models.priors.regimes import RegimeLibrary
-    from .run import head_extension, make_likelihood, make_tracker, ray_noise, resolve_library
+    from .likelihood_settings import head_extension, ray_noise
+    from .run import make_likelihood, make_tracker, resolve_library
 
     depth_noise = check_depth_noise(depth_noise)
     frames = list(frames)
