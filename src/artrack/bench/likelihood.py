@@ -44,6 +44,13 @@ def setup(n_particles: int = N_PARTICLES, n_points: int = N_POINTS, seed: int = 
     return like, positions, points, clip, camera.depth_noise
 
 
+def _max_rel_diff(fast, ref, positions, points) -> float:
+    """The largest relative difference between two likelihoods' values of the same particles."""
+    a = fast.log_likelihood_positions(positions, points)
+    b = ref.log_likelihood_positions(positions, points)
+    return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)))
+
+
 def run() -> dict:
     import numba
 
@@ -55,9 +62,7 @@ def run() -> dict:
     ref = HalfCylinderLikelihood(like.skeleton, like.camera_centre, like.sigma, like.tau, backend="numpy")
     fast_ms = best_of(lambda: like.log_likelihood_positions(positions, points), repeat=15)
     ref_ms = best_of(lambda: ref.log_likelihood_positions(positions, points), repeat=2)
-    a = like.log_likelihood_positions(positions, points)
-    b = ref.log_likelihood_positions(positions, points)
-    rel = float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)))
+    rel = _max_rel_diff(like, ref, positions, points)
     # the same work with the tracker's tempered settings (a wider τ prunes less)
     from ..experiments.run import TrackConfig
     filt = HalfCylinderLikelihood(like.skeleton, like.camera_centre, TrackConfig.sigma, TrackConfig.tau)
@@ -68,9 +73,7 @@ def run() -> dict:
                                       depth_noise=kappa, backend="numpy")
     rays_ms = best_of(lambda: rays.log_likelihood_positions(positions, points), repeat=15)
     rays_ref_ms = best_of(lambda: rays_ref.log_likelihood_positions(positions, points), repeat=2)
-    a = rays.log_likelihood_positions(positions, points)
-    b = rays_ref.log_likelihood_positions(positions, points)
-    rays_rel = float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)))
+    rays_rel = _max_rel_diff(rays, rays_ref, positions, points)
     return {
         "ms": fast_ms,
         "reference_ms": ref_ms,

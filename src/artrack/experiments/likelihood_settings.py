@@ -50,11 +50,15 @@ def ray_noise(clip, config, library) -> float:
 def sequence_depth_noise(sequence) -> float | None:
     """The depth noise κ (1/m) of the stereo camera a point-cloud file names (``artrack simulate`` writes its
     ``fx``, ``baseline`` and ``sigma_disparity``), or None when the file does not say."""
+    from ..models.sensor import depth_noise_sigma
+
     cam = getattr(sequence, "camera", None)
     if not isinstance(cam, dict) or not all(k in cam for k in ("fx", "baseline", "sigma_disparity")):
         return None
-    try:
-        kappa = float(cam["sigma_disparity"]) / (float(cam["fx"]) * float(cam["baseline"]))
+    try:  # σ_z at 1 m is κ
+        with np.errstate(divide="ignore", invalid="ignore"):
+            kappa = float(depth_noise_sigma(1.0, float(cam["fx"]), float(cam["baseline"]),
+                                            float(cam["sigma_disparity"])))
     except (TypeError, ValueError, ZeroDivisionError):
         return None
     return kappa if np.isfinite(kappa) and kappa >= 0 else None

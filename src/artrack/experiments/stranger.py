@@ -154,14 +154,9 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
         init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre,
                           up=up, frames=init_frames, source=source or name, **(init_options or {}))
     R = init.rotation
-    canon = [init.canonical_points(f) for f in small]
-    centre = np.zeros(3) if camera_centre is None else R @ np.asarray(camera_centre, float).reshape(3)
-    tr = None
-    if truth is not None:
-        tr = np.asarray(truth, float) @ R.T
-    clip = Clip(name=name, model=init.model, theta=init.theta0[None, :], truth=tr, fit_residual_m=0.0,
-                points=canon, camera=None, camera_centre=centre, frame_time=frame_time, source=source,
-                recorded=None, skin=skin, depth_noise=depth_noise)
+    tr = None if truth is None else np.asarray(truth, float) @ R.T
+    clip = _canonical_clip(init, small, camera_centre, name=name, truth=tr, frame_time=frame_time, source=source,
+                           skin=skin, depth_noise=depth_noise)
     if learn_from is not None:
         result = run_tracking(clip, config, track_seq, learn_from=learn_from, progress=progress)
     else:
@@ -177,6 +172,15 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
         "seconds": d["seconds"],
         "max_points": k}
     return result, clip, init
+
+
+def _canonical_clip(init, clouds, camera_centre, *, name, truth, frame_time, source, skin, depth_noise) -> Clip:
+    """The clip of ``clouds`` (input frame) in ``init``'s canonical frame, started at its pose: the points and
+    the camera centre (origin when unknown) turned by ``init.rotation``; ``truth`` already turned or None."""
+    centre = np.zeros(3) if camera_centre is None else init.rotation @ np.asarray(camera_centre, float).reshape(3)
+    return Clip(name=name, model=init.model, theta=init.theta0[None, :], truth=truth, fit_residual_m=0.0,
+                points=[init.canonical_points(f) for f in clouds], camera=None, camera_centre=centre,
+                frame_time=frame_time, source=source, recorded=None, skin=skin, depth_noise=depth_noise)
 
 
 def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: str = "auto",
@@ -222,11 +226,9 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
         library, dynamics = library.select(regime, dynamics)
     prior = library.make_prior(config.prior, init.model, solver=config.solver, scale=config.scale or None,
                                dynamics=dynamics, frame_time=frame_time)
-    centre = np.zeros(3) if camera_centre is None else init.rotation @ np.asarray(camera_centre, float).reshape(3)
     # the clip track_points would track, for its likelihood's choices (the first frame is enough)
-    first = Clip(name=source or "points", model=init.model, theta=init.theta0[None, :], truth=None,
-                 fit_residual_m=0.0, points=[init.canonical_points(small[0])], camera=None, camera_centre=centre,
-                 frame_time=frame_time, source=source, recorded=None, skin=skin, depth_noise=depth_noise)
+    first = _canonical_clip(init, small[:1], camera_centre, name=source or "points", truth=None,
+                            frame_time=frame_time, source=source, skin=skin, depth_noise=depth_noise)
     likelihood = make_likelihood(first, config.sigma, config.tau, head_extension(first, config, library),
                                  ray_noise(first, config, library))
     tracker = make_tracker(init.model, prior, likelihood, config, np.random.default_rng(track_seq),

@@ -62,8 +62,8 @@ distance to the closed cylinder) applies to every point, as in the reference.
 The depth noise along the rays (``gain`` given: :func:`_kernel_ray`) is the same loop with each point's
 unit ray and gain g_k, and the reference's ray-weighted terms (the entry into the wall, the tangent planes,
 the hidden side's silhouette lines in the noise's metric), every term computed and the right one selected
-(no branches, safe denominators). Its pruning reach is τ √(1 + g_k) per point (every weighted term is at least the Euclidean one
-over 1 + g_k), so it stays exact.
+(no branches, safe denominators). Its pruning reach is τ √(1 + g_k) per point (every weighted term is at
+least the Euclidean one over 1 + g_k), so it stays exact.
 
 Degenerate bones (length < 1e-12 m) carry no skin: their midpoint is moved to
 1e100 m with zero axis and camera direction, which makes their D² ~1e200, far
@@ -443,30 +443,30 @@ def _kernel_ray(P, radii, pts, rays, gain, ncand, cand_bone, cand_first, order, 
         _scatter(acc, order, tk, ntask, scale, out)
 
 
-def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau, full=False, gain=None):
+def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau, full=False, gain=None,
+                          rays=None):
     """(N,) log-likelihoods; inputs already validated (see :func:`artrack.models.likelihood.log_likelihood_segments`).
 
     ``gain`` (K,): the depth noise's variance along each point's ray over σ² (the ray-weighted distance;
-    :func:`artrack.models.likelihood.ray_gains`), or None for the paper's distance."""
+    :func:`artrack.models.likelihood.ray_gains`), or None for the paper's distance; then ``rays`` (K, 3) are
+    the points' unit rays from the camera centre (:func:`artrack.models.likelihood.unit_rays`)."""
     N = starts.shape[0]
     K = points.shape[0]
     if N == 0 or K == 0:
         return np.zeros(N)  # no particles, or no evidence
     ntask = max(1, min(numba.get_num_threads(), N))
     r = np.ascontiguousarray(radii, dtype=np.float64)
-    pts_in = np.ascontiguousarray(points, dtype=np.float64)
-    cam = np.ascontiguousarray(camera_centre, dtype=np.float64)
     taus = np.full(K, float(tau)) if gain is None else float(tau) * np.sqrt(1.0 + np.asarray(gain, np.float64))
     pts, P, order, ncand, cand_bone, cand_first = _prepare(
         np.ascontiguousarray(starts, dtype=np.float64), np.ascontiguousarray(ends, dtype=np.float64), r,
-        pts_in, cam, taus, ntask, bool(full))
+        np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(camera_centre, dtype=np.float64),
+        taus, ntask, bool(full))
     out = np.empty(N)
     scale = -1.0 / (2.0 * sigma * sigma)
     if gain is None:
         _kernel(P, r, pts, ncand, cand_bone, cand_first, order, float(tau) * float(tau), scale, out)
     else:
-        rays = pts_in - cam
-        rays = np.ascontiguousarray(rays / np.maximum(np.linalg.norm(rays, axis=1, keepdims=True), 1e-12))
-        _kernel_ray(P, r, pts, rays, np.ascontiguousarray(gain, dtype=np.float64), ncand, cand_bone, cand_first,
-                    order, float(tau) * float(tau), scale, out)
+        _kernel_ray(P, r, pts, np.ascontiguousarray(rays, dtype=np.float64),
+                    np.ascontiguousarray(gain, dtype=np.float64), ncand, cand_bone, cand_first, order,
+                    float(tau) * float(tau), scale, out)
     return out

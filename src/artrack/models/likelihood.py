@@ -140,6 +140,7 @@ __all__ = [
     "HalfCylinderLikelihood",
     "check_depth_noise",
     "ray_gains",
+    "unit_rays",
     "SKINS",
     "FIT_NEAR",
     "FIT_LOST_SHARE",
@@ -191,12 +192,18 @@ def head_bones(skeleton: Skeleton) -> np.ndarray:
                      if "head" in names[j] and not skeleton.children[j]], dtype=np.int64)
 
 
+def _check_number(value, name: str, unit: str, upper: float = np.inf) -> float:
+    """``value`` as a float in [0, ``upper``], or a TypeError (not a number) / ArgumentError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise TypeError(f"{name} must be a number ({unit}), got {type(value).__name__}")
+    if not (np.isfinite(value) and 0 <= value <= upper):
+        bound = "a finite number >= 0" if upper == np.inf else f"in [0, {upper}]"
+        raise ArgumentError(f"{name} must be {bound} ({unit}), got {value}")
+    return float(value)
+
+
 def _check_extension(head_extension):
-    if isinstance(head_extension, bool) or not isinstance(head_extension, (int, float, np.floating, np.integer)):
-        raise TypeError(f"head_extension must be a number of metres, got {type(head_extension).__name__}")
-    if not (np.isfinite(head_extension) and 0 <= head_extension <= MAX_HEAD_EXTENSION):
-        raise ArgumentError(f"head_extension must lie in [0, {MAX_HEAD_EXTENSION}] m, got {head_extension}")
-    return float(head_extension)
+    return _check_number(head_extension, "head_extension", "m", MAX_HEAD_EXTENSION)
 
 
 def skin_segments(skeleton: Skeleton, positions, head_extension: float = 0.0):
@@ -327,8 +334,7 @@ def skin_distance_squared(starts, ends, radii, points, camera_centre, skin: str 
     best = np.full((N, points.shape[0]), np.inf)
     if ray_gain is not None:
         gain = np.asarray(ray_gain, dtype=np.float64).reshape(-1)
-        w = points - c
-        w = w / np.maximum(np.linalg.norm(w, axis=1, keepdims=True), _EPS)   # (K, 3) unit rays
+        w = unit_rays(points, c)
     for b in range(B):
         a = starts[:, b]                                   # (N, 3)
         axis = ends[:, b] - a
@@ -393,10 +399,11 @@ def skin_distance_squared(starts, ends, radii, points, camera_centre, skin: str 
             # the ray's nearest approach to the axis, at `lat` from the axis
             m = np.sqrt(np.maximum(1.0 - uw * uw, 0.0))
             ok_m = m > _RAY_EPS
-            along = qw / np.where(ok_m, m, 1.0)
+            m_safe = np.where(ok_m, m, 1.0)
+            along = qw / m_safe
             lat2 = q2 - along * along
             chord = np.sqrt(np.maximum(r * r - lat2, 0.0))
-            delta = (along + chord) / np.where(ok_m, m, 1.0)     # behind the entry point, along the ray (m)
+            delta = (along + chord) / m_safe                     # behind the entry point, along the ray (m)
             s_hit = s - delta * uw
             hit = ok_m & (lat2 <= r * r) & (s_hit >= 0.0) & (s_hit <= Ln)
             # a point whose ray enters the wall was measured there: its depth residual explains it (and, on the
@@ -412,6 +419,12 @@ def _ray_weighted(d2, rw, gain):
     nearest skin point under noise σ² I + g σ² w wᵀ (0 on the skin)."""
     den = d2 + gain * rw * rw
     return np.where(den > 0, d2 * d2 / np.where(den > 0, den, 1.0), 0.0)
+
+
+def unit_rays(points, camera_centre) -> np.ndarray:
+    """(K, 3) every point's unit ray from ``camera_centre`` (0 for a point at the centre)."""
+    w = np.asarray(points, dtype=np.float64).reshape(-1, 3) - np.asarray(camera_centre, dtype=np.float64)
+    return w / np.maximum(np.linalg.norm(w, axis=1, keepdims=True), _EPS)
 
 
 def ray_gains(points, camera_centre, depth_noise: float, sigma: float) -> np.ndarray:
@@ -462,22 +475,20 @@ def log_likelihood_segments(starts, ends, radii, points, camera_centre, sigma: f
         return _reference(starts, ends, radii, points, c, float(sigma), float(tau), skin, gain)
     if backend == "numba":
         from ._likelihood_numba import log_likelihood_pruned
+        rays = None if gain is None else unit_rays(points, c)
         return log_likelihood_pruned(starts, ends, radii, points, c, float(sigma), float(tau), full=skin == "full",
-                                     gain=gain)
+                                     gain=gain, rays=rays)
     raise ArgumentError(f"backend must be 'numba' or 'numpy', got {backend!r}")
 
 
 def check_depth_noise(depth_noise, skin: str = "half") -> float:
     """``depth_noise`` (κ, 1/m) as a float, or a TypeError / ArgumentError naming what is wrong with it (a
     number >= 0; > 0 needs the half skin)."""
-    if isinstance(depth_noise, bool) or not isinstance(depth_noise, (int, float, np.floating, np.integer)):
-        raise TypeError(f"depth_noise must be a number (1/m), got {type(depth_noise).__name__}")
-    if not (np.isfinite(depth_noise) and depth_noise >= 0):
-        raise ArgumentError(f"depth_noise must be a finite coefficient >= 0 (1/m), got {depth_noise}")
+    depth_noise = _check_number(depth_noise, "depth_noise", "1/m")
     if depth_noise > 0 and skin != "half":
         raise ArgumentError("depth_noise weighs a point along its ray to one camera: it needs the half skin "
                             "(a fused cloud's rays are unknown)")
-    return float(depth_noise)
+    return depth_noise
 
 
 # --------------------------------------------------------------------------- skeleton front-end

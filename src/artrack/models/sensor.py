@@ -200,7 +200,7 @@ class StereoCamera:
     @property
     def depth_noise(self) -> float:
         """κ = σ_d / (f B) (1/m): the depth noise is σ_z = κ z² (the likelihood's ``depth_noise``)."""
-        return float(self.sigma_disparity / (self.fx * self.baseline))
+        return float(self.depth_sigma(1.0))
 
     # ---------------------------------------------------------------- serialisation
     def to_dict(self) -> dict:
