@@ -133,6 +133,8 @@ import numpy as np
 from ..core.kinematics import forward_kinematics
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
+from .head import (MAX_HEAD_EXTENSION, check_extension, check_number, head_bones, measure_head_extension,
+                   skin_segments)
 
 __all__ = [
     "DEFAULT_SIGMA",
@@ -175,93 +177,6 @@ SKINS = ("half", "full")
 #: skin; a frame where fewer than FIT_LOST_SHARE of the points are is lost
 FIT_NEAR = 0.03
 FIT_LOST_SHARE = 0.2
-
-
-#: the longest head extension (m) a measurement may give: a human head is under 0.3 m from chin to crown
-MAX_HEAD_EXTENSION = 0.30
-#: :func:`measure_head_extension`'s quantile of the heights of the points above the head point (the top of a
-#: noisy skull: not the maximum, which one outlier sets) and the fewest points it needs
-HEAD_QUANTILE = 0.95
-HEAD_MIN_POINTS = 8
-
-
-def head_bones(skeleton: Skeleton) -> np.ndarray:
-    """Indices of the bones that end at a leaf point named like a head (``"head"`` in its name)."""
-    names = [n.lower() for n in skeleton.joint_names]
-    return np.array([b for b, (_, j) in enumerate(skeleton.bones)
-                     if "head" in names[j] and not skeleton.children[j]], dtype=np.int64)
-
-
-def _check_number(value, name: str, unit: str, upper: float = np.inf) -> float:
-    """``value`` as a float in [0, ``upper``], or a TypeError (not a number) / ArgumentError naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise TypeError(f"{name} must be a number ({unit}), got {type(value).__name__}")
-    if not (np.isfinite(value) and 0 <= value <= upper):
-        bound = "a finite number >= 0" if upper == np.inf else f"in [0, {upper}]"
-        raise ArgumentError(f"{name} must be {bound} ({unit}), got {value}")
-    return float(value)
-
-
-def _check_extension(head_extension):
-    return _check_number(head_extension, "head_extension", "m", MAX_HEAD_EXTENSION)
-
-
-def skin_segments(skeleton: Skeleton, positions, head_extension: float = 0.0):
-    """Bone starts and ends (N, B, 3) of the skin from point positions (N, J, 3): the bones, with every head
-    bone (:func:`head_bones`) prolonged by ``head_extension`` m beyond its end, along the bone."""
-    pos = np.asarray(positions, dtype=np.float64)
-    if pos.ndim == 2:
-        pos = pos[None]
-    J = skeleton.n_joints
-    if pos.ndim != 3 or pos.shape[1:] != (J, 3):
-        raise ArgumentError(f"positions must have shape (N, {J}, 3), got {np.shape(positions)}")
-    bones = skeleton.bones
-    a, e = pos[:, bones[:, 0]], pos[:, bones[:, 1]]
-    ext = _check_extension(head_extension)
-    hb = head_bones(skeleton) if ext > 0 else ()  # the paper's skin (0) on the filter's hot path: no search
-    if len(hb):
-        d = e[:, hb] - a[:, hb]
-        n = np.linalg.norm(d, axis=-1, keepdims=True)
-        e = e.copy()
-        e[:, hb] += np.where(n > _EPS, d / np.where(n > _EPS, n, 1.0), 0.0) * ext
-    return a, e
-
-
-def measure_head_extension(skeleton: Skeleton, positions, points, quantile: float = HEAD_QUANTILE,
-                           min_points: int = HEAD_MIN_POINTS) -> float | None:
-    """How far (m) the person's head reaches beyond the head point, from a cloud at a known pose.
-
-    ``positions`` (J, 3) is the pose (the first frame's, which a tracker is given), ``points`` (K, 3) the
-    cloud of that frame. The points within twice the head bone's radius of its axis line and beyond the
-    head point are the skull above it; the extension is the ``quantile`` of their distances beyond the head
-    point along the bone (depth noise moves a point along its ray, across the axis of an upright head, so the
-    heights are nearly noise-free), capped at :data:`MAX_HEAD_EXTENSION`. None when the skeleton has no head
-    bone or fewer than ``min_points`` such points are seen (a head out of view, a sparse cloud): the caller
-    keeps the joint's skin (0).
-    """
-    hb = head_bones(skeleton)
-    if hb.size == 0:
-        return None
-    pos = np.asarray(positions, dtype=np.float64)
-    if pos.shape != (skeleton.n_joints, 3):
-        raise ArgumentError(f"positions must have shape ({skeleton.n_joints}, 3), got {pos.shape}")
-    P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    P = P[np.all(np.isfinite(P), axis=1)]
-    found = []
-    for b in hb:
-        i, j = skeleton.bones[b]
-        d = pos[j] - pos[i]
-        n = np.linalg.norm(d)
-        if n < _EPS:
-            continue
-        u = d / n
-        rel = P - pos[j]
-        s = rel @ u
-        rho = np.linalg.norm(rel - s[:, None] * u, axis=1)
-        above = s[(s > 0) & (rho <= 2.0 * skeleton.radii[b]) & (s <= MAX_HEAD_EXTENSION)]
-        if above.size >= min_points:
-            found.append(float(np.quantile(above, quantile)))
-    return min(max(found), MAX_HEAD_EXTENSION) if found else None
 
 
 class LostTrackWarning(RuntimeWarning):
@@ -484,7 +399,7 @@ def log_likelihood_segments(starts, ends, radii, points, camera_centre, sigma: f
 def check_depth_noise(depth_noise, skin: str = "half") -> float:
     """``depth_noise`` (κ, 1/m) as a float, or a TypeError / ArgumentError naming what is wrong with it (a
     number >= 0; > 0 needs the half skin)."""
-    depth_noise = _check_number(depth_noise, "depth_noise", "1/m")
+    depth_noise = check_number(depth_noise, "depth_noise", "1/m")
     if depth_noise > 0 and skin != "half":
         raise ArgumentError("depth_noise weighs a point along its ray to one camera: it needs the half skin "
                             "(a fused cloud's rays are unknown)")
@@ -530,7 +445,7 @@ class HalfCylinderLikelihood:
         self.tau = float(tau)
         self.radii = np.asarray(skeleton.radii if radii is None else radii, dtype=np.float64).reshape(-1)
         self.backend = backend
-        self.head_extension = _check_extension(head_extension)
+        self.head_extension = check_extension(head_extension)
         self.depth_noise = check_depth_noise(depth_noise, skin)
         if skeleton.n_bones == 0:
             raise ArgumentError(f"skeleton {skeleton.name!r} has no bones to carry a skin")
