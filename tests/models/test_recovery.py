@@ -11,7 +11,7 @@ from artrack.errors import ArgumentError
 from artrack.filter import Tracker
 from artrack.models.likelihood import HalfCylinderLikelihood
 from artrack.models.limbs import grouped_anneal
-from artrack.models.recovery import LIMB_STEP, ROOT_STEP, TORSO_STEP, BodyPartRecovery
+from artrack.models.recovery import HEADING_TURNS, LIMB_STEP, ROOT_STEP, TORSO_STEP, BodyPartRecovery
 from artrack.models.sensor import StereoCamera, simulate_points
 
 HUMAN = default_human()
@@ -73,7 +73,9 @@ def test_a_gain_below_the_penalty_keeps_the_pose():
                                       ({"inject": 0}, "inject"), ({"inject": 1.5}, "inject"),
                                       ({"penalty": -1.0}, "penalty"), ({"penalty": float("nan")}, "penalty"),
                                       ({"frame_time": 0.0}, "frame_time"), ({"n": 2.5}, "n >= 2"),
-                                      ({"torso": "first"}, "torso must be one of before, after, off")])
+                                      ({"torso": "first"}, "torso must be one of before, after, off"),
+                                      ({"heading_turns": (0.3, float("nan"))}, "heading_turns must be finite"),
+                                      ({"heading_turns": ("left",)}, "heading_turns must be numbers")])
 def test_bad_arguments_name_what_is_wrong(kw, word):
     with pytest.raises(ArgumentError, match=word):
         BodyPartRecovery(HUMAN, _lik(), **kw)
@@ -239,3 +241,48 @@ def test_recovery_keeps_a_track_on_a_fast_arm():
     # 0.44 rad behind after six frames, against 1.06 without (0.15 when the torso is not searched first:
     # moving the torso explains part of a misplaced arm's points, see BodyPartRecovery's torso option)
     assert err[False] < 0.5 and err[True] > 2 * err[False]
+
+
+def test_heading_turns_are_about_the_roots_vertical_and_scale_with_the_frame_time():
+    r30 = BodyPartRecovery(HUMAN, _lik())
+    r120 = BodyPartRecovery(HUMAN, _lik(), frame_time=1 / 120)
+    assert HUMAN.dof_names[r30.heading] == "pelvis.Ry"
+    np.testing.assert_allclose(r30.turns, HEADING_TURNS)
+    np.testing.assert_allclose(r120.turns, np.array(HEADING_TURNS) / 4)
+    assert BodyPartRecovery(HUMAN, _lik(), heading_turns=()).turns.size == 0
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_person_who_turned_fast_is_found_again(seed):
+    # the truth turned 0.45 rad about the vertical in one frame (a spin), the best particle still facing
+    # the camera: the torso's step (0.05 rad) cannot reach it, a start turned by 0.3 or 0.6 rad can
+    old = _pose(l_shoulder__Rz=0.3, r_shoulder__Rz=-0.3)
+    new = old.copy()
+    h = HUMAN.dof_index("pelvis.Ry")
+    new[h] += 0.45
+    pts = _cloud(new, seed)
+    lik = _lik()
+    found = {}
+    for turns in ((), None):
+        r = BodyPartRecovery(HUMAN, lik, heading_turns=turns)
+        theta, score = r.search(old, pts, np.random.default_rng(seed))
+        found[turns is None] = abs(theta[h] - new[h])
+    assert found[True] < 0.2 < 0.3 < found[False]  # measured: 0.02-0.13 against 0.33-0.39 (seeds 0-4)
+
+
+def test_the_torso_is_also_searched_from_its_motion_continued():
+    # the person keeps turning at 0.25 rad a frame; no fixed turn reaches 0.5 from 0.25 ahead of the start
+    # better than the motion does, and the search starts there (heading_turns=() isolates the motion)
+    h = HUMAN.dof_index("pelvis.Ry")
+    old = _pose()
+    old[h] = 0.25
+    new = _pose()
+    new[h] = 0.5
+    pts = _cloud(new)
+    lik = _lik()
+    r = BodyPartRecovery(HUMAN, lik, heading_turns=())
+    motion = np.zeros(HUMAN.n_dof)
+    motion[h] = 0.25
+    without, _ = r.search(old, pts, np.random.default_rng(0))
+    with_motion, _ = r.search(old, pts, np.random.default_rng(0), motion=motion)
+    assert abs(with_motion[h] - new[h]) < 0.05 < abs(without[h] - new[h])

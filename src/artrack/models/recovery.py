@@ -30,6 +30,16 @@ synthetic arm that rises 0.2 rad a frame moving the torso first explains part
 of the misplaced arm's points (0.44 rad behind after six frames, 0.15 without
 the torso's search; ``tests/models/test_recovery.py``).
 
+People turn faster than that step: the shared kick spins twice (12 rad in
+under 10 s, up to 0.39 rad a frame at 30 Hz) and a walker turning a corner
+turns 0.05-0.1 rad a frame. The torso's search therefore also starts from the
+heading (the root's rotation about the vertical) turned by each of
+:data:`HEADING_TURNS` (radians a reference frame) and, given the motion, from
+the torso's motion continued; each start is refitted by the same anneal and
+the best of them competes as the torso's refit. Whole clips at 250 particles,
+4 seeds (``/work/notes/s7``): kick 14.4 -> {KICK} cm, walk-turn-left 6.65 ->
+{WTL}, CMU 131_01 2.45 -> {CMU}, punch, bye and run within their seeds' spread.
+
 The search's spread per DoF is a bound on how far a person moves in one
 frame, not a learned variance: :data:`LIMB_STEP` rad for a limb's angles,
 :data:`TORSO_STEP` rad for the torso's and :data:`ROOT_STEP` m for the root's
@@ -56,8 +66,10 @@ import numpy as np
 from ..core.skeleton import TRANSLATION, Skeleton
 from ..errors import ArgumentError
 from .limbs import LIMBS, grouped_anneal
+from .priors.dynamics import root_dofs
 
-__all__ = ["BodyPartRecovery", "TORSO_JOINTS", "LIMB_STEP", "TORSO_STEP", "ROOT_STEP", "REFERENCE_FRAME_TIME"]
+__all__ = ["BodyPartRecovery", "TORSO_JOINTS", "LIMB_STEP", "TORSO_STEP", "ROOT_STEP", "HEADING_TURNS",
+           "REFERENCE_FRAME_TIME"]
 
 #: the joints of the torso group, besides the root (the spine, the neck); absent ones are skipped
 TORSO_JOINTS = ("spine", "neck")
@@ -76,6 +88,9 @@ PENALTY = 0.0
 #: when the torso group is searched: before the limbs, after them, or not at all
 TORSO_ORDERS = ("before", "after", "off")
 TORSO_ORDER = "before"
+#: the heading turns (radians a reference frame) the torso's search also starts from (see the module
+#: docstring); () searches from the best particle's heading alone
+HEADING_TURNS = (-0.6, -0.3, 0.3, 0.6)
 #: the frame time the steps are given for (30 Hz)
 REFERENCE_FRAME_TIME = 1.0 / 30.0
 
@@ -92,10 +107,14 @@ class BodyPartRecovery:
     inject : how many of the filter's particles the recovered pose replaces (≥ 1)
     torso : "before" (default :data:`TORSO_ORDER`), "after" the limbs, or "off"
     penalty : nats per DoF a group's refit must gain to be kept (default :data:`PENALTY`, 0)
+    heading_turns : radians a reference frame the torso's search also turns the heading by (default
+        :data:`HEADING_TURNS`; () for none, and none on a skeleton whose root has no rotation about the
+        vertical)
     """
 
     def __init__(self, model: Skeleton, likelihood, *, frame_time: float = REFERENCE_FRAME_TIME, n: int = 24,
-                 layers: int = 3, inject: int = 1, torso: str | None = None, penalty: float | None = None):
+                 layers: int = 3, inject: int = 1, torso: str | None = None, penalty: float | None = None,
+                 heading_turns=None):
         if not isinstance(model, Skeleton):
             raise TypeError(f"model must be a Skeleton, got {type(model).__name__}")
         if not (np.isfinite(frame_time) and frame_time > 0):
@@ -129,6 +148,16 @@ class BodyPartRecovery:
         limb_dofs = np.concatenate([d for k, d in self.groups.items() if k != "torso"] or [np.zeros(0, np.int64)])
         step[limb_dofs] = LIMB_STEP
         self.step = step * r
+        turns = HEADING_TURNS if heading_turns is None else heading_turns
+        try:
+            turns = np.asarray(turns, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            raise ArgumentError(f"heading_turns must be numbers (radians), got {heading_turns!r}") from None
+        if not np.all(np.isfinite(turns)):
+            raise ArgumentError(f"heading_turns must be finite (radians), got {turns.tolist()}")
+        heading = [d for d in root_dofs(model, heading=True) if kind[d] != TRANSLATION]
+        self.heading = int(heading[0]) if heading else None
+        self.turns = turns * r if self.heading is not None else np.zeros(0)
         self.last_report: dict | None = None
 
     def __repr__(self):
@@ -141,14 +170,16 @@ class BodyPartRecovery:
     def _search(self, theta, groups, points, rng, ahead=None):
         """Every group in ``groups`` refitted from ``theta`` side by side: (G, D) winners.
 
-        ``ahead`` (D,): a second start, the motion continued; half of each group's particles start there.
+        ``theta`` (D,), or (G, D): each group's own start. ``ahead`` (D,): a second start, the motion
+        continued; half of each group's particles start there.
         """
         D = self.model.n_dof
         G = len(groups)
         mask = np.zeros((G, D), bool)
         for g, dofs in enumerate(groups):
             mask[g, dofs] = True
-        X = np.repeat(np.repeat(theta[None, None, :], G, axis=0), self.n, axis=1)  # (G, n, D)
+        starts = np.broadcast_to(np.asarray(theta, dtype=np.float64).reshape(-1, D), (G, D))
+        X = np.repeat(starts[:, None, :], self.n, axis=1)  # (G, n, D)
         if ahead is not None:
             h = self.n // 2
             X[:, h:] = np.where(mask[:, None, :], ahead[None, None, :], X[:, h:])
@@ -159,10 +190,24 @@ class BodyPartRecovery:
         # the first particle of each group is θ itself: a search never ends worse than it started
         return grouped_anneal(self.model, self.likelihood, points, X, rng, self.layers, mask)
 
-    def _torso(self, theta, score, points, rng, report):
-        """The torso group refitted from ``theta``, kept when it gains more than the penalty."""
-        torso = self._search(theta, [self.groups["torso"]], points, rng)[0]
-        s = float(self.likelihood.log_likelihood(torso[None, :], points)[0])
+    def _torso(self, theta, score, points, rng, report, ahead=None):
+        """The torso group refitted from ``theta``, from its heading turned by each of the turns and from
+        ``ahead`` (the torso's motion continued), the best kept when it gains more than the penalty."""
+        trunk = self.groups["torso"]
+        starts = [theta]
+        for turn in self.turns:
+            turned = theta.copy()
+            turned[self.heading] += turn
+            starts.append(turned)
+        if ahead is not None:
+            moved = theta.copy()
+            moved[trunk] = ahead[trunk]
+            starts.append(moved)
+        starts = self.model.clip(np.array(starts))
+        fits = self._search(starts, [trunk] * len(starts), points, rng)
+        ll = np.asarray(self.likelihood.log_likelihood(fits, points), dtype=np.float64)
+        best = int(np.argmax(ll))
+        torso, s = fits[best], float(ll[best])
         report["torso"] = s - score
         return (torso, s) if s - score > self.penalty * len(self.groups["torso"]) else (theta, score)
 
@@ -182,7 +227,7 @@ class BodyPartRecovery:
             score = float(lik.log_likelihood(theta[None, :], points)[0])
         report = {"start": score}
         if self.torso == "before":
-            theta, score = self._torso(theta, score, points, rng, report)
+            theta, score = self._torso(theta, score, points, rng, report, ahead)
         names = [k for k in self.groups if k != "torso"]
         if names:
             winners = self._search(theta, [self.groups[k] for k in names], points, rng, ahead)
@@ -197,7 +242,7 @@ class BodyPartRecovery:
             if s > score:
                 theta, score = combined, s
         if self.torso == "after":
-            theta, score = self._torso(theta, score, points, rng, report)
+            theta, score = self._torso(theta, score, points, rng, report, ahead)
         report["end"] = score
         self.last_report = report
         return theta, score
