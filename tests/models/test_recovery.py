@@ -75,7 +75,8 @@ def test_a_gain_below_the_penalty_keeps_the_pose():
                                       ({"frame_time": 0.0}, "frame_time"), ({"n": 2.5}, "n >= 2"),
                                       ({"torso": "first"}, "torso must be one of before, after, off"),
                                       ({"heading_turns": (0.3, float("nan"))}, "heading_turns must be finite"),
-                                      ({"heading_turns": ("left",)}, "heading_turns must be numbers")])
+                                      ({"heading_turns": ("left",)}, "heading_turns must be numbers"),
+                                      ({"turn_margin": -1.0}, "turn_margin"), ({"turn_margin": "1"}, "turn_margin")])
 def test_bad_arguments_name_what_is_wrong(kw, word):
     with pytest.raises(ArgumentError, match=word):
         BodyPartRecovery(HUMAN, _lik(), **kw)
@@ -286,3 +287,18 @@ def test_the_torso_is_also_searched_from_its_motion_continued():
     without, _ = r.search(old, pts, np.random.default_rng(0))
     with_motion, _ = r.search(old, pts, np.random.default_rng(0), motion=motion)
     assert abs(with_motion[h] - new[h]) < 0.05 < abs(without[h] - new[h])
+
+
+def test_a_turn_that_gains_less_than_the_margin_is_not_taken():
+    # the same fast turn as above, but a margin no turn can reach: the plain refit's heading is kept
+    old = _pose(l_shoulder__Rz=0.3, r_shoulder__Rz=-0.3)
+    new = old.copy()
+    h = HUMAN.dof_index("pelvis.Ry")
+    new[h] += 0.45
+    pts = _cloud(new)
+    lik = _lik()
+    plain, _ = BodyPartRecovery(HUMAN, lik, heading_turns=()).search(old, pts, np.random.default_rng(0))
+    r = BodyPartRecovery(HUMAN, lik, turn_margin=1e9)
+    assert r.turn_margin == 1e9
+    kept, _ = r.search(old, pts, np.random.default_rng(0))
+    assert abs(kept[h] - new[h]) > 0.3 and abs(plain[h] - new[h]) > 0.3

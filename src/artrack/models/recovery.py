@@ -36,9 +36,13 @@ turns 0.05-0.1 rad a frame. The torso's search therefore also starts from the
 heading (the root's rotation about the vertical) turned by each of
 :data:`HEADING_TURNS` (radians a reference frame) and, given the motion, from
 the torso's motion continued; each start is refitted by the same anneal and
-the best of them competes as the torso's refit. Whole clips at 250 particles,
-4 seeds (``/work/notes/s7``): kick 14.4 -> {KICK} cm, walk-turn-left 6.65 ->
-{WTL}, CMU 131_01 2.45 -> {CMU}, punch, bye and run within their seeds' spread.
+the best of them, if it gains :data:`TURN_MARGIN` (1 nat) over the refit from
+the particle's own heading, competes as the torso's refit. Leave-one-clip-out,
+whole clips, 250 particles, mean E over seeds 0-3 (cm), before / the turns
+without the margin / with it: kick 14.4 / 10.4 / 9.1, walk 12.2 / 10.4 /
+10.1, raise-up-both-hands 2.2 / 2.6 / 1.9, bow 2.8 / 2.9 / 2.6, walk-turn-left
+6.7 / 6.7 / 8.2, punch 5.4 / 5.3 / 6.0 (±0.3-1.2 over the seeds); the mean of
+the eleven shared clips 5.24 / 4.71 / 4.66.
 
 The search's spread per DoF is a bound on how far a person moves in one
 frame, not a learned variance: :data:`LIMB_STEP` rad for a limb's angles,
@@ -54,9 +58,10 @@ trade a tracker makes to keep up with motion its prior has not seen
 without its importance correction). The paper's protocol never uses it
 (``TrackConfig.recovery`` is off there).
 
-Cost: ``(1 + 4) · n · layers`` evaluations of the likelihood a frame in two
-batches (``n`` = 24, ``layers`` = 3: 360, against 1500 for 500 particles
-and 3 annealed layers).
+Cost: ``(T + 4) · n · layers`` evaluations of the likelihood a frame in two
+batches, ``T`` the torso's starts (1 + 4 turns + the motion continued: 6;
+``n`` = 24, ``layers`` = 3: 720, against 1500 for 500 particles and 3
+annealed layers).
 """
 
 from __future__ import annotations
@@ -69,7 +74,7 @@ from .limbs import LIMBS, grouped_anneal
 from .priors.dynamics import root_dofs
 
 __all__ = ["BodyPartRecovery", "TORSO_JOINTS", "LIMB_STEP", "TORSO_STEP", "ROOT_STEP", "HEADING_TURNS",
-           "REFERENCE_FRAME_TIME"]
+           "TURN_MARGIN", "REFERENCE_FRAME_TIME"]
 
 #: the joints of the torso group, besides the root (the spine, the neck); absent ones are skipped
 TORSO_JOINTS = ("spine", "neck")
@@ -91,6 +96,10 @@ TORSO_ORDER = "before"
 #: the heading turns (radians a reference frame) the torso's search also starts from (see the module
 #: docstring); () searches from the best particle's heading alone
 HEADING_TURNS = (-0.6, -0.3, 0.3, 0.6)
+#: what a start other than the best particle's own (a turned heading, the motion continued) must gain over
+#: the refit from it, in nats, to be taken: the extra starts are five more tries at the same fit, and on a
+#: person raising both arms without turning one of them would otherwise win by chance (see the docstring)
+TURN_MARGIN = 1.0
 #: the frame time the steps are given for (30 Hz)
 REFERENCE_FRAME_TIME = 1.0 / 30.0
 
@@ -110,11 +119,13 @@ class BodyPartRecovery:
     heading_turns : radians a reference frame the torso's search also turns the heading by (default
         :data:`HEADING_TURNS`; () for none, and none on a skeleton whose root has no rotation about the
         vertical)
+    turn_margin : nats a turned (or continued) start must gain over the plain refit to be taken (default
+        :data:`TURN_MARGIN`)
     """
 
     def __init__(self, model: Skeleton, likelihood, *, frame_time: float = REFERENCE_FRAME_TIME, n: int = 24,
                  layers: int = 3, inject: int = 1, torso: str | None = None, penalty: float | None = None,
-                 heading_turns=None):
+                 heading_turns=None, turn_margin: float | None = None):
         if not isinstance(model, Skeleton):
             raise TypeError(f"model must be a Skeleton, got {type(model).__name__}")
         if not (np.isfinite(frame_time) and frame_time > 0):
@@ -158,6 +169,11 @@ class BodyPartRecovery:
         heading = [d for d in root_dofs(model, heading=True) if kind[d] != TRANSLATION]
         self.heading = int(heading[0]) if heading else None
         self.turns = turns * r if self.heading is not None else np.zeros(0)
+        margin = TURN_MARGIN if turn_margin is None else turn_margin
+        if isinstance(margin, bool) or not isinstance(margin, (int, float, np.floating, np.integer)) \
+                or not (np.isfinite(margin) and margin >= 0):
+            raise ArgumentError(f"turn_margin must be a finite number of nats >= 0, got {turn_margin!r}")
+        self.turn_margin = float(margin)
         self.last_report: dict | None = None
 
     def __repr__(self):
@@ -207,6 +223,8 @@ class BodyPartRecovery:
         fits = self._search(starts, [trunk] * len(starts), points, rng)
         ll = np.asarray(self.likelihood.log_likelihood(fits, points), dtype=np.float64)
         best = int(np.argmax(ll))
+        if ll[best] - ll[0] < self.turn_margin:
+            best = 0
         torso, s = fits[best], float(ll[best])
         report["torso"] = s - score
         return (torso, s) if s - score > self.penalty * len(self.groups["torso"]) else (theta, score)
