@@ -30,9 +30,9 @@ synthetic arm that rises 0.2 rad a frame moving the torso first explains part
 of the misplaced arm's points (0.44 rad behind after six frames, 0.15 without
 the torso's search; ``tests/models/test_recovery.py``).
 
-People turn faster than that step: the shared kick spins twice (12 rad in
-under 10 s, up to 0.39 rad a frame at 30 Hz) and a walker turning a corner
-turns 0.05-0.1 rad a frame. The torso's search therefore also starts from the
+People turn faster than that step: the shared kick spins three times (19 rad
+in 12 s, up to 0.39 rad a frame at 30 Hz), and the shared walker turning left
+up to 0.06 rad a frame. The torso's search therefore also starts from the
 heading (the root's rotation about the vertical) turned by each of
 :data:`HEADING_TURNS` (radians a reference frame) and, given the motion, from
 the torso's motion continued; each start is refitted by the same anneal and
