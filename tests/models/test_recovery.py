@@ -253,15 +253,20 @@ def test_heading_turns_are_about_the_roots_vertical_and_scale_with_the_frame_tim
     assert BodyPartRecovery(HUMAN, _lik(), heading_turns=()).turns.size == 0
 
 
-@pytest.mark.parametrize("seed", [0, 1])
-def test_a_person_who_turned_fast_is_found_again(seed):
-    # the truth turned 0.45 rad about the vertical in one frame (a spin), the best particle still facing
-    # the camera: the torso's step (0.05 rad) cannot reach it, a start turned by 0.3 or 0.6 rad can
+def _turned(seed=0):
+    """The best particle facing the camera, the truth turned 0.45 rad about the vertical in one frame (a
+    spin): ``(old, new, heading DoF, cloud of new)``."""
     old = _pose(l_shoulder__Rz=0.3, r_shoulder__Rz=-0.3)
     new = old.copy()
     h = HUMAN.dof_index("pelvis.Ry")
     new[h] += 0.45
-    pts = _cloud(new, seed)
+    return old, new, h, _cloud(new, seed)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_person_who_turned_fast_is_found_again(seed):
+    # the torso's step (0.05 rad) cannot reach the turned truth, a start turned by 0.3 or 0.6 rad can
+    old, new, h, pts = _turned(seed)
     lik = _lik()
     found = {}
     for turns in ((), None):
@@ -291,11 +296,7 @@ def test_the_torso_is_also_searched_from_its_motion_continued():
 
 def test_a_turn_that_gains_less_than_the_margin_is_not_taken():
     # the same fast turn as above, but a margin no turn can reach: the plain refit's heading is kept
-    old = _pose(l_shoulder__Rz=0.3, r_shoulder__Rz=-0.3)
-    new = old.copy()
-    h = HUMAN.dof_index("pelvis.Ry")
-    new[h] += 0.45
-    pts = _cloud(new)
+    old, new, h, pts = _turned()
     lik = _lik()
     plain, _ = BodyPartRecovery(HUMAN, lik, heading_turns=()).search(old, pts, np.random.default_rng(0))
     r = BodyPartRecovery(HUMAN, lik, turn_margin=1e9)

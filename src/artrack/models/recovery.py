@@ -104,6 +104,14 @@ TURN_MARGIN = 1.0
 REFERENCE_FRAME_TIME = 1.0 / 30.0
 
 
+def _nats(value, name: str) -> float:
+    """``value`` as a float number of nats >= 0, or an :class:`ArgumentError` naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+            or not (np.isfinite(value) and value >= 0):
+        raise ArgumentError(f"{name} must be a finite number of nats >= 0, got {value!r}")
+    return float(value)
+
+
 class BodyPartRecovery:
     """The search of the module docstring for ``model`` and ``likelihood`` (anything with
     ``log_likelihood(theta (N, D), points (K, 3)) -> (N,)``).
@@ -140,10 +148,7 @@ class BodyPartRecovery:
         if order not in TORSO_ORDERS:
             raise ArgumentError(f"torso must be one of {', '.join(TORSO_ORDERS)}, got {order!r}")
         self.torso = order
-        penalty = PENALTY if penalty is None else penalty
-        if not (np.isfinite(penalty) and penalty >= 0):
-            raise ArgumentError(f"penalty must be a finite number of nats >= 0, got {penalty}")
-        self.penalty = float(penalty)
+        self.penalty = _nats(PENALTY if penalty is None else penalty, "penalty")
         self.model, self.likelihood = model, likelihood
         self.n, self.layers, self.inject = int(n), int(layers), int(inject)
         r = float(frame_time) / REFERENCE_FRAME_TIME
@@ -169,11 +174,7 @@ class BodyPartRecovery:
         heading = [d for d in root_dofs(model, heading=True) if kind[d] != TRANSLATION]
         self.heading = int(heading[0]) if heading else None
         self.turns = turns * r if self.heading is not None else np.zeros(0)
-        margin = TURN_MARGIN if turn_margin is None else turn_margin
-        if isinstance(margin, bool) or not isinstance(margin, (int, float, np.floating, np.integer)) \
-                or not (np.isfinite(margin) and margin >= 0):
-            raise ArgumentError(f"turn_margin must be a finite number of nats >= 0, got {turn_margin!r}")
-        self.turn_margin = float(margin)
+        self.turn_margin = _nats(TURN_MARGIN if turn_margin is None else turn_margin, "turn_margin")
         self.last_report: dict | None = None
 
     def __repr__(self):
