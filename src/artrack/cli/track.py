@@ -163,6 +163,13 @@ def register(app: typer.Typer) -> None:
                                                         "the depth noise: auto (with a library prior), camera "
                                                         "(always, when the noise is known) or off (the paper's "
                                                         "distance)."),
+        trunk: str = typer.Option("auto", "--trunk", help="Weigh the particles also by a Gaussian on the "
+                                                          "torso's angles against the pelvis, learned from "
+                                                          "the recordings (the cloud cannot tell a tilted "
+                                                          "pelvis under a bent torso from an upright one): "
+                                                          "auto (with a library prior that has one), on (also "
+                                                          "fitted to the clip learned from) or off (the "
+                                                          "paper's weights)."),
     ):
         """Track a clip (simulated stereo camera) or a recorded point-cloud sequence; write DIR/metrics.json,
         estimate.npz, estimate.bvh, error.png and config.toml (repeat the run with --config DIR/config.toml)."""
@@ -177,7 +184,8 @@ def register(app: typer.Typer) -> None:
             config = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
                                  ess_threshold=ess_threshold, estimator=estimator, scale=parse_scales(scale),
                                  sigma=sigma, tau=tau, layers=layers, start_velocity=start_velocity,
-                                 anneal_partitioned=partitioned, recovery=recovery, rays=rays)
+                                 anneal_partitioned=partitioned, recovery=recovery, rays=rays,
+                                 trunk=trunk)
             _checks.before_tracking(out, particles, k, frames, bvh, force)  # before any work: --out, memory
             if depth_noise is not None and points_path is None:
                 raise ArgumentError("--depth-noise is for recorded points (--points FILE); a simulated clip "

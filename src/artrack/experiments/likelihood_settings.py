@@ -6,7 +6,9 @@
   (``TrackConfig.rays``; "Depth noise along the ray" in :mod:`artrack.models.likelihood`), from the clip's
   own value or its camera model;
 * :func:`sequence_depth_noise` and :func:`check_depth_noise`: κ from a point-cloud file's stereo camera, and
-  a user's κ checked.
+  a user's κ checked;
+* :func:`trunk_prior` and :func:`weigh_trunk`: the static prior on the torso's angles against the pelvis
+  that the filter's weights include (``TrackConfig.trunk``; :mod:`artrack.models.priors.trunk`).
 
 Each takes a :class:`~artrack.experiments.run.Clip` and a :class:`~artrack.experiments.run.TrackConfig`
 (or plain values); :mod:`artrack.experiments.run` re-exports them.
@@ -19,7 +21,8 @@ import numpy as np
 from ..core.kinematics import forward_kinematics
 from ..errors import ArgumentError
 
-__all__ = ["head_extension", "ray_noise", "sequence_depth_noise", "check_depth_noise"]
+__all__ = ["head_extension", "ray_noise", "sequence_depth_noise", "check_depth_noise", "trunk_prior",
+           "weigh_trunk"]
 
 
 def head_extension(clip, config, library) -> float:
@@ -75,3 +78,33 @@ def check_depth_noise(depth_noise):
         return check(depth_noise)
     except TypeError as e:  # a user's value: one kind of error for every way it is wrong
         raise ArgumentError(str(e)) from None
+
+
+def trunk_prior(config, library, learn_from=None, clip=None):
+    """The :class:`~artrack.models.priors.trunk.TrunkPrior` of a track by ``config.trunk``, or None.
+
+    "off": none (the paper's weights). "auto": the library's, when the prior comes from a library that
+    has one (a file written before the trunk prior has none); none when the variances are learned from a
+    clip (the paper's protocol unchanged). "on": the library's, else one fitted to the angles of the clip
+    the variances are learned from (``learn_from``, default ``clip`` itself).
+    """
+    from ..models.priors.trunk import fit_trunk
+
+    if config.trunk == "off":
+        return None
+    if library is not None:
+        return getattr(library, "trunk_prior", None)
+    if config.trunk == "auto":
+        return None
+    src = learn_from if learn_from is not None else clip
+    return None if src is None else fit_trunk(src.model, [src.theta])
+
+
+def weigh_trunk(likelihood, trunk, model):
+    """``likelihood`` times ``trunk`` (:class:`~artrack.models.priors.trunk.TrunkWeighted`), or as it is when
+    ``trunk`` is None or ``model`` lacks its DoFs (another skeleton)."""
+    from ..models.priors.trunk import TrunkWeighted
+
+    if trunk is None or any(n not in model.dof_names for n in trunk.dof_names):
+        return likelihood
+    return TrunkWeighted(likelihood, trunk, model)

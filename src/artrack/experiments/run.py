@@ -38,13 +38,15 @@ from ..core.kinematics import forward_kinematics
 from ..metrics import evaluate, smoothness
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
-from .likelihood_settings import check_depth_noise, head_extension, ray_noise, sequence_depth_noise
+from .likelihood_settings import (check_depth_noise, head_extension, ray_noise, sequence_depth_noise, trunk_prior,
+                                  weigh_trunk)
 
 __all__ = ["Clip", "TrackConfig", "TrackResult", "prepare_clip", "learn_prior", "run_tracking", "resolve_library",
            "PRIOR_NAMES", "PAPER_PRIORS", "DEFAULT_PARTICLES", "OutOfViewWarning", "user_config", "USER_LAYERS",
            "USER_RECOVERY", "make_tracker", "make_likelihood",
            # re-exported from .likelihood_settings
-           "head_extension", "ray_noise", "sequence_depth_noise", "check_depth_noise"]
+           "head_extension", "ray_noise", "sequence_depth_noise", "check_depth_noise", "trunk_prior",
+           "weigh_trunk"]
 
 #: every prior a run can use; a sweep's seeds use the index here, so new priors go at the END
 #: (the seeds of every existing run stay as they were)
@@ -116,6 +118,9 @@ HEADS = ("auto", "joint", "measured")
 #: TrackConfig.rays: the likelihood's depth noise along each point's ray ("off": the paper's distance;
 #: "camera": the clip's camera model's; "auto")
 RAYS = ("auto", "camera", "off")
+#: TrackConfig.trunk: the static prior on the torso's angles against the pelvis in the filter's weights
+#: ("off": the paper's weights; "on": the library's or the learned-from clip's; "auto")
+TRUNKS = ("auto", "on", "off")
 
 
 @dataclass(frozen=True)
@@ -162,6 +167,12 @@ class TrackConfig:
     camera, :attr:`artrack.models.sensor.StereoCamera.depth_noise`): "off" (the paper's Euclidean distance),
     "camera" (always, when the clip has a camera model) or "auto" (as "camera" when the prior comes from a
     library, "off" when it is learned from the clip: the paper's protocol unchanged).
+
+    ``trunk``: whether the filter weighs particles by the likelihood times a static Gaussian on the torso's
+    angles against the pelvis, learned from the recordings (:mod:`artrack.models.priors.trunk`: the cloud
+    cannot tell a tilted pelvis under a bent torso from an upright one): "off" (the paper's weights), "on"
+    (the library's, or fitted to the clip the variances are learned from) or "auto" (the library's when the
+    prior comes from a library that has one, off when it is learned from the clip).
     """
 
     prior: str = "projected"
@@ -181,10 +192,13 @@ class TrackConfig:
     recovery: bool = False
     head: str = "auto"
     rays: str = "auto"
+    trunk: str = "auto"
 
     def __post_init__(self):
         if self.head not in HEADS:
             raise ArgumentError(f"head must be one of {', '.join(HEADS)}, got {self.head!r}")
+        if self.trunk not in TRUNKS:
+            raise ArgumentError(f"trunk must be one of {', '.join(TRUNKS)}, got {self.trunk!r}")
         if self.rays not in RAYS:
             raise ArgumentError(f"rays must be one of {', '.join(RAYS)}, got {self.rays!r}")
         if self.prior not in PRIOR_NAMES:
@@ -494,7 +508,9 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
             prior_source = "clip:" + (src.source or src.name)
     head = head_extension(clip, config, library)
     kappa = ray_noise(clip, config, library)
-    likelihood = make_likelihood(clip, config.sigma, config.tau, head, kappa)
+    data_likelihood = make_likelihood(clip, config.sigma, config.tau, head, kappa)
+    trunk = trunk_prior(config, library, learn_from, clip)
+    likelihood = weigh_trunk(data_likelihood, trunk, clip.model)
     initial = clip.model.clip(clip.theta[0])
     tracker = make_tracker(clip.model, prior, likelihood, config, rng, initial, clip.frame_time)
     T = clip.n_frames
@@ -535,6 +551,7 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
         "config": asdict(config),
         "prior_source": prior_source, "dynamics": dynamics, "head_extension_m": head,
         "depth_noise_per_m": kappa,
+        "trunk_prior": trunk.describe() if likelihood is not data_likelihood else None,
     }
     if regime is not None:
         metrics["regime"] = regime

@@ -201,12 +201,12 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
 
     ``frames``: at least the first ``init_frames`` clouds (K_t, 3), metres, input frame; the other
     arguments as for :func:`track_points`. The likelihood is :func:`track_points`'s: the skin's head measured
-    on the first cloud (``config.head``) and, given ``depth_noise`` and the half skin, the rays weighed by it
-    (``config.rays``).
+    on the first cloud (``config.head``), given ``depth_noise`` and the half skin, the rays weighed by it
+    (``config.rays``), and the library's trunk prior in the weights (``config.trunk``).
     """
     from ..models.initialisation import initialise
     from ..models.priors.regimes import RegimeLibrary
-    from .likelihood_settings import head_extension, ray_noise
+    from .likelihood_settings import head_extension, ray_noise, trunk_prior, weigh_trunk
     from .run import make_likelihood, make_tracker, resolve_library
 
     depth_noise = check_depth_noise(depth_noise)
@@ -231,6 +231,7 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
                             frame_time=frame_time, source=source, skin=skin, depth_noise=depth_noise)
     likelihood = make_likelihood(first, config.sigma, config.tau, head_extension(first, config, library),
                                  ray_noise(first, config, library))
+    likelihood = weigh_trunk(likelihood, trunk_prior(config, library), init.model)
     tracker = make_tracker(init.model, prior, likelihood, config, np.random.default_rng(track_seq),
                            init.model.clip(init.theta0), frame_time)
     return tracker, init

@@ -153,7 +153,9 @@ class Tracker:
     ----------
     model : Skeleton — the tracking model
     prior : PriorLike — ``p(θ_t | θ_{t-1})``
-    likelihood : LikelihoodLike — ``p(Z_t | θ_t)``
+    likelihood : LikelihoodLike — ``p(Z_t | θ_t)``, the weights; one that also holds a static pose prior
+        (:class:`artrack.models.priors.trunk.TrunkWeighted`) names the likelihood alone ``data``, which
+        :attr:`Estimate.log_likelihood` reports
     n_particles : int ≥ 1
     rng : numpy.random.Generator — the only source of randomness
     initial_theta : (D,) — the pose the filter starts at (all particles equal)
@@ -289,8 +291,9 @@ class Tracker:
         t2 = time.perf_counter()
         theta, positions = self._estimate(weights)
         self.previous_thetas = (self.previous_thetas + [theta])[-2:]
-        if len(pts):
-            est_ll = float(np.asarray(self.likelihood.log_likelihood(theta[None, :], pts))[0])
+        if len(pts):  # the estimate's likelihood alone, without a static pose prior the weights may hold
+            data = getattr(self.likelihood, "data", self.likelihood)
+            est_ll = float(np.asarray(data.log_likelihood(theta[None, :], pts))[0])
         else:
             est_ll = float("nan")
         t3 = time.perf_counter()

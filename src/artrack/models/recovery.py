@@ -44,6 +44,13 @@ without the margin / with it: kick 14.4 / 10.4 / 9.1, walk 12.2 / 10.4 /
 6.7 / 6.7 / 8.2, punch 5.4 / 5.3 / 6.0 (±0.3-1.2 over the seeds); the mean of
 the eleven shared clips 5.24 / 4.71 / 4.66.
 
+With the trunk prior in the weights (:mod:`artrack.models.priors.trunk`: the likelihood handed in is a
+:class:`~artrack.models.priors.trunk.TrunkWeighted`), the torso's search also starts from the same body
+with the torso's angles against the pelvis set to the prior's mean and the pelvis turned to keep the torso
+where it was (:func:`~artrack.models.priors.trunk.resplit_trunk`): a move along the direction the points
+cannot see, which the torso's search alone cannot make (the pelvis's tilt drags the legs along), so a
+track that drifted into a tilted pelvis under a bent torso can come back.
+
 The search's spread per DoF is a bound on how far a person moves in one
 frame, not a learned variance: :data:`LIMB_STEP` rad for a limb's angles,
 :data:`TORSO_STEP` rad for the torso's and :data:`ROOT_STEP` m for the root's
@@ -129,11 +136,13 @@ class BodyPartRecovery:
         vertical)
     turn_margin : nats a turned (or continued) start must gain over the plain refit to be taken (default
         :data:`TURN_MARGIN`)
+    resplit : with a trunk-weighted likelihood, also start the torso's search from the trunk prior's mean
+        (:func:`~artrack.models.priors.trunk.resplit_trunk`; default True)
     """
 
     def __init__(self, model: Skeleton, likelihood, *, frame_time: float = REFERENCE_FRAME_TIME, n: int = 24,
                  layers: int = 3, inject: int = 1, torso: str | None = None, penalty: float | None = None,
-                 heading_turns=None, turn_margin: float | None = None):
+                 heading_turns=None, turn_margin: float | None = None, resplit: bool = True):
         if not isinstance(model, Skeleton):
             raise TypeError(f"model must be a Skeleton, got {type(model).__name__}")
         if not (np.isfinite(frame_time) and frame_time > 0):
@@ -175,6 +184,13 @@ class BodyPartRecovery:
         self.heading = int(heading[0]) if heading else None
         self.turns = turns * r if self.heading is not None else np.zeros(0)
         self.turn_margin = _nats(TURN_MARGIN if turn_margin is None else turn_margin, "turn_margin")
+        if not isinstance(resplit, bool):
+            raise ArgumentError(f"resplit must be True or False, got {resplit!r}")
+        from .priors.trunk import TrunkPrior, trunk_dofs
+
+        trunk = getattr(likelihood, "trunk", None)  # a TrunkWeighted likelihood's prior
+        self.trunk = trunk if resplit and isinstance(trunk, TrunkPrior) and trunk.dof_names == trunk_dofs(model) \
+            and model.parents[model.index(trunk_dofs(model)[0].split(".")[0])] == 0 else None
         self.last_report: dict | None = None
 
     def __repr__(self):
@@ -220,6 +236,10 @@ class BodyPartRecovery:
             moved = theta.copy()
             moved[trunk] = ahead[trunk]
             starts.append(moved)
+        if self.trunk is not None:  # the torso's bend handed back to the pelvis (module docstring)
+            from .priors.trunk import resplit_trunk
+
+            starts.append(resplit_trunk(self.model, theta, self.trunk.mean))
         starts = self.model.clip(np.array(starts))
         fits = self._search(starts, [trunk] * len(starts), points, rng)
         ll = np.asarray(self.likelihood.log_likelihood(fits, points), dtype=np.float64)

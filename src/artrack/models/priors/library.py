@@ -15,6 +15,8 @@ applies to any tracking skeleton with those names (:data:`artrack.core.humans.MO
   constant-velocity model (:class:`~.dynamics.ConstantVelocityPrior`);
 * ``calibration[prior][dynamics]``: ``{"factor": g, "points": {name: c}}`` —
   std factors found by :mod:`.calibration`;
+* ``trunk``: the mean and std of the spine joint's angles over every frame (:mod:`.trunk`; rad), or
+  absent (a file written before it, or another skeleton: no trunk prior);
 * ``provenance``: clips, frames, rates, dataset attribution, artrack version.
 
 Size independence. Lengths are stored in STATURES (the tracking skeleton's
@@ -107,6 +109,7 @@ class PriorLibrary:
     velocity : ``{root DoF name: {"damping": ρ, "spread": var, "noise": var, "pose_noise": var}}``
     calibration : ``{prior: {dynamics: {"factor": g, "points": {name: c}, ...}}}`` ({} = uncalibrated)
     provenance : ``{"clips": [...], "frames": n, "attribution": [...], "artrack_version": ..., ...}``
+    trunk : :meth:`.trunk.TrunkPrior.to_json` of the recordings' trunk angles, or None
     path : the file it was read from (not part of its value)
     """
 
@@ -117,6 +120,7 @@ class PriorLibrary:
     velocity: dict
     calibration: dict
     provenance: dict
+    trunk: dict | None = None
     path: str | None = field(default=None, compare=False)
 
     @property
@@ -130,6 +134,13 @@ class PriorLibrary:
         label = (f"artrack-{self.provenance.get('artrack_version', '?')}" if bundled or self.path is None
                  else str(self.path))
         return f"library:{label} ({self.n_clips} clips)"
+
+    @property
+    def trunk_prior(self):
+        """The :class:`~.trunk.TrunkPrior` learned with the library, or None."""
+        from .trunk import TrunkPrior
+
+        return None if self.trunk is None else TrunkPrior.from_json(self.trunk)
 
     @property
     def velocity_scope(self) -> str:
@@ -435,8 +446,12 @@ def fit_library(motions, *, names=None, calibrate: bool = True, attribution=(), 
         "units": "angles in rad per frame (variances rad^2); lengths in statures (the tracking skeleton's "
                  "standing height), variances in statures^2",
     }
+    from .trunk import fit_trunk
+
+    trunk = fit_trunk(model, [c.theta for c in clips])
     lib = PriorLibrary(frame_time=1.0 / rate, dof_names=tuple(dnames), end_effector_names=tuple(enames),
-                       variances=variances, velocity=velocity, calibration={}, provenance=provenance)
+                       variances=variances, velocity=velocity, calibration={}, provenance=provenance,
+                       trunk=None if trunk is None else trunk.to_json())
     if calibrate:
         from .calibration import calibrate_library
 
@@ -447,10 +462,13 @@ def fit_library(motions, *, names=None, calibrate: bool = True, attribution=(), 
 
 # ---------------------------------------------------------------------------------------------- files
 def _to_json(lib: PriorLibrary) -> dict:
-    return {"format": FORMAT, "format_version": FORMAT_VERSION, "frame_time": lib.frame_time,
-            "dof_names": list(lib.dof_names), "end_effector_names": list(lib.end_effector_names),
-            "variances": lib.variances, "velocity": lib.velocity, "calibration": lib.calibration,
-            "provenance": lib.provenance}
+    out = {"format": FORMAT, "format_version": FORMAT_VERSION, "frame_time": lib.frame_time,
+           "dof_names": list(lib.dof_names), "end_effector_names": list(lib.end_effector_names),
+           "variances": lib.variances, "velocity": lib.velocity, "calibration": lib.calibration,
+           "provenance": lib.provenance}
+    if lib.trunk is not None:
+        out["trunk"] = lib.trunk
+    return out
 
 
 def save_library(lib: PriorLibrary, path) -> None:
@@ -522,9 +540,19 @@ def _validate(d, where: str) -> PriorLibrary:
                 bad(f"calibration[{prior!r}][{dyn!r}] must be {{'factor': > 0, 'points': {{name: > 0}}}}")
     if not isinstance(d["provenance"], dict) or not isinstance(d["provenance"].get("clips", []), list):
         bad("provenance must be an object with a list of clips")
+    trunk = d.get("trunk")  # optional: a file written before the trunk prior has none
+    if trunk is not None:
+        from .trunk import TrunkPrior
+
+        try:
+            t = TrunkPrior.from_json(trunk)
+        except ArgumentError as e:
+            bad(str(e))
+        if any(n not in dn for n in t.dof_names):
+            bad(f"the trunk prior names DoFs the library does not have: {list(t.dof_names)}")
     return PriorLibrary(frame_time=float(d["frame_time"]), dof_names=tuple(dn), end_effector_names=tuple(en),
                         variances=d["variances"], velocity=d["velocity"], calibration=d["calibration"],
-                        provenance=d["provenance"], path=where)
+                        provenance=d["provenance"], trunk=trunk, path=where)
 
 
 def load_library(path) -> PriorLibrary:

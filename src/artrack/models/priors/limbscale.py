@@ -244,6 +244,11 @@ class PerLimbLibrary:
     def check_model(self, model) -> None:
         self.library.check_model(model)
 
+    @property
+    def trunk_prior(self):
+        """The library's :class:`~.trunk.TrunkPrior`, or None."""
+        return self.library.trunk_prior
+
     def uncalibrated(self) -> PerLimbLibrary:
         return self
 

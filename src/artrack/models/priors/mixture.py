@@ -209,6 +209,14 @@ class MixtureLibrary:
         for c in self.components:
             c.check_model(model)
 
+    @property
+    def trunk_prior(self):
+        """The components' :class:`~.trunk.TrunkPrior` s pooled by their frames, or None."""
+        from .trunk import pool_trunks
+
+        return pool_trunks([c.trunk_prior for c in self.components],
+                           [c.provenance.get("frames", 0) for c in self.components])
+
     def uncalibrated(self) -> MixtureLibrary:
         return MixtureLibrary(tuple(c.uncalibrated() for c in self.components), self.switching, self.path)
 

@@ -147,6 +147,15 @@ class RegimeLibrary:
         label = f"artrack-{version}" if bundled or self.path is None else str(self.path)
         return f"regimes:{label} (moving and standing, {self.n_clips} clips)"
 
+    @property
+    def trunk_prior(self):
+        """The two regimes' :class:`~.trunk.TrunkPrior` s pooled by their frames (a track that has not chosen
+        its regime), or None."""
+        from .trunk import pool_trunks
+
+        libs = (self.moving, self.standing)
+        return pool_trunks([lib.trunk_prior for lib in libs], [lib.provenance.get("frames", 0) for lib in libs])
+
     def uncalibrated(self) -> RegimeLibrary:
         return dataclasses.replace(self, moving=self.moving.uncalibrated(), standing=self.standing.uncalibrated())
 

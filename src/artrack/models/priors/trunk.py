@@ -1,0 +1,273 @@
+"""The trunk prior: how far recorded people bend and twist the torso away from the pelvis.
+
+Why. The tracking skeleton's torso is one bone from the pelvis point to the
+base of the neck (:mod:`artrack.core.humans`), and the hips sit almost on the
+pelvis's left-right axis (2 cm below it on the shared recordings). Tilting the
+pelvis about that axis by an angle a, while the torso bends forward by a and
+both thighs turn back by a, therefore moves no skin bone but the two short
+pelvis -> hip bones, and those turn about their own line: neither the point
+cloud nor a spatial prior (no end-effector moves) tells the two apart. The
+same holds, more weakly, for the pelvis's heading against the torso's twist
+(the hips are 13 cm apart). A random walk drifts freely along such a
+direction, and the tracker's body-part search follows whichever way the
+noise favours: on the shared kick (seed 0, 250 particles) the estimate held
+the pelvis tilted back by 0.5-1.0 rad with the torso bent forward by as much
+(truth: 0.1 and 0.0 rad) and the torso twisted 1 rad against the pelvis,
+its legs near their limits, the angles it writes to ``estimate.bvh`` wrong.
+
+What. A static Gaussian on the angles of the spine joint (the torso relative
+to the pelvis), learned from the library's recordings — the mean and the
+standard deviation of every fitted frame, pooled (each frame at the library's
+rate counts the same):
+
+    log π(θ) = −½ Σ_k ((θ_k − μ_k) / s_k)²,   k over the spine's DoFs,   s_k ≥ :data:`STD_FLOOR`
+
+:class:`TrunkWeighted` multiplies it into the likelihood that the filter (and
+its annealed layers and body-part recovery) weighs particles by, so the
+posterior puts a bend where recorded people put it whenever the cloud cannot
+say. The data decide wherever they can: a visible bend of the torso costs a
+pose far from the prior's mean tens to hundreds of nats of likelihood, against
+a few nats of prior. The paper's filter has no such term (its weights are the
+likelihood alone): ``artrack track`` turns it on with library priors, the
+paper's protocol leaves it off (:attr:`artrack.experiments.run.TrackConfig.trunk`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...core.skeleton import Skeleton
+from ...errors import ArgumentError
+
+__all__ = ["TrunkPrior", "TrunkWeighted", "TRUNK_JOINT", "STD_FLOOR", "fit_trunk", "pool_trunks", "trunk_dofs",
+           "resplit_trunk"]
+
+#: the tracking model's joint whose angles turn the torso against the pelvis
+TRUNK_JOINT = "spine"
+#: the smallest standard deviation (rad) a learned trunk angle gets: a library of recordings in which
+#: the torso never left the pelvis's line must not forbid a bend (3 degrees)
+STD_FLOOR = 0.05
+
+
+@dataclass(frozen=True, eq=False)
+class TrunkPrior:
+    """A Gaussian on the trunk joint's angles, by DoF name.
+
+    Attributes
+    ----------
+    dof_names : (k,) names of the DoFs it weighs (``spine.Rx`` ...)
+    mean : (k,) radians
+    std : (k,) radians, each at least :data:`STD_FLOOR`
+    frames : how many recorded frames it was learned from (provenance)
+    """
+
+    dof_names: tuple
+    mean: np.ndarray
+    std: np.ndarray
+    frames: int = 0
+
+    def __post_init__(self):
+        mean = np.asarray(self.mean, dtype=np.float64).reshape(-1)
+        std = np.asarray(self.std, dtype=np.float64).reshape(-1)
+        names = tuple(str(n) for n in self.dof_names)
+        if not names or len(mean) != len(names) or len(std) != len(names):
+            raise ArgumentError(f"a trunk prior needs one mean and one std per DoF: {len(names)} names, "
+                                f"{len(mean)} means, {len(std)} stds")
+        if not np.all(np.isfinite(mean)):
+            raise ArgumentError(f"the trunk prior's means must be finite radians, got {mean.tolist()}")
+        if not (np.all(np.isfinite(std)) and np.all(std > 0)):
+            raise ArgumentError(f"the trunk prior's stds must be positive radians, got {std.tolist()}")
+        object.__setattr__(self, "dof_names", names)
+        object.__setattr__(self, "mean", mean)
+        object.__setattr__(self, "std", std)
+
+    def indices(self, model: Skeleton) -> np.ndarray:
+        """(k,) the positions of :attr:`dof_names` among ``model``'s DoFs."""
+        missing = [n for n in self.dof_names if n not in model.dof_names]
+        if missing:
+            raise ArgumentError(f"skeleton {model.name!r} has no DoF {missing[0]!r} for the trunk prior")
+        return np.array([model.dof_names.index(n) for n in self.dof_names], dtype=np.int64)
+
+    def log_density(self, theta, model: Skeleton) -> np.ndarray:
+        """(N,) log π(θ) up to its constant (0 at the mean) for poses ``theta`` (N, D) of ``model``."""
+        arr, _ = model.check_theta(theta)
+        z = (arr[:, self.indices(model)] - self.mean) / self.std
+        return -0.5 * np.sum(z * z, axis=1)
+
+    def to_json(self) -> dict:
+        return {"joint": TRUNK_JOINT, "dofs": list(self.dof_names), "mean": self.mean.tolist(),
+                "std": self.std.tolist(), "frames": int(self.frames), "std_floor": STD_FLOOR}
+
+    @classmethod
+    def from_json(cls, d) -> TrunkPrior:
+        """From :meth:`to_json`'s dict; :class:`ArgumentError` saying what is wrong otherwise."""
+        if not isinstance(d, dict) or not all(k in d for k in ("dofs", "mean", "std")):
+            raise ArgumentError("the trunk prior must be an object with 'dofs', 'mean' and 'std'")
+        for k in ("mean", "std"):
+            v = d[k]
+            if not (isinstance(v, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                for x in v)):
+                raise ArgumentError(f"the trunk prior's {k!r} must be a list of numbers, got {v!r}")
+        if not (isinstance(d["dofs"], list) and all(isinstance(n, str) for n in d["dofs"])):
+            raise ArgumentError(f"the trunk prior's 'dofs' must be a list of names, got {d['dofs']!r}")
+        return cls(tuple(d["dofs"]), np.array(d["mean"], float), np.array(d["std"], float),
+                   int(d.get("frames", 0)))
+
+    def describe(self) -> dict:
+        """What ``metrics.json`` records: the DoFs, means and stds (rad)."""
+        return {"dofs": list(self.dof_names), "mean_rad": [round(float(x), 4) for x in self.mean],
+                "std_rad": [round(float(x), 4) for x in self.std], "frames": int(self.frames)}
+
+
+def trunk_dofs(model: Skeleton) -> tuple:
+    """The names of the trunk joint's DoFs in ``model`` (empty when it has no :data:`TRUNK_JOINT`)."""
+    if TRUNK_JOINT not in model.joint_names:
+        return ()
+    j = model.index(TRUNK_JOINT)
+    return tuple(n for n, dj in zip(model.dof_names, model.dof_joint) if dj == j)
+
+
+def fit_trunk(model: Skeleton, thetas) -> TrunkPrior | None:
+    """The trunk prior of recordings: ``thetas`` a list of (T_i, D) fitted angles of ``model`` (radians).
+
+    Every frame counts the same; the std is floored at :data:`STD_FLOOR`. None when ``model`` has no
+    trunk joint (another skeleton) or there are no frames.
+    """
+    names = trunk_dofs(model)
+    if not names:
+        return None
+    idx = [model.dof_names.index(n) for n in names]
+    rows = [np.asarray(t, dtype=np.float64).reshape(-1, model.n_dof)[:, idx] for t in thetas]
+    X = np.concatenate(rows) if rows else np.zeros((0, len(idx)))
+    X = X[np.all(np.isfinite(X), axis=1)]
+    if len(X) == 0:
+        return None
+    return TrunkPrior(names, X.mean(axis=0), np.maximum(X.std(axis=0), STD_FLOOR), len(X))
+
+
+def pool_trunks(trunks, weights) -> TrunkPrior | None:
+    """One trunk prior from several (a mixture's components), each weighted by its frames: the pooled
+    mean and the pooled spread (within-component variance plus the spread of the means)."""
+    pairs = [(t, float(w)) for t, w in zip(trunks, weights) if t is not None and w > 0]
+    if not pairs or any(t.dof_names != pairs[0][0].dof_names for t, _ in pairs):
+        return None
+    w = np.array([p[1] for p in pairs])
+    w = w / w.sum()
+    M = np.stack([t.mean for t, _ in pairs])
+    V = np.stack([t.std ** 2 for t, _ in pairs])
+    mean = w @ M
+    var = w @ (V + (M - mean) ** 2)
+    return TrunkPrior(pairs[0][0].dof_names, mean, np.maximum(np.sqrt(var), STD_FLOOR),
+                      int(sum(t.frames for t, _ in pairs)))
+
+
+def _axes(model: Skeleton, j: int) -> tuple[np.ndarray, str]:
+    """The rotation DoFs of joint ``j`` (indices) and their axes as an intrinsic Euler sequence ("XZY")."""
+    from ...core.skeleton import ROTATION
+
+    idx = np.array([n for n in range(model.n_dof) if model.dof_joint[n] == j and model.dof_kind[n] == ROTATION],
+                   dtype=np.int64)
+    letters = ""
+    for n in idx:
+        a = np.abs(model.dof_axis[n])
+        k = int(np.argmax(a))
+        if not np.isclose(a[k], 1.0):
+            raise ArgumentError(f"joint {model.joint_names[j]!r} turns about an axis that is not x, y or z")
+        letters += "XYZ"[k]
+    return idx, letters
+
+
+def _matrices(theta, idx, seq):
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_euler(seq, theta[:, idx]).as_matrix()
+
+
+def _angles(R, seq, near):
+    """Euler angles of ``R`` (N, 3, 3) in the intrinsic ``seq``, each moved by whole turns nearest ``near``."""
+    import warnings
+
+    from scipy.spatial.transform import Rotation
+
+    with warnings.catch_warnings():  # a gimbal lock still gives a valid set of angles
+        warnings.simplefilter("ignore", UserWarning)
+        a = Rotation.from_matrix(R).as_euler(seq)
+    return near + np.angle(np.exp(1j * (a - near)))
+
+
+def resplit_trunk(model: Skeleton, theta, trunk_angles) -> np.ndarray:
+    """The same body with the torso's angles against the pelvis set to ``trunk_angles``: (N, D).
+
+    The root's rotation is changed so that the torso keeps its orientation in the world, and every other
+    joint hung on the root (the hips) so that it keeps its own: the torso, the arms, the head and the legs'
+    bones point where they did, and only the points the root carries directly (the hips) move, by their
+    offsets from the pelvis point turning. Translations and every other angle are kept; the result is
+    clipped into the box. ``theta`` (N, D) or (D,) radians; ``trunk_angles`` (k,) for
+    :func:`trunk_dofs`' DoFs, in their order. The move along the direction the points cannot see
+    (this module's docstring), which no search over one body part at a time can make: the root's
+    tilt alone drags the legs along.
+    """
+    arr, single = model.check_theta(theta)
+    names = trunk_dofs(model)
+    if not names:
+        raise ArgumentError(f"skeleton {model.name!r} has no {TRUNK_JOINT!r} joint to resplit")
+    js = model.index(TRUNK_JOINT)
+    if model.parents[js] != 0:
+        raise ArgumentError(f"the {TRUNK_JOINT!r} joint of {model.name!r} does not hang on the root")
+    target = np.asarray(trunk_angles, dtype=np.float64).reshape(-1)
+    si, sseq = _axes(model, js)
+    if len(target) != len(si) or len(si) != len(names):
+        raise ArgumentError(f"trunk_angles must give the {len(si)} angles of {list(names)}, got {len(target)}")
+    ri, rseq = _axes(model, 0)
+    out = arr.copy()
+    R_root = _matrices(arr, ri, rseq)
+    torso = R_root @ _matrices(arr, si, sseq)
+    out[:, si] = target
+    new_root = torso @ np.swapaxes(_matrices(out, si, sseq), 1, 2)
+    out[:, ri] = _angles(new_root, rseq, arr[:, ri])
+    for c in range(1, model.n_joints):
+        if model.parents[c] != 0 or c == js:
+            continue
+        ci, cseq = _axes(model, c)
+        if len(ci) == 0:
+            continue
+        world = R_root @ _matrices(arr, ci, cseq)
+        out[:, ci] = _angles(np.swapaxes(new_root, 1, 2) @ world, cseq, arr[:, ci])
+    out = model.clip(out)
+    return out[0] if single else out
+
+
+class TrunkWeighted:
+    """A likelihood times the trunk prior: what the filter weighs a particle by when the prior is on.
+
+    ``log_likelihood(theta (N, D), points (K, 3)) -> (N,)`` is the wrapped likelihood's plus
+    :meth:`TrunkPrior.log_density`; :attr:`data` is the likelihood itself (what a run reports per frame).
+    Every other attribute (``radii``, ``tau``, ``camera_centre``, ...) is the wrapped likelihood's. It has no
+    ``log_likelihood_positions``: the prior needs the angles, so the filter takes the angles path.
+    """
+
+    def __init__(self, likelihood, trunk: TrunkPrior, model: Skeleton):
+        if not isinstance(trunk, TrunkPrior):
+            raise TypeError(f"trunk must be a TrunkPrior, got {type(trunk).__name__}")
+        trunk.indices(model)  # fail now, not mid-filter
+        self.data = likelihood
+        self.trunk = trunk
+        self.model = model
+
+    def __getattr__(self, name):
+        # only reached for what this class does not define itself
+        if name in ("log_likelihood_positions", "data", "trunk", "model"):
+            raise AttributeError(name)
+        return getattr(self.data, name)
+
+    def __repr__(self):
+        return f"TrunkWeighted({self.data!r}, dofs={list(self.trunk.dof_names)})"
+
+    def log_likelihood(self, theta, points) -> np.ndarray:
+        arr, _ = self.model.check_theta(theta)
+        return np.asarray(self.data.log_likelihood(arr, points), dtype=np.float64) \
+            + self.trunk.log_density(arr, self.model)
+
+    __call__ = log_likelihood
