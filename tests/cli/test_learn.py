@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -38,6 +39,22 @@ def test_learn_then_track_with_priors(data_dir, tmp_path):
         assert m["camera_placement"]["mode"] == "front" and m["out_of_view_frames"] == []
         if not extra:  # the bundled two regimes: a person raising both hands stands
             assert m["regime"]["regime"] == "standing" and m["prior_source"].endswith(": standing")
+        # the library's trunk prior is in the weights (the user's own library learned one too); the
+        # paper's protocol has none
+        if extra[:1] == ["--learn-from-clip"]:
+            assert m["trunk_prior"] is None
+        else:
+            assert m["trunk_prior"]["dofs"] == ["spine.Rx", "spine.Rz", "spine.Ry"]
+            assert all(s >= 0.05 for s in m["trunk_prior"]["std_rad"])
+        if extra[:1] == ["--priors"]:
+            np.testing.assert_allclose(m["trunk_prior"]["mean_rad"], np.round(lib.trunk_prior.mean, 4))
+    off = tmp_path / "off"
+    r = runner.invoke(app, ["track", clips[1], "-n", "12", "-t", "4", "-q", "--trunk", "off", "-o", str(off)])
+    assert r.exit_code == 0, r.output
+    assert json.loads((off / "metrics.json").read_text())["trunk_prior"] is None
+    r = runner.invoke(app, ["track", clips[1], "-n", "12", "-t", "4", "-q", "--trunk", "never", "-o",
+                            str(tmp_path / "bad")])
+    assert r.exit_code == 2 and "trunk" in r.output and "Traceback" not in r.output
 
 
 def test_bad_library_is_a_clean_error(data_dir, tmp_path):

@@ -183,3 +183,9 @@ def test_tracker_from_points_builds_the_filter_from_the_clouds_alone():
                                          camera_centre=s["camera_centre"], init_frames=2, init_options=cheap,
                                          depth_noise=0.0016)
     assert off.likelihood.depth_noise == 0.0
+    # the bundled library's trunk prior is in the weights, and in the recovery's search; off: the likelihood alone
+    assert noisy.likelihood.trunk.dof_names == ("spine.Rx", "spine.Rz", "spine.Ry")
+    assert noisy.recovery.trunk is noisy.likelihood.trunk
+    bare, _ = artrack.tracker_from_points(s["clouds"][:2], config=user_config(particles=20, trunk="off"), seed=0,
+                                          camera_centre=s["camera_centre"], init_frames=2, init_options=cheap)
+    assert not hasattr(bare.likelihood, "trunk") and bare.recovery.trunk is None
