@@ -69,8 +69,11 @@ def test_paper_protocol_rows_are_those_of_main(tiny):
     for k, g in zip(keys, golden):
         row = sw_execute.run_one(tiny, k, spec)
         assert "protocol" not in row and "factor" not in row
-        for c in ("seed", "error_m", "smoothness_m", "mean_ess"):
-            assert row[c] == g[c], (k, c)
+        assert row["seed"] == g["seed"], k
+        # bit for bit on the CPU that recorded them; Numba compiles for the host CPU, whose FMA and vector
+        # width may change the last bits elsewhere (an AMD EPYC: 5e-16 relative in error_m)
+        for c in ("error_m", "smoothness_m", "mean_ess"):
+            assert row[c] == pytest.approx(g[c], rel=1e-12, abs=1e-15), (k, c)
 
 
 def test_paper_fingerprint_has_no_new_keys_and_new_settings_are_fingerprinted(tmp_path):

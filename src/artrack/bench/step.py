@@ -68,13 +68,19 @@ def run() -> dict:
 
 
 def _user(clip, prior) -> dict:
-    from ..experiments.run import DEFAULT_PARTICLES, make_likelihood, make_tracker, user_config
+    """``artrack track``'s step: 3 layers, the recovery, the rays and the bundled library's trunk prior
+    (``ms``); without the rays (``no_rays_ms``); without the trunk prior (``no_trunk_ms``)."""
+    from ..experiments.run import DEFAULT_PARTICLES, make_likelihood, make_tracker, user_config, weigh_trunk
+    from ..models.priors.regimes import default_regimes
 
     config = user_config(particles=DEFAULT_PARTICLES)
+    trunk = default_regimes().standing.trunk_prior
     out = {}
-    for rays in (True, False):
+    for name, rays, weigh in (("ms", True, True), ("no_rays_ms", False, True), ("no_trunk_ms", True, False)):
         kappa = clip.camera.depth_noise if rays else 0.0
         lik = make_likelihood(clip, config.sigma, config.tau, 0.0, kappa)
+        if weigh:
+            lik = weigh_trunk(lik, trunk, clip.model)
 
         def tracker():
             return make_tracker(clip.model, prior, lik, config, np.random.default_rng(0), clip.theta[0],
@@ -83,10 +89,10 @@ def _user(clip, prior) -> dict:
         tracker().step(clip.points[1])  # warm-up: compiles the kernels
         tr = tracker()
         total = [tr.step(clip.points[t]).timings["total"] for t in range(1, clip.n_frames)]
-        out["ms" if rays else "no_rays_ms"] = round(1e3 * float(np.median(total)), 2)
-        if rays:
-            out["depth_noise_per_m"] = kappa
-    return {"particles": DEFAULT_PARTICLES, "layers": config.layers, "recovery": config.recovery, **out}
+        out[name] = round(1e3 * float(np.median(total)), 2)
+    out["depth_noise_per_m"] = clip.camera.depth_noise
+    return {"particles": DEFAULT_PARTICLES, "layers": config.layers, "recovery": config.recovery,
+            "trunk_prior": trunk is not None, **out}
 
 
 LARGE_POINTS = 16000

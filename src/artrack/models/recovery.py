@@ -66,9 +66,9 @@ without its importance correction). The paper's protocol never uses it
 (``TrackConfig.recovery`` is off there).
 
 Cost: ``(T + 4) · n · layers`` evaluations of the likelihood a frame in two
-batches, ``T`` the torso's starts (1 + 4 turns + the motion continued: 6;
-``n`` = 24, ``layers`` = 3: 720, against 1500 for 500 particles and 3
-annealed layers).
+batches, ``T`` the torso's starts (1 + 4 turns + the motion continued: 6, and
+the resplit start with the trunk prior: 7; ``n`` = 24, ``layers`` = 3: 720, or
+792, against 1500 for 500 particles and 3 annealed layers).
 """
 
 from __future__ import annotations

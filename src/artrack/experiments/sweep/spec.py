@@ -161,7 +161,7 @@ class SweepSpec:
     @property
     def run_solver(self) -> str | None:
         """The projection solver the runs use: ``solver`` when given; else, under the paper protocol,
-        the exact ``"lm"``, whose iterates the protocol's recorded rows reproduce bit for bit (its
+        the exact ``"lm"``, whose iterates the protocol's recorded rows reproduce bit for bit on one CPU (its
         reproducibility guarantee), and under the fair protocol the priors' default (``"lm-fast"``)."""
         if self.solver is not None:
             return self.solver
