@@ -12,8 +12,10 @@ same holds, more weakly, for the pelvis's heading against the torso's twist
 direction, and the tracker's body-part search follows whichever way the
 noise favours: on the shared kick (seed 0, 250 particles) the estimate held
 the pelvis tilted back by 0.5-1.0 rad with the torso bent forward by as much
-(truth: 0.1 and 0.0 rad) and the torso twisted 1 rad against the pelvis,
-its legs near their limits, the angles it writes to ``estimate.bvh`` wrong.
+(truth: 0.1 and 0.0 rad) and the torso twisted by up to 1 rad against the
+pelvis, its legs near their limits, the angles it writes to ``estimate.bvh``
+wrong. Over the eleven shared clips (leave-one-clip-out, seeds 0-3) the mean
+error of the pelvis's tilt was 0.13-0.57 rad per clip.
 
 What. A static Gaussian on the angles of the spine joint (the torso relative
 to the pelvis), learned from the library's recordings — the mean and the
@@ -25,9 +27,10 @@ rate counts the same):
 :class:`TrunkWeighted` multiplies it into the likelihood that the filter (and
 its annealed layers and body-part recovery) weighs particles by, so the
 posterior puts a bend where recorded people put it whenever the cloud cannot
-say. The data decide wherever they can: a visible bend of the torso costs a
-pose far from the prior's mean tens to hundreds of nats of likelihood, against
-a few nats of prior. The paper's filter has no such term (its weights are the
+say. The data decide wherever they can: a torso the cloud contradicts loses
+far more likelihood than the prior's few nats (a bend 0.3 rad from the mean
+costs 5.6 nats at a learned spread of 0.09 rad). With it the same tracks' tilt
+error fell to 0.03-0.12 rad (README, "The trunk prior"). The paper's filter has no such term (its weights are the
 likelihood alone): ``artrack track`` turns it on with library priors, the
 paper's protocol leaves it off (:attr:`artrack.experiments.run.TrackConfig.trunk`).
 """
