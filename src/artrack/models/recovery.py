@@ -186,11 +186,13 @@ class BodyPartRecovery:
         self.turn_margin = _nats(TURN_MARGIN if turn_margin is None else turn_margin, "turn_margin")
         if not isinstance(resplit, bool):
             raise ArgumentError(f"resplit must be True or False, got {resplit!r}")
-        from .priors.trunk import TrunkPrior, trunk_dofs
+        from .priors.trunk import TRUNK_JOINT, TrunkPrior, trunk_dofs
 
-        trunk = getattr(likelihood, "trunk", None)  # a TrunkWeighted likelihood's prior
-        self.trunk = trunk if resplit and isinstance(trunk, TrunkPrior) and trunk.dof_names == trunk_dofs(model) \
-            and model.parents[model.index(trunk_dofs(model)[0].split(".")[0])] == 0 else None
+        # a TrunkWeighted likelihood's prior, on a model whose trunk joint hangs on the root (resplit_trunk's)
+        trunk = getattr(likelihood, "trunk", None)
+        usable = (isinstance(trunk, TrunkPrior) and trunk.dof_names == trunk_dofs(model)
+                  and model.parents[model.index(TRUNK_JOINT)] == 0)
+        self.trunk = trunk if resplit and usable else None
         self.last_report: dict | None = None
 
     def __repr__(self):
