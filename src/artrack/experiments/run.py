@@ -38,6 +38,7 @@ from ..core.kinematics import forward_kinematics
 from ..metrics import evaluate, smoothness
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
+from .fit_measure import fit_measure
 from .likelihood_settings import (check_depth_noise, head_extension, ray_noise, sequence_depth_noise, trunk_prior,
                                   weigh_trunk)
 
@@ -533,7 +534,7 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
     stage = {k: np.array([e.timings[k] for e in estimates]) for k in estimates[0].timings}
     ess = np.array([e.ess for e in estimates])
     spf = wall / (T - 1)
-    fit = _fit_measure(clip, pos[1:], clip.points[1:T], head)
+    fit = fit_measure(clip, pos[1:], clip.points[1:T], head)
     metrics = {
         "clip": clip.name, "prior": config.prior, "particles": config.particles, "frames": T,
         "tracked_frames": T - 1, "seed": None if not isinstance(seed, (int, np.integer)) else int(seed),
@@ -580,28 +581,3 @@ def _partitions(model: Skeleton, config: TrackConfig):
     from ..filter.annealed import body_partitions
 
     return body_partitions(model)
-
-
-def _fit_measure(clip: Clip, positions, clouds, head_extension: float = 0.0) -> dict:
-    """The ground-truth-free fit of every tracked frame (see :func:`artrack.models.likelihood.skin_fit`)."""
-    import warnings
-
-    from ..models.likelihood import FIT_LOST_SHARE, FIT_NEAR, LostTrackWarning, skin_fit
-
-    share, dist = skin_fit(clip.model, positions, clouds, clip.camera_centre, skin=getattr(clip, "skin", "half"),
-                           head_extension=head_extension)
-    lost = share < FIT_LOST_SHARE
-    frames = [int(i) + 1 for i in np.flatnonzero(lost)]
-    if frames:
-        warnings.warn(f"{clip.name}: the model explains almost none of the points in {len(frames)} of "
-                      f"{len(lost)} tracked frames (fewer than {100 * FIT_LOST_SHARE:.0f}% within "
-                      f"{100 * FIT_NEAR:.0f} cm of the skin), first frame {frames[0]}: the track is lost",
-                      LostTrackWarning, stacklevel=3)
-    ok = np.isfinite(share)
-    metrics = {"fit_near_m": FIT_NEAR,
-               "fit_share": float(np.mean(share[ok])) if ok.any() else None,
-               "fit_distance_m": float(np.mean(dist[ok])) if ok.any() else None,
-               "fit_share_per_frame": [None if not np.isfinite(v) else round(float(v), 4) for v in share],
-               "fit_distance_per_frame_m": [None if not np.isfinite(v) else round(float(v), 5) for v in dist],
-               "lost_frames": frames}
-    return {"share": share, "distance": dist, "lost": lost, "metrics": metrics}
