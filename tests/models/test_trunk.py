@@ -131,12 +131,12 @@ def test_json_round_trip_and_bad_json():
 def test_pooling_weighs_each_prior_by_its_frames():
     a = TrunkPrior(SPINE, np.array([0.0, 0.0, 0.0]), np.array([0.1, 0.1, 0.1]), frames=3)
     b = TrunkPrior(SPINE, np.array([0.4, 0.0, 0.0]), np.array([0.1, 0.1, 0.1]), frames=1)
-    p = pool_trunks([a, b, None], [3, 1, 5])
+    p = pool_trunks([a, b, None])
     np.testing.assert_allclose(p.mean, [0.1, 0.0, 0.0])
     # within-variance 0.01 plus the means' spread 0.75 * 0.1^2 + 0.25 * 0.3^2 = 0.03
     np.testing.assert_allclose(p.std, [np.sqrt(0.04), 0.1, 0.1])
     assert p.frames == 4
-    assert pool_trunks([None], [1]) is None
+    assert pool_trunks([None]) is None
 
 
 def test_weighted_likelihood_adds_the_log_density_and_delegates_the_rest():

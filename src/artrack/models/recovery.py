@@ -186,12 +186,10 @@ class BodyPartRecovery:
         self.turn_margin = _nats(TURN_MARGIN if turn_margin is None else turn_margin, "turn_margin")
         if not isinstance(resplit, bool):
             raise ArgumentError(f"resplit must be True or False, got {resplit!r}")
-        from .priors.trunk import TRUNK_JOINT, TrunkPrior, trunk_dofs
+        from .priors.trunk import TrunkPrior, resplittable, trunk_dofs
 
-        # a TrunkWeighted likelihood's prior, on a model whose trunk joint hangs on the root (resplit_trunk's)
-        trunk = getattr(likelihood, "trunk", None)
-        usable = (isinstance(trunk, TrunkPrior) and trunk.dof_names == trunk_dofs(model)
-                  and model.parents[model.index(TRUNK_JOINT)] == 0)
+        trunk = getattr(likelihood, "trunk", None)  # a TrunkWeighted likelihood's prior
+        usable = isinstance(trunk, TrunkPrior) and resplittable(model) and trunk.dof_names == trunk_dofs(model)
         self.trunk = trunk if resplit and usable else None
         self.last_report: dict | None = None
 

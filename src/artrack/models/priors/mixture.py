@@ -214,8 +214,7 @@ class MixtureLibrary:
         """The components' :class:`~.trunk.TrunkPrior` s pooled by their frames, or None."""
         from .trunk import pool_trunks
 
-        return pool_trunks([c.trunk_prior for c in self.components],
-                           [c.provenance.get("frames", 0) for c in self.components])
+        return pool_trunks([c.trunk_prior for c in self.components])
 
     def uncalibrated(self) -> MixtureLibrary:
         return MixtureLibrary(tuple(c.uncalibrated() for c in self.components), self.switching, self.path)

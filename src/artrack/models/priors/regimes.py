@@ -153,8 +153,7 @@ class RegimeLibrary:
         its regime), or None."""
         from .trunk import pool_trunks
 
-        libs = (self.moving, self.standing)
-        return pool_trunks([lib.trunk_prior for lib in libs], [lib.provenance.get("frames", 0) for lib in libs])
+        return pool_trunks([self.moving.trunk_prior, self.standing.trunk_prior])
 
     def uncalibrated(self) -> RegimeLibrary:
         return dataclasses.replace(self, moving=self.moving.uncalibrated(), standing=self.standing.uncalibrated())

@@ -45,7 +45,7 @@ from ...core.skeleton import Skeleton
 from ...errors import ArgumentError
 
 __all__ = ["TrunkPrior", "TrunkWeighted", "TRUNK_JOINT", "STD_FLOOR", "fit_trunk", "pool_trunks", "trunk_dofs",
-           "resplit_trunk"]
+           "resplit_trunk", "resplittable"]
 
 #: the tracking model's joint whose angles turn the torso against the pelvis
 TRUNK_JOINT = "spine"
@@ -96,7 +96,11 @@ class TrunkPrior:
     def log_density(self, theta, model: Skeleton) -> np.ndarray:
         """(N,) log π(θ) up to its constant (0 at the mean) for poses ``theta`` (N, D) of ``model``."""
         arr, _ = model.check_theta(theta)
-        z = (arr[:, self.indices(model)] - self.mean) / self.std
+        return self._exponent(arr[:, self.indices(model)])
+
+    def _exponent(self, angles) -> np.ndarray:
+        """(N,) −½ Σ z² of the trunk's ``angles`` (N, k), in :attr:`dof_names`' order."""
+        z = (angles - self.mean) / self.std
         return -0.5 * np.sum(z * z, axis=1)
 
     def to_json(self) -> dict:
@@ -150,10 +154,11 @@ def fit_trunk(model: Skeleton, thetas) -> TrunkPrior | None:
     return TrunkPrior(names, X.mean(axis=0), np.maximum(X.std(axis=0), STD_FLOOR), len(X))
 
 
-def pool_trunks(trunks, weights) -> TrunkPrior | None:
-    """One trunk prior from several (a mixture's components), each weighted by its frames: the pooled
-    mean and the pooled spread (within-component variance plus the spread of the means)."""
-    pairs = [(t, float(w)) for t, w in zip(trunks, weights) if t is not None and w > 0]
+def pool_trunks(trunks) -> TrunkPrior | None:
+    """One trunk prior from several (a mixture's components; None entries skipped), each weighted by its
+    :attr:`~TrunkPrior.frames`: the pooled mean and the pooled spread (within-component variance plus the
+    spread of the means)."""
+    pairs = [(t, float(t.frames)) for t in trunks if t is not None and t.frames > 0]
     if not pairs or any(t.dof_names != pairs[0][0].dof_names for t, _ in pairs):
         return None
     w = np.array([p[1] for p in pairs])
@@ -200,6 +205,11 @@ def _angles(R, seq, near):
     return near + np.angle(np.exp(1j * (a - near)))
 
 
+def resplittable(model: Skeleton) -> bool:
+    """Whether :func:`resplit_trunk` applies to ``model``: it has a :data:`TRUNK_JOINT` hung on the root."""
+    return bool(trunk_dofs(model)) and model.parents[model.index(TRUNK_JOINT)] == 0
+
+
 def resplit_trunk(model: Skeleton, theta, trunk_angles) -> np.ndarray:
     """The same body with the torso's angles against the pelvis set to ``trunk_angles``: (N, D).
 
@@ -213,12 +223,10 @@ def resplit_trunk(model: Skeleton, theta, trunk_angles) -> np.ndarray:
     tilt alone drags the legs along.
     """
     arr, single = model.check_theta(theta)
+    if not resplittable(model):
+        raise ArgumentError(f"skeleton {model.name!r} has no {TRUNK_JOINT!r} joint hung on the root to resplit")
     names = trunk_dofs(model)
-    if not names:
-        raise ArgumentError(f"skeleton {model.name!r} has no {TRUNK_JOINT!r} joint to resplit")
     js = model.index(TRUNK_JOINT)
-    if model.parents[js] != 0:
-        raise ArgumentError(f"the {TRUNK_JOINT!r} joint of {model.name!r} does not hang on the root")
     target = np.asarray(trunk_angles, dtype=np.float64).reshape(-1)
     si, sseq = _axes(model, js)
     if len(target) != len(si) or len(si) != len(names):
@@ -254,14 +262,14 @@ class TrunkWeighted:
     def __init__(self, likelihood, trunk: TrunkPrior, model: Skeleton):
         if not isinstance(trunk, TrunkPrior):
             raise TypeError(f"trunk must be a TrunkPrior, got {type(trunk).__name__}")
-        trunk.indices(model)  # fail now, not mid-filter
+        self._idx = trunk.indices(model)  # fails now, not mid-filter
         self.data = likelihood
         self.trunk = trunk
         self.model = model
 
     def __getattr__(self, name):
         # only reached for what this class does not define itself
-        if name in ("log_likelihood_positions", "data", "trunk", "model"):
+        if name in ("log_likelihood_positions", "data", "trunk", "model", "_idx"):
             raise AttributeError(name)
         return getattr(self.data, name)
 
@@ -271,6 +279,6 @@ class TrunkWeighted:
     def log_likelihood(self, theta, points) -> np.ndarray:
         arr, _ = self.model.check_theta(theta)
         return np.asarray(self.data.log_likelihood(arr, points), dtype=np.float64) \
-            + self.trunk.log_density(arr, self.model)
+            + self.trunk._exponent(arr[:, self._idx])
 
     __call__ = log_likelihood
