@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import os
 
-from artrack.experiments.generalise import run_study
+import numpy as np
+import pytest
+
+from artrack.errors import ArgumentError
+from artrack.experiments.generalise import _config, clip_name, run_study, split_start
+from artrack.experiments.run import USER_LAYERS, USER_RECOVERY
 
 
 def test_loo_rows_and_cache(data_dir, tmp_path):
@@ -24,3 +29,35 @@ def test_loo_rows_and_cache(data_dir, tmp_path):
     again = run_study("loo", paths, **kw)  # the held-out libraries come from the cache: nothing is refitted
     assert not any("without" in s for s in said)
     assert [r["error_m"] for r in again] == [r["error_m"] for r in rows]
+
+
+def test_loo_with_the_users_settings(data_dir, tmp_path):
+    """settings="user": the regime library against the clip's own variances, both as artrack track tracks
+    (annealed layers, the recovery), the clip's with the same skin, rays and trunk prior as the library's."""
+    paths = [str(data_dir / "bandai" / f) for f in ("bye_normal_001.bvh", "raise-up-both-hands_normal_001.bvh")]
+    rows = run_study("loo", paths, priors=("angular",), particles=(10,), frames=4, clips=["bye_normal_001"],
+                     cache=tmp_path, settings="user")
+    assert [(r["source"], r["layers"]) for r in rows] == [("regimes", USER_LAYERS), ("clip", USER_LAYERS)]
+    assert all(r["prior"] == "angular" and r["frames"] == 4 and np.isfinite(r["error_m"]) for r in rows)
+
+
+def test_the_settings_of_a_run():
+    paper = _config("paper", "clip", "projected", 50, None)
+    assert (paper.layers, paper.recovery, paper.trunk, paper.rays, paper.head) == (1, False, "auto", "auto", "auto")
+    lib = _config("user", "regimes", "tangent", 50, None)
+    assert (lib.prior, lib.particles, lib.layers, lib.recovery, lib.trunk) == ("tangent", 50, USER_LAYERS,
+                                                                                USER_RECOVERY, "auto")
+    clip = _config("user", "clip", "tangent", 50, 2)
+    assert (clip.layers, clip.recovery, clip.trunk, clip.rays, clip.head) == (2, USER_RECOVERY, "on", "camera",
+                                                                              "measured")
+    with pytest.raises(ArgumentError, match="settings must be one of paper, user"):
+        run_study("loo", [], settings="fast")
+
+
+def test_a_clip_may_start_later():
+    assert split_start("a/b/131_01.bvh@1") == ("a/b/131_01.bvh", 1)
+    assert split_start("x.bvh") == ("x.bvh", 0)
+    assert clip_name("a/131_01.bvh@1") == "131_01"
+    for bad, why in (("x.bvh@one", "must be an integer"), ("x.bvh@-2", "must be >= 0")):
+        with pytest.raises(ArgumentError, match=why):
+            split_start(bad)

@@ -30,9 +30,9 @@ def _print_summary(lib, out: Path) -> None:
 def register(app: typer.Typer) -> None:
     @app.command("learn")
     def learn(
-        clips: list[Path] = typer.Argument(..., help="BVH recordings to learn from (any rate; decimated to "
-                                                     "--rate). PATH@N starts that clip at frame N (e.g. @1 to "
-                                                     "skip a reference pose)."),
+        clips: list[str] = typer.Argument(..., help="BVH recordings to learn from (any rate; decimated to "
+                                                    "--rate). PATH@N starts that clip at frame N (e.g. @1 to "
+                                                    "skip a reference pose)."),
         out: Path = typer.Option(..., "--out", "-o", help="The library file to write (JSON)."),
         calibrate: bool = typer.Option(True, "--calibrate/--no-calibrate",
                                        help="Fit each prior's std factors on these recordings."),
@@ -47,7 +47,8 @@ def register(app: typer.Typer) -> None:
         priors: str = typer.Option("angular,projected,tangent", "--priors", help="With --evaluate."),
         particles: str = typer.Option("250", "--particles", "-n", help="With --evaluate: e.g. 50,250."),
         seeds: str = typer.Option("0", "--seeds", help="With --evaluate: e.g. 0,1,2,3,4."),
-        frames: int | None = typer.Option(60, "--frames", "-t", help="With --evaluate: frames a run."),
+        frames: int = typer.Option(60, "--frames", "-t", min=0, help="With --evaluate: frames a run (0: the "
+                                                                     "whole clips)."),
         only: list[str] | None = typer.Option(None, "--only", help="With --evaluate: track only these clips."),
         dynamics: str | None = typer.Option(None, "--dynamics", help="With --evaluate: the library priors' "
                                                                        "dynamics."),
@@ -71,6 +72,12 @@ def register(app: typer.Typer) -> None:
                                                                 "same as --regimes)."),
         cache: Path | None = typer.Option(None, "--cache", help="With --evaluate: a folder that keeps the "
                                                                 "held-out libraries for the next study."),
+        settings: str = typer.Option("paper", "--settings", help="With --evaluate: the tracker's settings, "
+                                                                 "paper (one layer, no recovery) or user "
+                                                                 "(artrack track's; the loo study then "
+                                                                 "compares the regime library with the clip's "
+                                                                 "own variances, each with the same skin, "
+                                                                 "rays and trunk prior)."),
         quiet: bool = typer.Option(False, "--quiet", "-q"),
     ):
         """Learn the priors' variances, velocity model and calibration from CLIPS; write a library for
@@ -86,29 +93,25 @@ def register(app: typer.Typer) -> None:
             with user_errors():
                 ints = [[int(x) for x in v.split(",") if x] for v in (particles, seeds)]
                 rows = run_study(evaluate, [str(c) for c in clips], priors=tuple(priors.split(",")),
-                                 particles=ints[0], seeds=ints[1], frames=frames, dynamics=dynamics, clips=only,
-                                 factor=factor, velocity=velocity, cache=cache,
+                                 particles=ints[0], seeds=ints[1], frames=frames or None, dynamics=dynamics, clips=only,
+                                 factor=factor, velocity=velocity, cache=cache, settings=settings,
                                  progress=None if quiet else (lambda msg: typer.echo(msg, err=True)))
-                write_json(out, {"study": evaluate, "frames": frames, "rows": rows})
+                write_json(out, {"study": evaluate, "frames": frames or None, "settings": settings, "rows": rows})
             for key in summary(rows):
                 typer.echo(" ".join(str(k) for k in key[:5]) + f" E={100 * key[5]:.2f}cm max={100 * key[6]:.1f}cm")
             return
         with user_errors():
             from ..errors import ArgumentError
-            from ..experiments.generalise import FACTOR_CRITERIA
+            from ..experiments.generalise import FACTOR_CRITERIA, split_start
 
             if factor not in FACTOR_CRITERIA:
                 raise ArgumentError(f"--factor must be one of {', '.join(FACTOR_CRITERIA)}, got {factor!r}")
             training, motions = [], []
             for spec in clips:
-                path, _, start = str(spec).partition("@")
+                path, start = split_start(spec)
                 motion = read_bvh(path)
                 if start:
-                    try:
-                        n = int(start)
-                    except ValueError:
-                        raise ValueError(f"{spec}: the start frame after '@' must be an integer") from None
-                    motion = motion.slice(n)
+                    motion = motion.slice(start)
                 if not quiet:
                     typer.echo(f"fitting {path} ({motion.n_frames} frames, {motion.frame_rate:g} Hz)", err=True)
                 training.append(prepare_training(motion, rate=rate))

@@ -28,27 +28,52 @@ import os
 import numpy as np
 
 from ..errors import ArgumentError
-from .run import TrackConfig, prepare_clip, run_tracking
+from .run import TrackConfig, prepare_clip, run_tracking, user_config
 
-__all__ = ["STUDIES", "training_set", "held_out_library", "run_study"]
+__all__ = ["STUDIES", "SETTINGS", "split_start", "clip_name", "training_set", "held_out_library", "run_study"]
 
 STUDIES = ("loo", "calibration", "seeds", "dynamics", "layers")
+#: the tracker's settings a study runs with: "paper" (one layer, no recovery: the filter of the paper, the
+#: priors' sources compared as they are) or "user" (``artrack track``'s: :func:`.run.user_config`, its
+#: annealed layers and body-part recovery; the clip-learned priors then get the same skin, rays and trunk
+#: prior as the library's, so that only the variances' source differs)
+SETTINGS = ("paper", "user")
 #: the layer counts the ``layers`` study compares
 LAYERS = (1, 2, 3)
 #: how a held-out library's global calibration factor is chosen
 FACTOR_CRITERIA = ("energy", "tracking")
 
 
+def split_start(spec) -> tuple[str, int]:
+    """``"PATH@N"`` -> (PATH, N): the clip read from frame N (e.g. @1 skips a CMU file's T-pose); a path
+    without "@" starts at 0."""
+    path, at, start = str(spec).rpartition("@") if "@" in str(spec) else (str(spec), "", "0")
+    try:
+        n = int(start)
+    except ValueError:
+        raise ArgumentError(f"{spec}: the start frame after '@' must be an integer") from None
+    if n < 0:
+        raise ArgumentError(f"{spec}: the start frame must be >= 0")
+    return path, n
+
+
+def clip_name(spec) -> str:
+    """The name a study gives the clip ``spec`` (its file's stem, without any "@N")."""
+    return os.path.splitext(os.path.basename(split_start(spec)[0]))[0]
+
+
 def training_set(paths, progress=None) -> dict:
-    """``{clip name: TrainingClip}`` for BVH ``paths`` (fitted once)."""
+    """``{clip name: TrainingClip}`` for BVH ``paths`` (fitted once; "PATH@N" starts at frame N)."""
     from ..io.bvh import read_bvh
     from ..models.priors.library import prepare_training
 
     out = {}
-    for p in paths:
+    for spec in paths:
+        p, start = split_start(spec)
         if progress:
             progress(f"fitting {p}")
-        c = prepare_training(read_bvh(p))
+        motion = read_bvh(p)
+        c = prepare_training(motion.slice(start) if start else motion)
         out[c.name] = c
     return out
 
@@ -81,6 +106,16 @@ def held_out_library(training: dict, held: str, *, calibrate: bool = True, seed:
     return lib
 
 
+def _config(settings: str, source: str, prior: str, particles: int, layers: int | None) -> TrackConfig:
+    """The tracker's settings of one run of a study (:data:`SETTINGS`); ``layers`` None: the settings'."""
+    if settings == "paper":
+        return TrackConfig(prior=prior, particles=particles, layers=layers or 1)
+    extras = {"head": "measured", "rays": "camera", "trunk": "on"} if source == "clip" else {}
+    if layers is not None:
+        extras["layers"] = layers
+    return user_config(prior=prior, particles=particles, **extras)
+
+
 def _row(clip, prior, particles, seed, source, dynamics, result):
     m = result.metrics
     return {"clip": clip.name, "prior": prior, "particles": particles, "seed": seed, "source": source,
@@ -94,7 +129,7 @@ def _row(clip, prior, particles, seed, source, dynamics, result):
 
 def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), particles=(250,), seeds=(0,),
               frames: int | None = 60, dynamics: str | None = None, clips=None, factor: str = "energy",
-              velocity: str | None = None, cache=None, progress=None) -> list:
+              velocity: str | None = None, cache=None, settings: str = "paper", progress=None) -> list:
     """Rows (dicts) of one study over the BVH ``paths`` (see the module docstring).
 
     ``clips``: names of the clips to track (default all of ``paths``; the libraries always learn from all
@@ -103,7 +138,9 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
     held-out library's global factor then chosen by the OTHER clips' tracking errors at 50 particles, one
     pass over every clip: :func:`.factor.factor_table`; the calibration study then compares both).
     ``velocity``: the DoFs with a velocity. ``cache``: a folder where the held-out libraries are kept
-    (``without-NAME.json``) and read back on the next study.
+    (``without-NAME.json``) and read back on the next study. ``settings``: "paper" or "user"
+    (:data:`SETTINGS`); with "user" the ``loo`` study compares the regime library (what ``artrack track``
+    uses) with the clip's own variances, each tracked as ``artrack track`` tracks.
     """
     import warnings
 
@@ -115,8 +152,10 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
     dyn = DEFAULT_DYNAMICS if dynamics is None else dynamics
     if factor not in FACTOR_CRITERIA:
         raise ArgumentError(f"factor must be one of {', '.join(FACTOR_CRITERIA)}, got {factor!r}")
+    if settings not in SETTINGS:
+        raise ArgumentError(f"settings must be one of {', '.join(SETTINGS)}, got {settings!r}")
     training = training_set(paths, progress)
-    names = [os.path.splitext(os.path.basename(str(p)))[0] for p in paths]
+    names = [clip_name(p) for p in paths]
     todo = names if clips is None else [n for n in names if n in set(clips)]
     libraries, prepared = {}, {}
 
@@ -151,7 +190,8 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
 
     def clip_of(name):
         if name not in prepared:
-            prepared[name] = prepare_clip(paths[names.index(name)], frames)
+            path, start = split_start(paths[names.index(name)])
+            prepared[name] = prepare_clip(path, frames, start=start)
         return prepared[name]
 
     table = None
@@ -179,7 +219,10 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
         for prior in priors:
             for n in particles:
                 for seed in seeds:
-                    if study == "loo":
+                    if study == "loo" and settings == "user":
+                        runs += [(prior, n, seed, "regimes", regimes_without(name), dynamics),
+                                 (prior, n, seed, "clip", None, "random-walk")]
+                    elif study == "loo":
                         runs += [(prior, n, seed, "library", lib, dyn), (prior, n, seed, "clip", None, "random-walk"),
                                  (prior, n, seed, "per-limb", PerLimbLibrary(lib), dyn),
                                  (prior, n, seed, "regimes", regimes_without(name), dynamics)]
@@ -201,7 +244,7 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
         for prior, n, seed, source, library, d, *layers in runs:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                res = run_tracking(clip, TrackConfig(prior=prior, particles=n, layers=layers[0] if layers else 1),
+                res = run_tracking(clip, _config(settings, source, prior, n, layers[0] if layers else None),
                                    seed, library=library, dynamics=d)
             rows.append(_row(clip, prior, n, seed, source, d, res))
             cal = {} if library is None else getattr(library, "calibration", {}).get(prior, {}).get(d) or {}

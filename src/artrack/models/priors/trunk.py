@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...core.euler import joint_angles, joint_axes, joint_rotation, keep_world_rotations
 from ...core.skeleton import Skeleton
 from ...errors import ArgumentError
 
@@ -171,40 +172,6 @@ def pool_trunks(trunks) -> TrunkPrior | None:
                       int(sum(t.frames for t, _ in pairs)))
 
 
-def _axes(model: Skeleton, j: int) -> tuple[np.ndarray, str]:
-    """The rotation DoFs of joint ``j`` (indices) and their axes as an intrinsic Euler sequence ("XZY")."""
-    from ...core.skeleton import ROTATION
-
-    idx = np.array([n for n in range(model.n_dof) if model.dof_joint[n] == j and model.dof_kind[n] == ROTATION],
-                   dtype=np.int64)
-    letters = ""
-    for n in idx:
-        a = np.abs(model.dof_axis[n])
-        k = int(np.argmax(a))
-        if not np.isclose(a[k], 1.0):
-            raise ArgumentError(f"joint {model.joint_names[j]!r} turns about an axis that is not x, y or z")
-        letters += "XYZ"[k]
-    return idx, letters
-
-
-def _matrices(theta, idx, seq):
-    from scipy.spatial.transform import Rotation
-
-    return Rotation.from_euler(seq, theta[:, idx]).as_matrix()
-
-
-def _angles(R, seq, near):
-    """Euler angles of ``R`` (N, 3, 3) in the intrinsic ``seq``, each moved by whole turns nearest ``near``."""
-    import warnings
-
-    from scipy.spatial.transform import Rotation
-
-    with warnings.catch_warnings():  # a gimbal lock still gives a valid set of angles
-        warnings.simplefilter("ignore", UserWarning)
-        a = Rotation.from_matrix(R).as_euler(seq)
-    return near + np.angle(np.exp(1j * (a - near)))
-
-
 def resplittable(model: Skeleton) -> bool:
     """Whether :func:`resplit_trunk` applies to ``model``: it has a :data:`TRUNK_JOINT` hung on the root."""
     return bool(trunk_dofs(model)) and model.parents[model.index(TRUNK_JOINT)] == 0
@@ -228,24 +195,18 @@ def resplit_trunk(model: Skeleton, theta, trunk_angles) -> np.ndarray:
     names = trunk_dofs(model)
     js = model.index(TRUNK_JOINT)
     target = np.asarray(trunk_angles, dtype=np.float64).reshape(-1)
-    si, sseq = _axes(model, js)
+    si = joint_axes(model, js)[0]
     if len(target) != len(si) or len(si) != len(names):
         raise ArgumentError(f"trunk_angles must give the {len(si)} angles of {list(names)}, got {len(target)}")
-    ri, rseq = _axes(model, 0)
+    ri = joint_axes(model, 0)[0]
     out = arr.copy()
-    R_root = _matrices(arr, ri, rseq)
-    torso = R_root @ _matrices(arr, si, sseq)
+    torso = joint_rotation(model, arr, 0) @ joint_rotation(model, arr, js)
     out[:, si] = target
-    new_root = torso @ np.swapaxes(_matrices(out, si, sseq), 1, 2)
-    out[:, ri] = _angles(new_root, rseq, arr[:, ri])
-    for c in range(1, model.n_joints):
-        if model.parents[c] != 0 or c == js:
-            continue
-        ci, cseq = _axes(model, c)
-        if len(ci) == 0:
-            continue
-        world = R_root @ _matrices(arr, ci, cseq)
-        out[:, ci] = _angles(np.swapaxes(new_root, 1, 2) @ world, cseq, arr[:, ci])
+    new_root = torso @ np.swapaxes(joint_rotation(model, out, js), 1, 2)
+    out[:, ri] = joint_angles(model, 0, new_root, arr[:, ri])
+    others = [model.joint_names[c] for c in range(1, model.n_joints)
+              if model.parents[c] == 0 and c != js and joint_axes(model, c)[0].size]
+    out = keep_world_rotations(model, arr, out, others)
     out = model.clip(out)
     return out[0] if single else out
 
