@@ -38,6 +38,7 @@ def test_loo_with_the_users_settings(data_dir, tmp_path):
     rows = run_study("loo", paths, priors=("angular",), particles=(10,), frames=4, clips=["bye_normal_001"],
                      cache=tmp_path, settings="user")
     assert [(r["source"], r["layers"]) for r in rows] == [("regimes", USER_LAYERS), ("clip", USER_LAYERS)]
+    assert "regimes-learn-without-bye_normal_001-root.json" in os.listdir(tmp_path)
     assert all(r["prior"] == "angular" and r["frames"] == 4 and np.isfinite(r["error_m"]) for r in rows)
 
 

@@ -180,13 +180,16 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
                         save_library)
 
     def regimes_without(name):
-        """The regime library of every clip but ``name`` (:mod:`artrack.models.priors.regimes`)."""
+        """The regime library of every clip but ``name`` (:mod:`artrack.models.priors.regimes`): calibrated
+        as ``artrack learn --regimes`` calibrates with the user's settings, on fewer frames otherwise."""
         from ..models.priors.mixture import load_prior_library
         from ..models.priors.regimes import fit_regimes, save_regimes
 
-        return held_out("regimes-", name, lambda: fit_regimes(
-            [c for n, c in training.items() if n != name], calibration_frames=120, calibration_samples=6),
-            load_prior_library, save_regimes)
+        rest = [c for n, c in training.items() if n != name]
+        if settings == "user":
+            return held_out("regimes-learn-", name, lambda: fit_regimes(rest), load_prior_library, save_regimes)
+        return held_out("regimes-", name, lambda: fit_regimes(rest, calibration_frames=120, calibration_samples=6),
+                        load_prior_library, save_regimes)
 
     def clip_of(name):
         if name not in prepared:
@@ -206,7 +209,8 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
     for name in names:
         if name not in todo:
             continue
-        lib = library_without(name)
+        # the user's loo study tracks with the regime library alone: no pooled library to fit
+        lib = None if (study == "loo" and settings == "user") else library_without(name)
         energy = lib
         if table is not None:
             from .factor import factor_without, with_factor

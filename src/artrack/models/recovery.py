@@ -44,6 +44,21 @@ without the margin / with it: kick 14.4 / 10.4 / 9.1, walk 12.2 / 10.4 /
 6.7 / 6.7 / 8.2, punch 5.4 / 5.3 / 6.0 (±0.3-1.2 over the seeds); the mean of
 the eleven shared clips 5.24 / 4.71 / 4.66.
 
+A turned start moves the limbs in one of two ways (``turn_limbs``, default :data:`TURN_LIMBS`): rigidly
+with the torso ("rigid", the spin itself), or keeping each limb's world rotation
+(:func:`~artrack.core.euler.keep_world_rotations` on the shoulders and hips: "kept"), so that limbs the
+filter already fitted to the points stay on them while the torso turns under them. After a spin the
+kick's tracks had the heading up to 1 rad behind with the arms fitted to the points anyway; the truth
+explained the cloud better by 4-60 nats, but a rigidly turned torso carried the arms off their points and
+lost 190-670 nats, so no rigid start reached it. And whichever start wins the torso's refit, its limbs are
+refitted too, side by side with those of the plain refit, and it is taken only if it still gains the
+margin then: a torso turned under limbs that stayed is favoured by them, one turned with them penalised,
+until both sets of limbs have been refitted. Leave-one-clip-out, whole clips, 250 particles, seeds 0-3,
+E in cm, rigid turns chosen at the torso's refit / kept turns, chosen after the limbs' refit: kick 9.8 /
+6.8, walk 12.4 / 11.9, punch 4.5 / 4.4, bow 3.1 / 3.3 (README, "Turns"). Kept turns chosen at the torso's
+refit (kick 6.7) lost on punch (5.8) and bow; both kinds of start together, chosen after the limbs,
+tracked the kick to 10.6 (seeds 0-2).
+
 With the trunk prior in the weights (:mod:`artrack.models.priors.trunk`: the likelihood handed in is a
 :class:`~artrack.models.priors.trunk.TrunkWeighted`), the torso's search also starts from the same body
 with the torso's angles against the pelvis set to the prior's mean and the pelvis turned to keep the torso
@@ -68,7 +83,9 @@ without its importance correction). The paper's protocol never uses it
 Cost: ``(T + 4) · n · layers`` evaluations of the likelihood a frame in two
 batches, ``T`` the torso's starts (1 + 4 turns + the motion continued: 6, and
 the resplit start with the trunk prior: 7; ``n`` = 24, ``layers`` = 3: 720, or
-792, against 1500 for 500 particles and 3 annealed layers).
+792, against 1500 for 500 particles and 3 annealed layers), and ``4 · n · layers``
+(288) more in a frame where a start other than the particle's own wins the torso's refit (its limbs
+refitted too); "both" turns add 4 torso starts (288).
 """
 
 from __future__ import annotations
@@ -107,6 +124,10 @@ HEADING_TURNS = (-0.6, -0.3, 0.3, 0.6)
 #: the refit from it, in nats, to be taken: the extra starts are five more tries at the same fit, and on a
 #: person raising both arms without turning one of them would otherwise win by chance (see the docstring)
 TURN_MARGIN = 1.0
+#: how a turned start moves the limbs: "rigid" (with the torso), "kept" (each limb keeps its world rotation,
+#: so limbs fitted to the points stay on them while the torso turns under them) or "both" (two starts a turn)
+TURN_LIMB_MODES = ("rigid", "kept", "both")
+TURN_LIMBS = "kept"
 #: the frame time the steps are given for (30 Hz)
 REFERENCE_FRAME_TIME = 1.0 / 30.0
 
@@ -138,11 +159,14 @@ class BodyPartRecovery:
         :data:`TURN_MARGIN`)
     resplit : with a trunk-weighted likelihood, also start the torso's search from the trunk prior's mean
         (:func:`~artrack.models.priors.trunk.resplit_trunk`; default True)
+    turn_limbs : how a turned start moves the limbs: "kept" (default :data:`TURN_LIMBS`: each keeps its world
+        rotation), "rigid" (with the torso) or "both" (two starts a turn); see the module docstring
     """
 
     def __init__(self, model: Skeleton, likelihood, *, frame_time: float = REFERENCE_FRAME_TIME, n: int = 24,
                  layers: int = 3, inject: int = 1, torso: str | None = None, penalty: float | None = None,
-                 heading_turns=None, turn_margin: float | None = None, resplit: bool = True):
+                 heading_turns=None, turn_margin: float | None = None, resplit: bool = True,
+                 turn_limbs: str | None = None):
         if not isinstance(model, Skeleton):
             raise TypeError(f"model must be a Skeleton, got {type(model).__name__}")
         if not (np.isfinite(frame_time) and frame_time > 0):
@@ -184,6 +208,14 @@ class BodyPartRecovery:
         self.heading = int(heading[0]) if heading else None
         self.turns = turns * r if self.heading is not None else np.zeros(0)
         self.turn_margin = _nats(TURN_MARGIN if turn_margin is None else turn_margin, "turn_margin")
+        self.turn_limbs = TURN_LIMBS if turn_limbs is None else turn_limbs
+        if self.turn_limbs not in TURN_LIMB_MODES:
+            raise ArgumentError(f"turn_limbs must be one of {', '.join(TURN_LIMB_MODES)}, got {self.turn_limbs!r}")
+        from ..core.euler import joint_axes
+
+        # the limbs' first joints (ball joints), which a "kept" turn leaves pointing where they were
+        self.limb_roots = tuple(j[0] for j in LIMBS.values() if j[0] in model.joint_names
+                                and joint_axes(model, model.index(j[0]))[0].size == 3)
         if not isinstance(resplit, bool):
             raise ArgumentError(f"resplit must be True or False, got {resplit!r}")
         from .priors.trunk import TrunkPrior, resplittable, trunk_dofs
@@ -200,7 +232,7 @@ class BodyPartRecovery:
         """How many of ``n_particles`` the recovered pose replaces: ``inject``, at most all of them."""
         return min(self.inject, int(n_particles))
 
-    def _search(self, theta, groups, points, rng, ahead=None):
+    def _search(self, theta, groups, points, rng, ahead=None, lik=None):
         """Every group in ``groups`` refitted from ``theta`` side by side: (G, D) winners.
 
         ``theta`` (D,), or (G, D): each group's own start. ``ahead`` (D,): a second start, the motion
@@ -221,17 +253,25 @@ class BodyPartRecovery:
         else:
             X[:, 1:] += rng.standard_normal((G, self.n - 1, D)) * self.step * mask[:, None, :]
         # the first particle of each group is θ itself: a search never ends worse than it started
-        return grouped_anneal(self.model, self.likelihood, points, X, rng, self.layers, mask)
+        return grouped_anneal(self.model, self.likelihood if lik is None else lik, points, X, rng, self.layers, mask)
 
     def _torso(self, theta, score, points, rng, report, ahead=None):
-        """The torso group refitted from ``theta``, from its heading turned by each of the turns and from
-        ``ahead`` (the torso's motion continued), the best kept when it gains more than the penalty."""
+        """The torso group refitted from ``theta``, from its heading turned by each of the turns, from
+        ``ahead`` (the torso's motion continued) and from the resplit trunk: ``[(pose, log-likelihood)]``,
+        the refit from ``theta`` itself first and, when another start's refit gains :attr:`turn_margin` over
+        it, that one second (the caller refits the limbs of both before it chooses). A refit that gains no
+        more than the penalty over ``theta`` is replaced by ``theta``."""
         trunk = self.groups["torso"]
         starts = [theta]
         for turn in self.turns:
             turned = theta.copy()
             turned[self.heading] += turn
-            starts.append(turned)
+            if self.turn_limbs in ("rigid", "both") or not self.limb_roots:
+                starts.append(turned)
+            if self.turn_limbs in ("kept", "both") and self.limb_roots:
+                from ..core.euler import keep_world_rotations
+
+                starts.append(keep_world_rotations(self.model, theta, turned, self.limb_roots))
         if ahead is not None:
             moved = theta.copy()
             moved[trunk] = ahead[trunk]
@@ -244,44 +284,68 @@ class BodyPartRecovery:
         fits = self._search(starts, [trunk] * len(starts), points, rng)
         ll = np.asarray(self.likelihood.log_likelihood(fits, points), dtype=np.float64)
         best = int(np.argmax(ll))
-        if ll[best] - ll[0] < self.turn_margin:
-            best = 0
-        torso, s = fits[best], float(ll[best])
-        report["torso"] = s - score
-        return (torso, s) if s - score > self.penalty * len(self.groups["torso"]) else (theta, score)
+        keep = self.penalty * len(trunk)
+        out = [(fits[0], float(ll[0])) if ll[0] - score > keep else (theta, score)]
+        if best != 0 and ll[best] - ll[0] >= self.turn_margin and ll[best] - score > keep:
+            out.append((fits[best], float(ll[best])))
+        report["torso"] = max(s for _, s in out) - score
+        return out
+
+    def _limbs(self, candidates, points, rng, report, ahead=None):
+        """Every limb of each candidate pose refitted side by side, in one batch: ``[(pose, log-likelihood)]``,
+        one for each ``(pose, log-likelihood)`` of ``candidates``. Each limb's winner replaces the limb's
+        angles when it gains more than the penalty with the other limbs held; the combination is kept when
+        it explains the points better than the candidate."""
+        names = [k for k in self.groups if k != "torso"]
+        if not names:
+            return list(candidates)
+        groups = [self.groups[k] for k in names]
+        starts = np.array([pose for pose, _ in candidates for _ in groups])
+        winners = self._search(starts, groups * len(candidates), points, rng, ahead)
+        gains = np.asarray(self.likelihood.log_likelihood(winners, points), dtype=np.float64)
+        out = []
+        for c, (pose, score) in enumerate(candidates):
+            combined = pose.copy()
+            # each winner against the pose it started from; the limbs are independent, so gains add
+            for g, (k, dofs) in enumerate(zip(names, groups)):
+                gain = float(gains[c * len(groups) + g] - score)
+                if c == 0:
+                    report[k] = gain
+                if gain > self.penalty * len(dofs):
+                    combined[dofs] = winners[c * len(groups) + g][dofs]
+            s = float(self.likelihood.log_likelihood(combined[None, :], points)[0])
+            out.append((combined, s) if s > score else (pose, score))
+        return out
 
     def search(self, theta, points, rng: np.random.Generator, score: float | None = None, motion=None):
         """``(theta_r (D,), score_r)``: the pose refitted part by part, and log p(Z | theta_r).
 
         ``score``: log p(Z | theta) when the caller has it. ``motion`` (D,): the estimate's last step
         (θ̂_{t-1} − θ̂_{t-2}); the limbs are then also searched from ``theta + motion``, so that a limb that
-        keeps moving is met where it goes. ``last_report`` gives each group's gain.
+        keeps moving is met where it goes. ``last_report`` gives each group's gain, and ``"turned"`` whether
+        a start other than the particle's own torso was taken.
         """
         theta = self.model.clip(np.asarray(theta, dtype=np.float64).reshape(-1))
         ahead = None
         if motion is not None:
             ahead = self.model.clip(theta + np.asarray(motion, dtype=np.float64).reshape(-1))
-        lik = self.likelihood
         if score is None:
-            score = float(lik.log_likelihood(theta[None, :], points)[0])
-        report = {"start": score}
+            score = float(self.likelihood.log_likelihood(theta[None, :], points)[0])
+        report = {"start": score, "turned": False}
+        candidates = [(theta, score)]
         if self.torso == "before":
-            theta, score = self._torso(theta, score, points, rng, report, ahead)
-        names = [k for k in self.groups if k != "torso"]
-        if names:
-            winners = self._search(theta, [self.groups[k] for k in names], points, rng, ahead)
-            combined = theta.copy()
-            # each winner against the pose it started from; the limbs are independent, so gains add
-            gains = np.asarray(lik.log_likelihood(winners, points), dtype=np.float64) - score
-            for k, w, gain in zip(names, winners, gains):
-                report[k] = float(gain)
-                if gain > self.penalty * len(self.groups[k]):
-                    combined[self.groups[k]] = w[self.groups[k]]
-            s = float(lik.log_likelihood(combined[None, :], points)[0])
-            if s > score:
-                theta, score = combined, s
+            candidates = self._torso(theta, score, points, rng, report, ahead)
+        # a start other than the particle's own torso is taken only if it still gains the margin once the
+        # limbs of both have been refitted: a torso turned under the limbs (or with them) is otherwise
+        # favoured or penalised by limbs that were fitted to the other torso
+        results = self._limbs(candidates, points, rng, report, ahead)
+        theta, score = results[0]
+        if len(results) > 1 and results[1][1] - score >= self.turn_margin:
+            theta, score = results[1]
+            report["turned"] = True
         if self.torso == "after":
-            theta, score = self._torso(theta, score, points, rng, report, ahead)
+            candidates = self._torso(theta, score, points, rng, report, ahead)
+            theta, score = max(candidates, key=lambda c: c[1])
         report["end"] = score
         self.last_report = report
         return theta, score
