@@ -232,7 +232,7 @@ class BodyPartRecovery:
         """How many of ``n_particles`` the recovered pose replaces: ``inject``, at most all of them."""
         return min(self.inject, int(n_particles))
 
-    def _search(self, theta, groups, points, rng, ahead=None, lik=None):
+    def _search(self, theta, groups, points, rng, ahead=None):
         """Every group in ``groups`` refitted from ``theta`` side by side: (G, D) winners.
 
         ``theta`` (D,), or (G, D): each group's own start. ``ahead`` (D,): a second start, the motion
@@ -253,7 +253,7 @@ class BodyPartRecovery:
         else:
             X[:, 1:] += rng.standard_normal((G, self.n - 1, D)) * self.step * mask[:, None, :]
         # the first particle of each group is θ itself: a search never ends worse than it started
-        return grouped_anneal(self.model, self.likelihood if lik is None else lik, points, X, rng, self.layers, mask)
+        return grouped_anneal(self.model, self.likelihood, points, X, rng, self.layers, mask)
 
     def _torso(self, theta, score, points, rng, report, ahead=None):
         """The torso group refitted from ``theta``, from its heading turned by each of the turns, from
