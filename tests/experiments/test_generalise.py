@@ -58,6 +58,7 @@ def test_the_settings_of_a_run():
 def test_a_clip_may_start_later():
     assert split_start("a/b/131_01.bvh@1") == ("a/b/131_01.bvh", 1)
     assert split_start("x.bvh") == ("x.bvh", 0)
+    assert split_start("takes@home/x.bvh") == ("takes@home/x.bvh", 0)
     assert clip_name("a/131_01.bvh@1") == "131_01"
     for bad, why in (("x.bvh@one", "must be an integer"), ("x.bvh@-2", "must be >= 0")):
         with pytest.raises(ArgumentError, match=why):

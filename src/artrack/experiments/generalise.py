@@ -47,7 +47,9 @@ FACTOR_CRITERIA = ("energy", "tracking")
 def split_start(spec) -> tuple[str, int]:
     """``"PATH@N"`` -> (PATH, N): the clip read from frame N (e.g. @1 skips a CMU file's T-pose); a path
     without "@" starts at 0."""
-    path, at, start = str(spec).rpartition("@") if "@" in str(spec) else (str(spec), "", "0")
+    path, _, start = str(spec).rpartition("@")
+    if not path or "/" in start or os.sep in start:  # no "@", or one inside a folder's name
+        return str(spec), 0
     try:
         n = int(start)
     except ValueError:
