@@ -263,15 +263,17 @@ class BodyPartRecovery:
         more than the penalty over ``theta`` is replaced by ``theta``."""
         trunk = self.groups["torso"]
         starts = [theta]
-        for turn in self.turns:
-            turned = theta.copy()
-            turned[self.heading] += turn
-            if self.turn_limbs in ("rigid", "both") or not self.limb_roots:
-                starts.append(turned)
-            if self.turn_limbs in ("kept", "both") and self.limb_roots:
+        if self.turns.size:
+            turned = np.repeat(theta[None, :], self.turns.size, axis=0)
+            turned[:, self.heading] += self.turns
+            kept = self.turn_limbs in ("kept", "both") and bool(self.limb_roots)
+            if self.turn_limbs in ("rigid", "both") or not kept:
+                starts.extend(turned)
+            if kept:
                 from ..core.euler import keep_world_rotations
 
-                starts.append(keep_world_rotations(self.model, theta, turned, self.limb_roots))
+                before = np.broadcast_to(theta, turned.shape)
+                starts.extend(keep_world_rotations(self.model, before, turned, self.limb_roots))
         if ahead is not None:
             moved = theta.copy()
             moved[trunk] = ahead[trunk]
