@@ -304,13 +304,13 @@ class BodyPartRecovery:
         groups = [self.groups[k] for k in names]
         starts = np.array([pose for pose, _ in candidates for _ in groups])
         winners = self._search(starts, groups * len(candidates), points, rng, ahead)
-        gains = np.asarray(self.likelihood.log_likelihood(winners, points), dtype=np.float64)
+        ll = np.asarray(self.likelihood.log_likelihood(winners, points), dtype=np.float64)
         out = []
         for c, (pose, score) in enumerate(candidates):
             combined = pose.copy()
             # each winner against the pose it started from; the limbs are independent, so gains add
             for g, (k, dofs) in enumerate(zip(names, groups)):
-                gain = float(gains[c * len(groups) + g] - score)
+                gain = float(ll[c * len(groups) + g] - score)
                 if c == 0:
                     report[k] = gain
                 if gain > self.penalty * len(dofs):
