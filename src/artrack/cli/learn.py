@@ -83,7 +83,6 @@ def register(app: typer.Typer) -> None:
         """Learn the priors' variances, velocity model and calibration from CLIPS; write a library for
         ``artrack track --priors FILE`` (with --mixture, one component a clip; with --regimes, a moving and
         a standing library)."""
-        from ..io.bvh import read_bvh
         from ..models.priors.library import fit_library, prepare_training, save_library
 
         if evaluate is not None:
@@ -102,16 +101,13 @@ def register(app: typer.Typer) -> None:
             return
         with user_errors():
             from ..errors import ArgumentError
-            from ..experiments.generalise import FACTOR_CRITERIA, split_start
+            from ..experiments.generalise import FACTOR_CRITERIA, read_from_start
 
             if factor not in FACTOR_CRITERIA:
                 raise ArgumentError(f"--factor must be one of {', '.join(FACTOR_CRITERIA)}, got {factor!r}")
             training, motions = [], []
             for spec in clips:
-                path, start = split_start(spec)
-                motion = read_bvh(path)
-                if start:
-                    motion = motion.slice(start)
+                path, motion = read_from_start(spec)
                 if not quiet:
                     typer.echo(f"fitting {path} ({motion.n_frames} frames, {motion.frame_rate:g} Hz)", err=True)
                 training.append(prepare_training(motion, rate=rate))

@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import ArgumentError
 from .run import TrackConfig, prepare_clip, run_tracking, user_config
 
-__all__ = ["STUDIES", "SETTINGS", "split_start", "clip_name", "training_set", "held_out_library", "run_study"]
+__all__ = ["STUDIES", "SETTINGS", "split_start", "read_from_start", "clip_name", "training_set", "held_out_library", "run_study"]
 
 STUDIES = ("loo", "calibration", "seeds", "dynamics", "layers")
 #: the tracker's settings a study runs with: "paper" (one layer, no recovery: the filter of the paper, the
@@ -59,6 +59,15 @@ def split_start(spec) -> tuple[str, int]:
     return path, n
 
 
+def read_from_start(spec):
+    """``(PATH, Motion)``: the BVH file of ``"PATH@N"`` (see :func:`split_start`), read from frame N."""
+    from ..io.bvh import read_bvh
+
+    path, start = split_start(spec)
+    motion = read_bvh(path)
+    return path, (motion.slice(start) if start else motion)
+
+
 def clip_name(spec) -> str:
     """The name a study gives the clip ``spec`` (its file's stem, without any "@N")."""
     return os.path.splitext(os.path.basename(split_start(spec)[0]))[0]
@@ -66,16 +75,13 @@ def clip_name(spec) -> str:
 
 def training_set(paths, progress=None) -> dict:
     """``{clip name: TrainingClip}`` for BVH ``paths`` (fitted once; "PATH@N" starts at frame N)."""
-    from ..io.bvh import read_bvh
     from ..models.priors.library import prepare_training
 
     out = {}
     for spec in paths:
-        p, start = split_start(spec)
         if progress:
-            progress(f"fitting {p}")
-        motion = read_bvh(p)
-        c = prepare_training(motion.slice(start) if start else motion)
+            progress(f"fitting {split_start(spec)[0]}")
+        c = prepare_training(read_from_start(spec)[1])
         out[c.name] = c
     return out
 

@@ -305,19 +305,18 @@ class BodyPartRecovery:
         starts = np.array([pose for pose, _ in candidates for _ in groups])
         winners = self._search(starts, groups * len(candidates), points, rng, ahead)
         ll = np.asarray(self.likelihood.log_likelihood(winners, points), dtype=np.float64)
-        out = []
-        for c, (pose, score) in enumerate(candidates):
-            combined = pose.copy()
+        combined = np.array([pose for pose, _ in candidates])
+        for c, (_, score) in enumerate(candidates):
             # each winner against the pose it started from; the limbs are independent, so gains add
             for g, (k, dofs) in enumerate(zip(names, groups)):
                 gain = float(ll[c * len(groups) + g] - score)
                 if c == 0:
                     report[k] = gain
                 if gain > self.penalty * len(dofs):
-                    combined[dofs] = winners[c * len(groups) + g][dofs]
-            s = float(self.likelihood.log_likelihood(combined[None, :], points)[0])
-            out.append((combined, s) if s > score else (pose, score))
-        return out
+                    combined[c, dofs] = winners[c * len(groups) + g][dofs]
+        scores = np.asarray(self.likelihood.log_likelihood(combined, points), dtype=np.float64)  # one batch
+        return [(combined[c], float(s)) if s > score else (pose, score)
+                for c, ((pose, score), s) in enumerate(zip(candidates, scores))]
 
     def search(self, theta, points, rng: np.random.Generator, score: float | None = None, motion=None):
         """``(theta_r (D,), score_r)``: the pose refitted part by part, and log p(Z | theta_r).
