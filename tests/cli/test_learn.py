@@ -44,7 +44,8 @@ def test_learn_then_track_with_priors(data_dir, tmp_path):
         if extra[:1] == ["--learn-from-clip"]:
             assert m["trunk_prior"] is None
         else:
-            assert m["trunk_prior"]["dofs"] == ["spine.Rx", "spine.Rz", "spine.Ry"]
+            assert m["trunk_prior"]["dofs"] == ["spine.Rx", "spine.Rz", "spine.Ry",  # + the hips' abduction, twist
+                                                "l_hip.Rz", "l_hip.Ry", "r_hip.Rz", "r_hip.Ry"]
             assert all(s >= 0.05 for s in m["trunk_prior"]["std_rad"])
         if extra[:1] == ["--priors"]:
             np.testing.assert_allclose(m["trunk_prior"]["mean_rad"], np.round(lib.trunk_prior.mean, 4))

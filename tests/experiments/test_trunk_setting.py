@@ -52,7 +52,7 @@ class _Lik:
 def test_the_trunk_prior_is_recorded_and_changes_the_weights(clip, library):
     r = run_tracking(clip, TrackConfig(particles=8), 0, library=library, warm_up=False)
     t = r.metrics["trunk_prior"]
-    assert t["dofs"] == ["spine.Rx", "spine.Rz", "spine.Ry"]
+    assert t["dofs"] == ["spine.Rx", "spine.Rz", "spine.Ry", "l_hip.Rz", "l_hip.Ry", "r_hip.Rz", "r_hip.Ry"]
     np.testing.assert_allclose(t["std_rad"], np.round(library.trunk_prior.std, 4))
     off = run_tracking(clip, TrackConfig(particles=8, trunk="off"), 0, library=library, warm_up=False)
     assert off.metrics["trunk_prior"] is None

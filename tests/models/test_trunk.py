@@ -17,12 +17,14 @@ from artrack.filter import Tracker
 from artrack.models.likelihood import HalfCylinderLikelihood
 from artrack.models.priors import AngularPrior
 from artrack.models.priors.library import fit_library, load_library, prepare_training, save_library
-from artrack.models.priors.trunk import STD_FLOOR, TrunkPrior, TrunkWeighted, fit_trunk, pool_trunks, trunk_dofs
+from artrack.models.priors.trunk import (STD_FLOOR, TrunkPrior, TrunkWeighted, fit_trunk, hip_dofs, pool_trunks,
+                                        prior_dofs, trunk_dofs)
 from artrack.models.sensor import StereoCamera, simulate_points
 
 HUMAN = default_human()
 CAMERA = StereoCamera()
 SPINE = ("spine.Rx", "spine.Rz", "spine.Ry")
+HIPS = ("l_hip.Rz", "l_hip.Ry", "r_hip.Rz", "r_hip.Ry")
 
 
 def _trunk(mean=(0.0, 0.0, 0.0), std=(0.1, 0.2, 0.4)):
@@ -48,13 +50,56 @@ def test_the_trunk_is_the_spine_joint():
     assert trunk_dofs(HUMAN) == SPINE
 
 
+def test_the_prior_weighs_the_spine_and_the_hips_abduction_and_twist_not_their_flexion():
+    assert hip_dofs(HUMAN) == HIPS
+    assert prior_dofs(HUMAN) == SPINE + HIPS
+    assert prior_dofs(HUMAN, hips=False) == SPINE
+    other = HUMAN.replace(joint_names=tuple("torso" if n == "spine" else n for n in HUMAN.joint_names))
+    assert prior_dofs(other) == () and hip_dofs(other) == HIPS  # no trunk joint: no prior at all
+
+
+def test_fit_of_the_hips_is_the_mean_and_std_of_their_abduction_and_twist():
+    a = HUMAN.zero_pose()[None].repeat(4, 0)
+    a[:, HUMAN.dof_index("l_hip.Ry")] = [0.0, 0.1, 0.2, 0.5]
+    a[:, HUMAN.dof_index("r_hip.Rz")] = [-0.2, -0.2, 0.2, 0.2]
+    a[:, HUMAN.dof_index("l_hip.Rx")] = [-0.8, 0.0, 0.3, 0.5]  # the flexion: not weighed
+    t = fit_trunk(HUMAN, [a])
+    assert t.dof_names == SPINE + HIPS
+    ry = np.array([0.0, 0.1, 0.2, 0.5])
+    np.testing.assert_allclose(t.mean_of(HIPS), [0.0, ry.mean(), 0.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(t.std[3:], [STD_FLOOR, ry.std(), 0.2, STD_FLOOR])
+    np.testing.assert_allclose(t.mean_of(("spine.Ry", "spine.Rx")), [0.0, 0.0])
+    with pytest.raises(ArgumentError, match="no DoF 'l_hip.Rx'"):
+        t.mean_of(("l_hip.Rx",))
+
+
+def test_the_cloud_cannot_see_a_straight_legs_twist_and_the_prior_decides_it():
+    # a thigh's skin is a cylinder about the thigh: twisting a straight leg moves no joint and no skin,
+    # so the points cannot say; the prior learned from upright recordings puts the twist back
+    truth = HUMAN.zero_pose()
+    pts = simulate_points(HUMAN, truth, CAMERA, np.random.default_rng(3), 800)
+    twisted = truth.copy()
+    twisted[HUMAN.dof_index("l_hip.Ry")] = 0.6
+    twisted[HUMAN.dof_index("r_hip.Ry")] = -0.6
+    G = np.stack([truth, twisted])
+    np.testing.assert_allclose(forward_kinematics(HUMAN, twisted), forward_kinematics(HUMAN, truth), atol=1e-12)
+    lik = _lik(0.1, 0.25)
+    plain = lik.log_likelihood(G, pts)
+    assert abs(plain[1] - plain[0]) < 1e-9
+    upright = truth[None].repeat(3, 0)
+    upright[:, HUMAN.dof_index("l_hip.Ry")] = [-0.1, 0.0, 0.1]
+    prior = fit_trunk(HUMAN, [upright])  # l_hip.Ry: std 0.0816, r_hip.Ry: the floor 0.05
+    weighted = TrunkWeighted(lik, prior, HUMAN).log_likelihood(G, pts)
+    np.testing.assert_allclose(weighted[1] - weighted[0], -0.5 * ((0.6 / np.sqrt(2 / 300)) ** 2 + (0.6 / 0.05) ** 2))
+
+
 def test_fit_is_the_mean_and_std_of_every_frame_floored():
     a = HUMAN.zero_pose()[None].repeat(4, 0)
     a[:, HUMAN.dof_index("spine.Rx")] = [0.0, 0.2, 0.4, 0.6]
     b = HUMAN.zero_pose()[None].repeat(2, 0)
     b[:, HUMAN.dof_index("spine.Rx")] = [0.3, 0.3]
     b[:, HUMAN.dof_index("spine.Ry")] = [1.0, 1.2]
-    t = fit_trunk(HUMAN, [a, b])
+    t = fit_trunk(HUMAN, [a, b], hips=False)
     x = np.array([0.0, 0.2, 0.4, 0.6, 0.3, 0.3])
     y = np.array([0, 0, 0, 0, 1.0, 1.2])
     np.testing.assert_allclose(t.mean, [x.mean(), 0.0, y.mean()])
@@ -287,5 +332,10 @@ def test_the_recovery_brings_a_tilted_pelvis_back_with_the_trunk_prior(seed):
         found[resplit] = abs(theta[tilt])
     assert found[True] < 0.15 < 0.4 < found[False]  # measured: 0.02-0.05 against 0.53-0.63 (seeds 0-3)
     assert BodyPartRecovery(HUMAN, _lik()).trunk is None  # a plain likelihood: no resplit start
+    # a prior that weighs the hips too (what libraries now learn) resplits to its spine's mean alone
+    hips = TrunkPrior(SPINE + HIPS, np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]), np.full(7, 0.2))
+    r = BodyPartRecovery(HUMAN, TrunkWeighted(_lik(), hips, HUMAN))
+    assert r.trunk is hips
+    np.testing.assert_array_equal(r.trunk_mean, [0.1, 0.2, 0.3])
     with pytest.raises(ArgumentError, match="resplit"):
         BodyPartRecovery(HUMAN, w, resplit="yes")

@@ -22,7 +22,7 @@ def _print_summary(lib, out: Path) -> None:
             t.add_row(prior, dyn, f"{cal['factor']:g}", ", ".join(f"{k} ×{v:.2f}" for k, v in pts))
     Console().print(t)
     trunk = lib.trunk_prior
-    if trunk is not None:  # the static prior on the torso's angles against the pelvis (models/priors/trunk.py)
+    if trunk is not None:  # the static prior on the torso against the pelvis and the hips' abduction and twist
         Console().print("trunk prior (rad): " + ", ".join(f"{n} {m:+.3f} ± {s:.3f}" for n, m, s in
                                                           zip(trunk.dof_names, trunk.mean, trunk.std)))
 

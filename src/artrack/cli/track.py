@@ -164,9 +164,11 @@ def register(app: typer.Typer) -> None:
                                                         "(always, when the noise is known) or off (the paper's "
                                                         "distance)."),
         trunk: str = typer.Option("auto", "--trunk", help="Weigh the particles also by a Gaussian on the "
-                                                          "torso's angles against the pelvis, learned from "
-                                                          "the recordings (the cloud cannot tell a tilted "
-                                                          "pelvis under a bent torso from an upright one): "
+                                                          "torso's angles against the pelvis and the hips' "
+                                                          "abduction and twist, learned from the recordings "
+                                                          "(the cloud cannot tell a tilted pelvis under a "
+                                                          "bent torso from an upright one, nor see a "
+                                                          "thigh's twist): "
                                                           "auto (with a library prior that has one), on (also "
                                                           "fitted to the clip learned from) or off (the "
                                                           "paper's weights)."),

@@ -119,7 +119,8 @@ HEADS = ("auto", "joint", "measured")
 #: TrackConfig.rays: the likelihood's depth noise along each point's ray ("off": the paper's distance;
 #: "camera": the clip's camera model's; "auto")
 RAYS = ("auto", "camera", "off")
-#: TrackConfig.trunk: the static prior on the torso's angles against the pelvis in the filter's weights
+#: TrackConfig.trunk: the static prior on the torso's angles against the pelvis (and the hips' abduction and
+#: twist) in the filter's weights
 #: ("off": the paper's weights; "on": the library's or the learned-from clip's; "auto")
 TRUNKS = ("auto", "on", "off")
 
@@ -170,8 +171,9 @@ class TrackConfig:
     library, "off" when it is learned from the clip: the paper's protocol unchanged).
 
     ``trunk``: whether the filter weighs particles by the likelihood times a static Gaussian on the torso's
-    angles against the pelvis, learned from the recordings (:mod:`artrack.models.priors.trunk`: the cloud
-    cannot tell a tilted pelvis under a bent torso from an upright one): "off" (the paper's weights), "on"
+    angles against the pelvis and the hips' abduction and twist, learned from the recordings
+    (:mod:`artrack.models.priors.trunk`: the cloud cannot tell a tilted pelvis under a bent torso from an
+    upright one, nor see a thigh's twist): "off" (the paper's weights), "on"
     (the library's, or fitted to the clip the variances are learned from) or "auto" (the library's when the
     prior comes from a library that has one, off when it is learned from the clip).
     """

@@ -221,8 +221,11 @@ class BodyPartRecovery:
         from .priors.trunk import TrunkPrior, resplittable, trunk_dofs
 
         trunk = getattr(likelihood, "trunk", None)  # a TrunkWeighted likelihood's prior
-        usable = isinstance(trunk, TrunkPrior) and resplittable(model) and trunk.dof_names == trunk_dofs(model)
+        usable = isinstance(trunk, TrunkPrior) and resplittable(model) \
+            and set(trunk_dofs(model)) <= set(trunk.dof_names)
         self.trunk = trunk if resplit and usable else None
+        # the torso's angles against the pelvis the resplit start sets (the prior may weigh the hips too)
+        self.trunk_mean = None if self.trunk is None else self.trunk.mean_of(trunk_dofs(model))
         self.last_report: dict | None = None
 
     def __repr__(self):
@@ -281,7 +284,7 @@ class BodyPartRecovery:
         if self.trunk is not None:  # the torso's bend handed back to the pelvis (module docstring)
             from .priors.trunk import resplit_trunk
 
-            starts.append(resplit_trunk(self.model, theta, self.trunk.mean))
+            starts.append(resplit_trunk(self.model, theta, self.trunk_mean))
         starts = self.model.clip(np.array(starts))
         fits = self._search(starts, [trunk] * len(starts), points, rng)
         ll = np.asarray(self.likelihood.log_likelihood(fits, points), dtype=np.float64)

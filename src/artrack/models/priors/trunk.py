@@ -17,12 +17,28 @@ pelvis, its legs near their limits, the angles it writes to ``estimate.bvh``
 wrong. Over the eleven shared clips (leave-one-clip-out, seeds 0-3) the mean
 error of the pelvis's tilt was 0.13-0.57 rad per clip.
 
+The hips. A thigh's skin is a cylinder about the thigh itself, so the hip's
+twist about the thigh (the tracking skeleton's hip ``Ry``) moves no skin until
+the knee bends, and then it swings the shin sideways; the hip's abduction
+(``Rz``) moves the leg sideways, which a camera beside a walker sees only in
+depth, where a stereo camera 8 m away is noisiest (σ_z 11 cm). Along both the
+random walk drifts, and with it the legs trade places: on the shared 8 m walk
+(leave-one-clip-out, 250 particles) the estimate held a hip twisted by 0.4-0.9
+rad and abducted by 0.3-0.5 on average over the clip (seeds 4 and 7; the
+truth's means are within 0.06 rad of zero), its knees bent further, so that
+each leg stood in the other's depth, and its knees and ankles lay nearer the
+other leg's than their own in 14-174 of 195 frames (seeds 0-7); with the prior
+on these four DoFs too, in 1-39, and E fell from 12.86 to 9.81 cm (README,
+"The hips in the trunk prior"). The hips' flexion (``Rx``), which walking and
+kicking move, is left to the data.
+
 What. A static Gaussian on the angles of the spine joint (the torso relative
-to the pelvis), learned from the library's recordings — the mean and the
+to the pelvis) and on the hips' abduction and twist (:data:`HIP_JOINTS`,
+:data:`HIP_AXES`), learned from the library's recordings — the mean and the
 standard deviation of every fitted frame, pooled (each frame at the library's
 rate counts the same):
 
-    log π(θ) = −½ Σ_k ((θ_k − μ_k) / s_k)²,   k over the spine's DoFs,   s_k ≥ :data:`STD_FLOOR`
+    log π(θ) = −½ Σ_k ((θ_k − μ_k) / s_k)²,   k over :func:`prior_dofs`,   s_k ≥ :data:`STD_FLOOR`
 
 :class:`TrunkWeighted` multiplies it into the likelihood that the filter (and
 its annealed layers and body-part recovery) weighs particles by, so the
@@ -42,14 +58,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...core.euler import joint_angles, joint_axes, joint_rotation, keep_world_rotations
-from ...core.skeleton import Skeleton
+from ...core.skeleton import ROTATION, Skeleton
 from ...errors import ArgumentError
 
-__all__ = ["TrunkPrior", "TrunkWeighted", "TRUNK_JOINT", "STD_FLOOR", "fit_trunk", "pool_trunks", "trunk_dofs",
-           "resplit_trunk", "resplittable"]
+__all__ = ["TrunkPrior", "TrunkWeighted", "TRUNK_JOINT", "HIP_JOINTS", "HIP_AXES", "STD_FLOOR", "fit_trunk",
+           "pool_trunks", "trunk_dofs", "hip_dofs", "prior_dofs", "resplit_trunk", "resplittable"]
 
 #: the tracking model's joint whose angles turn the torso against the pelvis
 TRUNK_JOINT = "spine"
+#: the joints whose rotations about :data:`HIP_AXES` the prior also weighs (this module's docstring)
+HIP_JOINTS = ("l_hip", "r_hip")
+#: a hip's axes the cloud hardly sees: its abduction (z) and its twist about the thigh (y); not the flexion (x)
+HIP_AXES = "ZY"
 #: the smallest standard deviation (rad) a learned trunk angle gets: a library of recordings in which
 #: the torso never left the pelvis's line must not forbid a bend (3 degrees)
 STD_FLOOR = 0.05
@@ -94,6 +114,14 @@ class TrunkPrior:
             raise ArgumentError(f"skeleton {model.name!r} has no DoF {missing[0]!r} for the trunk prior")
         return np.array([model.dof_names.index(n) for n in self.dof_names], dtype=np.int64)
 
+    def mean_of(self, names) -> np.ndarray:
+        """(k,) the means (rad) of the DoFs ``names``, in their order; an :class:`ArgumentError` naming one
+        this prior does not weigh."""
+        missing = [n for n in names if n not in self.dof_names]
+        if missing:
+            raise ArgumentError(f"the trunk prior has no DoF {missing[0]!r}")
+        return np.array([self.mean[self.dof_names.index(n)] for n in names], dtype=np.float64)
+
     def log_density(self, theta, model: Skeleton) -> np.ndarray:
         """(N,) log π(θ) up to its constant (0 at the mean) for poses ``theta`` (N, D) of ``model``."""
         arr, _ = model.check_theta(theta)
@@ -137,13 +165,37 @@ def trunk_dofs(model: Skeleton) -> tuple:
     return tuple(n for n, dj in zip(model.dof_names, model.dof_joint) if dj == j)
 
 
-def fit_trunk(model: Skeleton, thetas) -> TrunkPrior | None:
+def hip_dofs(model: Skeleton) -> tuple:
+    """The names of the :data:`HIP_JOINTS`' DoFs about :data:`HIP_AXES` in ``model`` (empty when it has no
+    such joints), the left hip's first."""
+    out = []
+    for hip in HIP_JOINTS:
+        if hip not in model.joint_names:
+            continue
+        j = model.index(hip)
+        for n in range(model.n_dof):
+            axis = np.abs(np.asarray(model.dof_axis[n], dtype=np.float64))
+            if model.dof_joint[n] == j and model.dof_kind[n] == ROTATION and np.isclose(axis.max(), 1.0) \
+                    and "XYZ"[int(np.argmax(axis))] in HIP_AXES:
+                out.append(model.dof_names[n])
+    return tuple(out)
+
+
+def prior_dofs(model: Skeleton, hips: bool = True) -> tuple:
+    """The DoFs a fitted trunk prior weighs: the trunk joint's and, with ``hips``, :func:`hip_dofs` (empty
+    when ``model`` has no trunk joint)."""
+    trunk = trunk_dofs(model)
+    return (trunk + hip_dofs(model)) if trunk and hips else trunk
+
+
+def fit_trunk(model: Skeleton, thetas, hips: bool = True) -> TrunkPrior | None:
     """The trunk prior of recordings: ``thetas`` a list of (T_i, D) fitted angles of ``model`` (radians).
 
-    Every frame counts the same; the std is floored at :data:`STD_FLOOR`. None when ``model`` has no
-    trunk joint (another skeleton) or there are no frames.
+    It weighs :func:`prior_dofs` (the spine's and, with ``hips``, the hips' abduction and twist). Every
+    frame counts the same; the std is floored at :data:`STD_FLOOR`. None when ``model`` has no trunk joint
+    (another skeleton) or there are no frames.
     """
-    names = trunk_dofs(model)
+    names = prior_dofs(model, hips)
     if not names:
         return None
     idx = [model.dof_names.index(n) for n in names]
@@ -185,9 +237,9 @@ def resplit_trunk(model: Skeleton, theta, trunk_angles) -> np.ndarray:
     bones point where they did, and only the points the root carries directly (the hips) move, by their
     offsets from the pelvis point turning. Translations and every other angle are kept; the result is
     clipped into the box. ``theta`` (N, D) or (D,) radians; ``trunk_angles`` (k,) for
-    :func:`trunk_dofs`' DoFs, in their order. The move along the direction the points cannot see
-    (this module's docstring), which no search over one body part at a time can make: the root's
-    tilt alone drags the legs along.
+    :func:`trunk_dofs`' DoFs, in their order (:meth:`TrunkPrior.mean_of`). The move along the direction the
+    points cannot see (this module's docstring), which no search over one body part at a time can make:
+    the root's tilt alone drags the legs along.
     """
     arr, single = model.check_theta(theta)
     if not resplittable(model):
