@@ -184,7 +184,8 @@ def test_tracker_from_points_builds_the_filter_from_the_clouds_alone():
                                          depth_noise=0.0016)
     assert off.likelihood.depth_noise == 0.0
     # the bundled library's trunk prior is in the weights, and in the recovery's search; off: the likelihood alone
-    assert noisy.likelihood.trunk.dof_names == ("spine.Rx", "spine.Rz", "spine.Ry")
+    assert noisy.likelihood.trunk.dof_names == ("spine.Rx", "spine.Rz", "spine.Ry",  # + the hips'
+                                                "l_hip.Rz", "l_hip.Ry", "r_hip.Rz", "r_hip.Ry")
     assert noisy.recovery.trunk is noisy.likelihood.trunk
     bare, _ = artrack.tracker_from_points(s["clouds"][:2], config=user_config(particles=20, trunk="off"), seed=0,
                                           camera_centre=s["camera_centre"], init_frames=2, init_options=cheap)

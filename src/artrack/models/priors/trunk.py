@@ -29,8 +29,10 @@ truth's means are within 0.06 rad of zero), its knees bent further, so that
 each leg stood in the other's depth, and its knees and ankles lay nearer the
 other leg's than their own in 14-174 of 195 frames (seeds 0-7); with the prior
 on these four DoFs too, in 1-39, and E fell from 12.86 to 9.81 cm (README,
-"The hips in the trunk prior"). The hips' flexion (``Rx``), which walking and
-kicking move, is left to the data.
+"The hips in the trunk prior"). At 500 particles, where the legs swapped less,
+it cost the walk 0.8 cm (9.93 against 10.69): the abduction's learned mean is
+the training set's stance, wider than a walker's. The hips' flexion (``Rx``),
+which walking and kicking move, is left to the data.
 
 What. A static Gaussian on the angles of the spine joint (the torso relative
 to the pelvis) and on the hips' abduction and twist (:data:`HIP_JOINTS`,
