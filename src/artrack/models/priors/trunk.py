@@ -60,7 +60,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...core.euler import joint_angles, joint_axes, joint_rotation, keep_world_rotations
-from ...core.skeleton import ROTATION, Skeleton
+from ...core.skeleton import Skeleton
 from ...errors import ArgumentError
 
 __all__ = ["TrunkPrior", "TrunkWeighted", "TRUNK_JOINT", "HIP_JOINTS", "HIP_AXES", "STD_FLOOR", "fit_trunk",
@@ -174,12 +174,11 @@ def hip_dofs(model: Skeleton) -> tuple:
     for hip in HIP_JOINTS:
         if hip not in model.joint_names:
             continue
-        j = model.index(hip)
-        for n in range(model.n_dof):
-            axis = np.abs(np.asarray(model.dof_axis[n], dtype=np.float64))
-            if model.dof_joint[n] == j and model.dof_kind[n] == ROTATION and np.isclose(axis.max(), 1.0) \
-                    and "XYZ"[int(np.argmax(axis))] in HIP_AXES:
-                out.append(model.dof_names[n])
+        try:
+            idx, axes, _ = joint_axes(model, model.index(hip))
+        except ArgumentError:  # a hip turning about other axes than x, y, z: none of its DoFs is weighed
+            continue
+        out.extend(model.dof_names[n] for n, axis in zip(idx, axes) if axis in HIP_AXES)
     return tuple(out)
 
 
