@@ -30,7 +30,8 @@ import numpy as np
 from ..errors import ArgumentError
 from .run import TrackConfig, prepare_clip, run_tracking, user_config
 
-__all__ = ["STUDIES", "SETTINGS", "split_start", "read_from_start", "clip_name", "training_set", "held_out_library", "run_study"]
+__all__ = ["STUDIES", "SETTINGS", "split_start", "read_from_start", "clip_name", "training_set", "held_out_library",
+           "run_study"]
 
 STUDIES = ("loo", "calibration", "seeds", "dynamics", "layers")
 #: the tracker's settings a study runs with: "paper" (one layer, no recovery: the filter of the paper, the
@@ -79,9 +80,10 @@ def training_set(paths, progress=None) -> dict:
 
     out = {}
     for spec in paths:
+        path, motion = read_from_start(spec)
         if progress:
-            progress(f"fitting {split_start(spec)[0]}")
-        c = prepare_training(read_from_start(spec)[1])
+            progress(f"fitting {path}")
+        c = prepare_training(motion)
         out[c.name] = c
     return out
 
