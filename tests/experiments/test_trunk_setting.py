@@ -8,7 +8,7 @@ import pytest
 from artrack.errors import ArgumentError
 from artrack.experiments.run import TrackConfig, prepare_clip, run_tracking, trunk_prior, weigh_trunk
 from artrack.models.priors.library import fit_library, prepare_training
-from artrack.models.priors.trunk import TrunkWeighted, fit_trunk
+from artrack.models.priors.trunk import TrunkWeighted, fit_trunk, hip_dofs
 
 
 @pytest.fixture(scope="module")
@@ -59,3 +59,42 @@ def test_the_trunk_prior_is_recorded_and_changes_the_weights(clip, library):
     assert not np.array_equal(r.theta, off.theta)
     paper = run_tracking(clip, TrackConfig(particles=8), 0, warm_up=False)
     assert paper.metrics["trunk_prior"] is None
+
+
+def test_the_hips_stance_is_the_librarys_unless_the_start_poses_is_asked_for(clip, library):
+    assert TrackConfig().stance == "library"
+    model = clip.model
+    hips = list(hip_dofs(model))
+    start = model.clip(clip.theta[0]).copy()
+    start[[model.dof_names.index(n) for n in hips]] = [0.05, -0.1, -0.05, 0.1]
+    lib = library.trunk_prior
+    own = trunk_prior(TrackConfig(stance="start"), library, clip=clip, start=start)
+    np.testing.assert_array_equal(own.mean_of(hips), [0.05, -0.1, -0.05, 0.1])
+    np.testing.assert_array_equal(own.mean_of(["spine.Rx", "spine.Rz", "spine.Ry"]),
+                                  lib.mean_of(["spine.Rx", "spine.Rz", "spine.Ry"]))
+    np.testing.assert_array_equal(own.std, lib.std)
+    stranger = trunk_prior(TrackConfig(stance="start"), library, start=start, model=model)  # no clip: the clouds'
+    np.testing.assert_array_equal(stranger.mean, own.mean)
+    theirs = trunk_prior(TrackConfig(), library, clip=clip, start=start)
+    np.testing.assert_array_equal(theirs.mean, lib.mean)
+    fitted = trunk_prior(TrackConfig(trunk="on", stance="start"), None, clip=clip, start=start)  # the clip's, centred
+    np.testing.assert_array_equal(fitted.mean_of(hips), [0.05, -0.1, -0.05, 0.1])
+    with pytest.raises(ArgumentError, match="stance"):
+        TrackConfig(stance="wide")
+
+
+def test_a_track_centres_the_hips_on_its_start_pose(clip, library):
+    model = clip.model
+    hips = list(hip_dofs(model))
+    theta = clip.theta.copy()
+    theta[0, [model.dof_names.index(n) for n in hips]] += [0.1, 0.2, -0.1, -0.2]  # a stance the library lacks
+    moved = dataclasses.replace(clip, theta=theta)
+    r = run_tracking(moved, TrackConfig(particles=8, stance="start"), 0, library=library, warm_up=False)
+    t = dict(zip(r.metrics["trunk_prior"]["dofs"], r.metrics["trunk_prior"]["mean_rad"]))
+    start = model.clip(theta[0])
+    assert [t[n] for n in hips] == [round(float(start[model.dof_names.index(n)]), 4) for n in hips]
+    assert [t[n] for n in hips] != [round(float(x), 4) for x in library.trunk_prior.mean_of(hips)]
+    assert t["spine.Rx"] == round(float(library.trunk_prior.mean_of(["spine.Rx"])[0]), 4)
+    assert r.metrics["config"]["stance"] == "start"
+    theirs = run_tracking(moved, TrackConfig(particles=8), 0, library=library, warm_up=False)
+    assert theirs.metrics["trunk_prior"]["mean_rad"] == [round(float(x), 4) for x in library.trunk_prior.mean]

@@ -17,8 +17,8 @@ from artrack.filter import Tracker
 from artrack.models.likelihood import HalfCylinderLikelihood
 from artrack.models.priors import AngularPrior
 from artrack.models.priors.library import fit_library, load_library, prepare_training, save_library
-from artrack.models.priors.trunk import (STD_FLOOR, TrunkPrior, TrunkWeighted, fit_trunk, hip_dofs, pool_trunks,
-                                        prior_dofs, trunk_dofs)
+from artrack.models.priors.trunk import (STD_FLOOR, TrunkPrior, TrunkWeighted, at_stance, fit_trunk, hip_dofs,
+                                        pool_trunks, prior_dofs, trunk_dofs)
 from artrack.models.sensor import StereoCamera, simulate_points
 
 HUMAN = default_human()
@@ -91,6 +91,25 @@ def test_the_cloud_cannot_see_a_straight_legs_twist_and_the_prior_decides_it():
     prior = fit_trunk(HUMAN, [upright])  # l_hip.Ry: std 0.0816, r_hip.Ry: the floor 0.05
     weighted = TrunkWeighted(lik, prior, HUMAN).log_likelihood(G, pts)
     np.testing.assert_allclose(weighted[1] - weighted[0], -0.5 * ((0.6 / np.sqrt(2 / 300)) ** 2 + (0.6 / 0.05) ** 2))
+
+
+def test_at_stance_takes_the_hips_means_from_the_start_pose_and_keeps_the_rest():
+    prior = TrunkPrior(SPINE + HIPS, np.array([0.1, -0.1, 0.2, 0.18, 0.09, -0.10, -0.15]),
+                       np.array([0.1, 0.2, 0.3, 0.21, 0.37, 0.21, 0.25]), frames=40)
+    start = HUMAN.zero_pose()
+    for n, v in zip(HIPS, (-0.03, 0.01, 0.06, -0.02)):
+        start[HUMAN.dof_index(n)] = v
+    start[HUMAN.dof_index("spine.Rx")] = 0.4  # the spine's mean stays the library's
+    own = at_stance(prior, HUMAN, start)
+    np.testing.assert_array_equal(own.mean_of(HIPS), [-0.03, 0.01, 0.06, -0.02])
+    np.testing.assert_array_equal(own.mean_of(SPINE), [0.1, -0.1, 0.2])
+    np.testing.assert_array_equal(own.std, prior.std)
+    assert own.dof_names == prior.dof_names and own.frames == 40
+    np.testing.assert_array_equal(prior.mean[3:], [0.18, 0.09, -0.10, -0.15])  # the library's is untouched
+    spine_only = _trunk()
+    assert at_stance(spine_only, HUMAN, start) is spine_only  # an older file's prior: nothing to centre
+    with pytest.raises(ArgumentError, match="one pose"):
+        at_stance(prior, HUMAN, np.stack([start, start]))
 
 
 def test_fit_is_the_mean_and_std_of_every_frame_floored():

@@ -172,6 +172,10 @@ def register(app: typer.Typer) -> None:
                                                           "auto (with a library prior that has one), on (also "
                                                           "fitted to the clip learned from) or off (the "
                                                           "paper's weights)."),
+        stance: str = typer.Option("library", "--stance", help="Where the trunk prior's means of the hips' "
+                                                               "abduction and twist come from: library (the "
+                                                               "recordings') or start (the start pose's, the "
+                                                               "subject's own stance)."),
     ):
         """Track a clip (simulated stereo camera) or a recorded point-cloud sequence; write DIR/metrics.json,
         estimate.npz, estimate.bvh, error.png and config.toml (repeat the run with --config DIR/config.toml)."""
@@ -187,7 +191,7 @@ def register(app: typer.Typer) -> None:
                                  ess_threshold=ess_threshold, estimator=estimator, scale=parse_scales(scale),
                                  sigma=sigma, tau=tau, layers=layers, start_velocity=start_velocity,
                                  anneal_partitioned=partitioned, recovery=recovery, rays=rays,
-                                 trunk=trunk)
+                                 trunk=trunk, stance=stance)
             _checks.before_tracking(out, particles, k, frames, bvh, force)  # before any work: --out, memory
             if depth_noise is not None and points_path is None:
                 raise ArgumentError("--depth-noise is for recorded points (--points FILE); a simulated clip "

@@ -80,24 +80,34 @@ def check_depth_noise(depth_noise):
         raise ArgumentError(str(e)) from None
 
 
-def trunk_prior(config, library, learn_from=None, clip=None):
+def trunk_prior(config, library, learn_from=None, clip=None, start=None, model=None):
     """The :class:`~artrack.models.priors.trunk.TrunkPrior` of a track by ``config.trunk``, or None.
 
     "off": none (the paper's weights). "auto": the library's, when the prior comes from a library that
     has one (a file written before the trunk prior has none); none when the variances are learned from a
     clip (the paper's protocol unchanged). "on": the library's, else one fitted to the angles of the clip
     the variances are learned from (``learn_from``, default ``clip`` itself).
+
+    ``start``: the track's start pose (D,) radians of ``model`` (default ``clip``'s); with
+    ``config.stance`` "start" the prior's hip means are its angles
+    (:func:`~artrack.models.priors.trunk.at_stance`), with "library" (or no ``start``) they stay the
+    library's or the fitted clip's.
     """
-    from ..models.priors.trunk import fit_trunk
+    from ..models.priors.trunk import at_stance, fit_trunk
 
     if config.trunk == "off":
         return None
     if library is not None:
-        return getattr(library, "trunk_prior", None)
-    if config.trunk == "auto":
+        trunk = getattr(library, "trunk_prior", None)
+    elif config.trunk == "auto":
         return None
-    src = learn_from if learn_from is not None else clip
-    return None if src is None else fit_trunk(src.model, [src.theta])
+    else:
+        src = learn_from if learn_from is not None else clip
+        trunk = None if src is None else fit_trunk(src.model, [src.theta])
+    if trunk is None or start is None or config.stance != "start":
+        return trunk
+    model = model if model is not None else clip.model
+    return at_stance(trunk, model, start)
 
 
 def weigh_trunk(likelihood, trunk, model):

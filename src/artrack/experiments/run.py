@@ -123,6 +123,9 @@ RAYS = ("auto", "camera", "off")
 #: twist) in the filter's weights
 #: ("off": the paper's weights; "on": the library's or the learned-from clip's; "auto")
 TRUNKS = ("auto", "on", "off")
+#: TrackConfig.stance: where the trunk prior's hip means come from ("library": the recordings'; "start": the
+#: start pose's, the subject's own stance)
+STANCES = ("library", "start")
 
 
 @dataclass(frozen=True)
@@ -176,6 +179,13 @@ class TrackConfig:
     upright one, nor see a thigh's twist): "off" (the paper's weights), "on"
     (the library's, or fitted to the clip the variances are learned from) or "auto" (the library's when the
     prior comes from a library that has one, off when it is learned from the clip).
+
+    ``stance``: where that prior's means of the hips' abduction and twist come from: "library" (the
+    recordings' pooled means, the default) or "start" (the start pose's, the subject's own stance: a
+    walker's legs swing nearer each other than a kicker's stand; :func:`artrack.models.priors.trunk.at_stance`).
+    The spine's means and every spread are the recordings' either way. Measured leave-one-clip-out (README,
+    "The hips' stance"): "start" brings the 8 m walk at 500 particles from 10.69 to 9.88 cm (seeds 0-7) but
+    costs the eleven clips' mean at 250 particles 4.16 -> 4.41 cm (seeds 0-3), so it is an option.
     """
 
     prior: str = "projected"
@@ -196,12 +206,15 @@ class TrackConfig:
     head: str = "auto"
     rays: str = "auto"
     trunk: str = "auto"
+    stance: str = "library"
 
     def __post_init__(self):
         if self.head not in HEADS:
             raise ArgumentError(f"head must be one of {', '.join(HEADS)}, got {self.head!r}")
         if self.trunk not in TRUNKS:
             raise ArgumentError(f"trunk must be one of {', '.join(TRUNKS)}, got {self.trunk!r}")
+        if self.stance not in STANCES:
+            raise ArgumentError(f"stance must be one of {', '.join(STANCES)}, got {self.stance!r}")
         if self.rays not in RAYS:
             raise ArgumentError(f"rays must be one of {', '.join(RAYS)}, got {self.rays!r}")
         if self.prior not in PRIOR_NAMES:
@@ -512,9 +525,9 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
     head = head_extension(clip, config, library)
     kappa = ray_noise(clip, config, library)
     data_likelihood = make_likelihood(clip, config.sigma, config.tau, head, kappa)
-    trunk = trunk_prior(config, library, learn_from, clip)
-    likelihood = weigh_trunk(data_likelihood, trunk, clip.model)
     initial = clip.model.clip(clip.theta[0])
+    trunk = trunk_prior(config, library, learn_from, clip, start=initial)
+    likelihood = weigh_trunk(data_likelihood, trunk, clip.model)
     tracker = make_tracker(clip.model, prior, likelihood, config, rng, initial, clip.frame_time)
     T = clip.n_frames
     if config.start_velocity and tracker.state is not None and len(clip.points) > 1:

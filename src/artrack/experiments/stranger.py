@@ -231,9 +231,10 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
                             frame_time=frame_time, source=source, skin=skin, depth_noise=depth_noise)
     likelihood = make_likelihood(first, config.sigma, config.tau, head_extension(first, config, library),
                                  ray_noise(first, config, library))
-    likelihood = weigh_trunk(likelihood, trunk_prior(config, library), init.model)
-    tracker = make_tracker(init.model, prior, likelihood, config, np.random.default_rng(track_seq),
-                           init.model.clip(init.theta0), frame_time)
+    start = init.model.clip(init.theta0)
+    likelihood = weigh_trunk(likelihood, trunk_prior(config, library, start=start, model=init.model), init.model)
+    tracker = make_tracker(init.model, prior, likelihood, config, np.random.default_rng(track_seq), start,
+                           frame_time)
     return tracker, init
 
 

@@ -31,8 +31,11 @@ other leg's than their own in 14-174 of 195 frames (seeds 0-7); with the prior
 on these four DoFs too, in 1-39, and E fell from 12.86 to 9.81 cm (README,
 "The hips in the trunk prior"). At 500 particles, where the legs swapped less,
 it cost the walk 0.8 cm (9.93 against 10.69): the abduction's learned mean is
-the training set's stance, wider than a walker's. The hips' flexion (``Rx``),
-which walking and kicking move, is left to the data.
+the training set's stance, wider than a walker's. :func:`at_stance` centres
+the hips on the start pose instead (``TrackConfig.stance = "start"``): the
+walk at 500 particles 9.88 cm, but the eleven clips at 250 particles 4.41
+against 4.16, so the library's means stay the default. The hips' flexion
+(``Rx``), which walking and kicking move, is left to the data.
 
 What. A static Gaussian on the angles of the spine joint (the torso relative
 to the pelvis) and on the hips' abduction and twist (:data:`HIP_JOINTS`,
@@ -55,7 +58,7 @@ paper's protocol leaves it off (:attr:`artrack.experiments.run.TrackConfig.trunk
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -64,7 +67,7 @@ from ...core.skeleton import Skeleton
 from ...errors import ArgumentError
 
 __all__ = ["TrunkPrior", "TrunkWeighted", "TRUNK_JOINT", "HIP_JOINTS", "HIP_AXES", "STD_FLOOR", "fit_trunk",
-           "pool_trunks", "trunk_dofs", "hip_dofs", "prior_dofs", "resplit_trunk", "resplittable"]
+           "pool_trunks", "trunk_dofs", "hip_dofs", "prior_dofs", "at_stance", "resplit_trunk", "resplittable"]
 
 #: the tracking model's joint whose angles turn the torso against the pelvis
 TRUNK_JOINT = "spine"
@@ -223,6 +226,28 @@ def pool_trunks(trunks) -> TrunkPrior | None:
     var = w @ (V + (M - mean) ** 2)
     return TrunkPrior(pairs[0][0].dof_names, mean, np.maximum(np.sqrt(var), STD_FLOOR),
                       int(sum(t.frames for t, _ in pairs)))
+
+
+def at_stance(prior: TrunkPrior, model: Skeleton, theta0) -> TrunkPrior:
+    """``prior`` centred on the subject's own stance: the means of its hip DoFs (:func:`hip_dofs`) set to
+    the angles of the start pose ``theta0`` (D,) radians of ``model``; the spine's means and every spread
+    kept. ``prior`` itself when it weighs no hip DoF (a spine-only prior from an older file).
+
+    Why. A library's hip means are its recordings' stance, pooled: the shared kicks and punches stand wide
+    (``l_hip.Rz`` +0.18 rad over the walk's training clips), a walker's legs swing nearly parallel (its
+    own means −0.03 and +0.06). Drawn towards another stance, the legs lose depth to the prior wherever
+    the cloud cannot place them; the start pose, which the filter is given anyway, is this person's.
+    """
+    names = [n for n in hip_dofs(model) if n in prior.dof_names]
+    if not names:
+        return prior
+    arr, single = model.check_theta(theta0, "the start pose")
+    if not single:
+        raise ArgumentError(f"the start pose must be one pose ({model.n_dof},), got shape {arr.shape}")
+    mean = prior.mean.copy()
+    for n in names:
+        mean[prior.dof_names.index(n)] = arr[0, model.dof_names.index(n)]
+    return replace(prior, mean=mean)
 
 
 def resplittable(model: Skeleton) -> bool:
