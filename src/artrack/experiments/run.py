@@ -184,7 +184,7 @@ class TrackConfig:
     recordings' pooled means, the default) or "start" (the start pose's, the subject's own stance: a
     walker's legs swing nearer each other than a kicker's stand; :func:`artrack.models.priors.trunk.at_stance`).
     The spine's means and every spread are the recordings' either way. Measured leave-one-clip-out (README,
-    "The hips' stance"): "start" brings the 8 m walk at 500 particles from 10.69 to 9.88 cm (seeds 0-7) but
+    "The hips' stance"): "start" brings the 8 m walk at 500 particles from 10.40 to 9.77 cm (seeds 0-15) but
     costs the eleven clips' mean at 250 particles 4.16 -> 4.41 cm (seeds 0-3), so it is an option.
     """
 

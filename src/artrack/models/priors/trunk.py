@@ -33,8 +33,9 @@ on these four DoFs too, in 1-39, and E fell from 12.86 to 9.81 cm (README,
 it cost the walk 0.8 cm (9.93 against 10.69): the abduction's learned mean is
 the training set's stance, wider than a walker's. :func:`at_stance` centres
 the hips on the start pose instead (``TrackConfig.stance = "start"``): the
-walk at 500 particles 9.88 cm, but the eleven clips at 250 particles 4.41
-against 4.16, so the library's means stay the default. The hips' flexion
+walk at 500 particles 9.77 cm against 10.40 (seeds 0-15), but the eleven
+clips at 250 particles 4.41 against 4.16, so the library's means stay the
+default. The hips' flexion
 (``Rx``), which walking and kicking move, is left to the data.
 
 What. A static Gaussian on the angles of the spine joint (the torso relative
@@ -234,7 +235,7 @@ def at_stance(prior: TrunkPrior, model: Skeleton, theta0) -> TrunkPrior:
     kept. ``prior`` itself when it weighs no hip DoF (a spine-only prior from an older file).
 
     Why. A library's hip means are its recordings' stance, pooled: the shared kicks and punches stand wide
-    (``l_hip.Rz`` +0.18 rad over the walk's training clips), a walker's legs swing nearly parallel (its
+    (``l_hip.Rz`` +0.20 rad over the walk's training clips), a walker's legs swing nearly parallel (its
     own means −0.03 and +0.06). Drawn towards another stance, the legs lose depth to the prior wherever
     the cloud cannot place them; the start pose, which the filter is given anyway, is this person's.
     """
