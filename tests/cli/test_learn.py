@@ -9,6 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from artrack.cli import app
+from artrack.experiments.run import prepare_clip
 from artrack.models.priors.library import load_library
 
 runner = CliRunner()
@@ -75,3 +76,23 @@ def test_one_prior_source_at_a_time(data_dir, tmp_path, flags):
     clip = str(data_dir / "bandai" / "raise-up-both-hands_normal_001.bvh")
     r = runner.invoke(app, ["track", clip, "-q", "-o", str(tmp_path / "r"), *flags])
     assert r.exit_code == 2 and "at most one" in r.output
+
+
+def test_track_takes_the_hips_stance_from_the_start_pose_when_asked(data_dir, tmp_path):
+    clip = str(data_dir / "bandai" / "raise-up-both-hands_normal_001.bvh")
+    runs = {}
+    for stance in ("library", "start"):
+        out = tmp_path / stance
+        r = runner.invoke(app, ["track", clip, "-n", "8", "-t", "3", "-q", "--stance", stance, "-o", str(out)])
+        assert r.exit_code == 0, r.output
+        runs[stance] = json.loads((out / "metrics.json").read_text())
+        assert runs[stance]["config"]["stance"] == stance
+    start = np.load(tmp_path / "start" / "estimate.npz")["theta"][0]  # row 0: the given start pose
+    model = prepare_clip(clip, 3).model
+    library, own = (dict(zip(runs[s]["trunk_prior"]["dofs"], runs[s]["trunk_prior"]["mean_rad"]))
+                    for s in ("library", "start"))
+    for n in ("l_hip.Rz", "l_hip.Ry", "r_hip.Rz", "r_hip.Ry"):
+        assert own[n] == round(float(start[model.dof_names.index(n)]), 4)
+    assert own["spine.Rx"] == library["spine.Rx"] and own["l_hip.Rz"] != library["l_hip.Rz"]
+    r = runner.invoke(app, ["track", clip, "-n", "4", "-t", "3", "-q", "--stance", "wide", "-o", str(tmp_path / "bad")])
+    assert r.exit_code == 2 and "stance" in r.output and "Traceback" not in r.output
