@@ -81,6 +81,8 @@ def test_the_hips_stance_is_the_librarys_unless_the_start_poses_is_asked_for(cli
     np.testing.assert_array_equal(fitted.mean_of(hips), [0.05, -0.1, -0.05, 0.1])
     with pytest.raises(ArgumentError, match="stance"):
         TrackConfig(stance="wide")
+    with pytest.raises(ArgumentError, match="model"):
+        trunk_prior(TrackConfig(stance="start"), library, start=start)  # a pose of which skeleton?
 
 
 def test_a_track_centres_the_hips_on_its_start_pose(clip, library):

@@ -106,8 +106,9 @@ def trunk_prior(config, library, learn_from=None, clip=None, start=None, model=N
         trunk = None if src is None else fit_trunk(src.model, [src.theta])
     if trunk is None or start is None or config.stance != "start":
         return trunk
-    model = model if model is not None else clip.model
-    return at_stance(trunk, model, start)
+    if model is None and clip is None:
+        raise ArgumentError("the start pose's stance needs the model it is a pose of (model= or clip=)")
+    return at_stance(trunk, model if model is not None else clip.model, start)
 
 
 def weigh_trunk(likelihood, trunk, model):
