@@ -35,8 +35,8 @@ the training set's stance, wider than a walker's. :func:`at_stance` centres
 the hips on the start pose instead (``TrackConfig.stance = "start"``): the
 walk at 500 particles 9.77 cm against 10.40 (seeds 0-15), but the eleven
 clips at 250 particles 4.41 against 4.16, so the library's means stay the
-default. The hips' flexion
-(``Rx``), which walking and kicking move, is left to the data.
+default. The hips' flexion (``Rx``), which walking and kicking move, is left
+to the data.
 
 What. A static Gaussian on the angles of the spine joint (the torso relative
 to the pelvis) and on the hips' abduction and twist (:data:`HIP_JOINTS`,
