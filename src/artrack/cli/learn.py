@@ -27,13 +27,63 @@ def _print_summary(lib, out: Path) -> None:
                                                           zip(trunk.dof_names, trunk.mean, trunk.std)))
 
 
+def _evaluate(study, clips, out, rows_file, quiet, **kw) -> None:
+    """``artrack learn --evaluate STUDY``: run the study (or read ``rows_file``), print each cell's mean E and
+    the paired verdicts of its kinds of run (:func:`artrack.experiments.generalise.paired_verdicts`)."""
+    import json
+
+    from ..errors import ArgumentError
+    from ..experiments.generalise import paired_verdicts, run_study, summary
+    from ._common import write_json
+
+    with user_errors():
+        if rows_file is not None:
+            if clips:
+                raise ArgumentError("--rows summarises an earlier study: give no CLIPS with it")
+            try:
+                saved = json.loads(Path(rows_file).read_text())
+                rows = saved["rows"]
+                study = study or saved["study"]
+                if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
+                    raise TypeError("rows is not a list of objects")
+            except (OSError, ValueError, KeyError, TypeError) as exc:
+                raise ArgumentError(f"{rows_file}: not the rows of an artrack learn --evaluate study ({exc})") \
+                    from None
+            if saved.get("study") not in (None, study):
+                raise ArgumentError(f"{rows_file} holds a {saved['study']!r} study, not {study!r}")
+            verdicts = paired_verdicts(study, rows)
+        else:
+            if not clips or out is None:
+                raise ArgumentError("--evaluate needs the CLIPS and --out FILE for the rows (or --rows FILE)")
+            ints = [[int(x) for x in v.split(",") if x] for v in (kw["particles"], kw["seeds"])]
+            rows = run_study(study, [str(c) for c in clips], priors=tuple(kw["priors"].split(",")),
+                             particles=ints[0], seeds=ints[1], frames=kw["frames"] or None, dynamics=kw["dynamics"],
+                             clips=kw["only"], factor=kw["factor"], velocity=kw["velocity"], cache=kw["cache"],
+                             settings=kw["settings"], progress=None if quiet else (lambda msg: typer.echo(msg, err=True)))
+            verdicts = paired_verdicts(study, rows)
+            write_json(out, {"study": study, "frames": kw["frames"] or None, "settings": kw["settings"],
+                             "rows": rows, "paired": verdicts})
+    for key in summary(rows):
+        typer.echo(" ".join(str(k) for k in key[:5]) + f" E={100 * key[5]:.2f}cm max={100 * key[6]:.1f}cm")
+    for v in verdicts:
+        p = v["p_worse"] if v["difference"] > 0 else v["p_better"]
+        spread = "" if v["seeds"] < 2 else f" ± {100 * v['se']:.2f}"
+        typer.echo(f"{v['clip']} {v['prior']} N={v['particles']}: {v['a']} - {v['b']} = "
+                   f"{100 * v['difference']:+.2f}{spread} cm over {v['seeds']} seed{'s' if v['seeds'] != 1 else ''} "
+                   f"({v['a']} better in {v['a_better']}): {v['verdict']}" + ("" if v["seeds"] < 2 else f" (p = {p:.3f})"))
+    if verdicts:
+        worse = sum(v["verdict"] == "worse" for v in verdicts)
+        typer.echo(f"{worse} of {len(verdicts)} cells worse at the one-sided 5 % level "
+                   f"(about {0.05 * len(verdicts):.1f} expected by chance alone if nothing differed)")
+
+
 def register(app: typer.Typer) -> None:
     @app.command("learn")
     def learn(
-        clips: list[str] = typer.Argument(..., help="BVH recordings to learn from (any rate; decimated to "
-                                                    "--rate). PATH@N starts that clip at frame N (e.g. @1 to "
-                                                    "skip a reference pose)."),
-        out: Path = typer.Option(..., "--out", "-o", help="The library file to write (JSON)."),
+        clips: list[str] | None = typer.Argument(None, help="BVH recordings to learn from (any rate; "
+                                                           "decimated to --rate). PATH@N starts that clip at "
+                                                           "frame N (e.g. @1 to skip a reference pose)."),
+        out: Path | None = typer.Option(None, "--out", "-o", help="The library file to write (JSON)."),
         calibrate: bool = typer.Option(True, "--calibrate/--no-calibrate",
                                        help="Fit each prior's std factors on these recordings."),
         attribution: list[str] | None = typer.Option(None, "--attribution",
@@ -70,6 +120,9 @@ def register(app: typer.Typer) -> None:
                                                                 "(every DoF, its damping learned), legs "
                                                                 "(the root's and the legs') or regimes (the "
                                                                 "same as --regimes)."),
+        rows_file: Path | None = typer.Option(None, "--rows", help="With --evaluate: summarise the rows of an "
+                                                                   "earlier study's --out instead of tracking "
+                                                                   "(no CLIPS)."),
         cache: Path | None = typer.Option(None, "--cache", help="With --evaluate: a folder that keeps the "
                                                                 "held-out libraries for the next study."),
         settings: str = typer.Option("paper", "--settings", help="With --evaluate: the tracker's settings, "
@@ -85,20 +138,17 @@ def register(app: typer.Typer) -> None:
         a standing library)."""
         from ..models.priors.library import fit_library, prepare_training, save_library
 
-        if evaluate is not None:
-            from ..experiments.generalise import run_study, summary
-            from ._common import write_json
-
-            with user_errors():
-                ints = [[int(x) for x in v.split(",") if x] for v in (particles, seeds)]
-                rows = run_study(evaluate, [str(c) for c in clips], priors=tuple(priors.split(",")),
-                                 particles=ints[0], seeds=ints[1], frames=frames or None, dynamics=dynamics, clips=only,
-                                 factor=factor, velocity=velocity, cache=cache, settings=settings,
-                                 progress=None if quiet else (lambda msg: typer.echo(msg, err=True)))
-                write_json(out, {"study": evaluate, "frames": frames or None, "settings": settings, "rows": rows})
-            for key in summary(rows):
-                typer.echo(" ".join(str(k) for k in key[:5]) + f" E={100 * key[5]:.2f}cm max={100 * key[6]:.1f}cm")
+        if evaluate is not None or rows_file is not None:
+            _evaluate(evaluate, clips, out, rows_file, quiet, priors=priors, particles=particles, seeds=seeds,
+                      frames=frames, only=only, dynamics=dynamics, factor=factor, velocity=velocity, cache=cache,
+                      settings=settings)
             return
+        with user_errors():
+            from ..errors import ArgumentError
+
+            if not clips or out is None:
+                raise ArgumentError("give the CLIPS to learn from and --out FILE (or --evaluate STUDY, or "
+                                     "--evaluate STUDY --rows FILE to summarise an earlier study)")
         with user_errors():
             from ..errors import ArgumentError
             from ..experiments.generalise import FACTOR_CRITERIA, read_from_start

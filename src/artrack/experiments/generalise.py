@@ -31,7 +31,7 @@ from ..errors import ArgumentError
 from .run import TrackConfig, prepare_clip, run_tracking, user_config
 
 __all__ = ["STUDIES", "SETTINGS", "split_start", "read_from_start", "clip_name", "training_set", "held_out_library",
-           "run_study"]
+           "run_study", "summary", "PAIRED", "paired_verdicts"]
 
 STUDIES = ("loo", "calibration", "seeds", "dynamics", "layers")
 #: the tracker's settings a study runs with: "paper" (one layer, no recovery: the filter of the paper, the
@@ -278,3 +278,26 @@ def summary(rows: list) -> list:
         groups.setdefault(key, []).append(r)
     return [key + (float(np.mean([r["error_m"] for r in g])), float(max(r["max_frame_error_m"] for r in g)))
             for key, g in groups.items()]
+
+
+#: the kinds of run each study pairs seed by seed (:func:`paired_verdicts`): (row field, kind judged, the kind
+#: it is judged against); a pair whose kinds a study's rows lack yields nothing
+PAIRED = {
+    "calibration": (("source", "calibrated", "uncalibrated"), ("source", "calibrated-tracking", "uncalibrated")),
+    "loo": (("source", "regimes", "clip"), ("source", "library", "clip")),
+    "dynamics": (("dynamics", "constant-velocity", "random-walk"),),
+}
+
+
+def paired_verdicts(study: str, rows: list, alpha: float = 0.05) -> list:
+    """Each cell's paired comparison of a study's kinds of run (:data:`PAIRED`;
+    :func:`artrack.experiments.stats.paired_comparison`): is the calibrated library worse than the
+    uncalibrated one on this clip, beyond what the seeds alone move? ``[]`` for a study without pairs."""
+    from .stats import paired_comparison
+
+    if study not in STUDIES:
+        raise ArgumentError(f"study must be one of {', '.join(STUDIES)}, got {study!r}")
+    out = []
+    for by, a, b in PAIRED.get(study, ()):
+        out += paired_comparison(rows, a, b, alpha=alpha, by=by)
+    return out

@@ -102,3 +102,66 @@ def sensitivity(rows: list[dict]) -> dict:
                     by_f[f] = cell
         out[clip] = {p: by_prior[p] for p in PRIOR_NAMES if p in by_prior}
     return out
+
+
+def paired_comparison(rows: list[dict], a: str, b: str, metric: str = "error_m", alpha: float = 0.05,
+                      by: str = "source") -> list[dict]:
+    """Whether runs of kind ``a`` are worse than the same runs of kind ``b``, beyond the seeds' noise.
+
+    ``rows`` with ``clip``, ``prior``, ``particles``, a ``seed`` (or ``trial``), ``metric`` and ``by`` (e.g.
+    ``source``: "calibrated" / "uncalibrated"). Runs are paired by seed within each (clip, prior, particles):
+    the filter's noise is shared by the pair, so the difference d_s = metric_a − metric_b says more than
+    either mean. For each cell: ``seeds`` (pairs), ``mean_a``, ``mean_b``, ``difference`` (mean d, in the
+    metric's unit), ``se`` (its standard error, ddof 1), ``a_better`` (pairs with d < 0), ``p_worse`` and
+    ``p_better`` (one-sided paired t-tests of d > 0 and d < 0), and ``verdict``: "worse" or "better" at the
+    one-sided level ``alpha``, "within noise" otherwise, "one seed" when there is a single pair (no
+    spread to judge by). Equal differences in every pair (zero spread) count as significant unless they
+    are zero. Cells with no pair are left out; ``rows`` of other kinds are ignored.
+    """
+    from scipy.stats import t as student_t
+
+    from ..errors import ArgumentError
+
+    if not 0 < alpha < 1:
+        raise ArgumentError(f"alpha must be in (0, 1), got {alpha!r}")
+    if a == b:
+        raise ArgumentError(f"compare two different kinds of run, got {a!r} twice")
+    cells: dict = {}
+    for r in rows:
+        if r.get(by) not in (a, b):
+            continue
+        seed = r.get("seed", r.get("trial"))
+        if seed is None or metric not in r:
+            raise ArgumentError(f"a row without a seed (or trial) or without {metric!r}: {sorted(r)}")
+        key = (r["clip"], r["prior"], int(r["particles"]))
+        per = cells.setdefault(key, {a: {}, b: {}})[r[by]]
+        if seed in per:
+            raise ArgumentError(f"two {r[by]!r} rows of {key} with seed {seed}: pair them by one seed each")
+        per[seed] = float(r[metric])
+    out = []
+    for (clip, prior, n), per in cells.items():
+        seeds = sorted(set(per[a]) & set(per[b]))
+        if not seeds:
+            continue
+        d = np.array([per[a][s] - per[b][s] for s in seeds])
+        mean = float(d.mean())
+        k = len(d)
+        se = float(d.std(ddof=1) / np.sqrt(k)) if k > 1 else float("nan")
+        if k < 2:
+            p_worse = p_better = float("nan")
+        elif np.ptp(d) <= 1e-12 * np.abs(d).max():  # every pair differs by the same amount (to rounding)
+            se = 0.0
+            p_worse = 0.0 if mean > 0 else 1.0
+            p_better = 0.0 if mean < 0 else 1.0
+        else:
+            t = mean / se
+            p_worse = float(student_t.sf(t, k - 1))
+            p_better = float(student_t.cdf(t, k - 1))
+        verdict = ("one seed" if k < 2 else "worse" if p_worse < alpha else "better" if p_better < alpha
+                   else "within noise")
+        out.append({"clip": clip, "prior": prior, "particles": n, "a": a, "b": b, "metric": metric,
+                    "seeds": k, "mean_a": float(np.mean([per[a][s] for s in seeds])),
+                    "mean_b": float(np.mean([per[b][s] for s in seeds])), "difference": mean, "se": se,
+                    "a_better": int(np.sum(d < 0)), "p_worse": p_worse, "p_better": p_better,
+                    "verdict": verdict})
+    return out
