@@ -145,13 +145,11 @@ def register(app: typer.Typer) -> None:
             return
         with user_errors():
             from ..errors import ArgumentError
+            from ..experiments.generalise import FACTOR_CRITERIA, read_from_start
 
             if not clips or out is None:
                 raise ArgumentError("give the CLIPS to learn from and --out FILE (or --evaluate STUDY, or "
                                      "--evaluate STUDY --rows FILE to summarise an earlier study)")
-        with user_errors():
-            from ..errors import ArgumentError
-            from ..experiments.generalise import FACTOR_CRITERIA, read_from_start
 
             if factor not in FACTOR_CRITERIA:
                 raise ArgumentError(f"--factor must be one of {', '.join(FACTOR_CRITERIA)}, got {factor!r}")
