@@ -16,8 +16,8 @@ def _row(source, seed, e, clip="walk"):
             "dynamics": "constant-velocity", "error_m": e, "max_frame_error_m": 2 * e}
 
 
-def _study(tmp_path, rows, study="calibration"):
-    f = tmp_path / "rows.json"
+def _study(tmp_path, rows, study="calibration", name="rows.json"):
+    f = tmp_path / name
     f.write_text(json.dumps({"study": study, "frames": 60, "settings": "user", "rows": rows}))
     return f
 
@@ -49,6 +49,8 @@ def test_bad_rows_files_and_arguments_are_clean_errors(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"study": "calibration", "rows": 3}))
     cases.append((["learn", "--rows", str(bad)], "not the rows of an artrack learn --evaluate study"))
+    short = _study(tmp_path, [_row("calibrated", 0, 0.05), {"clip": "walk", "prior": "projected"}], name="short.json")
+    cases.append((["learn", "--rows", str(short)], "row 1 has no particles, seed, source"))
     for args, words in cases:
         r = runner.invoke(app, args)
         assert r.exit_code == 2, (args, r.output)

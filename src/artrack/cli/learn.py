@@ -27,6 +27,10 @@ def _print_summary(lib, out: Path) -> None:
                                                           zip(trunk.dof_names, trunk.mean, trunk.std)))
 
 
+#: what every row of a study's --out carries (:func:`artrack.experiments.generalise.run_study`)
+_ROW_KEYS = ("clip", "prior", "particles", "seed", "source", "dynamics", "error_m", "max_frame_error_m")
+
+
 def _evaluate(study, clips, out, rows_file, quiet, **kw) -> None:
     """``artrack learn --evaluate STUDY``: run the study (or read ``rows_file``), print each cell's mean E and
     the paired verdicts of its kinds of run (:func:`artrack.experiments.generalise.paired_verdicts`)."""
@@ -51,6 +55,10 @@ def _evaluate(study, clips, out, rows_file, quiet, **kw) -> None:
                     from None
             if saved.get("study") not in (None, study):
                 raise ArgumentError(f"{rows_file} holds a {saved['study']!r} study, not {study!r}")
+            for i, r in enumerate(rows):
+                missing = [k for k in _ROW_KEYS if k not in r]
+                if missing:
+                    raise ArgumentError(f"{rows_file}: row {i} has no {', '.join(missing)}")
             verdicts = paired_verdicts(study, rows)
         else:
             if not clips or out is None:
