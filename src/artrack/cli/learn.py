@@ -27,17 +27,13 @@ def _print_summary(lib, out: Path) -> None:
                                                           zip(trunk.dof_names, trunk.mean, trunk.std)))
 
 
-#: what every row of a study's --out carries (:func:`artrack.experiments.generalise.run_study`)
-_ROW_KEYS = ("clip", "prior", "particles", "seed", "source", "dynamics", "error_m", "max_frame_error_m")
-
-
 def _evaluate(study, clips, out, rows_file, quiet, **kw) -> None:
     """``artrack learn --evaluate STUDY``: run the study (or read ``rows_file``), print each cell's mean E and
     the paired verdicts of its kinds of run (:func:`artrack.experiments.generalise.paired_verdicts`)."""
     import json
 
     from ..errors import ArgumentError
-    from ..experiments.generalise import paired_verdicts, run_study, summary
+    from ..experiments.generalise import check_rows, paired_verdicts, run_study, summary
     from ._common import write_json
 
     with user_errors():
@@ -48,18 +44,12 @@ def _evaluate(study, clips, out, rows_file, quiet, **kw) -> None:
                 saved = json.loads(Path(rows_file).read_text())
                 rows = saved["rows"]
                 study = study or saved["study"]
-                if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
-                    raise TypeError("rows is not a list of objects")
             except (OSError, ValueError, KeyError, TypeError) as exc:
                 raise ArgumentError(f"{rows_file}: not the rows of an artrack learn --evaluate study ({exc})") \
                     from None
             if saved.get("study") not in (None, study):
                 raise ArgumentError(f"{rows_file} holds a {saved['study']!r} study, not {study!r}")
-            for i, r in enumerate(rows):
-                missing = [k for k in _ROW_KEYS if k not in r]
-                if missing:
-                    raise ArgumentError(f"{rows_file}: row {i} has no {', '.join(missing)}")
-            verdicts = paired_verdicts(study, rows)
+            check_rows(rows, rows_file)
         else:
             if not clips or out is None:
                 raise ArgumentError("--evaluate needs the CLIPS and --out FILE for the rows (or --rows FILE)")
@@ -68,7 +58,8 @@ def _evaluate(study, clips, out, rows_file, quiet, **kw) -> None:
                              particles=ints[0], seeds=ints[1], frames=kw["frames"] or None, dynamics=kw["dynamics"],
                              clips=kw["only"], factor=kw["factor"], velocity=kw["velocity"], cache=kw["cache"],
                              settings=kw["settings"], progress=None if quiet else (lambda msg: typer.echo(msg, err=True)))
-            verdicts = paired_verdicts(study, rows)
+        verdicts = paired_verdicts(study, rows)
+        if rows_file is None:
             write_json(out, {"study": study, "frames": kw["frames"] or None, "settings": kw["settings"],
                              "rows": rows, "paired": verdicts})
     for key in summary(rows):

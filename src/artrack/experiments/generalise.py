@@ -31,7 +31,7 @@ from ..errors import ArgumentError
 from .run import TrackConfig, prepare_clip, run_tracking, user_config
 
 __all__ = ["STUDIES", "SETTINGS", "split_start", "read_from_start", "clip_name", "training_set", "held_out_library",
-           "run_study", "summary", "PAIRED", "paired_verdicts"]
+           "run_study", "summary", "ROW_KEYS", "check_rows", "PAIRED", "paired_verdicts"]
 
 STUDIES = ("loo", "calibration", "seeds", "dynamics", "layers")
 #: the tracker's settings a study runs with: "paper" (one layer, no recovery: the filter of the paper, the
@@ -124,6 +124,22 @@ def _config(settings: str, source: str, prior: str, particles: int, layers: int 
     if layers is not None:
         extras["layers"] = layers
     return user_config(prior=prior, particles=particles, **extras)
+
+
+#: the fields every row of a study carries that :func:`summary` and :func:`paired_verdicts` read
+ROW_KEYS = ("clip", "prior", "particles", "seed", "source", "dynamics", "error_m", "max_frame_error_m")
+
+
+def check_rows(rows, where) -> None:
+    """An :class:`ArgumentError` naming ``where`` (a file) and the first row that lacks one of
+    :data:`ROW_KEYS`, or that is not a list of objects; nothing for a study's own rows."""
+    if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
+        raise ArgumentError(f"{where}: not the rows of an artrack learn --evaluate study (rows is not a list "
+                            f"of objects)")
+    for i, r in enumerate(rows):
+        missing = [k for k in ROW_KEYS if k not in r]
+        if missing:
+            raise ArgumentError(f"{where}: row {i} has no {', '.join(missing)}")
 
 
 def _row(clip, prior, particles, seed, source, dynamics, result):

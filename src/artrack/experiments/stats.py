@@ -146,14 +146,14 @@ def paired_comparison(rows: list[dict], a: str, b: str, metric: str = "error_m",
         d = np.array([per[a][s] - per[b][s] for s in seeds])
         mean = float(d.mean())
         k = len(d)
-        se = float(d.std(ddof=1) / np.sqrt(k)) if k > 1 else float("nan")
         if k < 2:
-            p_worse = p_better = float("nan")
+            se = p_worse = p_better = float("nan")
         elif np.ptp(d) <= 1e-12 * np.abs(d).max():  # every pair differs by the same amount (to rounding)
             se = 0.0
             p_worse = 0.0 if mean > 0 else 1.0
             p_better = 0.0 if mean < 0 else 1.0
         else:
+            se = float(d.std(ddof=1) / np.sqrt(k))
             t = mean / se
             p_worse = float(student_t.sf(t, k - 1))
             p_better = float(student_t.cdf(t, k - 1))
