@@ -86,6 +86,11 @@ FAMILIES = {
     "unreal": {"pelvis": "pelvis", "spine": "spine_01", "chest": "spine_03", "neck": "neck_01", "head": "head",
                "collar": "clavicle_{l}", "shoulder": "upperarm_{l}", "elbow": "lowerarm_{l}", "wrist": "hand_{l}",
                "hip": "thigh_{l}", "knee": "calf_{l}", "ankle": "foot_{l}"},
+    # MocapBank's free clips (the naming of bvhtoolbox 0.1.3's test_mocapbank.bvh): a collar
+    # before a "Shoulder" that is the upper arm
+    "mocapbank": {"pelvis": "Hips", "spine": "Chest", "chest": "Chest2", "neck": "Neck", "head": "Head",
+                  "collar": "{Left}Collar", "shoulder": "{Left}Shoulder", "elbow": "{Left}Elbow",
+                  "wrist": "{Left}Wrist", "hip": "{Left}Hip", "knee": "{Left}Knee", "ankle": "{Left}Ankle"},
     "secondlife_avatar": {"pelvis": "mPelvis", "spine": "mTorso", "chest": "mChest", "neck": "mNeck",
                           "head": "mHead", "collar": "mCollar{Left}", "shoulder": "mShoulder{Left}",
                           "elbow": "mElbow{Left}", "wrist": "mWrist{Left}", "hip": "mHip{Left}",

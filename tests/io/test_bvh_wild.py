@@ -42,6 +42,7 @@ CORPUS = [
     ("motive-m", "motive", dict(unit="m", height_m=1.7), "m", "Y"),
     ("mocapnet-cm", "mocapnet", dict(unit="cm"), "cm", "Y"),
     ("unreal-cm", "unreal", dict(unit="cm"), "cm", "Y"),
+    ("mocapbank-cm", "mocapbank", dict(unit="cm", height_m=1.63), "cm", "Y"),
     ("child-inch", "mixamo", dict(body="child", height_m=1.0, unit="inch"), "inch", "Y"),
     ("child-cm", "mixamo", dict(body="child", height_m=1.05, unit="cm"), "cm", "Y"),
     ("child-cmu", "asf", dict(body="child", height_m=1.1, unit="cmu"), "cmu", "Y"),

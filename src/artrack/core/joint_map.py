@@ -19,6 +19,7 @@ MocapNET / MakeHuman            lThigh, lShin, lFoot``; the avatar's ``mPelvis, 
 Reallusion (CC3/CC4)            ``CC_Base_Hip, CC_Base_L_Upperarm, CC_Base_L_Forearm, CC_Base_L_Calf``
 3ds Max Biped                   ``Bip01 L UpperArm``, ``Bip01 L Calf``
 Xsens MVN                       ``Pelvis, LeftUpperArm, LeftForeArm, LeftUpperLeg, LeftLowerLeg``
+MocapBank                       ``Hips, Chest2, LeftCollar, LeftShoulder, LeftElbow, LeftWrist, LeftHip, LeftKnee``
 Rokoko                          ``Hips, LeftArm, LeftForeArm, LeftThigh, LeftShin, LeftFoot``
 OptiTrack Motive                ``Hip, LUArm, LFArm, LHand, LThigh, LShin, LFoot``
 Kinect-style                    ``SpineBase, ShoulderLeft, ElbowLeft, WristLeft, HipLeft, KneeLeft``
