@@ -1,4 +1,5 @@
-"""Statistics of a set of runs: means and spreads over trials, the ordering of the priors, equal compute.
+"""Statistics of a set of runs: means and spreads over trials, the ordering of the priors, equal compute,
+and two kinds of run compared seed by seed (:func:`paired_comparison`).
 
 Rows are dicts with at least ``clip``, ``prior``, ``particles``, ``trial`` and
 the :data:`METRICS`; they come from a sweep's run files
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import ArgumentError
 from .run import PRIOR_NAMES
 
 METRICS = ("error_m", "smoothness_m", "seconds_per_frame", "mean_ess")
@@ -120,8 +122,6 @@ def paired_comparison(rows: list[dict], a: str, b: str, metric: str = "error_m",
     """
     from scipy.stats import t as student_t
 
-    from ..errors import ArgumentError
-
     if not 0 < alpha < 1:
         raise ArgumentError(f"alpha must be in (0, 1), got {alpha!r}")
     if a == b:
@@ -143,7 +143,8 @@ def paired_comparison(rows: list[dict], a: str, b: str, metric: str = "error_m",
         seeds = sorted(set(per[a]) & set(per[b]))
         if not seeds:
             continue
-        d = np.array([per[a][s] - per[b][s] for s in seeds])
+        va, vb = (np.array([per[kind][s] for s in seeds]) for kind in (a, b))
+        d = va - vb
         mean = float(d.mean())
         k = len(d)
         if k < 2:
@@ -160,8 +161,7 @@ def paired_comparison(rows: list[dict], a: str, b: str, metric: str = "error_m",
         verdict = ("one seed" if k < 2 else "worse" if p_worse < alpha else "better" if p_better < alpha
                    else "within noise")
         out.append({"clip": clip, "prior": prior, "particles": n, "a": a, "b": b, "metric": metric,
-                    "seeds": k, "mean_a": float(np.mean([per[a][s] for s in seeds])),
-                    "mean_b": float(np.mean([per[b][s] for s in seeds])), "difference": mean, "se": se,
+                    "seeds": k, "mean_a": float(va.mean()), "mean_b": float(vb.mean()), "difference": mean, "se": se,
                     "a_better": int(np.sum(d < 0)), "p_worse": p_worse, "p_better": p_better,
                     "verdict": verdict})
     return out
