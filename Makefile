@@ -44,12 +44,12 @@ clean:
 # the bundled prior library (package data), learned from every shared clip (see README: attribution)
 DATA ?= ../shared/data
 library: $(BIN)/artrack
-	$(BIN)/artrack learn $(DATA)/bandai/*.bvh $(DATA)/cmu/*.bvh --out src/artrack/models/priors/data/default-library.json \
+	$(BIN)/artrack learn $(DATA)/bandai/*.bvh $(DATA)/cmu/*.bvh --out src/artrack/priors/library/data/default-library.json \
 	  --attribution "Bandai Namco Research Motion Dataset (Bandai Namco Research Inc., datasets 1 and 2), CC BY-NC 4.0: non-commercial use, attribution required" \
 	  --attribution "CMU Graphics Lab Motion Capture Database, mocap.cs.cmu.edu (BVH by B. Hahne, cgspeed). The data used in this project was obtained from mocap.cs.cmu.edu. The database was created with funding from NSF EIA-0196217."
-	$(BIN)/artrack learn $(DATA)/bandai/*.bvh $(DATA)/cmu/*.bvh --mixture --out src/artrack/models/priors/data/default-mixture.json \
+	$(BIN)/artrack learn $(DATA)/bandai/*.bvh $(DATA)/cmu/*.bvh --mixture --out src/artrack/priors/library/data/default-mixture.json \
 	  --attribution "Bandai Namco Research Motion Dataset (Bandai Namco Research Inc., datasets 1 and 2), CC BY-NC 4.0: non-commercial use, attribution required" \
 	  --attribution "CMU Graphics Lab Motion Capture Database, mocap.cs.cmu.edu (BVH by B. Hahne, cgspeed). The data used in this project was obtained from mocap.cs.cmu.edu. The database was created with funding from NSF EIA-0196217."
-	$(BIN)/artrack learn $(DATA)/bandai/*.bvh $(DATA)/cmu/*.bvh --regimes --out src/artrack/models/priors/data/default-regimes.json \
+	$(BIN)/artrack learn $(DATA)/bandai/*.bvh $(DATA)/cmu/*.bvh --regimes --out src/artrack/priors/library/data/default-regimes.json \
 	  --attribution "Bandai Namco Research Motion Dataset (Bandai Namco Research Inc., datasets 1 and 2), CC BY-NC 4.0: non-commercial use, attribution required" \
 	  --attribution "CMU Graphics Lab Motion Capture Database, mocap.cs.cmu.edu (BVH by B. Hahne, cgspeed). The data used in this project was obtained from mocap.cs.cmu.edu. The database was created with funding from NSF EIA-0196217."

@@ -41,13 +41,13 @@ from .errors import (
     SweepSettingsError,
 )
 from .filter import Estimate, Tracker
-from .experiments.stranger import track_points, tracker_from_points
+from .tracking.points import track_points, tracker_from_points
 from .io import read_bvh, write_bvh
 from .metrics import error, evaluate, smoothness
-from .models.fitting import FitResult, fit_angles
-from .models.initialisation import Initialisation, initialise
-from .models.priors import PRIORS, AngularPrior, ProjectedPrior, TangentPrior, make_prior
-from .models.projection import ProjectionResult, project
+from .manifold.fitting import FitResult, fit_angles
+from .initialisation.start import Initialisation, initialise
+from .priors import PRIORS, AngularPrior, ProjectedPrior, TangentPrior, make_prior
+from .manifold.projection import ProjectionResult, project
 
 __all__ = [
     "__version__",

@@ -15,7 +15,7 @@ import pytest
 from typer.testing import CliRunner
 
 from artrack.cli import app
-from artrack.experiments import resources
+from artrack.tracking import resources
 
 runner = CliRunner()
 

@@ -9,8 +9,8 @@ import pytest
 from typer.testing import CliRunner
 
 from artrack.cli import app
-from artrack.experiments.run import prepare_clip
-from artrack.models.priors.library import load_library
+from artrack.tracking.run import prepare_clip
+from artrack.priors.library.pooled import load_library
 
 runner = CliRunner()
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typer.testing import CliRunner
 
 from artrack.cli import app
-from artrack.models.priors.library import load_library
+from artrack.priors.library.pooled import load_library
 
 runner = CliRunner()
 
@@ -38,8 +38,8 @@ def test_regimes_learned_then_chosen_from_the_clouds(data_dir, tmp_path):
     """``learn --regimes`` writes a moving and a standing library; ``track --priors`` picks one by the clouds."""
     import json
 
-    from artrack.models.priors.mixture import load_prior_library
-    from artrack.models.priors.regimes import RegimeLibrary
+    from artrack.priors.library.files import load_prior_library
+    from artrack.priors.library.regimes import RegimeLibrary
 
     out = tmp_path / "regimes.json"
     walk = str(data_dir / "bandai" / "walk_normal_001.bvh")

@@ -7,8 +7,8 @@ import json
 from typer.testing import CliRunner
 
 from artrack.cli import app
-from artrack.models.priors.mixture import load_prior_library
-from artrack.models.priors.regimes import RegimeLibrary
+from artrack.priors.library.files import load_prior_library
+from artrack.priors.library.regimes import RegimeLibrary
 
 runner = CliRunner()
 

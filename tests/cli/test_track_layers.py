@@ -33,7 +33,7 @@ def test_a_bad_layer_count_is_a_clean_error(data_dir, tmp_path):
 
 
 def test_a_bvh_clip_is_tracked_with_three_layers_by_default(data_dir, tmp_path):
-    from artrack.experiments.run import USER_LAYERS as SIMULATED_LAYERS
+    from artrack.tracking.run import USER_LAYERS as SIMULATED_LAYERS
 
     clip = str(data_dir / "bandai" / "wave-left-hand_normal_001.bvh")
     run = tmp_path / "run"
@@ -61,7 +61,7 @@ def test_partitioned_layers_from_the_command_line(data_dir, tmp_path):
 def test_the_rays_are_weighed_by_the_cameras_noise_by_default_and_can_be_switched_off(data_dir, tmp_path):
     """The library prior (the default for a BVH clip) weighs each point along its ray by the simulated
     camera's depth noise; --rays off is the paper's distance; --depth-noise is for recorded points."""
-    from artrack.models.sensor import StereoCamera
+    from artrack.simulation.sensor import StereoCamera
 
     clip = str(data_dir / "bandai" / "wave-left-hand_normal_001.bvh")
     got = {}

@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 
 from artrack.cli import app
 from artrack.cli import view as view_cli
-from artrack.experiments.run import TrackConfig, prepare_clip, run_tracking
+from artrack.tracking.run import TrackConfig, prepare_clip, run_tracking
 from artrack.io.rundir import save_run
 
 runner = CliRunner()

@@ -13,7 +13,7 @@ from artrack.core.skeleton import ROTATION, TRANSLATION
 
 
 def _arm() -> Skeleton:
-    b = Skeleton.builder("arm")
+    b = SkeletonBuilder("arm")
     b.add_joint("shoulder", kind="root")
     b.add_joint("elbow", parent="shoulder", offset=(0, -0.3, 0), kind="ball", limits={"z": (-1.5, 1.5)})
     b.add_joint("wrist", parent="elbow", offset=(0, -0.25, 0), kind="hinge", limits=(-2.6, 0.0), radius=0.03)
@@ -35,7 +35,6 @@ def test_arm_arrays_are_exactly_what_was_described():
     np.testing.assert_array_equal(arm.bones, [[0, 1], [1, 2], [2, 3]])
     assert arm.radii[1] == 0.03
     np.testing.assert_array_equal(arm.end_effectors, [0, 1, 2])
-    assert isinstance(Skeleton.builder(), SkeletonBuilder)
 
 
 def test_hinge_about_any_axis_bends_the_hand_on_its_circle():
@@ -120,9 +119,9 @@ def test_tree_printout_is_short_and_exact():
 def test_a_wrong_argument_type_is_a_type_error_everywhere():
     """Not a Skeleton (or not a Motion) where one belongs: TypeError, from every public entry point."""
     import artrack
-    from artrack.models.likelihood import HalfCylinderLikelihood
-    from artrack.models.priors import AngularPrior, ProjectedPrior, TangentPrior
-    from artrack.models.sensor import StereoCamera, simulate_points, simulate_points_from_positions
+    from artrack.observation.likelihood import HalfCylinderLikelihood
+    from artrack.priors import AngularPrior, ProjectedPrior, TangentPrior
+    from artrack.simulation.sensor import StereoCamera, simulate_points, simulate_points_from_positions
 
     bad, sk = [1, 2, 3], default_human()
     th = sk.zero_pose()[None]

@@ -12,7 +12,7 @@ from artrack.core.humans import default_motion
 from artrack.core.motion import Motion
 from artrack.errors import ArgumentError
 from artrack.experiments.factor import best_factor, choose_factor_by_tracking
-from artrack.models.priors.library import fit_library, prepare_training
+from artrack.priors.library.pooled import fit_library, prepare_training
 
 
 def test_best_factor_is_the_lowest_mean_log_error():
@@ -76,7 +76,7 @@ def test_choose_factor_by_tracking_records_its_criterion():
     assert again.calibration == out.calibration  # deterministic: seeded
     # judged under the user's filter by default (the one a library serves), or the one given
     assert "3 layer(s), the recovery, rays auto" in cal["criterion"]
-    from artrack.experiments.run import TrackConfig
+    from artrack.tracking.run import TrackConfig
 
     paper = choose_factor_by_tracking(lib, training, paths, priors=("angular",), factors=(0.8, 1.5), particles=8,
                                       frames=4, config=TrackConfig())
@@ -105,7 +105,7 @@ def test_factor_without_ignores_the_held_out_clip():
 
 def test_factor_table_tracks_each_clip_with_its_own_library():
     from artrack.experiments.factor import factor_table
-    from artrack.experiments.run import prepare_clip
+    from artrack.tracking.run import prepare_clip
 
     training, paths = _training()
     cal = {"angular": {"constant-velocity": {"factor": 1.0, "points": {}}}}

@@ -4,8 +4,8 @@ import dataclasses
 
 import pytest
 
-from artrack.experiments.run import TrackConfig, prepare_clip, run_tracking
-from artrack.models.likelihood import LostTrackWarning
+from artrack.tracking.run import TrackConfig, prepare_clip, run_tracking
+from artrack.observation.likelihood import LostTrackWarning
 
 
 @pytest.fixture(scope="module")

@@ -5,8 +5,8 @@ import pytest
 
 from artrack.core.kinematics import forward_kinematics
 from artrack.errors import ArgumentError
-from artrack.experiments.run import TrackConfig, head_extension, prepare_clip, run_tracking
-from artrack.models.likelihood import measure_head_extension
+from artrack.tracking.run import TrackConfig, head_extension, prepare_clip, run_tracking
+from artrack.observation.likelihood import measure_head_extension
 
 
 @pytest.fixture(scope="module")

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from artrack.errors import ArgumentError
-from artrack.experiments.run import (TrackConfig, check_depth_noise, prepare_clip, ray_noise, recorded_clip,
+from artrack.tracking.run import (TrackConfig, check_depth_noise, prepare_clip, ray_noise, recorded_clip,
                                      run_tracking, sequence_depth_noise)
-from artrack.models.sensor import StereoCamera
+from artrack.simulation.sensor import StereoCamera
 
 
 @pytest.fixture(scope="module")

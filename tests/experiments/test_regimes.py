@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from artrack.experiments.regimes import occlusion_frames, parse_occlusion
-from artrack.experiments.run import prepare_clip
+from artrack.simulation.perturbations import occlusion_frames, parse_occlusion
+from artrack.tracking.run import prepare_clip
 
 
 def test_parse_occlusion():

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from artrack.experiments.run import user_config
-from artrack.experiments.stranger import choose_skin, simulate_stranger, stranger_dynamics, track_points
+from artrack.tracking.run import user_config
+from artrack.tracking.points import choose_skin, simulate_stranger, stranger_dynamics, track_points
 from artrack.errors import ArgumentError
-from artrack.models.initialisation import stature
-from artrack.models.person import PersonNotFoundError
+from artrack.initialisation.start import stature
+from artrack.initialisation.person import PersonNotFoundError
 
 from ..conftest import needs_data
 
@@ -21,8 +21,8 @@ def _regimes_without(data_dir, clip):
     person (uncalibrated, for speed: the standing regime these strangers get uses no calibration)."""
     if clip not in _HELD_OUT:
         from artrack.io.bvh import read_bvh
-        from artrack.models.priors.library import prepare_training
-        from artrack.models.priors.regimes import fit_regimes
+        from artrack.priors.library.pooled import prepare_training
+        from artrack.priors.library.regimes import fit_regimes
 
         paths = sorted((data_dir / "bandai").glob("*.bvh")) + sorted((data_dir / "cmu").glob("*.bvh"))
         clips = [prepare_training(read_bvh(p), p.stem) for p in paths if p.stem != clip]
@@ -101,7 +101,7 @@ def test_clutter_is_ignored_and_an_empty_room_is_an_error(data_dir):
                      np.full(600, root[2] - 0.8) + rng.normal(0, 0.01, 600)], axis=1)
     clouds = [np.concatenate([c, box, wall]) for c in s["clouds"]]
     opts = dict(n_particles=150, layers=6, refine=False, frames=1)
-    from artrack.models.initialisation import initialise
+    from artrack.initialisation.start import initialise
 
     init = initialise(clouds, rng=rng, skin="half", camera_centre=s["camera_centre"], **opts)
     found = init.diagnostics["clusters_frame0"]
@@ -131,7 +131,7 @@ def test_stranger_dynamics():
 @needs_data
 @pytest.mark.slow
 def test_a_walking_stranger_gets_the_velocity_model(data_dir):
-    from artrack.models.initialisation import initialise
+    from artrack.initialisation.start import initialise
 
     s = simulate_stranger(data_dir / "bandai" / "walk_normal_001.bvh", shift=(1.0, 0.0, 0.0), frames=4, start=30)
     init = initialise(s["clouds"], rng=np.random.default_rng(0), skin="half", camera_centre=s["camera_centre"],
@@ -143,7 +143,7 @@ def test_a_walking_stranger_gets_the_velocity_model(data_dir):
 
 def test_tracker_from_points_builds_the_filter_from_the_clouds_alone():
     import artrack
-    from artrack.models.person import voxel_downsample
+    from artrack.initialisation.person import voxel_downsample
 
     s = simulate_stranger(None, turn_deg=30.0, shift=(1.0, 0.0, 0.0), frames=3)  # the built-in motion
     cheap = dict(n_particles=120, layers=5, refine=False, search_points=300)
@@ -158,7 +158,7 @@ def test_tracker_from_points_builds_the_filter_from_the_clouds_alone():
     assert tracker.likelihood.skin == "half"  # one camera, its centre known
     # track_points's likelihood: the head measured on the first cloud at the start pose; no depth noise given
     from artrack.core.kinematics import forward_kinematics as fk
-    from artrack.models.likelihood import measure_head_extension
+    from artrack.observation.likelihood import measure_head_extension
 
     first = init.canonical_points(voxel_downsample(s["clouds"][0], 1500))
     crown = measure_head_extension(init.model, fk(init.model, init.theta0[None])[0], first)

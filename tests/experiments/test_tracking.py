@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 
 from artrack import Tracker, forward_kinematics, read_bvh
 from artrack.cli import app
-from artrack.experiments.run import TrackConfig, learn_prior, make_likelihood, prepare_clip, run_tracking
+from artrack.tracking.run import TrackConfig, learn_prior, make_likelihood, prepare_clip, run_tracking
 
 runner = CliRunner()
 
@@ -61,8 +61,8 @@ def test_streaming_api_equals_track_command(tmp_path, wave_path):
     assert r.exit_code == 0, r.output
     saved = np.load(out / "estimate.npz")
     # the same run by hand, one frame at a time (with the command's default annealed layers and recovery)
-    from artrack.experiments.run import USER_LAYERS, USER_RECOVERY
-    from artrack.models.recovery import BodyPartRecovery
+    from artrack.tracking.run import USER_LAYERS, USER_RECOVERY
+    from artrack.filter.recovery import BodyPartRecovery
 
     clip = prepare_clip(wave_path, 12, points=400)
     lik = make_likelihood(clip)

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from artrack.errors import ArgumentError
-from artrack.experiments.run import TrackConfig, prepare_clip, run_tracking, trunk_prior, weigh_trunk
-from artrack.models.priors.library import fit_library, prepare_training
-from artrack.models.priors.trunk import TrunkWeighted, fit_trunk, hip_dofs
+from artrack.tracking.run import TrackConfig, prepare_clip, run_tracking, trunk_prior, weigh_trunk
+from artrack.priors.library.pooled import fit_library, prepare_training
+from artrack.priors.trunk import TrunkWeighted, fit_trunk, hip_dofs
 
 
 @pytest.fixture(scope="module")

@@ -6,8 +6,8 @@ import time
 
 import numpy as np
 
-from artrack.experiments import warmup
-from artrack.experiments.run import TrackConfig, prepare_clip, run_tracking
+from artrack.tracking import warmup
+from artrack.tracking.run import TrackConfig, prepare_clip, run_tracking
 
 
 def test_warm_up_changes_no_result_and_runs_once(monkeypatch):

@@ -12,8 +12,8 @@ from artrack.errors import ArgumentError
 from artrack.filter import Tracker
 from artrack.filter.annealed import AnnealSettings, anneal_layers
 from artrack.filter.resampling import effective_sample_size
-from artrack.models.annealing import _weights_for_ess, beta_for_ess
-from artrack.models.priors import AngularPrior, ConstantVelocityPrior
+from artrack.search.annealing import _weights_for_ess, beta_for_ess
+from artrack.priors import AngularPrior, ConstantVelocityPrior
 
 HUMAN = default_human()
 POINTS = np.zeros((5, 3))
@@ -177,7 +177,7 @@ def test_bad_settings_are_argument_errors():
 
 def test_a_partitioned_layer_moves_only_its_dofs_and_their_velocities():
     from artrack.filter.annealed import body_partitions
-    from artrack.models.priors.dynamics import root_dofs
+    from artrack.priors.state.dynamics import root_dofs
 
     parts = body_partitions(HUMAN)
     assert np.array_equal(np.sort(np.concatenate(parts)), np.arange(HUMAN.n_dof))

@@ -11,10 +11,10 @@ from artrack.core.humans import default_human
 from artrack.core.kinematics import end_effector_positions
 from artrack.errors import ArgumentError
 from artrack.filter import Tracker
-from artrack.models.priors import AngularPrior, ConstantVelocityPrior, ProjectedPrior, TangentPrior
-from artrack.models.priors.adaptive import AdaptivePrior
-from artrack.models.priors.dynamics import root_dofs
-from artrack.models.priors.library import default_library
+from artrack.priors import AngularPrior, ConstantVelocityPrior, ProjectedPrior, TangentPrior
+from artrack.priors.state.adaptive import AdaptivePrior
+from artrack.priors.state.dynamics import root_dofs
+from artrack.priors.library.pooled import default_library
 
 MODEL = default_human()
 D, L = MODEL.n_dof, MODEL.n_end_effectors
@@ -137,7 +137,7 @@ def test_init_state_resets_and_the_first_step_is_the_wrapped_priors_draw():
 
 
 def test_tracker_runs_it_and_keeps_its_statistics_to_one_track():
-    from artrack.experiments.run import make_likelihood, prepare_clip
+    from artrack.tracking.run import make_likelihood, prepare_clip
 
     clip = prepare_clip(None, 6, points=300)
     prior = default_library().make_prior("projected", clip.model, adaptive=True)

@@ -6,8 +6,8 @@ import pytest
 from artrack.core.humans import default_human
 from artrack.core.kinematics import forward_kinematics
 from artrack.errors import ArgumentError
-from artrack.models.body_fit import PARAMETERS, _Tree, body_from_parameters, builtin_parameters, fit_body
-from artrack.models.initialisation import scaled_human, stature
+from artrack.initialisation.body_fit import PARAMETERS, _Tree, body_from_parameters, builtin_parameters, fit_body
+from artrack.initialisation.start import scaled_human, stature
 
 
 def test_builtin_parameters_give_the_builtin_human():

@@ -10,9 +10,9 @@ from hypothesis import strategies as st
 from artrack.core.humans import default_human, default_motion
 from artrack.core.kinematics import end_effector_positions, forward_kinematics
 from artrack.filter import Tracker
-from artrack.models.likelihood import HalfCylinderLikelihood
-from artrack.models.priors import PRIORS, BrownianPrior, ProjectedPrior, make_prior
-from artrack.models.projection import project
+from artrack.observation.likelihood import HalfCylinderLikelihood
+from artrack.priors import PRIORS, BrownianPrior, ProjectedPrior, make_prior
+from artrack.manifold.projection import project
 
 SK = default_human()
 MOTION = default_motion()

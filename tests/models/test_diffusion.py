@@ -9,11 +9,10 @@ from hypothesis import strategies as st
 
 from artrack.core.humans import default_human
 from artrack.errors import ArgumentError
-from artrack.models.priors import AngularPrior, ConstantVelocityPrior, ProjectedPrior, TangentPrior
-from artrack.models.priors.diffusion import diffuse, scaled
-from artrack.models.priors.limbscale import LimbScalePrior
-from artrack.models.priors.mixture import MixturePrior
-
+from artrack.priors import AngularPrior, ConstantVelocityPrior, ProjectedPrior, TangentPrior
+from artrack.priors.diffusion import diffuse, scaled
+from artrack.priors.state.limbscale import LimbScalePrior
+from artrack.priors.state.mixture import MixturePrior
 HUMAN = default_human()
 L3 = 3 * HUMAN.n_end_effectors
 

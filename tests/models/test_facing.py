@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from artrack.errors import ArgumentError
-from artrack.models.facing import TIE_PER_POINT, choose_sense, hands_forward
-from artrack.models.initialisation import initialise, scaled_human
-from artrack.models.sensor import StereoCamera, simulate_points
+from artrack.initialisation.facing import TIE_PER_POINT, choose_sense, hands_forward
+from artrack.initialisation.start import initialise, scaled_human
+from artrack.simulation.sensor import StereoCamera, simulate_points
 
 
 def _pose(model, heading, forearms=-1.4):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from artrack import fit_angles
-from artrack.models.fitting import _yxz_angles, root_orientation
+from artrack.manifold.fitting import _yxz_angles, root_orientation
 from artrack.core.humans import default_motion
 from artrack.core.kinematics import axis_angle_matrix, forward_kinematics
 

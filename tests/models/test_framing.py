@@ -6,8 +6,8 @@ import numpy as np
 
 from artrack.core.humans import default_motion
 from artrack.core.kinematics import forward_kinematics
-from artrack.models.framing import frame_path, visible_fraction
-from artrack.models.sensor import StereoCamera
+from artrack.simulation.framing import frame_path, visible_fraction
+from artrack.simulation.sensor import StereoCamera
 
 
 def _walk(length: float):

@@ -6,7 +6,7 @@ import pytest
 from artrack.core.humans import default_human
 from artrack.core.kinematics import forward_kinematics
 from artrack.errors import ArgumentError
-from artrack.models.likelihood import (MAX_HEAD_EXTENSION, HalfCylinderLikelihood, head_bones,
+from artrack.observation.likelihood import (MAX_HEAD_EXTENSION, HalfCylinderLikelihood, head_bones,
                                        measure_head_extension, skin_fit, skin_segments)
 
 SK = default_human()
@@ -52,7 +52,7 @@ def test_a_point_on_the_prolonged_wall_is_explained(backend):
         ll = lik.log_likelihood_positions(POSE[None], point)[0]
         # no other bone is nearer than the head's own skin for this point
         a, e = skin_segments(SK, POSE, ext)
-        from artrack.models.likelihood import skin_distance_squared
+        from artrack.observation.likelihood import skin_distance_squared
         d_all = np.sqrt(skin_distance_squared(a, e, SK.radii, point, camera)[0, 0])
         assert d_all == pytest.approx(dist, abs=1e-9)
         assert ll == pytest.approx(-min(dist, tau) ** 2 / (2 * sigma ** 2), abs=1e-9)

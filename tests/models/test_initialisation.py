@@ -5,9 +5,9 @@ import pytest
 
 from artrack.core.humans import default_human
 from artrack.errors import PointCloudError
-from artrack.models.initialisation import initialise, scaled_human, stature
-from artrack.models.person import PersonNotFoundError, up_rotation
-from artrack.models.sensor import StereoCamera, simulate_points
+from artrack.initialisation.start import initialise, scaled_human, stature
+from artrack.initialisation.person import PersonNotFoundError, up_rotation
+from artrack.simulation.sensor import StereoCamera, simulate_points
 
 CHEAP = dict(n_particles=120, layers=5, refine=False, frames=1, search_points=300)
 
@@ -77,7 +77,7 @@ def test_half_skin_needs_the_camera_centre():
 
 @pytest.mark.parametrize("psi_deg", [0.0, 40.0, 135.0, -100.0])
 def test_torso_heading_is_the_normal_of_the_hips_line(psi_deg):
-    from artrack.models.annealing import torso_heading
+    from artrack.search.annealing import torso_heading
 
     rng = np.random.default_rng(0)
     psi = np.deg2rad(psi_deg)

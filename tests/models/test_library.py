@@ -13,10 +13,10 @@ from ..conftest import needs_data
 from artrack.core.motion import Motion
 from artrack.errors import LibraryError
 from artrack.filter import Tracker
-from artrack.models.priors import AngularPrior, ConstantVelocityPrior
-from artrack.models.priors.calibration import one_step_spread
-from artrack.models.priors.dynamics import root_dofs
-from artrack.models.priors.library import (PriorLibrary, default_library, fit_library, load_library,
+from artrack.priors import AngularPrior, ConstantVelocityPrior
+from artrack.priors.library.calibration import one_step_spread
+from artrack.priors.state.dynamics import root_dofs
+from artrack.priors.library.pooled import (PriorLibrary, default_library, fit_library, load_library,
                                            prepare_training, save_library, stature)
 
 
@@ -125,7 +125,7 @@ def test_make_prior_other_skeleton_is_refused(library):
 def test_calibration_reduces_spread_mismatch(data_dir):
     """On training recordings the calibrated priors' one-frame spread per end-effector is nearer the data's."""
     from artrack.io.bvh import read_bvh
-    from artrack.models.priors.calibration import _one_step_frames
+    from artrack.priors.library.calibration import _one_step_frames
 
     clips = [prepare_training(read_bvh(data_dir / "bandai" / f)) for f in
              ("bye_normal_001.bvh", "kick_normal_001.bvh")]

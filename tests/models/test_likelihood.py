@@ -3,7 +3,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from artrack.bench.data import shared_data_dir
-from artrack.models.likelihood import HalfCylinderLikelihood, log_likelihood_segments, skin_distance_squared
+from artrack.observation.likelihood import HalfCylinderLikelihood, log_likelihood_segments, skin_distance_squared
 
 # One bone along +X from the origin, length 1, radius 0.1, camera far along +Z.
 A = np.zeros((1, 1, 3))
@@ -122,7 +122,7 @@ def _wave():
 
 
 def test_true_pose_beats_any_limb_moved_5cm():
-    from artrack.models.sensor import StereoCamera, simulate_points_from_positions
+    from artrack.simulation.sensor import StereoCamera, simulate_points_from_positions
     motion, model, truth = _wave()
     camera = StereoCamera.looking_at(truth[0], model.joint_names)
     like = HalfCylinderLikelihood(model, camera.centre)
@@ -192,7 +192,7 @@ def test_true_pose_beats_any_limb_turned_5cm_on_a_body_with_the_models_limb_radi
     the default body, 15 % thicker, turns of the left limbs *toward* the camera
     can win by a few nats: surface points in front of the skin pull it forward.)
     """
-    from artrack.models.sensor import StereoCamera, simulate_points_from_positions
+    from artrack.simulation.sensor import StereoCamera, simulate_points_from_positions
     motion, model, truth = _wave()
     camera = StereoCamera.looking_at(truth[0], model.joint_names)
     like = HalfCylinderLikelihood(model, camera.centre)

@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 from artrack.core.humans import default_human
 from artrack.core.kinematics import forward_kinematics
 from artrack.errors import ArgumentError
-from artrack.models.likelihood import HalfCylinderLikelihood, log_likelihood_segments, skin_distance_squared, skin_fit
+from artrack.observation.likelihood import HalfCylinderLikelihood, log_likelihood_segments, skin_distance_squared, skin_fit
 
 A = np.zeros((1, 1, 3))
 E = np.array([[[1.0, 0.0, 0.0]]])

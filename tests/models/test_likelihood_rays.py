@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 
 from artrack.core.humans import default_human as default_skeleton
 from artrack.errors import ArgumentError
-from artrack.models.likelihood import (HalfCylinderLikelihood, log_likelihood_segments, ray_gains,
+from artrack.observation.likelihood import (HalfCylinderLikelihood, log_likelihood_segments, ray_gains,
                                        skin_distance_squared)
 
 # One bone along +X from the origin, length 1, radius 0.1; the camera 10 m away along +Z, above the bone's

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from artrack.core.kinematics import forward_kinematics
-from artrack.models.annealing import SearchScore, _weights_for_ess
-from artrack.models.initialisation import scaled_human
-from artrack.models.likelihood import HalfCylinderLikelihood
-from artrack.models.limbs import LIMBS, _group_weights, grouped_anneal, limb_configurations, limb_restarts
-from artrack.models.sensor import StereoCamera, simulate_points
+from artrack.search.annealing import SearchScore, _weights_for_ess
+from artrack.initialisation.start import scaled_human
+from artrack.observation.likelihood import HalfCylinderLikelihood
+from artrack.search.limbs import LIMBS, _group_weights, grouped_anneal, limb_configurations, limb_restarts
+from artrack.simulation.sensor import StereoCamera, simulate_points
 
 
 def _fused(model, theta, seed=0, n=500):

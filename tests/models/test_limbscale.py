@@ -9,12 +9,12 @@ from hypothesis import strategies as st
 
 from artrack.core.humans import default_human
 from artrack.errors import ArgumentError
-from artrack.models.priors import AngularPrior, ConstantVelocityPrior, ProjectedPrior, TangentPrior
-from artrack.models.priors.angular import truncated_normal
-from artrack.models.priors.dynamics import root_dofs
-from artrack.models.priors.library import default_library
-from artrack.models.priors.limbscale import GROUPS, HIGH, LOW, LimbScalePrior, PerLimbLibrary, variance_groups
-
+from artrack.priors import AngularPrior, ConstantVelocityPrior, ProjectedPrior, TangentPrior
+from artrack.priors.angular import truncated_normal
+from artrack.priors.state.dynamics import root_dofs
+from artrack.priors.library.pooled import default_library
+from artrack.priors.state.limbscale import GROUPS, HIGH, LOW, LimbScalePrior, variance_groups
+from artrack.priors.library.per_limb import PerLimbLibrary
 MODEL = default_human()
 D, L = MODEL.n_dof, MODEL.n_end_effectors
 G = len(GROUPS)
@@ -99,7 +99,7 @@ def test_per_limb_library_uses_the_uncalibrated_library():
 
 
 def test_the_filter_runs_it_and_records_the_source():
-    from artrack.experiments.run import TrackConfig, prepare_clip, run_tracking
+    from artrack.tracking.run import TrackConfig, prepare_clip, run_tracking
 
     clip = prepare_clip(None, 4, points=200)
     res = run_tracking(clip, TrackConfig(prior="tangent", particles=16), 0, library=PerLimbLibrary(LIB),

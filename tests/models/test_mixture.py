@@ -11,11 +11,12 @@ from artrack.core.humans import default_human, default_motion
 from artrack.core.motion import Motion
 from artrack.errors import ArgumentError, LibraryError
 from artrack.filter import Tracker
-from artrack.models.priors import AngularPrior, ConstantVelocityPrior
-from artrack.models.priors.dynamics import root_dofs
-from artrack.models.priors.library import prepare_training, save_library
-from artrack.models.priors.mixture import (MixtureLibrary, MixturePrior, fit_mixture, load_prior_library,
-                                           save_mixture)
+from artrack.priors import AngularPrior, ConstantVelocityPrior
+from artrack.priors.state.dynamics import root_dofs
+from artrack.priors.library.pooled import prepare_training, save_library
+from artrack.priors.library.mixture import MixtureLibrary, fit_mixture, save_mixture
+from artrack.priors.state.mixture import MixturePrior
+from artrack.priors.library.files import load_prior_library
 
 MODEL = default_human()
 D = MODEL.n_dof

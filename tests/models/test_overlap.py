@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from artrack.core.kinematics import forward_kinematics
-from artrack.models.annealing import SearchScore
-from artrack.models.initialisation import scaled_human
-from artrack.models.likelihood import HalfCylinderLikelihood
-from artrack.models.overlap import Overlap, overlap_pairs
+from artrack.search.annealing import SearchScore
+from artrack.initialisation.start import scaled_human
+from artrack.observation.likelihood import HalfCylinderLikelihood
+from artrack.search.overlap import Overlap, overlap_pairs
 
 T = (np.arange(5) + 0.5) / 5  # the search score's samples on a bone's axis
 

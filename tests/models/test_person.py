@@ -5,9 +5,9 @@ import pytest
 
 from artrack.core.humans import default_human
 from artrack.errors import PointCloudError
-from artrack.models.person import (PersonNotFoundError, check_frame, estimate_height, find_floor, find_person,
+from artrack.initialisation.person import (PersonNotFoundError, check_frame, estimate_height, find_floor, find_person,
                                    up_rotation, voxel_downsample)
-from artrack.models.sensor import StereoCamera, simulate_points
+from artrack.simulation.sensor import StereoCamera, simulate_points
 
 
 def _standing(sk=None):
@@ -57,7 +57,7 @@ def test_voxel_downsample_reaches_about_the_target_and_is_deterministic():
 
 @pytest.mark.parametrize("up", ["y", "z", "-y"])
 def test_up_rotation_is_a_rotation_taking_up_to_plus_y(up):
-    from artrack.models.person import UP_AXES
+    from artrack.initialisation.person import UP_AXES
 
     R = up_rotation(UP_AXES[up])
     np.testing.assert_allclose(R @ np.asarray(UP_AXES[up]), [0.0, 1.0, 0.0], atol=1e-12)
@@ -94,8 +94,8 @@ def test_person_is_found_among_clutter_and_its_height_measured():
 def test_a_person_with_hanging_arms_is_not_a_wall_front_on_or_in_profile(turn):
     # the built-in motion's arms hang at the sides: seen in profile it fills its outline and its head is as
     # deep as its chest (fill 0.77, top/middle 0.95 at 120°); only its depth tells it from a wall
-    from artrack.experiments.stranger import simulate_stranger
-    from artrack.models.person import MAX_WALL_THICKNESS, _thickness
+    from artrack.tracking.points import simulate_stranger
+    from artrack.initialisation.person import MAX_WALL_THICKNESS, _thickness
 
     s = simulate_stranger(None, scale=1.1, turn_deg=turn, shift=(1.5, 0.0, -1.0), frames=2)
     C, info = find_person(s["clouds"][0], None, "stranger.npz (frame 0)")

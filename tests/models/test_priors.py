@@ -11,7 +11,7 @@ from scipy import stats
 from artrack.core.humans import default_human, default_motion
 from artrack.core.kinematics import end_effector_jacobian, forward_kinematics, spatial_covariance
 from artrack.viz.samples import hand_spread, sample_spread
-from artrack.models.priors import (PRIORS, AngularPrior, BrownianPrior, Prior, ProjectedPrior, TangentPrior,
+from artrack.priors import (PRIORS, AngularPrior, BrownianPrior, Prior, ProjectedPrior, TangentPrior,
                                    make_prior)
 from artrack.core.skeleton import ROTATION, Skeleton
 
@@ -208,7 +208,7 @@ def test_fig2_hand_spread_measured(data_dir):
     The ratio is reported, not forced; on the shared clips it ranges from about 1 (waving both
     hands) to about 2.5 (punches), so the test checks only that it is measured sensibly.
     """
-    from artrack.models.fitting import fit_angles
+    from artrack.manifold.fitting import fit_angles
     from artrack.io.bvh import read_bvh
 
     m = read_bvh(data_dir / "bandai" / "punch_normal_001.bvh")
@@ -234,7 +234,7 @@ def test_fig2_hand_spread_measured(data_dir):
     (2.9, 0.05, -np.inf, 3.0),        # one-sided
 ])
 def test_inverse_cdf_truncated_normal_matches_scipy(mu, sd, lo, hi):
-    from artrack.models.priors.angular import truncated_normal
+    from artrack.priors.angular import truncated_normal
     rng = np.random.default_rng(5)
     x = truncated_normal(np.full(20000, mu), sd, lo, hi, rng)
     assert np.all((x >= lo) & (x <= hi))

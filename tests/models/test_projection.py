@@ -10,7 +10,7 @@ from scipy.optimize import least_squares
 
 from artrack.core.humans import default_human, default_motion
 from artrack.core.kinematics import end_effector_jacobian, end_effector_positions
-from artrack.models.projection import project, projected_gradient
+from artrack.manifold.projection import project, projected_gradient
 
 SK = default_human()
 MOTION = default_motion()

@@ -12,9 +12,9 @@ from scipy.optimize import least_squares
 from artrack.core.humans import default_human, default_motion
 from artrack.core.kinematics import end_effector_jacobian, end_effector_positions, forward_kinematics
 from artrack.errors import ArgumentError
-from artrack.models.priors import ProjectedPrior
-from artrack.models.projection import project, project_offsets, projected_gradient
-from artrack.models.projection_fast import fast_structure
+from artrack.priors import ProjectedPrior
+from artrack.manifold.projection import project, project_offsets, projected_gradient
+from artrack.manifold.projection_fast import fast_structure
 
 SK = default_human()
 MOTION = default_motion()
@@ -50,8 +50,8 @@ def test_structure_is_a_post_order_with_the_envelope_of_jtj():
 def test_tree_gradient_is_jacobian_transpose_residual(shift):
     """The kernel's backward-pass Jᵀr equals the dense Jacobian's, also for a body 50 m from the origin
     (positions are taken from the root, so the cancellation does not grow with the distance)."""
-    from artrack.models import _projection_fast_numba as kern
-    from artrack.models.projection import _structure
+    from artrack.manifold import _projection_fast_numba as kern
+    from artrack.manifold.projection import _structure
 
     parents, offsets, starts, stops, kind, axis, dof_joint, ee, *_ = _structure(SK)
     perm, *_ = fast_structure(SK)

@@ -9,10 +9,10 @@ from artrack.core.humans import default_human
 from artrack.core.kinematics import forward_kinematics
 from artrack.errors import ArgumentError
 from artrack.filter import Tracker
-from artrack.models.likelihood import HalfCylinderLikelihood
-from artrack.models.limbs import grouped_anneal
-from artrack.models.recovery import HEADING_TURNS, LIMB_STEP, ROOT_STEP, TORSO_STEP, BodyPartRecovery
-from artrack.models.sensor import StereoCamera, simulate_points
+from artrack.observation.likelihood import HalfCylinderLikelihood
+from artrack.search.limbs import grouped_anneal
+from artrack.filter.recovery import HEADING_TURNS, LIMB_STEP, ROOT_STEP, TORSO_STEP, BodyPartRecovery
+from artrack.simulation.sensor import StereoCamera, simulate_points
 
 HUMAN = default_human()
 CAMERA = StereoCamera()  # 3 m in front, chest height

@@ -8,10 +8,11 @@ import pytest
 from artrack.core.humans import default_motion
 from artrack.core.motion import Motion
 from artrack.errors import ArgumentError
-from artrack.models.priors import AngularPrior, ConstantVelocityPrior
-from artrack.models.priors.library import fit_library, prepare_training, velocity_scope_dofs
-from artrack.models.priors.mixture import MixturePrior
-from artrack.models.priors.regimes import REGIMES, RegimeLibrary, standing_component
+from artrack.priors import AngularPrior, ConstantVelocityPrior
+from artrack.priors.library.pooled import fit_library, prepare_training
+from artrack.priors.state.dynamics import velocity_scope_dofs
+from artrack.priors.state.mixture import MixturePrior
+from artrack.priors.library.regimes import REGIMES, RegimeLibrary, standing_component
 
 
 @pytest.fixture(scope="module")
@@ -82,8 +83,8 @@ def _cloud(n=400, seed=0):
 
 
 def test_the_start_speed_is_the_posterior_mean_of_the_clouds_displacement(libraries):
-    from artrack.models.priors.regimes import start_speed
-    from artrack.models.priors.start import cloud_step
+    from artrack.priors.library.regimes import start_speed
+    from artrack.priors.state.start import cloud_step
 
     moving, _, model = libraries
     cv = moving.make_prior("angular", model, dynamics="constant-velocity")
@@ -99,7 +100,7 @@ def test_the_start_speed_is_the_posterior_mean_of_the_clouds_displacement(librar
 
 
 def test_the_regime_is_chosen_by_the_walking_speed(libraries):
-    from artrack.models.priors.regimes import WALKING_SPEED
+    from artrack.priors.library.regimes import WALKING_SPEED
 
     moving, standing, model = libraries
     lib = RegimeLibrary(moving, standing)
@@ -116,8 +117,8 @@ def test_the_regime_is_chosen_by_the_walking_speed(libraries):
 
 
 def test_a_regimes_file_round_trips(libraries, tmp_path):
-    from artrack.models.priors.mixture import load_prior_library
-    from artrack.models.priors.regimes import save_regimes
+    from artrack.priors.library.files import load_prior_library
+    from artrack.priors.library.regimes import save_regimes
 
     moving, standing, _ = libraries
     path = tmp_path / "r.json"

@@ -10,11 +10,12 @@ import pytest
 
 from artrack.core.humans import default_motion
 from artrack.errors import ArgumentError, LibraryError
-from artrack.models.priors.library import DEFAULT_DYNAMICS, PriorLibrary, prepare_training
-from artrack.models.priors.limbscale import LimbScalePrior, PerLimbLibrary
-from artrack.models.priors.mixture import default_prior_library, load_prior_library
-from artrack.models.priors.regimes import RegimeLibrary, fit_regimes, save_regimes
-from artrack.models.priors.speed import in_place_segments
+from artrack.priors.library.pooled import DEFAULT_DYNAMICS, PriorLibrary, prepare_training
+from artrack.priors.state.limbscale import LimbScalePrior
+from artrack.priors.library.per_limb import PerLimbLibrary
+from artrack.priors.library.files import default_prior_library, load_prior_library
+from artrack.priors.library.regimes import RegimeLibrary, fit_regimes, save_regimes
+from artrack.priors.library.speed import in_place_segments
 
 from .test_speed import FT, _blob, _walker
 

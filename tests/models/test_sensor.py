@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from artrack.models.sensor import BodySurface, StereoCamera, render_points, subject_frame, subsample
+from artrack.simulation.sensor import BodySurface, StereoCamera, render_points, subject_frame, subsample
 
 
 def _wall(z0):
@@ -62,7 +62,7 @@ def test_subsample_and_determinism():
 
 def test_simulated_frame_is_deterministic_and_cropped():
     from artrack.core.humans import default_motion
-    from artrack.models.sensor import simulate_sequence
+    from artrack.simulation.sensor import simulate_sequence
     m = default_motion(n_frames=4)
     pos = m.positions()
     cam = StereoCamera.looking_at(pos[0], m.skeleton.joint_names)

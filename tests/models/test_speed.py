@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 from artrack.core.humans import default_motion
 from artrack.core.motion import Motion
 from artrack.errors import ArgumentError
-from artrack.models.priors.library import prepare_training
-from artrack.models.priors.speed import _windowed_speed, cloud_speed, in_place_segments, root_speeds
+from artrack.priors.library.pooled import prepare_training
+from artrack.priors.library.speed import _windowed_speed, cloud_speed, in_place_segments, root_speeds
 
 FT = 1.0 / 30.0
 

@@ -7,10 +7,10 @@ import pytest
 
 from artrack.core.humans import default_human
 from artrack.errors import ArgumentError
-from artrack.models.priors import AngularPrior, ConstantVelocityPrior
-from artrack.models.priors.dynamics import root_dofs
-from artrack.models.priors.mixture import MixturePrior
-from artrack.models.priors.start import TRIM, cloud_step, start_velocity, velocity_model
+from artrack.priors import AngularPrior, ConstantVelocityPrior
+from artrack.priors.state.dynamics import root_dofs
+from artrack.priors.state.mixture import MixturePrior
+from artrack.priors.state.start import TRIM, cloud_step, start_velocity, velocity_model
 
 HUMAN = default_human()
 ROOT = root_dofs(HUMAN)  # Tx, Ty, Tz, Ry of the root

@@ -14,12 +14,12 @@ from artrack.core.humans import default_human, default_motion
 from artrack.core.kinematics import forward_kinematics
 from artrack.errors import ArgumentError, LibraryError
 from artrack.filter import Tracker
-from artrack.models.likelihood import HalfCylinderLikelihood
-from artrack.models.priors import AngularPrior
-from artrack.models.priors.library import fit_library, load_library, prepare_training, save_library
-from artrack.models.priors.trunk import (STD_FLOOR, TrunkPrior, TrunkWeighted, at_stance, fit_trunk, hip_dofs,
+from artrack.observation.likelihood import HalfCylinderLikelihood
+from artrack.priors import AngularPrior
+from artrack.priors.library.pooled import fit_library, load_library, prepare_training, save_library
+from artrack.priors.trunk import (STD_FLOOR, TrunkPrior, TrunkWeighted, at_stance, fit_trunk, hip_dofs,
                                         pool_trunks, prior_dofs, trunk_dofs)
-from artrack.models.sensor import StereoCamera, simulate_points
+from artrack.simulation.sensor import StereoCamera, simulate_points
 
 HUMAN = default_human()
 CAMERA = StereoCamera()
@@ -295,7 +295,7 @@ def test_a_malformed_trunk_in_a_library_names_the_file(tmp_path, library, trunk,
 
 # --------------------------------------------------------------------------- the move the points cannot see
 def test_resplit_keeps_every_bone_but_the_pelvis_where_it_was():
-    from artrack.models.priors.trunk import resplit_trunk
+    from artrack.priors.trunk import resplit_trunk
 
     rng = np.random.default_rng(0)
     th = HUMAN.zero_pose()[None].repeat(6, 0) + rng.normal(0.0, 0.2, (6, HUMAN.n_dof))  # inside the box
@@ -323,7 +323,7 @@ def test_resplit_keeps_every_bone_but_the_pelvis_where_it_was():
 
 
 def test_resplit_of_the_gauge_gives_the_upright_pelvis_back():
-    from artrack.models.priors.trunk import resplit_trunk
+    from artrack.priors.trunk import resplit_trunk
 
     truth = HUMAN.zero_pose()
     back = resplit_trunk(HUMAN, _gauge(truth, 0.5), np.zeros(3))
@@ -336,7 +336,7 @@ def test_resplit_of_the_gauge_gives_the_upright_pelvis_back():
 def test_the_recovery_brings_a_tilted_pelvis_back_with_the_trunk_prior(seed):
     # a track that drifted into the pelvis tilted back by 0.6 rad under a torso bent forward as much: the
     # torso's search alone cannot leave it (the tilt drags the legs along), the resplit start can
-    from artrack.models.recovery import BodyPartRecovery
+    from artrack.filter.recovery import BodyPartRecovery
 
     truth = HUMAN.zero_pose()
     pts = simulate_points(HUMAN, truth, CAMERA, np.random.default_rng(seed), 800)

@@ -9,9 +9,9 @@ from hypothesis import given, settings, strategies as st
 from artrack.core.humans import default_motion
 from artrack.core.motion import Motion
 from artrack.errors import ArgumentError
-from artrack.models.priors import ConstantVelocityPrior
-from artrack.models.priors.dynamics import root_dofs
-from artrack.models.priors.library import fit_library, load_library, prepare_training, save_library
+from artrack.priors import ConstantVelocityPrior
+from artrack.priors.state.dynamics import root_dofs
+from artrack.priors.library.pooled import fit_library, load_library, prepare_training, save_library
 
 
 @pytest.fixture(scope="module")

@@ -23,7 +23,7 @@ import zlib
 import numpy as np
 import pytest
 
-from artrack.experiments.run import TrackConfig, prepare_clip, run_tracking
+from artrack.tracking.run import TrackConfig, prepare_clip, run_tracking
 from artrack.io.rundir import load_run, save_run
 from artrack.viz.viewer import viewer_data, viewer_html, write_viewer
 

@@ -1,10 +1,10 @@
 """Benchmark section ``init``: the start from the clouds alone, on a simulated stranger.
 
 The benchmark clip (or the built-in motion without the data folder) is made a
-stranger (:func:`artrack.experiments.stranger.simulate_stranger`): its
+stranger (:func:`artrack.tracking.points.simulate_stranger`): its
 recorded body scaled by 1.1, turned 120° about the vertical and moved 1.5 m
 across the room, filmed by one stereo camera (1000 points a frame). The
-initialisation (:func:`artrack.models.initialisation.initialise`, default
+initialisation (:func:`artrack.initialisation.start.initialise`, default
 settings, first 5 frames) is timed once after a warm-up on the same clouds
 (the compiled kernels are not counted), and its errors are reported: the
 height against the true model's, the heading against the recorded root's, and
@@ -24,8 +24,8 @@ SCALE, TURN_DEG, SHIFT = 1.1, 120.0, (1.5, 0.0, -1.0)
 
 def run() -> dict:
     from ..core.kinematics import forward_kinematics
-    from ..experiments.stranger import simulate_stranger
-    from ..models.initialisation import initialise, stature
+    from ..tracking.points import simulate_stranger
+    from ..initialisation.start import initialise, stature
 
     path, name = bench_clip_or_builtin()
     s = simulate_stranger(path, scale=SCALE, turn_deg=TURN_DEG, shift=SHIFT, frames=6)

@@ -27,8 +27,8 @@ N_POINTS = 1000
 def setup(n_particles: int = N_PARTICLES, n_points: int = N_POINTS, seed: int = 0, frame: int = 100):
     """(likelihood, positions (N, J, 3), points (K, 3), clip name, the camera's depth noise κ (1/m))."""
     from ..core.humans import ground_truth_positions
-    from ..models.likelihood import HalfCylinderLikelihood
-    from ..models.sensor import StereoCamera, simulate_points_from_positions
+    from ..observation.likelihood import HalfCylinderLikelihood
+    from ..simulation.sensor import StereoCamera, simulate_points_from_positions
 
     motion, model, clip = bench_model()
     # the built-in motion is recorded on the model itself; a file's joints map onto the model
@@ -54,7 +54,7 @@ def _max_rel_diff(fast, ref, positions, points) -> float:
 def run() -> dict:
     import numba
 
-    from ..models.likelihood import HalfCylinderLikelihood
+    from ..observation.likelihood import HalfCylinderLikelihood
 
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
 
@@ -64,7 +64,7 @@ def run() -> dict:
     ref_ms = best_of(lambda: ref.log_likelihood_positions(positions, points), repeat=2)
     rel = _max_rel_diff(like, ref, positions, points)
     # the same work with the tracker's tempered settings (a wider τ prunes less)
-    from ..experiments.run import TrackConfig
+    from ..tracking.run import TrackConfig
     filt = HalfCylinderLikelihood(like.skeleton, like.camera_centre, TrackConfig.sigma, TrackConfig.tau)
     filter_ms = best_of(lambda: filt.log_likelihood_positions(positions, points), repeat=15)
     rays = HalfCylinderLikelihood(like.skeleton, like.camera_centre, TrackConfig.sigma, TrackConfig.tau,

@@ -41,7 +41,7 @@ def _steps(clip, prior, likelihood):
 
 
 def run() -> dict:
-    from ..experiments.run import learn_prior, make_likelihood, prepare_clip
+    from ..tracking.run import learn_prior, make_likelihood, prepare_clip
 
     path, name = bench_clip_or_builtin()
     clip = prepare_clip(path, N_STEPS + 1, points=N_POINTS)

@@ -36,7 +36,7 @@ SCIPY_SUBSET = 60
 
 
 def _setup():
-    from ..models.fitting import fit_angles
+    from ..manifold.fitting import fit_angles
     from .data import bench_motion
 
     motion, _, clip = bench_motion()
@@ -47,8 +47,8 @@ def _scipy_project(model, x, theta0):
     """scipy.optimize.least_squares (trf, bounds, analytic Jacobian) per particle: (objectives, seconds)."""
     from scipy.optimize import least_squares
 
-    from ..models._projection_numba import ee_jacobian_one
-    from ..models.projection import _structure
+    from ..manifold._projection_numba import ee_jacobian_one
+    from ..manifold.projection import _structure
 
     # A serial compiled F and J for one pose: the baseline pays scipy's own cost, not ours
     # (the batched, parallel kinematics would add thread start-up to every call).
@@ -102,8 +102,8 @@ def _scipy_public_api(model, x, theta0):
 
 
 def run() -> dict:
-    from ..models.priors import ProjectedPrior
-    from ..models.projection import project
+    from ..priors import ProjectedPrior
+    from ..manifold.projection import project
 
     motion, fit, clip = _setup()
     model = fit.model

@@ -12,10 +12,10 @@ not counted.
 A second case, ``large_cloud``, is the real sensors' load: fused clouds of
 16,000 points a frame (eight simulated cameras around the subject, 2,000 points
 each, no camera centre: the full-cylinder skin), voxel-downsampled at input to
-:data:`artrack.models.person.DEFAULT_MAX_POINTS` and tracked as ``artrack track
---points`` does: the default :data:`artrack.experiments.run.DEFAULT_PARTICLES`
-particles, :data:`~artrack.experiments.run.USER_LAYERS` annealed layers and the
-body-part recovery (:func:`artrack.experiments.run.user_config`); its time a
+:data:`artrack.initialisation.person.DEFAULT_MAX_POINTS` and tracked as ``artrack track
+--points`` does: the default :data:`artrack.tracking.run.DEFAULT_PARTICLES`
+particles, :data:`~artrack.tracking.run.USER_LAYERS` annealed layers and the
+body-part recovery (:func:`artrack.tracking.run.user_config`); its time a
 frame includes the downsampling. ``large_cloud_plain_ms`` is the same with the
 paper's filter (one layer, no recovery).
 
@@ -37,7 +37,7 @@ N_STEPS = 40
 
 
 def run() -> dict:
-    from ..experiments.run import TrackConfig, learn_prior, make_likelihood, prepare_clip
+    from ..tracking.run import TrackConfig, learn_prior, make_likelihood, prepare_clip
     from ..filter import Tracker
 
     path, name = bench_clip_or_builtin()
@@ -70,8 +70,8 @@ def run() -> dict:
 def _user(clip, prior) -> dict:
     """``artrack track``'s step: 3 layers, the recovery, the rays and the bundled library's trunk prior
     (``ms``); without the rays (``no_rays_ms``); without the trunk prior (``no_trunk_ms``)."""
-    from ..experiments.run import DEFAULT_PARTICLES, make_likelihood, make_tracker, user_config, weigh_trunk
-    from ..models.priors.regimes import default_regimes
+    from ..tracking.run import DEFAULT_PARTICLES, make_likelihood, make_tracker, user_config, weigh_trunk
+    from ..priors.library.regimes import default_regimes
 
     config = user_config(particles=DEFAULT_PARTICLES)
     trunk = default_regimes().standing.trunk_prior
@@ -102,10 +102,10 @@ LARGE_STEPS = 10
 def _large_cloud(path, clip) -> dict:
     import time
 
-    from ..experiments.run import DEFAULT_PARTICLES, TrackConfig, learn_prior, make_tracker, user_config
-    from ..experiments.stranger import simulate_stranger
-    from ..models.likelihood import HalfCylinderLikelihood
-    from ..models.person import DEFAULT_MAX_POINTS, voxel_downsample
+    from ..tracking.run import DEFAULT_PARTICLES, TrackConfig, learn_prior, make_tracker, user_config
+    from ..tracking.points import simulate_stranger
+    from ..observation.likelihood import HalfCylinderLikelihood
+    from ..initialisation.person import DEFAULT_MAX_POINTS, voxel_downsample
 
     s = simulate_stranger(path, frames=LARGE_STEPS + 1, points=LARGE_POINTS // 8, cameras=8)
     prior = learn_prior("projected", clip)

@@ -2,7 +2,7 @@
 
 Each raises an :class:`~artrack.errors.ArtrackError` that ``user_errors``
 prints as one line (exit code 2). The memory model and the physical ranges
-live in :mod:`artrack.experiments.resources`; the run folder's rules in
+live in :mod:`artrack.tracking.resources`; the run folder's rules in
 :mod:`artrack.io.rundir`.
 """
 
@@ -20,7 +20,7 @@ GUESS_FRAMES = 1000
 
 def check_track_memory(particles: int, points: int, frames: int, force: bool, workers: int = 1) -> None:
     """Refuse (unless ``force``) a run, or ``workers`` parallel runs, that would not fit in memory."""
-    from ..experiments.resources import check_memory, run_bytes
+    from ..tracking.resources import check_memory, run_bytes
 
     need = workers * run_bytes(particles, points, frames)
     what = f"{particles} particles × {points} points × {frames} frames"
@@ -94,7 +94,7 @@ def before_tracking(out: Path, particles: int, points: int | None, frames: int |
 
     check_out_dir(out)
     if points is not None:
-        from ..experiments.resources import MAX_POINTS, check_count
+        from ..tracking.resources import MAX_POINTS, check_count
         check_count(points, "--points", MAX_POINTS)
         T = frames if frames is not None else bvh_frames(bvh)
         check_track_memory(particles, points, T, force)

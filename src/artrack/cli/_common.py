@@ -138,7 +138,7 @@ def prior_source(fit_from=None, learn_from_clip: bool = False, priors_file=None,
     from, None for the tracked one) give the paper's random walk; otherwise the
     prior library of ``--priors FILE`` or the bundled one, with ``--dynamics``
     or the library's default; ``per_limb`` (``--per-limb/--pooled``, default as
-    :data:`~artrack.models.priors.mixture.DEFAULT_KIND`) gives a pooled library per-limb spread.
+    :data:`~artrack.priors.library.mixture.DEFAULT_KIND`) gives a pooled library per-limb spread.
     """
     from ..errors import ArgumentError
 
@@ -150,12 +150,11 @@ def prior_source(fit_from=None, learn_from_clip: bool = False, priors_file=None,
         if dynamics not in (None, "random-walk"):
             raise ArgumentError("--dynamics constant-velocity needs a prior library (not --fit-from or "
                                 "--learn-from-clip, which learn the paper's random walk)")
-        from ..experiments.run import prepare_clip
+        from ..tracking.run import prepare_clip
         return (prepare_clip(fit_from, simulate=False) if fit_from is not None else learn), None, "random-walk"
-    from ..models.priors.library import DEFAULT_DYNAMICS, PriorLibrary
-    from ..models.priors.limbscale import PerLimbLibrary
-    from ..models.priors.mixture import DEFAULT_KIND, default_prior_library, load_prior_library
-
+    from ..priors.library.pooled import DEFAULT_DYNAMICS, PriorLibrary
+    from ..priors.library.per_limb import PerLimbLibrary
+    from ..priors.library.files import DEFAULT_KIND, default_prior_library, load_prior_library
     if per_limb is None:
         library = load_prior_library(priors_file) if priors_file is not None else default_prior_library()
         if DEFAULT_KIND == "per-limb" and isinstance(library, PriorLibrary):
@@ -166,7 +165,7 @@ def prior_source(fit_from=None, learn_from_clip: bool = False, priors_file=None,
             if not isinstance(library, PriorLibrary):
                 raise ArgumentError(f"--per-limb needs a pooled prior library; {priors_file} is a mixture or regime library")
             library = PerLimbLibrary(library)
-    from ..models.priors.regimes import RegimeLibrary
+    from ..priors.library.regimes import RegimeLibrary
 
     if isinstance(library, RegimeLibrary):
         if per_limb:

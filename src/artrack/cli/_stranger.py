@@ -54,8 +54,8 @@ def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_
     if dynamics is None and learn_from is None:
         dyn = None  # the regime's, or from the root's motion over the first frames (stranger_dynamics)
 
-    from ..experiments.likelihood_settings import sequence_depth_noise
-    from ..experiments.stranger import track_points
+    from ..tracking.likelihood_settings import sequence_depth_noise
+    from ..tracking.points import track_points
     from ..io.pointclouds import load_point_clouds
     from ..io.rundir import save_run
 

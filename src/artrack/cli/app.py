@@ -64,10 +64,11 @@ def run(argv: list[str] | None = None) -> None:
 def _register_all():
     import importlib
     import pkgutil
+    from pathlib import Path
 
-    from .. import cli as commands  # this package: every module with register(app)
-    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda i: i.name):
-        module = importlib.import_module(f"{commands.__name__}.{info.name}")
+    package = __name__.rsplit(".", 1)[0]  # this package: every module with register(app)
+    for info in sorted(pkgutil.iter_modules([str(Path(__file__).parent)]), key=lambda i: i.name):
+        module = importlib.import_module(f"{package}.{info.name}")
         if hasattr(module, "register"):
             module.register(app)
 

@@ -135,7 +135,7 @@ def register(app: typer.Typer) -> None:
         """Learn the priors' variances, velocity model and calibration from CLIPS; write a library for
         ``artrack track --priors FILE`` (with --mixture, one component a clip; with --regimes, a moving and
         a standing library)."""
-        from ..models.priors.library import fit_library, prepare_training, save_library
+        from ..priors.library.pooled import fit_library, prepare_training, save_library
 
         if evaluate is not None or rows_file is not None:
             _evaluate(evaluate, clips, out, rows_file, quiet, priors=priors, particles=particles, seeds=seeds,
@@ -163,7 +163,7 @@ def register(app: typer.Typer) -> None:
             if mixture and regimes:
                 raise ArgumentError("give at most one of --mixture and --regimes")
             if regimes:
-                from ..models.priors.regimes import fit_regimes, save_regimes
+                from ..priors.library.regimes import fit_regimes, save_regimes
 
                 if factor != "energy":
                     raise ArgumentError("--regimes calibrates by the energy score (--factor energy)")
@@ -177,7 +177,7 @@ def register(app: typer.Typer) -> None:
                     _print_summary(reg.standing, out)
                 return
             if mixture:
-                from ..models.priors.mixture import fit_mixture, save_mixture
+                from ..priors.library.mixture import fit_mixture, save_mixture
                 mix = fit_mixture(training, calibrate=calibrate, attribution=attribution or (), rate=rate, seed=seed,
                                   progress=None if quiet else (lambda i, n: typer.echo(f"component {i} of {n}",
                                                                                       err=True)))

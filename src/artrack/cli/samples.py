@@ -33,10 +33,10 @@ def samples(
     """Draw N samples of each prior from the pose at FRAME, variances learned from the clip (Fig. 2)."""
     import numpy as np
 
-    from ..models.fitting import fit_angles, model_for
+    from ..manifold.fitting import fit_angles, model_for
     from ..core.humans import default_motion
     from ..viz.samples import chain_spreads, draw_samples, hand_spread, plot_samples
-    from ..models.priors import make_prior, parse_scales
+    from ..priors import make_prior, parse_scales
 
     with user_errors():
         if prior not in PRIOR_CHOICES:

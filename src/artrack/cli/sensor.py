@@ -15,7 +15,7 @@ def _setup(bvh: Path, joint_map: Path | None = None, scale_units: str | None = N
     import numpy as np
 
     from ..core import humans
-    from ..models.sensor import StereoCamera
+    from ..simulation.sensor import StereoCamera
 
     motion = read_motion(bvh, joint_map, scale_units)
     model = humans.tracking_skeleton(motion)
@@ -37,7 +37,7 @@ def simulate(bvh: Path = typer.Argument(..., help="Motion-capture clip (BVH)."),
     """Simulate the stereo camera's point clouds of a recording and write them as .npz."""
     with user_errors():
         from ..io import save_npz
-        from ..models.sensor import simulate_sequence
+        from ..simulation.sensor import simulate_sequence
 
         if points < 0:
             raise ArgumentError(f"--points must be non-negative, got {points}")
@@ -67,7 +67,7 @@ def show_frame(bvh: Path = typer.Argument(..., help="Motion-capture clip (BVH)."
 
         _checks.check_writable_file(out)
         from ..viz.frame import frame_figure
-        from ..models.sensor import simulate_points_from_positions
+        from ..simulation.sensor import simulate_points_from_positions
 
         motion, model, truth, camera = _setup(bvh, joint_map, scale_units)
         if not 0 <= frame < len(truth):

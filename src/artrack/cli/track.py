@@ -10,7 +10,7 @@ from . import _checks
 from ._common import ProgressBar, joint_map_option, prior_source, read_motion, scale_units_option, user_errors
 from ._config import config_extras, config_option
 from ..errors import ArgumentError
-from ..experiments.run import USER_LAYERS, USER_RECOVERY
+from ..tracking.run import USER_LAYERS, USER_RECOVERY
 
 
 #: whether the layers are partitioned (root and legs, then the rest: :func:`artrack.filter.annealed.body_partitions`)
@@ -179,9 +179,9 @@ def register(app: typer.Typer) -> None:
     ):
         """Track a clip (simulated stereo camera) or a recorded point-cloud sequence; write DIR/metrics.json,
         estimate.npz, estimate.bvh, error.png and config.toml (repeat the run with --config DIR/config.toml)."""
-        from ..experiments.run import TrackConfig, prepare_clip, recorded_clip, run_tracking
+        from ..tracking.run import TrackConfig, prepare_clip, recorded_clip, run_tracking
         from ..io.rundir import save_run
-        from ..models.priors.learning import parse_scales
+        from ..priors.learning import parse_scales
 
         with user_errors():
             k, points_path = _parse_points_option(points)
@@ -250,7 +250,7 @@ def register(app: typer.Typer) -> None:
         from rich.console import Console
         from rich.table import Table
 
-        from ..experiments.run import PAPER_PRIORS, TrackConfig, prepare_clip, run_tracking
+        from ..tracking.run import PAPER_PRIORS, TrackConfig, prepare_clip, run_tracking
         from ..io.rundir import save_run
         from ..viz.track import plot_prior_comparison
 

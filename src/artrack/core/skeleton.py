@@ -158,13 +158,6 @@ class Skeleton:
             if not np.array_equal(order, np.arange(D)):
                 raise SkeletonError(f"invalid skeleton {self.name!r}: DoFs must be grouped by point in point order")
 
-    # ------------------------------------------------------------- building
-    @staticmethod
-    def builder(name: str = "skeleton"):
-        """A :class:`~artrack.core.builder.SkeletonBuilder`: describe a body joint by joint."""
-        from .builder import SkeletonBuilder
-        return SkeletonBuilder(name)
-
     # ------------------------------------------------------------- printing
     def __repr__(self) -> str:
         return (f"Skeleton({self.name!r}: {self.n_joints} points, {self.n_dof} DoF, {self.n_bones} bones, "

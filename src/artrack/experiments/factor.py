@@ -1,6 +1,6 @@
 """The calibration's global std factor, chosen by tracking error, leave-one-clip-out (issue 11).
 
-:mod:`artrack.models.priors.calibration` matches every point's predicted
+:mod:`artrack.priors.library.calibration` matches every point's predicted
 one-frame spread to the data's, then picks one factor g on all stds by the
 one-step energy score. That score rewards the typical frame: the pooled frame
 differences are heavy-tailed (a still subject most of the time, a fast limb
@@ -22,7 +22,7 @@ see, which is how a library is used. The log makes the criterion scale-free
 track costs as much as it should.
 
 The clips are tracked by the filter the library will serve: ``config``, by default the user's
-(:func:`artrack.experiments.run.user_config`: annealed layers, the body-part recovery, the measured head,
+(:func:`artrack.tracking.run.user_config`: annealed layers, the body-part recovery, the measured head,
 the rays) at the reference count. A factor chosen under the paper's one-layer filter is not the one a
 filter that searches every frame needs: the search, not only the prior's spread, sets how far a particle
 reaches.
@@ -66,7 +66,7 @@ def best_factor(errors: dict) -> float:
 
 def _config(config, prior: str, particles: int):
     """The criterion's filter: ``config`` (default the user's) with ``prior`` and ``particles``."""
-    from .run import user_config
+    from ..tracking.run import user_config
 
     base = user_config() if config is None else config
     return replace(base, prior=prior, particles=int(particles))
@@ -92,18 +92,18 @@ def choose_factor_by_tracking(lib, training: dict, paths: dict, *, priors=("angu
 
     Parameters
     ----------
-    lib : a calibrated :class:`~artrack.models.priors.library.PriorLibrary` learned from ``training``
+    lib : a calibrated :class:`~artrack.priors.library.pooled.PriorLibrary` learned from ``training``
     training : ``{clip name: TrainingClip}`` (what ``lib`` was learned from; two at least)
     paths : ``{clip name: BVH path or Motion}`` of the same clips, to film and track
     factors, particles, frames, seeds : the criterion's grid, reference count, window and filter seeds
-    config : the filter's :class:`~artrack.experiments.run.TrackConfig` (its prior and particle count are set
-        here); default :func:`~artrack.experiments.run.user_config`
+    config : the filter's :class:`~artrack.tracking.run.TrackConfig` (its prior and particle count are set
+        here); default :func:`~artrack.tracking.run.user_config`
 
     The calibration entry of every prior and dynamics gets ``factor`` g*, ``criterion``, and
     ``tracking_log_error`` ``{g: mean log E}`` (E in metres).
     """
-    from ..models.priors.library import fit_library
-    from .run import prepare_clip, run_tracking
+    from ..priors.library.pooled import fit_library
+    from ..tracking.run import prepare_clip, run_tracking
 
     names = [n for n in training if n in paths]
     if len(names) < 2:
@@ -147,13 +147,13 @@ def factor_table(libraries: dict, clips: dict, *, priors=("angular", "projected"
     """``{prior: {dynamics: {g: {clip: mean E}}}}``: each clip tracked by ITS held-out library at every factor.
 
     ``libraries`` maps clip name -> the calibrated library learned without that clip; ``clips`` maps the
-    same names -> prepared clips (:func:`artrack.experiments.run.prepare_clip`) to track. One pass serves
+    same names -> prepared clips (:func:`artrack.tracking.run.prepare_clip`) to track. One pass serves
     every held-out clip h of a leave-one-out study (:func:`factor_without`): choosing h's factor from the
     other clips' rows never tracks h (h's statistics are in those clips' libraries, though — an
     approximation of the nested choice that :func:`choose_factor_by_tracking` makes, at 1/K of its cost).
     ``config``: the filter, as for :func:`choose_factor_by_tracking`.
     """
-    from .run import run_tracking
+    from ..tracking.run import run_tracking
 
     table = {}
     for name in priors:

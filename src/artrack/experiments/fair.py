@@ -3,17 +3,17 @@
 The paper's protocol (``--protocol paper``) learns every prior's variances from
 the very clip it then tracks, at a scale that decides the verdict. The fair
 protocol gives every prior its best working conditions *out of sample*, with the
-motion library of :mod:`artrack.models.priors.library`:
+motion library of :mod:`artrack.priors.library.pooled`:
 
 1. **Training set** of a scored clip c (:func:`training_set`): the ``--train`` clips
    if given, else the other clips of the sweep (leave-one-clip-out); a clip named c
    is never in it. A sweep of one clip without ``--train`` uses the bundled library
-   (:func:`~artrack.models.priors.library.default_library`) — refused when that
+   (:func:`~artrack.priors.library.pooled.default_library`) — refused when that
    library was itself learned on a clip of that name.
-2. **Training** (:func:`train`): :func:`~artrack.models.priors.library.fit_library` on
+2. **Training** (:func:`train`): :func:`~artrack.priors.library.pooled.fit_library` on
    the training clips — variances pooled over them (differences within each clip,
    lengths in statures, the frame rate accounted for) and calibrated there: one global
-   std factor per prior and per-point corrections (:mod:`artrack.models.priors.calibration`).
+   std factor per prior and per-point corrections (:mod:`artrack.priors.library.calibration`).
 3. **The prior of a run** (:func:`make_prior`): the library's prior for the scored
    clip's tracking skeleton and frame time. The Brownian prior takes the projected
    prior's spatial variances and calibration (both are walks of the same spatial
@@ -38,10 +38,10 @@ __all__ = ["training_clip", "training_set", "train", "make_prior", "calibrated_f
 def training_clip(clip):
     """A prepared sweep clip (fitted angles, recorded end-effectors) as a library's training clip — no refit.
 
-    Its variances count with weight Δt_library / Δt_clip, as :func:`~artrack.models.priors.library.prepare_training`
+    Its variances count with weight Δt_library / Δt_clip, as :func:`~artrack.priors.library.pooled.prepare_training`
     gives a clip that needs no decimation (the random walk's variance grows with the time step).
     """
-    from ..models.priors.library import LIBRARY_RATE, TrainingClip, stature
+    from ..priors.library.pooled import LIBRARY_RATE, TrainingClip, stature
 
     if clip.truth is None or len(clip.theta) < 4:
         raise ArgumentError(f"{clip.name}: a training clip needs its recorded motion (at least 4 frames: the library pools second differences too)")
@@ -58,7 +58,7 @@ def training_set(scored: str, candidates: list) -> list:
 
 def train(clips: list, *, seed: int = 0):
     """The fair protocol's training on ``clips`` (never the scored clip): a calibrated PriorLibrary."""
-    from ..models.priors.library import fit_library
+    from ..priors.library.pooled import fit_library
 
     if not clips:
         raise ArgumentError("the fair protocol needs at least one training clip")
@@ -67,7 +67,7 @@ def train(clips: list, *, seed: int = 0):
 
 def bundled_library_for(scored: str):
     """The bundled library, for a one-clip sweep without ``--train``; refused if it has seen ``scored``."""
-    from ..models.priors.library import default_library
+    from ..priors.library.pooled import default_library
 
     lib = default_library()
     seen = {c.get("name") for c in lib.provenance.get("clips", ())}

@@ -1,13 +1,13 @@
 """Do library priors generalise? Leave-one-clip-out, calibration and walking studies (issue 11).
 
-Every study tracks clips with priors from a :class:`~artrack.models.priors.library.PriorLibrary`
+Every study tracks clips with priors from a :class:`~artrack.priors.library.pooled.PriorLibrary`
 learned WITHOUT the tracked clip (leave-one-clip-out: the library of all the
 other clips), and compares with the paper's protocol (variances learned from
 the tracked clip itself) or with the uncalibrated library:
 
 * ``loo``: library vs the clip's own variances, per clip and prior (ratio of E), the same library with
-  per-particle, per-limb spread (:class:`~artrack.models.priors.limbscale.PerLimbLibrary`, source
-  ``"per-limb"``), and the regime library of the other clips (:mod:`artrack.models.priors.regimes`, source
+  per-particle, per-limb spread (:class:`~artrack.priors.state.limbscale.PerLimbLibrary`, source
+  ``"per-limb"``), and the regime library of the other clips (:mod:`artrack.priors.library.regimes`, source
   ``"regimes"``: its regime chosen from the clouds, with each regime's dynamics unless ``dynamics`` is given);
 * ``calibration``: calibrated vs uncalibrated library, per clip, prior and particle count;
 * ``seeds``: one prior over several filter seeds (E and the worst frame's error);
@@ -28,7 +28,7 @@ import os
 import numpy as np
 
 from ..errors import ArgumentError
-from .run import TrackConfig, prepare_clip, run_tracking, user_config
+from ..tracking.run import TrackConfig, prepare_clip, run_tracking, user_config
 
 __all__ = ["STUDIES", "SETTINGS", "split_start", "read_from_start", "clip_name", "training_set", "held_out_library",
            "run_study", "summary", "ROW_KEYS", "check_rows", "PAIRED", "paired_verdicts"]
@@ -76,7 +76,7 @@ def clip_name(spec) -> str:
 
 def training_set(paths, progress=None) -> dict:
     """``{clip name: TrainingClip}`` for BVH ``paths`` (fitted once; "PATH@N" starts at frame N)."""
-    from ..models.priors.library import prepare_training
+    from ..priors.library.pooled import prepare_training
 
     out = {}
     for spec in paths:
@@ -94,11 +94,11 @@ def held_out_library(training: dict, held: str, *, calibrate: bool = True, seed:
     """The library of every clip of ``training`` but ``held`` (which it never sees).
 
     ``factor``: how the calibration's global factor is chosen — "energy" (the one-step energy score,
-    :mod:`artrack.models.priors.calibration`) or "tracking" (tracking error, leave-one-clip-out over the
+    :mod:`artrack.priors.library.calibration`) or "tracking" (tracking error, leave-one-clip-out over the
     remaining clips, :mod:`.factor`; needs ``paths``, ``{clip name: BVH path}``). ``velocity``: the DoFs
     with a velocity ("root" or "all"; default the library's).
     """
-    from ..models.priors.library import DEFAULT_VELOCITY_SCOPE, fit_library
+    from ..priors.library.pooled import DEFAULT_VELOCITY_SCOPE, fit_library
 
     if held not in training:
         raise ArgumentError(f"no clip {held!r} among {sorted(training)}")
@@ -170,9 +170,8 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
     """
     import warnings
 
-    from ..models.priors.library import DEFAULT_DYNAMICS, load_library, save_library
-    from ..models.priors.limbscale import PerLimbLibrary
-
+    from ..priors.library.pooled import DEFAULT_DYNAMICS, load_library, save_library
+    from ..priors.library.per_limb import PerLimbLibrary
     if study not in STUDIES:
         raise ArgumentError(f"study must be one of {', '.join(STUDIES)}, got {study!r}")
     dyn = DEFAULT_DYNAMICS if dynamics is None else dynamics
@@ -206,10 +205,10 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
                         save_library)
 
     def regimes_without(name):
-        """The regime library of every clip but ``name`` (:mod:`artrack.models.priors.regimes`): calibrated
+        """The regime library of every clip but ``name`` (:mod:`artrack.priors.library.regimes`): calibrated
         as ``artrack learn --regimes`` calibrates with the user's settings, on fewer frames otherwise."""
-        from ..models.priors.mixture import load_prior_library
-        from ..models.priors.regimes import fit_regimes, save_regimes
+        from ..priors.library.files import load_prior_library
+        from ..priors.library.regimes import fit_regimes, save_regimes
 
         rest = [c for n, c in training.items() if n != name]
         if settings == "user":

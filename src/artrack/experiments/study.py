@@ -4,7 +4,7 @@ A study is a set of sweeps (:mod:`artrack.experiments.sweep`), one a regime, in
 subfolders ``DIR/<regime>/`` — each an ordinary, resumable sweep folder with
 its own ``sweep.json``, run files, ``report.md`` and figures — all run with the
 fair protocol (:mod:`artrack.experiments.fair`) on one Dask cluster. The regimes
-(:data:`REGIMES`) are sweep options (:mod:`artrack.experiments.regimes`):
+(:data:`REGIMES`) are sweep options (:mod:`artrack.simulation.perturbations`):
 
 ==============  =====================================================
 ``baseline``    1000 points a frame, the camera's depth noise, every frame

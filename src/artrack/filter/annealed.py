@@ -11,10 +11,10 @@ prediction θ^i ~ p(θ_t | θ_{t-1}^i) (N, D):
         ℓ^i   = log p(Z_t | θ^i)                                 (one likelihood evaluation of N particles)
         w^i   ∝ w_prev^i · exp(β_m ℓ^i),  β_m ≤ 1 such that ESS(w) = α N    (a softened likelihood)
         θ^i   ← θ^{a_i}, state^i ← state^{a_i}                    (resample: the state travels with the pose)
-        θ^i   ← diffuse(θ^i; the prior's noise × c^m)             (:func:`artrack.models.priors.diffusion.diffuse`)
+        θ^i   ← diffuse(θ^i; the prior's noise × c^m)             (:func:`artrack.priors.diffusion.diffuse`)
     final layer: log w^i = log p(Z_t | θ^i), the full likelihood, weighed by the filter as usual
 
-β_m is found by bisection (:func:`artrack.models.annealing.beta_for_ess`, the
+β_m is found by bisection (:func:`artrack.search.annealing.beta_for_ess`, the
 start search's rule), capped at 1: where the full likelihood already keeps
 α N particles it is used as it is. The diffusion shrinks geometrically with the
 layer (``shrink`` = c < 1), so that the search first explores around the
@@ -22,7 +22,7 @@ survivors and then refines. The final weights are the full likelihood's, so
 the filter's estimate stays its weighted mean and its ESS is reported as
 without layers. A velocity (the second-order priors' state) is resampled with
 its particle in every layer and diffused with its own noise (see
-:mod:`artrack.models.priors.diffusion`).
+:mod:`artrack.priors.diffusion`).
 
 Cost. ``K`` layers cost K likelihood evaluations and K − 1 extra draws of
 the prior's noise a frame (about K × the time of one layer): compare K layers
@@ -47,14 +47,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ArgumentError
-from ..models.annealing import beta_for_ess
-from ..models.priors.diffusion import diffuse
+from ..search.annealing import beta_for_ess
+from ..priors.diffusion import diffuse
 from .resampling import resample
 
 __all__ = ["AnnealSettings", "anneal_layers", "body_partitions", "ALPHA", "SHRINK"]
 
 #: share of the particles each intermediate layer keeps (its ESS / N): Deutscher et al.'s survival rate
-#: α = 0.5, the start search's (:func:`artrack.models.annealing.anneal`) too
+#: α = 0.5, the start search's (:func:`artrack.search.annealing.anneal`) too
 ALPHA = 0.5
 #: the diffusion's std factor per layer: layer m moves the survivors by the prior's noise × SHRINK^m
 SHRINK = 0.5
@@ -79,7 +79,7 @@ class AnnealSettings:
 
 def body_partitions(model) -> list:
     """``[root and legs DoFs, every other DoF]`` (index arrays) of a tracking skeleton."""
-    from ..models.priors.library import velocity_scope_dofs
+    from ..priors.state.dynamics import velocity_scope_dofs
 
     first = velocity_scope_dofs(model, "legs")
     rest = np.setdiff1d(np.arange(model.n_dof), first)
@@ -88,7 +88,7 @@ def body_partitions(model) -> list:
 
 def _keep_outside(prior, part, before, after, state_before, state_after):
     """``after`` with the DoFs outside ``part`` (and their velocities) as in ``before``."""
-    from ..models.priors.start import velocity_model
+    from ..priors.state.start import velocity_model
 
     out = np.array(after, dtype=np.float64, copy=True)
     outside = np.setdiff1d(np.arange(out.shape[1]), part)

@@ -154,7 +154,7 @@ class Tracker:
     model : Skeleton — the tracking model
     prior : PriorLike — ``p(θ_t | θ_{t-1})``
     likelihood : LikelihoodLike — ``p(Z_t | θ_t)``, the weights; one that also holds a static pose prior
-        (:class:`artrack.models.priors.trunk.TrunkWeighted`) names the likelihood alone ``data``, which
+        (:class:`artrack.priors.trunk.TrunkWeighted`) names the likelihood alone ``data``, which
         :attr:`Estimate.log_likelihood` reports
     n_particles : int ≥ 1
     rng : numpy.random.Generator — the only source of randomness
@@ -171,7 +171,7 @@ class Tracker:
     anneal_alpha, anneal_shrink : the layers' surviving share α and diffusion factor c
     anneal_partitions : None, or DoF index arrays that the layers diffuse in turn (partitioned layers,
         :func:`.annealed.body_partitions`)
-    recovery : None, or a search within the frame (:class:`artrack.models.recovery.BodyPartRecovery`: anything
+    recovery : None, or a search within the frame (:class:`artrack.filter.recovery.BodyPartRecovery`: anything
         with ``search(theta (D,), points, rng, score, motion) -> (theta_r, score_r)`` and ``n_inject(N) -> M``;
         ``motion`` is the estimate's last step θ̂_{t-1} − θ̂_{t-2}, None at first): after
         weighing, the best particle is searched again part by part and, when the result explains the points

@@ -1,7 +1,7 @@
 """How much memory this process can still take: ``MemAvailable``, capped by a cgroup (container) limit.
 
 Used by the readers (a file may not make them allocate more than the machine
-has) and by the memory estimates of :mod:`artrack.experiments.resources`.
+has) and by the memory estimates of :mod:`artrack.tracking.resources`.
 """
 
 from __future__ import annotations

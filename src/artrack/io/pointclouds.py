@@ -49,7 +49,7 @@ class PointCloudSequence:
     Attributes
     ----------
     frames : list of (K_t, 3) float64 arrays, metres
-    camera : dict or None — the camera's parameters as :meth:`artrack.models.sensor.StereoCamera.to_dict`
+    camera : dict or None — the camera's parameters as :meth:`artrack.simulation.sensor.StereoCamera.to_dict`
         gives them (kept as plain data so that ``io`` does not depend on the
         sensor model; rebuild with ``StereoCamera.from_dict``)
     truth : (T, J, 3) recorded joint positions, metres, or None

@@ -1,7 +1,7 @@
 """The output directory of ``artrack track``, written and read back.
 
 ``DIR/metrics.json``
-    the run's metrics (:func:`artrack.experiments.run.run_tracking`) and settings.
+    the run's metrics (:func:`artrack.tracking.run.run_tracking`) and settings.
 ``DIR/estimate.npz``
     ``theta`` (T, D) estimated angles (row 0: the initial pose), ``positions``
     (T, J, 3) every model point at the estimate, ``truth`` (T, L, 3) the

@@ -2,7 +2,7 @@
 
 Left: the image plane of the camera (pixels), the recorded points coloured by
 depth, the true skeleton and the visible half of every bone's skin cylinder
-(the half facing the camera, see :mod:`artrack.models.likelihood`). Right: the same
+(the half facing the camera, see :mod:`artrack.observation.likelihood`). Right: the same
 from the side (world Z horizontal, Y up), where the half-cylinders show as the
 front halves only.
 """

@@ -17,7 +17,7 @@ def _pyplot():
 def plot_error_curves(result, path, title: str | None = None) -> None:
     """``error.png`` of ``artrack track``: the mean error per frame and each limb's, in cm.
 
-    ``result`` is a :class:`artrack.experiments.run.TrackResult`.
+    ``result`` is a :class:`artrack.tracking.run.TrackResult`.
     """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.2), dpi=110)

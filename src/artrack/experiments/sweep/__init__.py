@@ -12,7 +12,7 @@ than speed:
   so a run's seed does not depend on which other runs exist, on the order
   the scheduler picks or on the number of workers. ``h`` is a fixed hash of
   the clip's name; the prior index is its place in
-  :data:`artrack.experiments.run.PRIOR_NAMES`. The seed recorded in the CSV is an
+  :data:`artrack.tracking.run.PRIOR_NAMES`. The seed recorded in the CSV is an
   integer drawn from that child; ``run_tracking(clip, config, seed)`` with
   that integer repeats the run exactly.
 * **Resumable.** Each finished run is one small JSON file
@@ -41,7 +41,7 @@ calibrates a prior library without it (:mod:`artrack.experiments.fair`: the
 other clips, ``train`` clips, or the bundled library), stored per clip in
 ``DIR/<clip>/fair-library.json``. ``std_factors`` add sensitivity runs (every
 std × a factor; files ``...__x<factor>.json``, the seed of the protocol's own
-run) and the regimes of :mod:`artrack.experiments.regimes` (``frame_step``,
+run) and the regimes of :mod:`artrack.simulation.perturbations` (``frame_step``,
 ``depth_noise``, ``occlusion``) change how the clips are filmed; all of these
 are in the fingerprint, and a paper-protocol sweep's fingerprint and rows are
 what they were. :func:`write_report` states which, with the tables, the ordering

@@ -44,7 +44,7 @@ def pseudo_ground_truth(clip, spec: SweepSpec, track_fn: Callable | None = None)
     ``stats`` holds the filter's own E and S against the recording.
     """
     if track_fn is None:
-        from ..run import run_tracking as track_fn
+        from ...tracking.run import run_tracking as track_fn
     _warm_up(clip, spec, track_fn)
     seed = gt_seed(spec.seed, clip.name, spec.gt_particles)
     res = track_fn(clip, spec.gt_config(), seed)
@@ -69,7 +69,7 @@ def _prior_for(clip, key: RunKey, spec: SweepSpec, training):
         return fair.make_prior(training, key.prior, clip.model, clip.frame_time, factor=key.factor or None,
                                solver=spec.run_solver)
     if key.factor:
-        from ..run import learn_prior
+        from ...tracking.run import learn_prior
 
         return fair.scaled_prior(learn_prior(key.prior, clip, solver=spec.run_solver), key.factor)
     return None
@@ -82,12 +82,12 @@ def run_one(clip, key: RunKey, spec: SweepSpec, pseudo=None, track_fn: Callable 
     ``pseudo`` is ``(truth, stats)`` from :func:`pseudo_ground_truth` when the
     ground truth is the pseudo one: the metrics are then measured against it,
     while the prior's variances are still learned from the recording.
-    ``track_fn`` replaces :func:`artrack.experiments.run.run_tracking` (tests only).
+    ``track_fn`` replaces :func:`artrack.tracking.run.run_tracking` (tests only).
     ``training`` (fair protocol): the PriorLibrary trained without this clip; the clip's own
     motion then gives only the initial pose (frame 0) and, as ground truth, the score.
     """
     if track_fn is None:
-        from ..run import run_tracking as track_fn
+        from ...tracking.run import run_tracking as track_fn
     _warm_up(clip, spec, track_fn)
     seed = run_seed(spec.seed, key)
     target = clip if pseudo is None else replace(clip, truth=np.asarray(pseudo[0]))
@@ -181,7 +181,7 @@ class SweepOutcome:
 
 
 def _prepare(spec: SweepSpec, path: str | None):
-    from ..run import prepare_clip
+    from ...tracking.run import prepare_clip
 
     return prepare_clip(path, spec.frames, **spec.clip_options())
 
@@ -254,7 +254,7 @@ def run_sweep(spec: SweepSpec, out, *, scheduler: str | None = None, n_workers: 
     limit : run at most this many of the pending runs (then stop, as if interrupted)
     progress : ``progress(done_now, pending_total, row)`` after each finished run
         (also called once with ``row=None`` before the first)
-    track_fn : replaces :func:`artrack.experiments.run.run_tracking` (tests of the
+    track_fn : replaces :func:`artrack.tracking.run.run_tracking` (tests of the
         resume machinery only; must be importable by the workers)
     merge_every : rebuild ``results.csv`` after this many finished runs
     on_status : ``on_status(message)`` for stage messages (preparing a clip …)

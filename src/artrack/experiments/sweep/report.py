@@ -139,7 +139,7 @@ def _protocol_text(spec: SweepSpec) -> str:
         where = "the bundled prior library (which has not seen the scored clip)"
     return (f"**Protocol: fair** — each prior from a prior library learned on {where}: variances pooled there "
             f"and calibrated there (a global std factor and per-point corrections, "
-            f"artrack.models.priors.calibration); the scored clip gives only its first pose and, as ground "
+            f"artrack.priors.library.calibration); the scored clip gives only its first pose and, as ground "
             f"truth, the score.")
 
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from ...errors import SweepError
 from ..._version import __version__
-from ..run import PAPER_PRIORS, PRIOR_NAMES, TrackConfig
+from ...tracking.run import PAPER_PRIORS, PRIOR_NAMES, TrackConfig
 
 
 CSV_COLUMNS = ("clip", "prior", "particles", "trial", "seed", "error_m", "smoothness_m", "seconds_per_frame",
@@ -44,7 +44,7 @@ class SweepSpec:
 
     ``clips`` are BVH paths (``None`` is the built-in motion); ``frames``
     ``None`` means whole clips. The filter options mirror
-    :class:`artrack.experiments.run.TrackConfig`.
+    :class:`artrack.tracking.run.TrackConfig`.
     """
 
     clips: tuple = (None,)
@@ -69,7 +69,7 @@ class SweepSpec:
     # (default: the grid's smallest and largest count)
     std_factors: tuple = ()
     sensitivity_particles: tuple = ()
-    # regimes (artrack.experiments.regimes)
+    # regimes (artrack.simulation.perturbations)
     frame_step: int = 1
     depth_noise: float = 1.0
     occlusion: tuple | None = None
@@ -133,7 +133,7 @@ class SweepSpec:
             raise SweepError(f"frame step must be a positive integer, got {self.frame_step!r}")
         if not (np.isfinite(self.depth_noise) and self.depth_noise >= 0):
             raise SweepError(f"depth noise factor must be >= 0, got {self.depth_noise!r}")
-        from ..regimes import parse_occlusion
+        from ...simulation.perturbations import parse_occlusion
 
         object.__setattr__(self, "occlusion", parse_occlusion(self.occlusion))
         object.__setattr__(self, "train", train)
@@ -148,7 +148,7 @@ class SweepSpec:
         object.__setattr__(self, "frames", None if self.frames is None else int(self.frames))
         # the filter options are checked here (by TrackConfig), not in the middle of the sweep
         self.track_config(priors[0], particles[0])
-        from ..resources import MAX_PARTICLES, MAX_POINTS, check_count  # the hard size limits (issue 15)
+        from ...tracking.resources import MAX_PARTICLES, MAX_POINTS, check_count  # the hard size limits (issue 15)
 
         check_count(particles[-1], "particles", MAX_PARTICLES)
         check_count(self.gt_particles, "gt_particles", MAX_PARTICLES)
@@ -172,7 +172,7 @@ class SweepSpec:
                            ess_threshold=self.ess_threshold, estimator=self.estimator)
 
     def clip_options(self) -> dict:
-        """The keywords of :func:`artrack.experiments.run.prepare_clip` this sweep films its clips with."""
+        """The keywords of :func:`artrack.tracking.run.prepare_clip` this sweep films its clips with."""
         return {"points": self.points, "sensor_seed": self.sensor_seed, "frame_step": self.frame_step,
                 "depth_noise": self.depth_noise, "occlusion": self.occlusion}
 
@@ -204,7 +204,7 @@ class SweepSpec:
             out["train"] = {clip_name(c): _file_sha256(c) for c in self.train}
             if len(self.clips) < 2 and not self.train:
                 # one clip, no --train: the bundled library (its file's hash)
-                from ...models.priors.library import DEFAULT_LIBRARY_PATH
+                from ...priors.library.pooled import DEFAULT_LIBRARY_PATH
                 out["library"] = _file_sha256(str(DEFAULT_LIBRARY_PATH))
         if self.frame_step != 1:
             out["frame_step"] = self.frame_step

@@ -162,7 +162,7 @@ class RunStore:
     def load_training(self, clip: str):
         """The fair protocol's library of ``clip`` (a PriorLibrary), or None when not trained yet."""
         from ...errors import LibraryError
-        from ...models.priors.library import load_library
+        from ...priors.library.pooled import load_library
 
         try:
             return load_library(self.library_path(clip)) if self.library_path(clip).exists() else None
@@ -170,7 +170,7 @@ class RunStore:
             return None  # a torn or foreign file: trained again
 
     def save_training(self, clip: str, library) -> None:
-        from ...models.priors.library import save_library
+        from ...priors.library.pooled import save_library
 
         self.clip_dir(clip).mkdir(parents=True, exist_ok=True)
         save_library(library, self.library_path(clip))

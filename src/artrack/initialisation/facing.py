@@ -1,0 +1,63 @@
+"""Front or back: which of two heading hypotheses half a turn apart a person faces.
+
+A cloud fused from cameras all round a person (a full-cylinder skin, no
+camera centre) looks nearly alike from the front and from the back: a body
+of cylinders is symmetric under a half-turn except where the joints' limits
+are not — elbows and knees bend one way only. The start therefore fits both
+senses (each its own pose search and its own bone lengths,
+:func:`artrack.initialisation.start.initialise`) and compares their search
+scores summed over the first frames. Where the two are within
+:data:`TIE_PER_POINT` log units a point and frame of each other the cloud
+cannot tell them apart, and the anatomy decides (:func:`hands_forward`):
+because the elbows bend forward, a person's hands hang or are held in front of
+the shoulders' plane far more often than behind it (the shared recordings:
+in front in every frame of 6 of 10 clips, 0.02–0.26 m on average; the
+exception is running, arms swung back, −0.02 m), while the mirrored fit of
+the same points puts them behind. A fit that explains the cloud clearly
+better wins regardless.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.kinematics import forward_kinematics
+from ..core.skeleton import Skeleton
+from ..errors import ArgumentError
+
+__all__ = ["hands_forward", "choose_sense", "TIE_PER_POINT"]
+
+#: score difference (log units per point and frame) under which two senses count as a tie: a fraction of
+#: the per-point scores' spread between restarts of the same search (a few hundredths a point)
+TIE_PER_POINT = 0.01
+
+
+def hands_forward(model: Skeleton, poses) -> float:
+    """Mean distance (m) of the wrists in front of their shoulders along the body's facing, over ``poses`` (F, D).
+
+    The facing is the root's heading (``pelvis.Ry``; 0 faces +Z), the distance is measured horizontally.
+    """
+    poses = np.atleast_2d(np.asarray(poses, float))
+    P = forward_kinematics(model, poses)
+    h = poses[:, model.dof_index("pelvis.Ry")]
+    f = np.stack([np.sin(h), np.zeros_like(h), np.cos(h)], axis=1)
+    d = [np.einsum("fk,fk->f", P[:, model.index(w)] - P[:, model.index(s)], f)
+         for w, s in (("l_wrist", "l_shoulder"), ("r_wrist", "r_shoulder"))]
+    return float(np.mean(d))
+
+
+def choose_sense(scores, forward, points: int) -> tuple[int, str]:
+    """Index of the hypothesis to keep and why: ``"score"`` or ``"hands"`` (a tie settled by the anatomy).
+
+    ``scores``: the hypotheses' summed search scores (higher is better) over the frames; ``forward``: their
+    :func:`hands_forward`; ``points``: the points scored, summed over the frames.
+    """
+    scores = np.asarray(scores, float)
+    if len(scores) != len(forward) or len(scores) == 0:
+        raise ArgumentError(f"choose_sense needs one score and one hands_forward value per hypothesis, "
+                            f"got {len(scores)} and {len(forward)}")
+    order = np.argsort(-scores)
+    if len(scores) == 1 or scores[order[0]] - scores[order[1]] > TIE_PER_POINT * points:
+        return int(order[0]), "score"
+    a, b = int(order[0]), int(order[1])
+    return (a, "score") if forward[a] >= forward[b] else (b, "hands")

@@ -1,0 +1,83 @@
+"""What every motion prior offers: p(θ_t | θ_{t-1}) to sample from, and how it is checked.
+
+The particle filter sees a prior only through :class:`Prior`: ``sample`` moves
+N particles one frame. The three priors of the paper live in
+:mod:`.angular`, :mod:`.projected` and :mod:`.tangent`; each learns its
+diagonal variances from ground truth with ``from_motion`` (see
+:mod:`.learning`).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from ..core.skeleton import Skeleton
+from ..errors import ArgumentError
+
+__all__ = ["Prior", "check_rng", "check_skeleton", "check_theta_prev", "check_variances"]
+
+
+@runtime_checkable
+class Prior(Protocol):
+    """p(θ_t | θ_{t-1}) on a skeleton.
+
+    ``sample(theta_prev (N, D), rng) -> theta (N, D)``: one draw per particle,
+    every draw within ``skeleton.lower``/``upper``.
+    """
+
+    name: str
+    skeleton: Skeleton
+
+    def sample(self, theta_prev: np.ndarray, rng: np.random.Generator, return_info: bool = False):
+        ...
+
+
+def check_rng(rng) -> np.random.Generator:
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator (numpy.random.default_rng(seed)), "
+                         f"got {type(rng).__name__}")
+    return rng
+
+
+def check_state(state, n: int, dim: int, name: str = "state") -> np.ndarray:
+    """A second-order prior's per-particle state as (n, dim) float64, or :class:`ArgumentError`."""
+    st = np.asarray(state, dtype=np.float64)
+    if st.size != n * dim or (st.ndim == 2 and st.shape != (n, dim)):
+        raise ArgumentError(f"{name} must have shape ({n}, {dim}), got {np.shape(state)}")
+    return st.reshape(n, dim)
+
+
+def check_skeleton(skeleton) -> Skeleton:
+    if not isinstance(skeleton, Skeleton):
+        raise TypeError(f"skeleton must be a Skeleton, got {type(skeleton).__name__}")
+    return skeleton
+
+
+def check_theta_prev(skeleton: Skeleton, theta_prev, name: str = "theta_prev") -> tuple[np.ndarray, bool]:
+    """(N, D) float64 copy of the previous poses, and whether a single (D,) pose was given.
+
+    Raises ValueError for a wrong shape, non-finite values or poses outside the joint limits.
+    """
+    th, single = skeleton.check_theta(theta_prev, name)
+    inside = skeleton.within_limits(th, atol=1e-9)
+    if not np.all(inside):
+        k = int(np.flatnonzero(~inside)[0])
+        bad = [skeleton.dof_names[i] for i in np.flatnonzero((th[k] < skeleton.lower - 1e-9)
+                                                            | (th[k] > skeleton.upper + 1e-9))]
+        raise ArgumentError(f"{name}[{k}] is outside the joint limits at {bad}")
+    return np.clip(th, skeleton.lower, skeleton.upper), single
+
+
+def check_variances(variances, size: int, name: str = "variances") -> np.ndarray:
+    """(size,) positive finite variances as a read-only float64 array."""
+    v = np.array(variances, dtype=np.float64, copy=True)
+    if v.ndim == 0:
+        v = np.full(size, float(v))
+    if v.shape != (size,):
+        raise ArgumentError(f"{name} must have shape ({size},), got {v.shape}")
+    if not np.all(np.isfinite(v)) or np.any(v <= 0):
+        raise ArgumentError(f"{name} must be positive and finite")
+    v.setflags(write=False)
+    return v

@@ -1,0 +1,86 @@
+"""Prior libraries by file and by name: every library format read from one function, and the bundled default.
+
+:func:`load_prior_library` reads a pooled library, a mixture or a two-regime library by its ``format``;
+:func:`default_prior_library` gives the bundled source of a kind; :func:`resolve_library` is the one place
+where a prior source given as an object, a path or ``"default"`` becomes a library (the command line,
+the Python API, the sweep and the study all call it).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import replace
+
+from ...errors import ArgumentError, LibraryError
+from .mixture import MIXTURE_FORMAT, MixtureLibrary, mixture_from_json
+from .per_limb import PerLimbLibrary
+from .pooled import FORMAT as LIBRARY_FORMAT
+from .pooled import PriorLibrary, _validate, default_library, read_library_json
+from .regimes import REGIMES_FORMAT, RegimeLibrary, default_regimes, regimes_from_json
+
+__all__ = ["load_prior_library", "default_prior_library", "resolve_library", "DEFAULT_KIND", "KINDS", "LIBRARIES"]
+
+#: every kind of prior library a run can take
+LIBRARIES = (PriorLibrary, MixtureLibrary, PerLimbLibrary, RegimeLibrary)
+
+
+def load_prior_library(path):
+    """A :class:`~.pooled.PriorLibrary`, a :class:`~.mixture.MixtureLibrary` or a :class:`~.regimes.RegimeLibrary`
+    from its JSON file (by its ``format``); :class:`~artrack.errors.LibraryError` naming the file otherwise."""
+    where = str(path)
+    d = read_library_json(path)
+    fmt = d.get("format") if isinstance(d, dict) else None
+    if fmt == LIBRARY_FORMAT:
+        return replace(_validate(d, where), path=where)
+    if fmt == REGIMES_FORMAT:
+        return regimes_from_json(d, where)
+    if fmt == MIXTURE_FORMAT:
+        return mixture_from_json(d, where)
+    raise LibraryError(f"{where}: not an artrack prior library (\"format\" is none of {LIBRARY_FORMAT!r}, "
+                       f"{MIXTURE_FORMAT!r} and {REGIMES_FORMAT!r})")
+
+
+#: what ``artrack track`` uses when given no prior source: "regimes" (:func:`~.regimes.default_regimes`: a
+#: moving and a standing library, the regime chosen from the clouds' speed), "pooled"
+#: (:func:`~.library.default_library`), "mixture" (:func:`default_mixture`) or "per-limb" (the pooled library
+#: with per-particle, per-limb spread, :class:`~.limbscale.PerLimbLibrary`). Measured leave-one-clip-out on the
+#: shared clips (angular prior, constant velocity, 250 particles, 40 frames, one seed) the recording mixture
+#: wins on 4 clips (wave-both-hands 3.6 vs 8.9 cm, wave-left-hand, kick, punch), loses on 4 (walk-turn-left 21.4
+#: vs 10.8 cm, bow, raise-up-both-hands, bye) and ties on 2: not a better default, so it is an option
+#: (--priors). The per-limb spread on the pooled library (all three priors, constant velocity, 250 particles,
+#: 40 frames, seeds 0 and 1) lowers the mean E of the standing clips from 8.8 to 6.2 cm and of run from 36-49
+#: to 15-18 cm, but is worse on walk (12.7-14.8 against 11.6-12.1 cm), walk-turn-left (angular 18.6 against
+#: 9.9 cm) and bow: an option (--per-limb) too.
+#: The two regimes (:mod:`.regimes`) are the default: a person in place gets the in-place stretches' library
+#: with per-limb spread and the random walk (leave-one-clip-out on the seven shared clips of a person in
+#: place, 250 particles, 40 frames, seeds 0 and 1: mean E 4.9 cm projected, 5.3 tangent, 6.8 angular, against
+#: 9.0, 9.0 and 8.4 pooled), a walker the legs' velocity (projected prior, 500 particles, whole clips: run from
+#: 40.6 to 9.8-12.0 cm, walk-turn-left from 15.0 to 10.1-13.1 cm)
+DEFAULT_KIND = "regimes"
+KINDS = ("pooled", "mixture", "per-limb", "regimes")
+
+
+def default_prior_library(kind: str | None = None):
+    """The bundled prior source of ``kind`` (default :data:`DEFAULT_KIND`), what ``artrack track`` uses."""
+    kind = DEFAULT_KIND if kind is None else kind
+    if kind not in KINDS:
+        raise ArgumentError(f"prior library kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    if kind == "mixture":
+        return default_mixture()
+    if kind == "regimes":
+        return default_regimes()
+    if kind == "per-limb":
+        return PerLimbLibrary(default_library())
+    return default_library()
+
+
+def resolve_library(library):
+    """A prior library from itself (any of :data:`LIBRARIES`), a path, or ``"default"`` (the bundled source of
+    :data:`DEFAULT_KIND`)."""
+    if isinstance(library, LIBRARIES):
+        return library
+    if isinstance(library, str) and library == "default":
+        return default_prior_library()
+    if isinstance(library, (str, os.PathLike)):
+        return load_prior_library(library)
+    raise TypeError(f"library must be a prior library, a path or 'default', got {type(library).__name__}")

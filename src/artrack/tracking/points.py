@@ -1,0 +1,295 @@
+"""Tracking a person nobody recorded: from raw point clouds to a track, and simulated strangers to test it.
+
+:func:`track_points` is what ``artrack track --points FILE`` does without
+``--init``:
+
+1. every frame is voxel-downsampled to about ``max_points`` points
+   (:func:`artrack.initialisation.person.voxel_downsample`, default 1500);
+2. :func:`artrack.initialisation.start.initialise` finds the floor, the up
+   axis, the person, its height and its pose at frame 0;
+3. the clouds are turned into the canonical frame (+Y up; the identity for
+   Y-up data) and the floor's points (within 3 cm of it) are dropped;
+4. the skin: ``"half"`` when a camera centre is known (one camera: the
+   paper's half-cylinders), else ``"full"`` (fused multi-camera clouds see
+   every side); ``skin=`` overrides;
+5. the prior comes from the bundled **two regimes**
+   (:func:`artrack.priors.library.regimes.default_regimes`, as for ``artrack
+   track CLIP.bvh``): "standing" (the recordings' in-place stretches, per-limb
+   spread, the random walk) or "moving" (every frame, a velocity on the root
+   and the legs), chosen from the clouds' speed — never from the clip being
+   tracked. The pooled library (one Gaussian over all recordings) must let
+   every body part move as much as in any of them, and on a person standing
+   and gesturing it shakes the whole body (8.8-11.8 cm after 15 frames on the
+   shared wave clip, true body and start). Before the regimes, the default was
+   the bundled **mixture** of motion models
+   (:func:`artrack.priors.library.mixture.default_mixture`); with another
+   library than the regimes the **dynamics** are the random walk when the root
+   moved less than :data:`WALKING_SPEED` over the initialisation's first
+   frames, else the library's constant velocity. ``learn_from`` (another
+   clip), ``library`` or ``dynamics`` override them. The filter's settings are
+   ``config``'s; :func:`artrack.tracking.run.user_config` gives
+   ``artrack track``'s (3 annealed layers and the body-part recovery of
+   :mod:`artrack.filter.recovery`: issue 10's five simulated strangers at
+   seeds 0-2, priors learned without the clip, E after 15 frames at or under
+   6 cm in all 15 runs, 3.0-5.5 cm with the head's skin measured, against 11
+   of 15 with the mixture, one layer and no recovery);
+6. :func:`artrack.tracking.run.run_tracking` tracks from frame 0. Its
+   metrics carry the ground-truth-free fit measure (share of points near the
+   skin, mean distance) of every frame and the lost frames.
+
+Everything (estimate, points, camera centre) is in the canonical frame; the
+metrics record the rotation (``initialisation.rotation``).
+
+:func:`simulate_stranger` makes test data: a shared clip's recorded body
+scaled, turned about the vertical and moved across the room, filmed by one or
+several simulated stereo cameras (merged, the floor cropped or kept).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from ..errors import ArgumentError
+from ..priors.library.speed import WALKING_SPEED
+from .likelihood_settings import check_depth_noise
+from .run import Clip, TrackConfig, prepare_clip, run_tracking
+
+__all__ = ["track_points", "tracker_from_points", "simulate_stranger", "choose_skin", "stranger_dynamics",
+           "WALKING_SPEED"]
+
+# WALKING_SPEED (m/s, horizontal, net over the initialisation's frames), from which the person is taken to
+# walk, is the regimes' (models/priors/speed.py): between a standing person's sway and the slowest walking
+
+
+def _walks(root_step_m, frame_time: float) -> bool:
+    """Whether the root's step over the start's frames (metres, None: unknown) is a walker's."""
+    return root_step_m is not None and root_step_m / frame_time >= WALKING_SPEED
+
+
+def stranger_dynamics(root_step_m, frame_time: float) -> str:
+    """"random-walk" for a person standing (root speed under :data:`WALKING_SPEED`), else "constant-velocity"."""
+    from ..priors.library.pooled import DEFAULT_DYNAMICS
+
+    if root_step_m is None:
+        return DEFAULT_DYNAMICS
+    return DEFAULT_DYNAMICS if _walks(root_step_m, frame_time) else "random-walk"
+
+def choose_skin(skin: str, camera_centre) -> str:
+    """"half" or "full" from ``skin`` ("half", "full", "auto": half exactly when the camera centre is known)."""
+    if skin not in ("half", "full", "auto"):
+        raise ArgumentError(f"skin must be half, full or auto, got {skin!r}")
+    if skin == "auto":
+        return "half" if camera_centre is not None else "full"
+    if skin == "half" and camera_centre is None:
+        raise ArgumentError("--skin half needs the camera centre, and the point clouds carry none")
+    return skin
+
+
+def _downsampled(frames, max_points):
+    """``(k, clouds)``: the points a frame after voxel downsampling and the frames downsampled to it."""
+    from ..initialisation.person import DEFAULT_MAX_POINTS, voxel_downsample
+
+    k = DEFAULT_MAX_POINTS if max_points is None else int(max_points)
+    if k < 50:
+        raise ArgumentError(f"max_points (--max-points) must be at least 50, got {max_points}")
+    return k, [voxel_downsample(np.asarray(f, float), k) if len(f) else np.zeros((0, 3)) for f in frames]
+
+
+def _library_and_dynamics(library, dynamics, init, frame_time):
+    """The stranger's defaults: the bundled two regimes (which choose their own dynamics), or for any other
+    library the dynamics from the root's motion at the start."""
+    from ..priors.library.regimes import RegimeLibrary, default_regimes
+
+    if library is None:
+        library = default_regimes()
+    if dynamics is None and not isinstance(library, RegimeLibrary):
+        dynamics = stranger_dynamics(init.diagnostics.get("root_step_m"), frame_time)
+    return library, dynamics
+
+
+def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: str = "auto", camera_centre=None,
+                 up: str | None = None, max_points: int | None = None, init_frames: int = 5, truth=None,
+                 name: str = "points", source: str | None = None, frame_time: float = 1.0 / 30.0,
+                 init_options: dict | None = None, initialisation=None, learn_from: Clip | None = None,
+                 library=None, dynamics: str | None = None, progress=None, depth_noise: float | None = None):
+    """Initialise from the clouds alone, then track; returns ``(result, clip, initialisation)``.
+
+    Parameters
+    ----------
+    frames : list of (K_t, 3) clouds, metres, input frame
+    config : the filter's settings (prior, particles, σ, τ ...)
+    seed : seed of the initialisation and the filter
+    skin : "auto" (half with a camera centre, else full), "half" or "full"
+    camera_centre : (3,) metres in the input frame, or None (unknown)
+    up : None (find it) or "y", "z", "-y", "-z"
+    max_points : points a frame after voxel downsampling (default
+        :data:`artrack.initialisation.person.DEFAULT_MAX_POINTS`)
+    init_frames : frames the initialisation looks at
+    truth : (T, L, 3) end-effector positions in the input frame, optional (then E is measured)
+    initialisation : an :class:`~artrack.initialisation.start.Initialisation` of these clouds to
+        start from instead of searching again
+    learn_from : a clip the prior is learned from (the paper's random walk) instead of the library
+    library : None (the bundled two regimes, :func:`~artrack.priors.library.regimes.default_regimes`: standing
+        or moving, chosen from the clouds), a :class:`~artrack.priors.library.pooled.PriorLibrary`,
+        :class:`~artrack.priors.library.mixture.MixtureLibrary` or
+        :class:`~artrack.priors.library.regimes.RegimeLibrary`, a path, or "default"
+    dynamics : the library prior's dynamics (default: the regime's; for another library
+        :func:`stranger_dynamics` of the root's motion over the initialisation's frames)
+    depth_noise : the sensor's depth noise κ (1/m, σ_z = κ z²) or None (unknown): with a camera centre (the
+        half skin) the likelihood weighs each point along its ray by it (``TrackConfig.rays``)
+    """
+    from ..initialisation.start import initialise
+
+    depth_noise = check_depth_noise(depth_noise)
+    frames = list(frames)
+    if len(frames) < 2:
+        raise ArgumentError(f"{source or name}: {len(frames)} frame(s); tracking needs at least 2")
+    skin = choose_skin(skin, camera_centre)
+    k, small = _downsampled(frames, max_points)
+    init_seq, track_seq = np.random.SeedSequence(seed).spawn(2)
+    init = initialisation
+    if init is None:
+        init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre,
+                          up=up, frames=init_frames, source=source or name, **(init_options or {}))
+    R = init.rotation
+    tr = None if truth is None else np.asarray(truth, float) @ R.T
+    clip = _canonical_clip(init, small, camera_centre, name=name, truth=tr, frame_time=frame_time, source=source,
+                           skin=skin, depth_noise=depth_noise)
+    if learn_from is not None:
+        result = run_tracking(clip, config, track_seq, learn_from=learn_from, progress=progress)
+    else:
+        library, dynamics = _library_and_dynamics(library, dynamics, init, frame_time)
+        result = run_tracking(clip, config, track_seq, library=library, dynamics=dynamics, progress=progress)
+    d = init.diagnostics
+    result.metrics["initialisation"] = {
+        "height_m": init.height, "measured_height_m": d["measured_height_m"], "heading_deg":
+        float(np.rad2deg(init.heading)), "root_m": [float(x) for x in init.root], "up_axis": init.up_axis,
+        "up_source": init.up_source, "floor_height_m": init.floor_height, "rotation": R.tolist(),
+        "arm_factor": d["arm_factor"], "leg_factor": d["leg_factor"], "bone_factors": d.get("bone_factors"),
+        "root_step_m": d.get("root_step_m"),
+        "seconds": d["seconds"],
+        "max_points": k}
+    return result, clip, init
+
+
+def _canonical_clip(init, clouds, camera_centre, *, name, truth, frame_time, source, skin, depth_noise) -> Clip:
+    """The clip of ``clouds`` (input frame) in ``init``'s canonical frame, started at its pose: the points and
+    the camera centre (origin when unknown) turned by ``init.rotation``; ``truth`` already turned or None."""
+    centre = np.zeros(3) if camera_centre is None else init.rotation @ np.asarray(camera_centre, float).reshape(3)
+    return Clip(name=name, model=init.model, theta=init.theta0[None, :], truth=truth, fit_residual_m=0.0,
+                points=[init.canonical_points(f) for f in clouds], camera=None, camera_centre=centre,
+                frame_time=frame_time, source=source, recorded=None, skin=skin, depth_noise=depth_noise)
+
+
+def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: str = "auto",
+                        camera_centre=None, up: str | None = None, max_points: int | None = None,
+                        init_frames: int = 5, frame_time: float = 1.0 / 30.0, library=None,
+                        dynamics: str | None = None, source: str | None = None, init_options: dict | None = None,
+                        depth_noise: float | None = None):
+    """A particle filter for a person nobody recorded, built from the first frames' clouds alone.
+
+    The Python API's counterpart of ``artrack track --points FILE`` without ``--init`` (the
+    ``Tracker.from_points`` of issue 10, here because it needs this layer's prior and dynamics choice;
+    :class:`~artrack.filter.tracker.Tracker` stays below the experiments): the model, its start pose (the
+    filter's particles at frame 0), the skin and the prior are chosen as :func:`track_points` chooses them.
+    Returns ``(tracker, initialisation)``. Feed the following frames as
+    ``tracker.step(initialisation.canonical_points(voxel_downsample(cloud, max_points)))``
+    (:func:`artrack.initialisation.person.voxel_downsample`); estimates are in the canonical frame
+    (``positions @ initialisation.rotation`` is the input frame).
+
+    ``frames``: at least the first ``init_frames`` clouds (K_t, 3), metres, input frame; the other
+    arguments as for :func:`track_points`. The likelihood is :func:`track_points`'s: the skin's head measured
+    on the first cloud (``config.head``), given ``depth_noise`` and the half skin, the rays weighed by it
+    (``config.rays``), and the library's trunk prior in the weights (``config.trunk``).
+    """
+    from ..initialisation.start import initialise
+    from ..priors.library.regimes import RegimeLibrary
+    from .likelihood_settings import head_extension, ray_noise, trunk_prior, weigh_trunk
+    from .run import make_likelihood, make_tracker, resolve_library
+
+    depth_noise = check_depth_noise(depth_noise)
+    frames = list(frames)
+    if not frames:
+        raise ArgumentError(f"{source or 'the point clouds'}: no frames to start from")
+    skin = choose_skin(skin, camera_centre)
+    _, small = _downsampled(frames[:init_frames], max_points)
+    init_seq, track_seq = np.random.SeedSequence(seed).spawn(2)
+    init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre, up=up,
+                      frames=init_frames, source=source, **(init_options or {}))
+    library, dynamics = _library_and_dynamics(library, dynamics, init, frame_time)
+    library = resolve_library(library)
+    if isinstance(library, RegimeLibrary) and library.choice != "mixture":
+        # two regimes, for a tracker that sees one frame at a time: by the root's speed over the start's frames
+        regime = "moving" if _walks(init.diagnostics.get("root_step_m"), frame_time) else "standing"
+        library, dynamics = library.select(regime, dynamics)
+    prior = library.make_prior(config.prior, init.model, solver=config.solver, scale=config.scale or None,
+                               dynamics=dynamics, frame_time=frame_time)
+    # the clip track_points would track, for its likelihood's choices (the first frame is enough)
+    first = _canonical_clip(init, small[:1], camera_centre, name=source or "points", truth=None,
+                            frame_time=frame_time, source=source, skin=skin, depth_noise=depth_noise)
+    likelihood = make_likelihood(first, config.sigma, config.tau, head_extension(first, config, library),
+                                 ray_noise(first, config, library))
+    start = init.model.clip(init.theta0)
+    likelihood = weigh_trunk(likelihood, trunk_prior(config, library, start=start, model=init.model), init.model)
+    tracker = make_tracker(init.model, prior, likelihood, config, np.random.default_rng(track_seq), start,
+                           frame_time)
+    return tracker, init
+
+
+# --------------------------------------------------------------------------- simulated strangers
+def _rot_y(deg):
+    a = np.deg2rad(deg)
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def simulate_stranger(bvh, *, scale: float = 1.0, turn_deg: float = 0.0, shift=(0.0, 0.0, 0.0), frames: int = 16,
+                      points: int = 1000, cameras: int = 1, floor: bool = False, sensor_seed: int = 0,
+                      start: int = 0) -> dict:
+    """A shared clip's recorded body made a stranger: scaled, turned, moved, filmed.
+
+    The recorded positions of the tracking model's points are scaled by
+    ``scale`` about the root's floor point at frame 0, turned ``turn_deg``
+    about the vertical through it and moved by ``shift`` (m). ``cameras = 1``:
+    one stereo camera 3 m in front of the subject (its centre is returned);
+    ``cameras > 1``: that many cameras on a circle of 3 m around the subject
+    at 1.2 × chest height, their clouds merged and no camera centre (a fused
+    multi-camera cloud). ``floor``: keep the floor in the clouds (else it is
+    cropped, as fused Kinect clouds often are). Y is up.
+
+    Returns a dict: ``clouds`` (list of T (K_t, 3)), ``truth`` (T, L, 3)
+    end-effector positions, ``model`` (the true tracking model, scaled),
+    ``heading`` (rad, the true root heading at frame 0), ``camera_centre``
+    ((3,) or None), ``name``.
+    """
+    from ..core.humans import ground_truth_positions
+    from ..simulation.sensor import StereoCamera, simulate_sequence, subject_frame
+
+    clip = prepare_clip(bvh, frames, start=start, simulate=False)
+    model = clip.model
+    pos = ground_truth_positions(clip.recorded, model)
+    o = pos[0, 0].copy()
+    o[1] = 0.0
+    P = ((pos - o) * scale) @ _rot_y(turn_deg).T + o + np.asarray(shift, float)
+    true_model = model.replace(offsets=model.offsets * scale).with_radii(model.radii * scale)
+    heading = float(np.mod(clip.theta[0, model.dof_index("pelvis.Ry")] + np.deg2rad(turn_deg), 2 * np.pi))
+    opts = dict(floor=True, crop=None if floor else "auto", outliers=0.01)
+    seq = np.random.SeedSequence(sensor_seed)
+    if cameras == 1:
+        cams = [StereoCamera.looking_at(P, model.joint_names)]
+    else:
+        centre, forward, chest = subject_frame(P[0], model.joint_names)
+        target = np.array([centre[0], chest, centre[2]])
+        cams = []
+        for i in range(cameras):
+            a = 2 * np.pi * i / cameras
+            d = np.array([np.sin(a), 0.0, np.cos(a)])
+            cams.append(StereoCamera.from_look_at(target + 3.0 * d + [0.0, 0.2 * chest, 0.0], target))
+    per = [simulate_sequence(true_model, None, c, s, points, positions=P, **opts)
+           for c, s in zip(cams, seq.spawn(len(cams)))]
+    clouds = [np.concatenate([p[t] for p in per]) for t in range(len(P))]
+    return {"clouds": clouds, "truth": P[:, model.end_effectors], "model": true_model, "heading": heading,
+            "camera_centre": np.asarray(cams[0].centre, float) if cameras == 1 else None,
+            "name": os.path.splitext(os.path.basename(str(bvh)))[0] if bvh is not None else "default"}
