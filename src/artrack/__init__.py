@@ -4,12 +4,15 @@ An implementation of Hauberg, Sommer & Pedersen, "Gaussian-like Spatial Priors
 for Articulated Tracking" (ECCV 2010). The package is layered (imports point
 downward only, enforced by the import-linter contract in ``pyproject.toml``):
 
-``cli`` (the command line) · ``viz`` (figures, videos) · ``bench``
-    → ``experiments`` (one run, the sweep, the paper's claims)
-    → ``filter`` (the particle filter) · ``metrics`` (E and S)
-    → ``models`` (priors, projection, fitting, likelihood, simulated sensor)
-    → ``io`` (BVH, point clouds, run folders)
-    → ``core`` (skeleton, kinematics, the built-in human) → ``errors``
+``cli`` (the command line) · ``viz`` (figures, videos, the viewer) · ``bench``
+    → ``experiments`` (the sweep, the study, the paper's claims, statistics)
+    → ``tracking`` (the one pipeline: presets, a recording, clouds, live)
+    → ``filter`` (the particle filter, annealed layers, recovery) · ``initialisation`` (θ_0 from clouds) · ``metrics``
+    → ``search`` (the annealed pose searches)
+    → ``priors`` (the paper's priors; ``state``, ``library``) · ``observation`` (skin, likelihood) ·
+      ``simulation`` (the simulated camera and body)
+    → ``manifold`` (projection onto the pose manifold, fitting)
+    → ``io`` (BVH, point clouds, run folders) → ``core`` (skeleton, kinematics, the built-in human) → ``errors``
 
 This module is the public API: everything a user needs, importable as ``artrack.<name>``.
 """
@@ -41,7 +44,8 @@ from .errors import (
     SweepSettingsError,
 )
 from .filter import Estimate, Tracker
-from .tracking.points import track_points, tracker_from_points
+from .tracking import (PointStream, TrackConfig, TrackResult, track_clip, track_points, track_recorded,
+                       tracker_from_points)
 from .io import read_bvh, write_bvh
 from .metrics import error, evaluate, smoothness
 from .manifold.fitting import FitResult, fit_angles
@@ -65,6 +69,7 @@ __all__ = [
     "project", "ProjectionResult", "initialise", "Initialisation",
     # tracking
     "Tracker", "Estimate", "error", "smoothness", "evaluate",
-    # a person nobody recorded: the start from the clouds alone (issue 10)
-    "tracker_from_points", "track_points",
+    # the pipeline: a recording, clouds alone, clouds from a known start, live
+    "TrackConfig", "TrackResult", "track_clip", "track_points", "track_recorded", "tracker_from_points",
+    "PointStream",
 ]

@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from artrack.cli import app
-from artrack.tracking.run import prepare_clip
+from artrack.tracking.clip import prepare_clip
 from artrack.priors.library.pooled import load_library
 
 runner = CliRunner()

@@ -33,7 +33,7 @@ def test_a_bad_layer_count_is_a_clean_error(data_dir, tmp_path):
 
 
 def test_a_bvh_clip_is_tracked_with_three_layers_by_default(data_dir, tmp_path):
-    from artrack.tracking.run import USER_LAYERS as SIMULATED_LAYERS
+    from artrack.tracking.config import USER_LAYERS as SIMULATED_LAYERS
 
     clip = str(data_dir / "bandai" / "wave-left-hand_normal_001.bvh")
     run = tmp_path / "run"

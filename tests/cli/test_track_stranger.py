@@ -15,7 +15,7 @@ runner = CliRunner()
 
 @needs_data
 def test_track_points_without_init(data_dir, tmp_path):
-    from artrack.tracking.points import simulate_stranger
+    from artrack.experiments.strangers import simulate_stranger
 
     s = simulate_stranger(data_dir / "bandai" / "wave-both-hands_normal_001.bvh", scale=0.9, turn_deg=60,
                           frames=4, cameras=3)

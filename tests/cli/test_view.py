@@ -11,7 +11,9 @@ from typer.testing import CliRunner
 
 from artrack.cli import app
 from artrack.cli import view as view_cli
-from artrack.tracking.run import TrackConfig, prepare_clip, run_tracking
+from artrack.tracking.config import TrackConfig
+from artrack.tracking.clip import prepare_clip
+from artrack.tracking.run import run_tracking
 from artrack.io.rundir import save_run
 
 runner = CliRunner()
@@ -20,7 +22,7 @@ runner = CliRunner()
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     clip = prepare_clip(None, 5, points=150)
-    result = run_tracking(clip, TrackConfig(prior="angular", particles=10), 0)
+    result = run_tracking(clip, TrackConfig.paper(prior="angular", particles=10), 0)
     return save_run(tmp_path_factory.mktemp("run") / "run", result, clip)
 
 

@@ -76,10 +76,10 @@ def test_choose_factor_by_tracking_records_its_criterion():
     assert again.calibration == out.calibration  # deterministic: seeded
     # judged under the user's filter by default (the one a library serves), or the one given
     assert "3 layer(s), the recovery, rays auto" in cal["criterion"]
-    from artrack.tracking.run import TrackConfig
+    from artrack.tracking.config import TrackConfig
 
     paper = choose_factor_by_tracking(lib, training, paths, priors=("angular",), factors=(0.8, 1.5), particles=8,
-                                      frames=4, config=TrackConfig())
+                                      frames=4, config=TrackConfig.paper())
     assert "filter: 1 layer(s), rays auto" in paper.calibration["angular"]["constant-velocity"]["criterion"]
 
 
@@ -105,7 +105,7 @@ def test_factor_without_ignores_the_held_out_clip():
 
 def test_factor_table_tracks_each_clip_with_its_own_library():
     from artrack.experiments.factor import factor_table
-    from artrack.tracking.run import prepare_clip
+    from artrack.tracking.clip import prepare_clip
 
     training, paths = _training()
     cal = {"angular": {"constant-velocity": {"factor": 1.0, "points": {}}}}

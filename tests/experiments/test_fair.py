@@ -18,7 +18,7 @@ import pytest
 
 from artrack.experiments import fair
 from artrack.experiments import sweep as sw
-from artrack.tracking.run import prepare_clip
+from artrack.tracking.clip import prepare_clip
 from artrack.experiments.sweep import execute as sw_execute
 
 HERE = Path(__file__).parent

@@ -9,7 +9,7 @@ import pytest
 
 from artrack.errors import ArgumentError
 from artrack.experiments.generalise import _config, clip_name, run_study, split_start
-from artrack.tracking.run import USER_LAYERS, USER_RECOVERY
+from artrack.tracking.config import USER_LAYERS, USER_RECOVERY
 
 
 def test_loo_rows_and_cache(data_dir, tmp_path):

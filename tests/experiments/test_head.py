@@ -5,7 +5,10 @@ import pytest
 
 from artrack.core.kinematics import forward_kinematics
 from artrack.errors import ArgumentError
-from artrack.tracking.run import TrackConfig, head_extension, prepare_clip, run_tracking
+from artrack.tracking.config import TrackConfig
+from artrack.tracking.likelihood_settings import head_extension
+from artrack.tracking.clip import prepare_clip
+from artrack.tracking.run import run_tracking
 from artrack.observation.likelihood import measure_head_extension
 
 
@@ -21,20 +24,20 @@ def _measured(clip):
 
 
 def test_the_paper_protocol_keeps_the_joints_skin(clip):
-    assert TrackConfig().head == "auto"
-    assert head_extension(clip, TrackConfig(), None) == 0.0          # learned from the clip: the paper's
-    assert head_extension(clip, TrackConfig(head="joint"), "lib") == 0.0
-    assert head_extension(clip, TrackConfig(), "lib") == _measured(clip)   # with a library: measured
+    assert TrackConfig.paper().head == "auto"
+    assert head_extension(clip, TrackConfig.paper(), None) == 0.0          # learned from the clip: the paper's
+    assert head_extension(clip, TrackConfig.paper(head="joint"), "lib") == 0.0
+    assert head_extension(clip, TrackConfig.paper(), "lib") == _measured(clip)   # with a library: measured
 
 
 def test_a_measured_head_is_recorded(clip):
     assert _measured(clip) > 0  # the simulated skull reaches above the built-in head point
-    r = run_tracking(clip, TrackConfig(particles=8, head="measured"), 0, warm_up=False)
+    r = run_tracking(clip, TrackConfig.paper(particles=8, head="measured"), 0, warm_up=False)
     assert r.metrics["head_extension_m"] == _measured(clip)
-    r0 = run_tracking(clip, TrackConfig(particles=8), 0, warm_up=False)
+    r0 = run_tracking(clip, TrackConfig.paper(particles=8), 0, warm_up=False)
     assert r0.metrics["head_extension_m"] == 0.0
 
 
 def test_an_unknown_head_is_refused():
     with pytest.raises(ArgumentError, match="head"):
-        TrackConfig(head="crown")
+        TrackConfig.paper(head="crown")

@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from artrack.errors import ArgumentError
-from artrack.tracking.run import (TrackConfig, check_depth_noise, prepare_clip, ray_noise, recorded_clip,
-                                     run_tracking, sequence_depth_noise)
+from artrack.tracking.config import TrackConfig
+from artrack.tracking.likelihood_settings import check_depth_noise, ray_noise, sequence_depth_noise
+from artrack.tracking.clip import prepare_clip, recorded_clip
+from artrack.tracking.run import run_tracking
 from artrack.simulation.sensor import StereoCamera
 
 
@@ -25,23 +27,23 @@ def test_the_cameras_depth_noise_is_sigma_z_over_depth_squared():
 
 def test_which_noise_the_likelihood_weighs_the_rays_by(clip):
     kappa = clip.camera.depth_noise
-    assert kappa > 0 and TrackConfig().rays == "auto"
-    assert ray_noise(clip, TrackConfig(), None) == 0.0             # learned from the clip: the paper's
-    assert ray_noise(clip, TrackConfig(), "lib") == kappa          # a library prior: the camera's
-    assert ray_noise(clip, TrackConfig(rays="camera"), None) == kappa
-    assert ray_noise(clip, TrackConfig(rays="off"), "lib") == 0.0
+    assert kappa > 0 and TrackConfig.paper().rays == "auto"
+    assert ray_noise(clip, TrackConfig.paper(), None) == 0.0             # learned from the clip: the paper's
+    assert ray_noise(clip, TrackConfig.paper(), "lib") == kappa          # a library prior: the camera's
+    assert ray_noise(clip, TrackConfig.paper(rays="camera"), None) == kappa
+    assert ray_noise(clip, TrackConfig.paper(rays="off"), "lib") == 0.0
     known = dataclasses.replace(clip, camera=None, depth_noise=0.0021)   # a recorded cloud's sensor
-    assert ray_noise(known, TrackConfig(), "lib") == 0.0021
+    assert ray_noise(known, TrackConfig.paper(), "lib") == 0.0021
     unknown = dataclasses.replace(clip, camera=None)
-    assert ray_noise(unknown, TrackConfig(), "lib") == 0.0
+    assert ray_noise(unknown, TrackConfig.paper(), "lib") == 0.0
     fused = dataclasses.replace(clip, skin="full")                  # no single ray per point
-    assert ray_noise(fused, TrackConfig(rays="camera"), None) == 0.0
+    assert ray_noise(fused, TrackConfig.paper(rays="camera"), None) == 0.0
 
 
 def test_the_noise_used_is_recorded(clip):
-    r = run_tracking(clip, TrackConfig(particles=8, rays="camera"), 0, warm_up=False)
+    r = run_tracking(clip, TrackConfig.paper(particles=8, rays="camera"), 0, warm_up=False)
     assert r.metrics["depth_noise_per_m"] == clip.camera.depth_noise
-    paper = run_tracking(clip, TrackConfig(particles=8), 0, warm_up=False)
+    paper = run_tracking(clip, TrackConfig.paper(particles=8), 0, warm_up=False)
     assert paper.metrics["depth_noise_per_m"] == 0.0
     # the rays change the weights, so the track (same seed)
     assert not np.array_equal(r.theta, paper.theta)
@@ -49,7 +51,7 @@ def test_the_noise_used_is_recorded(clip):
 
 def test_bad_rays_and_noise_are_refused():
     with pytest.raises(ArgumentError, match="rays"):
-        TrackConfig(rays="sometimes")
+        TrackConfig.paper(rays="sometimes")
     for bad in (-1.0, float("nan"), float("inf"), True, "0.1"):
         with pytest.raises(ArgumentError, match="depth_noise"):
             check_depth_noise(bad)

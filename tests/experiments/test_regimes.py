@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from artrack.simulation.perturbations import occlusion_frames, parse_occlusion
-from artrack.tracking.run import prepare_clip
+from artrack.tracking.clip import prepare_clip
 
 
 def test_parse_occlusion():

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from artrack.tracking.run import user_config
-from artrack.tracking.points import choose_skin, simulate_stranger, stranger_dynamics, track_points
+from artrack.tracking.config import user_config
+from artrack.experiments.strangers import simulate_stranger
+from artrack.tracking.points import choose_skin, stranger_dynamics, track_points
 from artrack.errors import ArgumentError
 from artrack.initialisation.start import stature
 from artrack.initialisation.person import PersonNotFoundError

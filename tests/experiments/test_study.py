@@ -8,7 +8,7 @@ import pytest
 
 from artrack.experiments import study as st
 from artrack.experiments import sweep as sw
-from artrack.tracking.run import prepare_clip
+from artrack.tracking.clip import prepare_clip
 from artrack.experiments.sweep import execute as sw_execute
 from artrack.experiments.sweep.spec import clip_name
 

@@ -20,7 +20,7 @@ import pytest
 from artrack.experiments import sweep as sw
 from artrack.experiments.sweep import execute as sw_execute
 from artrack.experiments.sweep import spec as sw_spec
-from artrack.tracking.run import PRIOR_NAMES
+from artrack.tracking.config import PRIOR_NAMES
 
 
 # ----------------------------------------------------------------------------- a deterministic stand-in
@@ -56,7 +56,7 @@ def killing_track(clip, config, seed, *, learn_from=None):
 
 @pytest.fixture(scope="module")
 def tiny_clip():
-    from artrack.tracking.run import prepare_clip
+    from artrack.tracking.clip import prepare_clip
 
     return prepare_clip(None, 6, points=100)
 
@@ -357,7 +357,8 @@ def test_limit_runs_only_part_of_the_grid(tmp_path, prepared):
 # ----------------------------------------------------------------------------- the real tracker
 def test_real_sweep_in_process_reproduces_single_runs(tmp_path):
     """A real sweep (built-in motion): each row is what run_tracking gives with the recorded seed."""
-    from artrack.tracking.run import prepare_clip, run_tracking
+    from artrack.tracking.clip import prepare_clip
+    from artrack.tracking.run import run_tracking
 
     s = _spec(particles=(8,), trials=2, frames=8, priors=("angular", "projected", "tangent"))
     out = sw.run_sweep(s, tmp_path, n_workers=2)

@@ -10,7 +10,10 @@ from typer.testing import CliRunner
 
 from artrack import Tracker, forward_kinematics, read_bvh
 from artrack.cli import app
-from artrack.tracking.run import TrackConfig, learn_prior, make_likelihood, prepare_clip, run_tracking
+from artrack.tracking.config import TrackConfig
+from artrack.tracking.prior_source import learn_prior
+from artrack.tracking.run import make_likelihood, run_tracking
+from artrack.tracking.clip import prepare_clip
 
 runner = CliRunner()
 
@@ -26,7 +29,7 @@ def short_clip(wave_path):
 
 
 def test_projected_prior_follows_the_wave_clip(wave_clip):
-    result = run_tracking(wave_clip, TrackConfig(prior="projected", particles=500), seed=0)
+    result = run_tracking(wave_clip, TrackConfig.paper(prior="projected", particles=500), seed=0)
     m = result.metrics
     assert m["frames"] == 201 and m["tracked_frames"] == 200
     assert m["error_m"] < 0.10, m
@@ -38,7 +41,7 @@ def test_projected_prior_follows_the_wave_clip(wave_clip):
 
 def test_more_particles_do_not_increase_the_error(short_clip):
     def mean_error(n):
-        return np.mean([run_tracking(short_clip, TrackConfig(prior="angular", particles=n), seed=s).metrics["error_m"]
+        return np.mean([run_tracking(short_clip, TrackConfig.paper(prior="angular", particles=n), seed=s).metrics["error_m"]
                         for s in range(3)])
 
     few, many = mean_error(20), mean_error(300)
@@ -46,7 +49,7 @@ def test_more_particles_do_not_increase_the_error(short_clip):
 
 
 def test_same_seed_bit_identical_and_seed_matters(short_clip):
-    cfg = TrackConfig(prior="tangent", particles=100)
+    cfg = TrackConfig.paper(prior="tangent", particles=100)
     a = run_tracking(short_clip, cfg, seed=4)
     b = run_tracking(short_clip, cfg, seed=4)
     c = run_tracking(short_clip, cfg, seed=5)
@@ -61,7 +64,7 @@ def test_streaming_api_equals_track_command(tmp_path, wave_path):
     assert r.exit_code == 0, r.output
     saved = np.load(out / "estimate.npz")
     # the same run by hand, one frame at a time (with the command's default annealed layers and recovery)
-    from artrack.tracking.run import USER_LAYERS, USER_RECOVERY
+    from artrack.tracking.config import USER_LAYERS, USER_RECOVERY
     from artrack.filter.recovery import BodyPartRecovery
 
     clip = prepare_clip(wave_path, 12, points=400)
@@ -158,13 +161,13 @@ def test_prepare_clip_frame_range_and_errors():
     with pytest.raises(ValueError, match="outside the clip"):
         prepare_clip(None, 5, start=500)
     with pytest.raises(ValueError, match="prior must be one of"):
-        TrackConfig(prior="gaussian")
+        TrackConfig.paper(prior="gaussian")
     with pytest.raises(ValueError, match="particles"):
-        TrackConfig(particles=0)
+        TrackConfig.paper(particles=0)
     with pytest.raises(ValueError, match="sigma must be a positive"):
-        TrackConfig(sigma=-1.0)
+        TrackConfig.paper(sigma=-1.0)
     with pytest.raises(ValueError, match="solver must be one of"):
-        TrackConfig(solver="magic")
+        TrackConfig.paper(solver="magic")
     with pytest.raises(TypeError, match="Clip"):
         run_tracking("clip.bvh")
 

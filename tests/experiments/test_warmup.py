@@ -7,12 +7,14 @@ import time
 import numpy as np
 
 from artrack.tracking import warmup
-from artrack.tracking.run import TrackConfig, prepare_clip, run_tracking
+from artrack.tracking.config import TrackConfig
+from artrack.tracking.clip import prepare_clip
+from artrack.tracking.run import run_tracking
 
 
 def test_warm_up_changes_no_result_and_runs_once(monkeypatch):
     clip = prepare_clip(None, 5, points=120, sensor_seed=2)
-    cfg = TrackConfig(prior="angular", particles=12)
+    cfg = TrackConfig.paper(prior="angular", particles=12)
     cold = run_tracking(clip, cfg, 4, warm_up=False)
     monkeypatch.setattr(warmup, "_WARM", set())
     warm = run_tracking(clip, cfg, 4)
@@ -30,7 +32,7 @@ def test_a_slow_warm_up_says_so_on_stderr(monkeypatch, capsys):
 
     monkeypatch.setattr(warmup, "_WARM", set())
     monkeypatch.setattr(warmup, "NOTICE_AFTER_S", 0.05)
-    seconds = warmup.warm_up(clip, TrackConfig(prior="tangent", particles=200), track=slow_track)
+    seconds = warmup.warm_up(clip, TrackConfig.paper(prior="tangent", particles=200), track=slow_track)
     assert calls == [(3, 4, False)] and seconds >= 0.3
     err = capsys.readouterr().err
     assert "compiling the Numba kernels for the tangent prior" in err and "first run" in err

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from artrack import read_bvh
-from artrack.tracking.run import prepare_clip
+from artrack.tracking.clip import prepare_clip
 
 from ..io.bvh_corpus import make_bvh, write
 

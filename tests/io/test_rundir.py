@@ -18,10 +18,12 @@ from artrack.io._rundir_atomic import MARKER, check_out_dir, is_run_dir, staged_
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     """A tiny real run: the built-in motion, 3 frames, 8 particles, 60 points."""
-    from artrack.tracking.run import TrackConfig, prepare_clip, run_tracking
+    from artrack.tracking.config import TrackConfig
+    from artrack.tracking.clip import prepare_clip
+    from artrack.tracking.run import run_tracking
 
     clip = prepare_clip(None, 3, points=60)
-    return clip, run_tracking(clip, TrackConfig(prior="angular", particles=8), 0)
+    return clip, run_tracking(clip, TrackConfig.paper(prior="angular", particles=8), 0)
 
 
 def _siblings(out):

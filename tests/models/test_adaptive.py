@@ -137,7 +137,8 @@ def test_init_state_resets_and_the_first_step_is_the_wrapped_priors_draw():
 
 
 def test_tracker_runs_it_and_keeps_its_statistics_to_one_track():
-    from artrack.tracking.run import make_likelihood, prepare_clip
+    from artrack.tracking.run import make_likelihood
+    from artrack.tracking.clip import prepare_clip
 
     clip = prepare_clip(None, 6, points=300)
     prior = default_library().make_prior("projected", clip.model, adaptive=True)

@@ -99,10 +99,12 @@ def test_per_limb_library_uses_the_uncalibrated_library():
 
 
 def test_the_filter_runs_it_and_records_the_source():
-    from artrack.tracking.run import TrackConfig, prepare_clip, run_tracking
+    from artrack.tracking.config import TrackConfig
+    from artrack.tracking.clip import prepare_clip
+    from artrack.tracking.run import run_tracking
 
     clip = prepare_clip(None, 4, points=200)
-    res = run_tracking(clip, TrackConfig(prior="tangent", particles=16), 0, library=PerLimbLibrary(LIB),
+    res = run_tracking(clip, TrackConfig.paper(prior="tangent", particles=16), 0, library=PerLimbLibrary(LIB),
                        dynamics="constant-velocity", warm_up=False)
     assert res.metrics["prior_source"].startswith("per-limb:")
     assert np.isfinite(res.metrics["error_m"])

@@ -94,7 +94,7 @@ def test_person_is_found_among_clutter_and_its_height_measured():
 def test_a_person_with_hanging_arms_is_not_a_wall_front_on_or_in_profile(turn):
     # the built-in motion's arms hang at the sides: seen in profile it fills its outline and its head is as
     # deep as its chest (fill 0.77, top/middle 0.95 at 120°); only its depth tells it from a wall
-    from artrack.tracking.points import simulate_stranger
+    from artrack.experiments.strangers import simulate_stranger
     from artrack.initialisation.person import MAX_WALL_THICKNESS, _thickness
 
     s = simulate_stranger(None, scale=1.1, turn_deg=turn, shift=(1.5, 0.0, -1.0), frames=2)

@@ -23,7 +23,9 @@ import zlib
 import numpy as np
 import pytest
 
-from artrack.tracking.run import TrackConfig, prepare_clip, run_tracking
+from artrack.tracking.config import TrackConfig
+from artrack.tracking.clip import prepare_clip
+from artrack.tracking.run import run_tracking
 from artrack.io.rundir import load_run, save_run
 from artrack.viz.viewer import viewer_data, viewer_html, write_viewer
 
@@ -36,7 +38,7 @@ FRAMES = 12
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     clip = prepare_clip(None, FRAMES, points=400, sensor_seed=1)
-    result = run_tracking(clip, TrackConfig(prior="angular", particles=30), 0)
+    result = run_tracking(clip, TrackConfig.paper(prior="angular", particles=30), 0)
     return save_run(tmp_path_factory.mktemp("run") / "run", result, clip), clip
 
 

@@ -1,7 +1,7 @@
 """Benchmark section ``init``: the start from the clouds alone, on a simulated stranger.
 
 The benchmark clip (or the built-in motion without the data folder) is made a
-stranger (:func:`artrack.tracking.points.simulate_stranger`): its
+stranger (:func:`artrack.experiments.strangers.simulate_stranger`): its
 recorded body scaled by 1.1, turned 120° about the vertical and moved 1.5 m
 across the room, filmed by one stereo camera (1000 points a frame). The
 initialisation (:func:`artrack.initialisation.start.initialise`, default
@@ -24,7 +24,7 @@ SCALE, TURN_DEG, SHIFT = 1.1, 120.0, (1.5, 0.0, -1.0)
 
 def run() -> dict:
     from ..core.kinematics import forward_kinematics
-    from ..tracking.points import simulate_stranger
+    from ..experiments.strangers import simulate_stranger
     from ..initialisation.start import initialise, stature
 
     path, name = bench_clip_or_builtin()

@@ -64,7 +64,7 @@ def run() -> dict:
     ref_ms = best_of(lambda: ref.log_likelihood_positions(positions, points), repeat=2)
     rel = _max_rel_diff(like, ref, positions, points)
     # the same work with the tracker's tempered settings (a wider τ prunes less)
-    from ..tracking.run import TrackConfig
+    from ..tracking.config import TrackConfig
     filt = HalfCylinderLikelihood(like.skeleton, like.camera_centre, TrackConfig.sigma, TrackConfig.tau)
     filter_ms = best_of(lambda: filt.log_likelihood_positions(positions, points), repeat=15)
     rays = HalfCylinderLikelihood(like.skeleton, like.camera_centre, TrackConfig.sigma, TrackConfig.tau,

@@ -41,7 +41,9 @@ def _steps(clip, prior, likelihood):
 
 
 def run() -> dict:
-    from ..tracking.run import learn_prior, make_likelihood, prepare_clip
+    from ..tracking.prior_source import learn_prior
+    from ..tracking.run import make_likelihood
+    from ..tracking.clip import prepare_clip
 
     path, name = bench_clip_or_builtin()
     clip = prepare_clip(path, N_STEPS + 1, points=N_POINTS)

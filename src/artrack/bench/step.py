@@ -37,12 +37,15 @@ N_STEPS = 40
 
 
 def run() -> dict:
-    from ..tracking.run import TrackConfig, learn_prior, make_likelihood, prepare_clip
+    from ..tracking.config import TrackConfig
+    from ..tracking.prior_source import learn_prior
+    from ..tracking.run import make_likelihood
+    from ..tracking.clip import prepare_clip
     from ..filter import Tracker
 
     path, name = bench_clip_or_builtin()
     clip = prepare_clip(path, N_STEPS + 1, points=N_POINTS)
-    config = TrackConfig(prior="projected", particles=N_PARTICLES)
+    config = TrackConfig.paper(prior="projected", particles=N_PARTICLES)
     prior = learn_prior("projected", clip)
     likelihood = make_likelihood(clip)
 
@@ -70,7 +73,9 @@ def run() -> dict:
 def _user(clip, prior) -> dict:
     """``artrack track``'s step: 3 layers, the recovery, the rays and the bundled library's trunk prior
     (``ms``); without the rays (``no_rays_ms``); without the trunk prior (``no_trunk_ms``)."""
-    from ..tracking.run import DEFAULT_PARTICLES, make_likelihood, make_tracker, user_config, weigh_trunk
+    from ..tracking.config import DEFAULT_PARTICLES, user_config
+    from ..tracking.run import make_likelihood, make_tracker
+    from ..tracking.likelihood_settings import weigh_trunk
     from ..priors.library.regimes import default_regimes
 
     config = user_config(particles=DEFAULT_PARTICLES)
@@ -102,8 +107,10 @@ LARGE_STEPS = 10
 def _large_cloud(path, clip) -> dict:
     import time
 
-    from ..tracking.run import DEFAULT_PARTICLES, TrackConfig, learn_prior, make_tracker, user_config
-    from ..tracking.points import simulate_stranger
+    from ..tracking.config import DEFAULT_PARTICLES, TrackConfig, user_config
+    from ..tracking.prior_source import learn_prior
+    from ..tracking.run import make_tracker
+    from ..experiments.strangers import simulate_stranger
     from ..observation.likelihood import HalfCylinderLikelihood
     from ..initialisation.person import DEFAULT_MAX_POINTS, voxel_downsample
 
@@ -113,7 +120,7 @@ def _large_cloud(path, clip) -> dict:
     user = user_config(particles=DEFAULT_PARTICLES)
 
     def tracker(plain):
-        config = TrackConfig(particles=DEFAULT_PARTICLES) if plain else user
+        config = TrackConfig.paper(particles=DEFAULT_PARTICLES) if plain else user
         return make_tracker(clip.model, prior, lik, config, np.random.default_rng(0), clip.theta[0],
                             clip.frame_time)
 

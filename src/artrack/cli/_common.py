@@ -7,6 +7,7 @@ from contextlib import contextmanager
 
 import typer
 
+from ._options import joint_map_option, scale_units_option  # noqa: F401  (re-exported for the command modules)
 
 _DEBUG = False
 
@@ -81,19 +82,6 @@ class ProgressBar:
         return False
 
 
-def joint_map_option():
-    """``--joint-map FILE.toml``: the model points' joints, for BVH names the aliases do not know."""
-    return typer.Option(None, "--joint-map", help="TOML file naming the BVH joint of tracking-model points the "
-                                                  "aliases do not recognise, e.g. l_shoulder = \"LeftArm\" "
-                                                  "(see `artrack inspect`).")
-
-
-def scale_units_option():
-    """``--scale-units``: metres per BVH file unit, for files whose unit cannot be told."""
-    return typer.Option(None, "--scale-units", help="The BVH file's length unit: m, cm, mm, inch, cmu or metres "
-                                                    "per file unit (default: detected from the body).")
-
-
 def load_joint_map(path) -> dict | None:
     """``{model point: joint name}`` from a TOML file (top-level keys or a ``[joint_map]`` table)."""
     if path is None:
@@ -128,50 +116,6 @@ def read_motion(bvh, joint_map=None, scale_units=None, strict: bool = False):
     from ..io.bvh import read_bvh
 
     return read_bvh(bvh, scale=scale_units, strict=strict, joint_map=load_joint_map(joint_map))
-
-
-def prior_source(fit_from=None, learn_from_clip: bool = False, priors_file=None, dynamics=None, learn=None,
-                 per_limb: bool | None = None):
-    """``(learn_from, library, dynamics)`` for ``artrack track``'s prior options.
-
-    ``--fit-from CLIP`` or ``--learn-from-clip`` (``learn``: the clip to learn
-    from, None for the tracked one) give the paper's random walk; otherwise the
-    prior library of ``--priors FILE`` or the bundled one, with ``--dynamics``
-    or the library's default; ``per_limb`` (``--per-limb/--pooled``, default as
-    :data:`~artrack.priors.library.mixture.DEFAULT_KIND`) gives a pooled library per-limb spread.
-    """
-    from ..errors import ArgumentError
-
-    if sum([fit_from is not None, bool(learn_from_clip), priors_file is not None]) > 1:
-        raise ArgumentError("give at most one of --fit-from, --learn-from-clip and --priors")
-    if fit_from is not None or learn_from_clip:
-        if per_limb:
-            raise ArgumentError("--per-limb is for library priors (not --fit-from or --learn-from-clip)")
-        if dynamics not in (None, "random-walk"):
-            raise ArgumentError("--dynamics constant-velocity needs a prior library (not --fit-from or "
-                                "--learn-from-clip, which learn the paper's random walk)")
-        from ..tracking.run import prepare_clip
-        return (prepare_clip(fit_from, simulate=False) if fit_from is not None else learn), None, "random-walk"
-    from ..priors.library.pooled import DEFAULT_DYNAMICS, PriorLibrary
-    from ..priors.library.per_limb import PerLimbLibrary
-    from ..priors.library.files import DEFAULT_KIND, default_prior_library, load_prior_library
-    if per_limb is None:
-        library = load_prior_library(priors_file) if priors_file is not None else default_prior_library()
-        if DEFAULT_KIND == "per-limb" and isinstance(library, PriorLibrary):
-            library = PerLimbLibrary(library)
-    else:
-        library = load_prior_library(priors_file) if priors_file is not None else default_prior_library("pooled")
-        if per_limb:
-            if not isinstance(library, PriorLibrary):
-                raise ArgumentError(f"--per-limb needs a pooled prior library; {priors_file} is a mixture or regime library")
-            library = PerLimbLibrary(library)
-    from ..priors.library.regimes import RegimeLibrary
-
-    if isinstance(library, RegimeLibrary):
-        if per_limb:
-            raise ArgumentError("--per-limb is for a pooled library; a regime library chooses its own spread")
-        return None, library, dynamics  # None: each regime's own dynamics
-    return None, library, DEFAULT_DYNAMICS if dynamics is None else dynamics
 
 
 from ..io._json import dumps, write_json  # noqa: F401, E402  (re-exported for the command modules)

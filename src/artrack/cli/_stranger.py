@@ -31,28 +31,25 @@ def camera_centre_of(seq):
 
 
 def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_points, up, out: Path,
-                   quiet: bool, progress_factory, *, fit_from=None, priors_file=None, dynamics=None,
-                   learn_from_clip: bool = False, per_limb: bool | None = None, depth_noise: float | None = None):
+                   quiet: bool, progress_factory, *, fit_from=None, depth_noise: float | None = None):
     """Load, initialise, track and save; returns the result (its metrics hold the initialisation).
 
-    The prior: the bundled two regimes (standing or moving, chosen from the
-    clouds, each with its dynamics; ``--priors FILE`` and ``--dynamics`` to
-    change them), or learned from ``--fit-from CLIP`` (the paper's random walk);
-    ``--learn-from-clip`` has no clip to learn from here.
+    The prior is ``config``'s (by default the bundled two regimes, standing or moving, chosen from the
+    clouds, each with its dynamics), or learned from ``fit_from`` (a Motion: the paper's random walk);
+    ``config.library == "clip"`` has no clip to learn from here.
     """
     from rich.console import Console
 
     from ..errors import ArgumentError
-    from ._common import prior_source
 
-    if learn_from_clip:
+    if config.library == "clip":
         raise ArgumentError("--learn-from-clip needs --init BVH: a stranger's clouds come with no clip to learn "
                             "from (the bundled prior library is used; --fit-from CLIP learns from another clip)")
-    learn_from, library, dyn = prior_source(fit_from, False, priors_file, dynamics, per_limb=per_limb)
-    if fit_from is None and priors_file is None and per_limb is None:
-        library = None  # the stranger's default: the bundled regimes (experiments.stranger.track_points)
-    if dynamics is None and learn_from is None:
-        dyn = None  # the regime's, or from the root's motion over the first frames (stranger_dynamics)
+    learn_from = None
+    if fit_from is not None:
+        from ..tracking.clip import prepare_clip
+
+        learn_from = prepare_clip(fit_from, simulate=False)
 
     from ..tracking.likelihood_settings import sequence_depth_noise
     from ..tracking.points import track_points
@@ -71,8 +68,7 @@ def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_
             result, clip, init = track_points(clouds, config=config, seed=seed, skin=skin,
                                               camera_centre=camera_centre_of(seq), up=up, max_points=max_points,
                                               truth=truth, name=name, source=str(points_path),
-                                              frame_time=seq.frame_time, learn_from=learn_from, library=library,
-                                              dynamics=dyn, progress=bar,
+                                              frame_time=seq.frame_time, learn_from=learn_from, progress=bar,
                                               depth_noise=sequence_depth_noise(seq) if depth_noise is None
                                               else depth_noise)
     from ._config import config_extras

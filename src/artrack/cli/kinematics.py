@@ -23,7 +23,7 @@ def covariance_report(bvh=None, isotropic_deg: float | None = None, frame: int =
     with ``isotropic_deg``, the same angle std on every rotation and none on
     the root's translation.
     """
-    from ..tracking.run import prepare_clip
+    from ..tracking.clip import prepare_clip
     from ..core.kinematics import end_effector_spread, spatial_covariance
     from ..core.skeleton import ROTATION
 

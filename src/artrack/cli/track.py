@@ -7,28 +7,47 @@ from pathlib import Path
 import typer
 
 from . import _checks
-from ._common import ProgressBar, joint_map_option, prior_source, read_motion, scale_units_option, user_errors
+from ._common import ProgressBar, joint_map_option, read_motion, scale_units_option, user_errors
 from ._config import config_extras, config_option
 from ..errors import ArgumentError
-from ..tracking.run import USER_LAYERS, USER_RECOVERY
+from ..tracking.config import DYNAMICS_CHOICES, HEADS, RAYS, STANCES, TRUNKS, TrackConfig
+from ..tracking.pipeline import SIMULATED_POINTS
+
+#: the defaults, from the one place they are set (``TrackConfig()`` is what ``artrack track`` runs)
+D = TrackConfig()
+PRIORS = ("angular", "projected", "tangent", "brownian")
+SKINS = ("auto", "half", "full")
+UPS = ("y", "z", "-y", "-z")
+SPREADS = ("auto", "per-limb", "pooled")
+SOLVERS = ("lm-fast", "lm", "steepest")
+RESAMPLING = ("systematic", "stratified", "residual", "multinomial")
+ESTIMATORS = ("angles", "positions")
+# help panels, in the order help shows them
+INPUT, SENSOR, PRIOR, FILTER, OUTPUT, RUN = "Input", "Sensor", "Prior", "Filter", "Output", "Run"
 
 
-#: whether the layers are partitioned (root and legs, then the rest: :func:`artrack.filter.annealed.body_partitions`)
-#: by default. Measured as above (3 layers) against every DoF in every layer: walk-turn-left 8.30 against
-#: 8.95 cm, run 11.38 against 13.09 (seeds 0-2), but walk 12.45 against 12.18, punch 8.35 against 7.28 and
-#: wave-left-hand 7.48 against 6.69 (seed 0): an option
-SIMULATED_PARTITIONED = False
+def _choice(values, default, flag: str, help: str, panel: str):
+    """An option that takes one of ``values``, checked as it is parsed (from the flags or a --config file), on
+    every input path: anything else exits 2 naming the option and the values it takes."""
+    values = tuple(values)
+
+    def check(value):
+        if value is not None and value not in values:
+            raise typer.BadParameter(f"{value!r} is not one of {', '.join(values)}")
+        return value
+
+    return typer.Option(default, flag, callback=check, help=f"{help} One of: {', '.join(values)}.",
+                        rich_help_panel=panel)
 
 
-def _parse_points_option(value: str):
-    """--points is either K (an integer) or a recorded point-cloud file/directory."""
-    try:
-        k = int(value)
-    except ValueError:
-        return None, Path(value)
-    if k < 1:
-        raise ArgumentError(f"--points must be a positive number of points or a path, got {value}")
-    return k, None
+def _for_stranger_only(bvh, init, skin: str, up, max_points) -> None:
+    """--skin, --up and --max-points describe clouds tracked without a recording; say so elsewhere."""
+    if bvh is None and init is None:
+        return
+    where = "a BVH clip" if bvh is not None else "--init"
+    for flag, given in (("--skin", skin != "auto"), ("--up", up is not None), ("--max-points", max_points is not None)):
+        if given:
+            raise ArgumentError(f"{flag} is for --points FILE without --init (clouds alone), not with {where}")
 
 
 def _print_summary(metrics: dict, out: Path) -> None:
@@ -67,190 +86,208 @@ def _figures(result) -> dict:
 def register(app: typer.Typer) -> None:
     @app.command("track")
     def track(
-        bvh: Path | None = typer.Argument(None, help="Motion-capture clip to track (its recorded motion is the "
-                                                        "ground truth). Omit with --points FILE."),
-        prior: str = typer.Option("projected", "--prior", help="angular, projected, tangent or brownian."),
-        particles: int = typer.Option(500, "--particles", "-n", min=1, help="Number of particles."),
-        frames: int | None = typer.Option(None, "--frames", "-t", min=2, help="Track the first T frames."),
+        bvh: Path | None = typer.Argument(None, help="Motion-capture clip (BVH) to track with the simulated "
+                                                        "camera (its recorded motion is the ground truth). Omit "
+                                                        "with --points.", rich_help_panel=INPUT),
+        points: Path | None = typer.Option(None, "--points", help="Recorded point clouds to track instead of a "
+                                                                    "simulated camera: an .npz file or a folder "
+                                                                    "of .ply/.npy files or depth PNGs.",
+                                           rich_help_panel=INPUT),
+        init: Path | None = typer.Option(None, "--init", help="With --points: a BVH giving the model, the start "
+                                                                 "pose (and with --learn-from-clip the variances). "
+                                                                 "Without it the person is found in the clouds.",
+                                         rich_help_panel=INPUT),
+        init_frame: int = typer.Option(0, "--init-frame", min=0, help="With --init: the frame to start from.",
+                                       rich_help_panel=INPUT),
+        frames: int | None = typer.Option(None, "--frames", "-t", min=2, help="Track the first T frames "
+                                                                                 "(default: all).",
+                                          rich_help_panel=INPUT),
         start: int = typer.Option(0, "--start", min=0, help="Start at this frame of the clip (e.g. 1 to skip "
-                                                            "the reference T-pose of CMU/cgspeed files)."),
-        points: str = typer.Option("1000", "--points",
-                                   help="Points per simulated frame (K), or a recorded point-cloud .npz file "
-                                        "or directory to track instead of a simulated camera."),
-        seed: int = typer.Option(0, "--seed", help="Seed of the filter."),
-        sensor_seed: int = typer.Option(0, "--sensor-seed", help="Seed of the simulated camera."),
-        fit_from: Path | None = typer.Option(None, "--fit-from", help="Learn the prior's variances from "
-                                                                         "this clip instead of the library."),
-        learn_from_clip: bool = typer.Option(False, "--learn-from-clip",
-                                             help="The paper's protocol: learn the variances from the tracked "
-                                                  "clip itself (the --init clip with --points FILE)."),
-        priors_file: Path | None = typer.Option(None, "--priors", help="A prior library (artrack learn) "
-                                                                         "instead of the bundled one."),
-        dynamics: str | None = typer.Option(None, "--dynamics",
-                                            help="random-walk or constant-velocity (library priors; default: "
-                                                 "the bundled regimes' choice, random-walk for a person in "
-                                                 "place and constant-velocity for one who travels; a pooled "
-                                                 "library's is constant-velocity; with --points FILE and no "
-                                                 "--init: random-walk for a person standing still)."),
-        per_limb: bool | None = typer.Option(None, "--per-limb/--pooled",
-                                          help="Library priors with a per-particle std factor on each limb, "
-                                               "selected by the filter (how much this person moves each "
-                                               "limb), or the pooled library as it is (default: the "
-                                               "bundled regimes, which use per-limb spread for a person "
-                                               "in place and a velocity on the legs for one who "
-                                               "travels)."),
-        init: Path | None = typer.Option(None, "--init", help="With --points FILE: the BVH giving the model, "
-                                                                 "the initial pose and the variances."),
-        init_frame: int = typer.Option(0, "--init-frame", min=0, help="With --init: the frame to start from."),
-        solver: str | None = typer.Option(None, "--solver", help="Projection solver of the projected prior "
-                                                                   "(default: lm-fast; lm = the exact one of "
-                                                                   "earlier versions; steepest = the paper's)."),
-        resampling: str = typer.Option("systematic", "--resampling",
-                                       help="systematic, stratified, residual or multinomial."),
-        ess_threshold: float = typer.Option(1.0, "--ess-threshold",
-                                            help="Resample when ESS < threshold·N (1 = every frame)."),
-        estimator: str = typer.Option("angles", "--estimator", help="angles (the paper's) or positions."),
-        scale: list[str] | None = typer.Option(None, "--scale", help="Motion-specific std factors, "
-                                                                        "e.g. l_ankle=0.1,r_ankle=0.1."),
-        sigma: float = typer.Option(0.10, "--sigma", help="Likelihood noise scale σ, metres (tempered; "
-                                                          "see TrackConfig)."),
-        tau: float = typer.Option(0.25, "--tau", help="Likelihood distance threshold τ, metres."),
-        layers: int | None = typer.Option(None, "--layers", min=1,
-                                          help="Annealed layers a frame (Deutscher et al. 2000; each costs one "
-                                               "more likelihood evaluation; 1 = the plain filter; default: "
-                                               f"{USER_LAYERS})."),
-        partitioned: bool = typer.Option(SIMULATED_PARTITIONED, "--partitioned/--all-dofs",
-                                         help="With --layers > 1: the layers search the root's and legs' "
-                                              "DoFs, then the others, in turn (partitioned sampling), or "
-                                              "every DoF in every layer."),
-        recovery: bool = typer.Option(USER_RECOVERY, "--recovery/--no-recovery",
-                                      help="Every frame, search the best particle again part by part (the "
-                                           "torso, then each limb) against the points and put the result in "
-                                           "place of the worst particle: keeps up with limbs that move "
-                                           "faster than the prior's spread (off: the paper's filter)."),
-        start_velocity: bool = typer.Option(True, "--start-velocity/--no-start-velocity",
-                                            help="Constant velocity: start the root's velocity from the "
-                                                 "displacement of the first two clouds (two-point "
-                                                 "differencing) instead of the library's zero-mean spread."),
-        out: Path = typer.Option(..., "--out", "-o", help="Output run folder: created, or replaced whole when it "
-                                                         "is empty or a previous run folder (anything else is "
-                                                         "refused)."),
-        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar, no summary."),
+                                                            "the reference T-pose of CMU/cgspeed files).",
+                                  rich_help_panel=INPUT),
         joint_map: Path | None = joint_map_option(),
         scale_units: str | None = scale_units_option(),
+        up: str | None = _choice(UPS, None, "--up", "With --points and no --init: the up axis of the clouds "
+                                                      "(default: found from the floor or the cloud's shape).",
+                                 INPUT),
+        max_points: int | None = typer.Option(None, "--max-points", min=50, max=100_000,
+                                              help="With --points and no --init: points a frame after voxel "
+                                                   "downsampling (default 1500).", rich_help_panel=INPUT),
+        sim_points: int = typer.Option(SIMULATED_POINTS, "--sim-points", min=1, max=1_000_000,
+                                       help="Points a frame of the simulated camera (a BVH clip).",
+                                       rich_help_panel=SENSOR),
+        sensor_seed: int = typer.Option(0, "--sensor-seed", min=0, help="Seed of the simulated camera.",
+                                        rich_help_panel=SENSOR),
+        depth_noise: float | None = typer.Option(None, "--depth-noise", min=0.0, max=1.0,
+                                                 help="With --points: the sensor's depth-noise constant k (1/m; "
+                                                      "sigma_z = k z^2; a Kinect v1's is about 0.0016). Default: "
+                                                      "the file's camera's when it names one, else none.",
+                                                 rich_help_panel=SENSOR),
+        skin: str = _choice(SKINS, "auto", "--skin", "With --points and no --init: half (one camera), full "
+                                                     "(fused clouds) or auto (half when the file carries the "
+                                                     "camera centre).", SENSOR),
+        prior: str = _choice(PRIORS, D.prior, "--prior", "The motion prior.", PRIOR),
+        library: Path | None = typer.Option(None, "--library", help="A prior library file (artrack learn) "
+                                                                       "instead of the bundled one.",
+                                            rich_help_panel=PRIOR),
+        learn_from_clip: bool = typer.Option(False, "--learn-from-clip",
+                                             help="The paper's protocol: learn the variances from the tracked "
+                                                  "clip itself (the --init clip with --points).",
+                                             rich_help_panel=PRIOR),
+        fit_from: Path | None = typer.Option(None, "--fit-from", help="Learn the variances from this BVH clip "
+                                                                         "instead of a library.",
+                                             rich_help_panel=PRIOR),
+        dynamics: str = _choice(("auto",) + DYNAMICS_CHOICES, "auto", "--dynamics",
+                                "Library priors: auto (the library's choice: for the bundled regimes, the random "
+                                "walk for a person in place and constant velocity for one who travels), "
+                                "random-walk or constant-velocity.", PRIOR),
+        spread: str = _choice(SPREADS, "auto", "--limb-spread",
+                              "Library priors: per-limb (a per-particle std factor on each limb, selected by the "
+                              "filter), pooled (the pooled library as it is) or auto (the bundled regimes, which "
+                              "choose per regime).", PRIOR),
+        scale: list[str] | None = typer.Option(None, "--scale", help="Motion-specific std factors, "
+                                                                        "e.g. l_ankle=0.1,r_ankle=0.1.",
+                                               rich_help_panel=PRIOR),
+        solver: str = _choice(SOLVERS, D.solver, "--solver", "Projection solver of the projected prior (lm = "
+                                                              "the exact one; steepest = the paper's).", PRIOR),
+        trunk: str = _choice(TRUNKS, D.trunk, "--trunk",
+                             "Weigh the particles also by a Gaussian on the torso's angles against the pelvis and "
+                             "the hips' abduction and twist: auto (with a library prior that has one), on (also "
+                             "fitted to the clip learned from) or off (the paper's weights).", PRIOR),
+        stance: str = _choice(STANCES, D.stance, "--stance", "Where the trunk prior's hip means come from: "
+                                                             "library (the recordings') or start (the start "
+                                                             "pose's).", PRIOR),
+        start_velocity: bool = typer.Option(D.start_velocity, "--start-velocity/--no-start-velocity",
+                                            help="Constant velocity: start the root's velocity from the "
+                                                 "displacement of the first two clouds.",
+                                            rich_help_panel=PRIOR),
+        particles: int = typer.Option(D.particles, "--particles", "-n", min=1, max=100_000,
+                                      help="Number of particles.", rich_help_panel=FILTER),
+        layers: int = typer.Option(D.layers, "--layers", min=1, max=20,
+                                   help="Annealed layers a frame (each costs one more likelihood evaluation; "
+                                        "1 = the paper's filter).", rich_help_panel=FILTER),
+        partitioned: bool = typer.Option(D.anneal_partitioned, "--partitioned/--all-dofs",
+                                         help="With --layers > 1: the layers search the root's and legs' DoFs, "
+                                              "then the others (partitioned sampling), or every DoF in every "
+                                              "layer.", rich_help_panel=FILTER),
+        recovery: bool = typer.Option(D.recovery, "--recovery/--no-recovery",
+                                      help="Every frame, search the best particle again part by part against "
+                                           "the points and put the result in place of the worst particle (off: "
+                                           "the paper's filter).", rich_help_panel=FILTER),
+        resampling: str = _choice(RESAMPLING, D.resampling, "--resampling", "Resampling scheme.", FILTER),
+        ess_threshold: float = typer.Option(D.ess_threshold, "--ess-threshold", min=1e-6, max=1.0,
+                                            help="Resample when ESS < threshold x N (1 = every frame).",
+                                            rich_help_panel=FILTER),
+        estimator: str = _choice(ESTIMATORS, D.estimator, "--estimator", "angles (the paper's weighted mean of "
+                                                                         "the angles) or positions.", FILTER),
+        sigma: float = typer.Option(D.sigma, "--sigma", min=1e-4, max=10.0,
+                                    help="Likelihood noise scale sigma, metres (tempered; see TrackConfig).",
+                                    rich_help_panel=FILTER),
+        tau: float = typer.Option(D.tau, "--tau", min=1e-4, max=10.0,
+                                  help="Likelihood distance threshold tau, metres.", rich_help_panel=FILTER),
+        rays: str = _choice(RAYS, D.rays, "--rays", "Weigh each point's residual along its camera ray by the "
+                                                    "depth noise: auto (with a library prior), camera (always, "
+                                                    "when the noise is known) or off (the paper's distance).",
+                            FILTER),
+        head: str = _choice(HEADS, D.head, "--head", "The skin's head: auto (measured from the first cloud with "
+                                                     "a library prior), joint (the paper's: ends at the head "
+                                                     "point) or measured.", FILTER),
+        seed: int = typer.Option(0, "--seed", min=0, help="Seed of the filter (and of the start from the "
+                                                          "clouds).", rich_help_panel=FILTER),
+        out: Path = typer.Option(..., "--out", "-o", help="Output run folder: created, or replaced whole when it "
+                                                         "is empty or a previous run folder (anything else is "
+                                                         "refused).", rich_help_panel=OUTPUT),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar, no summary.",
+                                   rich_help_panel=OUTPUT),
         force: bool = typer.Option(False, "--force", help="Run even when the memory estimate exceeds what the "
-                                                          "machine has."),
+                                                          "machine has.", rich_help_panel=RUN),
         config: Path | None = config_option(),
-        skin: str = typer.Option("auto", "--skin", help="With --points FILE and no --init: half (one camera), "
-                                                       "full (fused clouds) or auto (half when the file "
-                                                       "carries the camera centre)."),
-        max_points: int | None = typer.Option(None, "--max-points", min=50,
-                                              help="With --points FILE and no --init: points a frame after "
-                                                   "voxel downsampling (default 1500)."),
-        up: str | None = typer.Option(None, "--up", help="With --points FILE and no --init: the up axis "
-                                                         "(y, z, -y, -z; default: found from the floor or "
-                                                         "the cloud's shape)."),
-        depth_noise: float | None = typer.Option(None, "--depth-noise", min=0.0,
-                                                 help="With --points FILE: the sensor's depth noise k (1/m; "
-                                                      "sigma_z = k z^2 at depth z; a Kinect v1's is about "
-                                                      "0.0016, 4 cm at 5 m). With the camera centre (the half "
-                                                      "skin) and a library prior the likelihood weighs each "
-                                                      "point along its ray by it. Default: the file's "
-                                                      "stereo camera's when it names one (artrack simulate "
-                                                      "writes it), else none. A simulated clip uses its "
-                                                      "camera's."),
-        rays: str = typer.Option("auto", "--rays", help="Weigh each point's residual along its camera ray by "
-                                                        "the depth noise: auto (with a library prior), camera "
-                                                        "(always, when the noise is known) or off (the paper's "
-                                                        "distance)."),
-        trunk: str = typer.Option("auto", "--trunk", help="Weigh the particles also by a Gaussian on the "
-                                                          "torso's angles against the pelvis and the hips' "
-                                                          "abduction and twist, learned from the recordings "
-                                                          "(the cloud cannot tell a tilted pelvis under a "
-                                                          "bent torso from an upright one, nor see a "
-                                                          "thigh's twist): "
-                                                          "auto (with a library prior that has one), on (also "
-                                                          "fitted to the clip learned from) or off (the "
-                                                          "paper's weights)."),
-        stance: str = typer.Option("library", "--stance", help="Where the trunk prior's means of the hips' "
-                                                               "abduction and twist come from: library (the "
-                                                               "recordings') or start (the start pose's, the "
-                                                               "subject's own stance)."),
     ):
-        """Track a clip (simulated stereo camera) or a recorded point-cloud sequence; write DIR/metrics.json,
+        """Track a BVH clip (simulated stereo camera) or recorded point clouds; write DIR/metrics.json,
         estimate.npz, estimate.bvh, error.png and config.toml (repeat the run with --config DIR/config.toml)."""
-        from ..tracking.run import TrackConfig, prepare_clip, recorded_clip, run_tracking
         from ..io.rundir import save_run
         from ..priors.learning import parse_scales
+        from ..tracking.pipeline import clip_for, track_clip
 
         with user_errors():
-            k, points_path = _parse_points_option(points)
-            if layers is None:
-                layers = USER_LAYERS
-            config = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
-                                 ess_threshold=ess_threshold, estimator=estimator, scale=parse_scales(scale),
-                                 sigma=sigma, tau=tau, layers=layers, start_velocity=start_velocity,
-                                 anneal_partitioned=partitioned, recovery=recovery, rays=rays,
-                                 trunk=trunk, stance=stance)
-            _checks.before_tracking(out, particles, k, frames, bvh, force)  # before any work: --out, memory
-            if depth_noise is not None and points_path is None:
+            if bvh is None and points is None:
+                raise ArgumentError("give a BVH clip to track (artrack track CLIP.bvh) or recorded point clouds "
+                                    "(--points FILE); `artrack demo` tracks the built-in motion")
+            if bvh is not None and points is not None:
+                raise ArgumentError("give either a BVH clip to simulate or --points FILE, not both")
+            if init is not None and points is None:
+                raise ArgumentError("--init is for recorded points (--points FILE)")
+            if depth_noise is not None and points is None:
                 raise ArgumentError("--depth-noise is for recorded points (--points FILE); a simulated clip "
                                     "uses its camera's")
-            if points_path is not None:
+            _for_stranger_only(bvh, init, skin, up, max_points)
+            if sum([fit_from is not None, learn_from_clip, library is not None]) > 1:
+                raise ArgumentError("give at most one of --fit-from, --learn-from-clip and --library")
+            cfg = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
+                              ess_threshold=ess_threshold, estimator=estimator, scale=parse_scales(scale),
+                              sigma=sigma, tau=tau, layers=layers, start_velocity=start_velocity,
+                              anneal_partitioned=partitioned, recovery=recovery, rays=rays, head=head,
+                              trunk=trunk, stance=stance,
+                              library="clip" if learn_from_clip else (str(library) if library else "default"),
+                              dynamics=None if dynamics == "auto" else dynamics,
+                              per_limb={"auto": None, "per-limb": True, "pooled": False}[spread])
+            _checks.before_tracking(out, particles, sim_points if points is None else None, frames, bvh, force)
+            fit = read_motion(fit_from, joint_map, scale_units)
+            if points is not None:
                 from ..io.pointclouds import load_point_clouds
-                if bvh is not None:
-                    raise ArgumentError("give either a BVH clip to simulate or --points FILE, not both")
+
                 if init is None:  # a stranger: initialise from the clouds alone
                     from ._stranger import track_stranger
 
-                    result = track_stranger(points_path, frames, config, seed, skin, max_points, up, out, quiet,
-                                            lambda n, label: ProgressBar(n, label, not quiet), fit_from=fit_from,
-                                            priors_file=priors_file, dynamics=dynamics,
-                                            learn_from_clip=learn_from_clip, per_limb=per_limb,
+                    result = track_stranger(points, frames, cfg, seed, skin, max_points, up, out, quiet,
+                                            lambda n, label: ProgressBar(n, label, not quiet), fit_from=fit,
                                             depth_noise=depth_noise)
                     if not quiet:
                         _print_summary(result.metrics, out)
                     return
-                seq = load_point_clouds(points_path)  # the points first: a bad file is found before any BVH is read
-                init = read_motion(init, joint_map, scale_units)
-                if frames is not None:
-                    seq.frames = seq.frames[:frames]
-                    if seq.truth is not None:
-                        seq.truth = seq.truth[:frames]
-                clip, learn = recorded_clip(seq, init, init_frame, depth_noise=depth_noise)
+                from ..tracking.points import track_recorded
+
+                seq = load_point_clouds(points)  # the points first: a bad file is found before any BVH is read
+                start_motion = read_motion(init, joint_map, scale_units)
+                with ProgressBar(max(len(seq.frames[:frames] if frames else seq.frames) - 1, 1),
+                                 f"tracking {Path(str(points)).stem}", not quiet) as bar:
+                    result, clip = track_recorded(seq, start_motion, config=cfg, seed=seed, init_frame=init_frame,
+                                                  frames=frames, fit_from=fit, depth_noise=depth_noise,
+                                                  progress=bar)
             else:
-                if init is not None:
-                    raise ArgumentError("--init is for recorded points (--points FILE)")
-                bvh = read_motion(bvh, joint_map, scale_units)
-                clip = prepare_clip(bvh, frames, points=k, sensor_seed=sensor_seed, start=start)
-                learn = None
-            fit_from = read_motion(fit_from, joint_map, scale_units)
-            learn_from, library, dyn = prior_source(fit_from, learn_from_clip, priors_file, dynamics, learn,
-                                                    per_limb=per_limb)
-            _checks.before_run(clip, particles, force)  # frame time, camera, memory with the real sizes
-            with ProgressBar(clip.n_frames - 1, f"tracking {clip.name}", not quiet) as bar:
-                result = run_tracking(clip, config, seed, learn_from=learn_from, library=library, dynamics=dyn,
-                                      progress=bar)
+                clip = clip_for(read_motion(bvh, joint_map, scale_units), frames=frames, start=start,
+                                points=sim_points, sensor_seed=sensor_seed)
+                _checks.before_run(clip, particles, force)  # frame time, camera, memory with the real sizes
+                with ProgressBar(clip.n_frames - 1, f"tracking {clip.name}", not quiet) as bar:
+                    result = track_clip(clip, config=cfg, seed=seed, fit_from=fit, progress=bar)
             save_run(out, result, clip, extras={**_figures(result), **config_extras()})
         if not quiet:
             _print_summary(result.metrics, out)
 
     @app.command("demo")
     def demo(
-        out: Path = typer.Option(Path("demo-output"), "--out", "-o", help="Output directory."),
-        particles: int = typer.Option(200, "--particles", "-n", min=1),
-        frames: int = typer.Option(120, "--frames", "-t", min=2),
-        bvh: Path | None = typer.Option(None, "--bvh", help="A clip instead of the built-in motion."),
-        seed: int = typer.Option(0, "--seed"),
-        quiet: bool = typer.Option(False, "--quiet", "-q"),
+        bvh: Path | None = typer.Argument(None, help="A BVH clip instead of the built-in motion.",
+                                          rich_help_panel=INPUT),
+        out: Path = typer.Option(Path("demo-output"), "--out", "-o", help="Output directory.",
+                                 rich_help_panel=OUTPUT),
+        particles: int = typer.Option(200, "--particles", "-n", min=1, max=100_000, help="Number of particles.",
+                                      rich_help_panel=FILTER),
+        frames: int = typer.Option(120, "--frames", "-t", min=2, help="Track the first T frames.",
+                                   rich_help_panel=INPUT),
+        seed: int = typer.Option(0, "--seed", min=0, help="Seed of the filter and of the simulated camera.",
+                                 rich_help_panel=FILTER),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bars.", rich_help_panel=OUTPUT),
         joint_map: Path | None = joint_map_option(),
         scale_units: str | None = scale_units_option(),
     ):
-        """Track the built-in motion with each of the three priors; print E, S and speed; plot the errors."""
+        """Track the built-in motion with each of the paper's three priors in the paper's filter
+        (TrackConfig.paper: variances learned from the motion); print E, S and speed; plot the errors."""
         from rich.console import Console
         from rich.table import Table
 
-        from ..tracking.run import PAPER_PRIORS, TrackConfig, prepare_clip, run_tracking
+        from ..tracking.config import PAPER_PRIORS
+        from ..tracking.clip import prepare_clip
+        from ..tracking.run import run_tracking
         from ..io.rundir import save_run
         from ..viz.track import plot_prior_comparison
 
@@ -261,7 +298,7 @@ def register(app: typer.Typer) -> None:
             results = {}
             for prior in PAPER_PRIORS:
                 with ProgressBar(clip.n_frames - 1, f"{prior:>9} prior", not quiet) as bar:
-                    results[prior] = run_tracking(clip, TrackConfig(prior=prior, particles=particles), seed,
+                    results[prior] = run_tracking(clip, TrackConfig.paper(prior=prior, particles=particles), seed,
                                                   progress=bar)
                 save_run(out / prior, results[prior], clip, extras=_figures(results[prior]))
             plot_prior_comparison(results, out / "errors.png",

@@ -66,7 +66,7 @@ def best_factor(errors: dict) -> float:
 
 def _config(config, prior: str, particles: int):
     """The criterion's filter: ``config`` (default the user's) with ``prior`` and ``particles``."""
-    from ..tracking.run import user_config
+    from ..tracking.config import user_config
 
     base = user_config() if config is None else config
     return replace(base, prior=prior, particles=int(particles))
@@ -103,7 +103,8 @@ def choose_factor_by_tracking(lib, training: dict, paths: dict, *, priors=("angu
     ``tracking_log_error`` ``{g: mean log E}`` (E in metres).
     """
     from ..priors.library.pooled import fit_library
-    from ..tracking.run import prepare_clip, run_tracking
+    from ..tracking.clip import prepare_clip
+    from ..tracking.run import run_tracking
 
     names = [n for n in training if n in paths]
     if len(names) < 2:

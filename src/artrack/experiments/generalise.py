@@ -28,7 +28,9 @@ import os
 import numpy as np
 
 from ..errors import ArgumentError
-from ..tracking.run import TrackConfig, prepare_clip, run_tracking, user_config
+from ..tracking.config import TrackConfig, user_config
+from ..tracking.clip import prepare_clip
+from ..tracking.run import run_tracking
 
 __all__ = ["STUDIES", "SETTINGS", "split_start", "read_from_start", "clip_name", "training_set", "held_out_library",
            "run_study", "summary", "ROW_KEYS", "check_rows", "PAIRED", "paired_verdicts"]
@@ -119,8 +121,8 @@ def held_out_library(training: dict, held: str, *, calibrate: bool = True, seed:
 def _config(settings: str, source: str, prior: str, particles: int, layers: int | None) -> TrackConfig:
     """The tracker's settings of one run of a study (:data:`SETTINGS`); ``layers`` None: the settings'."""
     if settings == "paper":
-        return TrackConfig(prior=prior, particles=particles, layers=layers or 1)
-    extras = {"head": "measured", "rays": "camera", "trunk": "on"} if source == "clip" else {}
+        return TrackConfig.paper(prior=prior, particles=particles, layers=layers or 1)
+    extras = {"head": "measured", "rays": "camera", "trunk": "on", "library": "clip"} if source == "clip" else {}
     if layers is not None:
         extras["layers"] = layers
     return user_config(prior=prior, particles=particles, **extras)

@@ -11,7 +11,7 @@ one clip of a sweep; the generic sweep machinery knows none of it.
 
 from __future__ import annotations
 
-from ..tracking.run import PAPER_PRIORS as PRIOR_NAMES
+from ..tracking.config import PAPER_PRIORS as PRIOR_NAMES
 from .stats import equal_compute, orderings
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ArgumentError
-from ..tracking.run import PRIOR_NAMES
+from ..tracking.config import PRIOR_NAMES
 
 METRICS = ("error_m", "smoothness_m", "seconds_per_frame", "mean_ess")
 

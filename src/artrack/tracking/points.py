@@ -47,16 +47,19 @@ several simulated stereo cameras (merged, the floor cropped or kept).
 
 from __future__ import annotations
 
-import os
+from dataclasses import replace
 
 import numpy as np
 
 from ..errors import ArgumentError
 from ..priors.library.speed import WALKING_SPEED
+from .clip import Clip
+from .config import TrackConfig
 from .likelihood_settings import check_depth_noise
-from .run import Clip, TrackConfig, prepare_clip, run_tracking
+from .prior_source import resolve_library, resolve_prior_source
+from .run import run_tracking
 
-__all__ = ["track_points", "tracker_from_points", "simulate_stranger", "choose_skin", "stranger_dynamics",
+__all__ = ["track_points", "track_recorded", "tracker_from_points", "PointStream", "choose_skin", "stranger_dynamics",
            "WALKING_SPEED"]
 
 # WALKING_SPEED (m/s, horizontal, net over the initialisation's frames), from which the person is taken to
@@ -97,19 +100,29 @@ def _downsampled(frames, max_points):
     return k, [voxel_downsample(np.asarray(f, float), k) if len(f) else np.zeros((0, 3)) for f in frames]
 
 
-def _library_and_dynamics(library, dynamics, init, frame_time):
-    """The stranger's defaults: the bundled two regimes (which choose their own dynamics), or for any other
-    library the dynamics from the root's motion at the start."""
-    from ..priors.library.regimes import RegimeLibrary, default_regimes
+def _library_and_dynamics(config, library, dynamics, init, frame_time):
+    """``(library, dynamics)`` of a stranger: ``library`` or ``config``'s source
+    (:func:`~.prior_source.resolve_prior_source`; by default the bundled two regimes, which choose their own
+    dynamics) and ``dynamics`` or ``config.dynamics``; for a library other than the regimes with no dynamics
+    given, the dynamics from the root's motion over the start's frames (:func:`stranger_dynamics`)."""
+    from ..priors.library.regimes import RegimeLibrary
 
     if library is None:
-        library = default_regimes()
+        if config.library == "clip":
+            raise ArgumentError("library 'clip' (--learn-from-clip) needs a recording to learn from: clouds "
+                                "alone come with none (give --init CLIP, or --fit-from CLIP, or a prior library)")
+        config = replace(config, dynamics=None)
+        _, library, _ = resolve_prior_source(config)
+    else:
+        library = resolve_library(library)
+    if dynamics is None:
+        dynamics = config.dynamics
     if dynamics is None and not isinstance(library, RegimeLibrary):
         dynamics = stranger_dynamics(init.diagnostics.get("root_step_m"), frame_time)
     return library, dynamics
 
 
-def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: str = "auto", camera_centre=None,
+def track_points(frames, *, config: TrackConfig | None = None, seed=0, skin: str = "auto", camera_centre=None,
                  up: str | None = None, max_points: int | None = None, init_frames: int = 5, truth=None,
                  name: str = "points", source: str | None = None, frame_time: float = 1.0 / 30.0,
                  init_options: dict | None = None, initialisation=None, learn_from: Clip | None = None,
@@ -119,7 +132,7 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
     Parameters
     ----------
     frames : list of (K_t, 3) clouds, metres, input frame
-    config : the filter's settings (prior, particles, σ, τ ...)
+    config : the settings (default ``TrackConfig()``, what ``artrack track`` runs)
     seed : seed of the initialisation and the filter
     skin : "auto" (half with a camera centre, else full), "half" or "full"
     camera_centre : (3,) metres in the input frame, or None (unknown)
@@ -142,6 +155,7 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
     """
     from ..initialisation.start import initialise
 
+    config = TrackConfig() if config is None else config
     depth_noise = check_depth_noise(depth_noise)
     frames = list(frames)
     if len(frames) < 2:
@@ -160,7 +174,7 @@ def track_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: s
     if learn_from is not None:
         result = run_tracking(clip, config, track_seq, learn_from=learn_from, progress=progress)
     else:
-        library, dynamics = _library_and_dynamics(library, dynamics, init, frame_time)
+        library, dynamics = _library_and_dynamics(config, library, dynamics, init, frame_time)
         result = run_tracking(clip, config, track_seq, library=library, dynamics=dynamics, progress=progress)
     d = init.diagnostics
     result.metrics["initialisation"] = {
@@ -183,7 +197,7 @@ def _canonical_clip(init, clouds, camera_centre, *, name, truth, frame_time, sou
                 frame_time=frame_time, source=source, recorded=None, skin=skin, depth_noise=depth_noise)
 
 
-def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, skin: str = "auto",
+def tracker_from_points(frames, *, config: TrackConfig | None = None, seed=0, skin: str = "auto",
                         camera_centre=None, up: str | None = None, max_points: int | None = None,
                         init_frames: int = 5, frame_time: float = 1.0 / 30.0, library=None,
                         dynamics: str | None = None, source: str | None = None, init_options: dict | None = None,
@@ -207,8 +221,9 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
     from ..initialisation.start import initialise
     from ..priors.library.regimes import RegimeLibrary
     from .likelihood_settings import head_extension, ray_noise, trunk_prior, weigh_trunk
-    from .run import make_likelihood, make_tracker, resolve_library
+    from .run import make_likelihood, make_tracker
 
+    config = TrackConfig() if config is None else config
     depth_noise = check_depth_noise(depth_noise)
     frames = list(frames)
     if not frames:
@@ -218,8 +233,7 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
     init_seq, track_seq = np.random.SeedSequence(seed).spawn(2)
     init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre, up=up,
                       frames=init_frames, source=source, **(init_options or {}))
-    library, dynamics = _library_and_dynamics(library, dynamics, init, frame_time)
-    library = resolve_library(library)
+    library, dynamics = _library_and_dynamics(config, library, dynamics, init, frame_time)
     if isinstance(library, RegimeLibrary) and library.choice != "mixture":
         # two regimes, for a tracker that sees one frame at a time: by the root's speed over the start's frames
         regime = "moving" if _walks(init.diagnostics.get("root_step_m"), frame_time) else "standing"
@@ -238,58 +252,75 @@ def tracker_from_points(frames, *, config: TrackConfig = TrackConfig(), seed=0, 
     return tracker, init
 
 
-# --------------------------------------------------------------------------- simulated strangers
-def _rot_y(deg):
-    a = np.deg2rad(deg)
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+def track_recorded(sequence, init, *, config: TrackConfig | None = None, seed=0, init_frame: int = 0,
+                   frames: int | None = None, fit_from=None, depth_noise: float | None = None, progress=None):
+    """Track recorded point clouds started from frame ``init_frame`` of the recording ``init``; returns
+    ``(result, clip)``.
 
-
-def simulate_stranger(bvh, *, scale: float = 1.0, turn_deg: float = 0.0, shift=(0.0, 0.0, 0.0), frames: int = 16,
-                      points: int = 1000, cameras: int = 1, floor: bool = False, sensor_seed: int = 0,
-                      start: int = 0) -> dict:
-    """A shared clip's recorded body made a stranger: scaled, turned, moved, filmed.
-
-    The recorded positions of the tracking model's points are scaled by
-    ``scale`` about the root's floor point at frame 0, turned ``turn_deg``
-    about the vertical through it and moved by ``shift`` (m). ``cameras = 1``:
-    one stereo camera 3 m in front of the subject (its centre is returned);
-    ``cameras > 1``: that many cameras on a circle of 3 m around the subject
-    at 1.2 × chest height, their clouds merged and no camera centre (a fused
-    multi-camera cloud). ``floor``: keep the floor in the clouds (else it is
-    cropped, as fused Kinect clouds often are). Y is up.
-
-    Returns a dict: ``clouds`` (list of T (K_t, 3)), ``truth`` (T, L, 3)
-    end-effector positions, ``model`` (the true tracking model, scaled),
-    ``heading`` (rad, the true root heading at frame 0), ``camera_centre``
-    ((3,) or None), ``name``.
+    What ``artrack track --points FILE --init CLIP.bvh`` does: ``init`` (a path or
+    :class:`~artrack.core.motion.Motion`) gives the tracking model and the start pose, and, with
+    ``config.library == "clip"``, the prior's variances (the paper's protocol); ``fit_from`` (a path or
+    Motion) learns them from another recording; otherwise they come from ``config``'s prior library.
+    ``sequence``: a :class:`~artrack.io.pointclouds.PointCloudSequence` (its first ``frames`` frames).
+    Positions are in the clouds' frame (the recording's model is placed there by its start pose).
     """
-    from ..core.humans import ground_truth_positions
-    from ..simulation.sensor import StereoCamera, simulate_sequence, subject_frame
+    from .clip import prepare_clip, recorded_clip
 
-    clip = prepare_clip(bvh, frames, start=start, simulate=False)
-    model = clip.model
-    pos = ground_truth_positions(clip.recorded, model)
-    o = pos[0, 0].copy()
-    o[1] = 0.0
-    P = ((pos - o) * scale) @ _rot_y(turn_deg).T + o + np.asarray(shift, float)
-    true_model = model.replace(offsets=model.offsets * scale).with_radii(model.radii * scale)
-    heading = float(np.mod(clip.theta[0, model.dof_index("pelvis.Ry")] + np.deg2rad(turn_deg), 2 * np.pi))
-    opts = dict(floor=True, crop=None if floor else "auto", outliers=0.01)
-    seq = np.random.SeedSequence(sensor_seed)
-    if cameras == 1:
-        cams = [StereoCamera.looking_at(P, model.joint_names)]
-    else:
-        centre, forward, chest = subject_frame(P[0], model.joint_names)
-        target = np.array([centre[0], chest, centre[2]])
-        cams = []
-        for i in range(cameras):
-            a = 2 * np.pi * i / cameras
-            d = np.array([np.sin(a), 0.0, np.cos(a)])
-            cams.append(StereoCamera.from_look_at(target + 3.0 * d + [0.0, 0.2 * chest, 0.0], target))
-    per = [simulate_sequence(true_model, None, c, s, points, positions=P, **opts)
-           for c, s in zip(cams, seq.spawn(len(cams)))]
-    clouds = [np.concatenate([p[t] for p in per]) for t in range(len(P))]
-    return {"clouds": clouds, "truth": P[:, model.end_effectors], "model": true_model, "heading": heading,
-            "camera_centre": np.asarray(cams[0].centre, float) if cameras == 1 else None,
-            "name": os.path.splitext(os.path.basename(str(bvh)))[0] if bvh is not None else "default"}
+    config = TrackConfig() if config is None else config
+    if frames is not None:
+        sequence.frames = sequence.frames[:frames]
+        if sequence.truth is not None:
+            sequence.truth = sequence.truth[:frames]
+    clip, learn = recorded_clip(sequence, init, init_frame, depth_noise=depth_noise)
+    fit = None if fit_from is None else prepare_clip(fit_from, simulate=False)
+    learn_from, library, dynamics = resolve_prior_source(config, learn_from=fit, clip=learn)
+    result = run_tracking(clip, config, seed, learn_from=learn_from, library=library, dynamics=dynamics,
+                          progress=progress)
+    return result, clip
+
+
+class PointStream:
+    """Live tracking from point clouds, one frame at a time, with ``artrack track``'s defaults.
+
+    ``PointStream(first_frames)`` starts from the first clouds alone (:func:`tracker_from_points`: the
+    person, its size and its pose at frame 0, the skin, the prior); :meth:`push` tracks one more cloud and
+    returns its :class:`~artrack.filter.tracker.Estimate` with ``positions`` (J, 3) in the frame of the
+    clouds given (the tracker works in its canonical Y-up frame: :attr:`rotation` maps input to canonical,
+    ``p_canonical = rotation @ p_input``). The keywords are :func:`tracker_from_points`'s.
+
+    >>> stream = PointStream(clouds[:5], seed=0)              # doctest: +SKIP
+    >>> for cloud in camera: pose = stream.push(cloud)        # doctest: +SKIP
+    """
+
+    def __init__(self, first_frames, *, config: TrackConfig | None = None, seed=0, max_points: int | None = None,
+                 **options):
+        self.config = TrackConfig() if config is None else config
+        self.max_points, _ = _downsampled([], max_points)
+        self.tracker, self.initialisation = tracker_from_points(first_frames, config=self.config, seed=seed,
+                                                                max_points=max_points, **options)
+        self.frames = 0
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """(3, 3): the input frame's coordinates to the tracker's canonical ones."""
+        return self.initialisation.rotation
+
+    @property
+    def model(self):
+        """The tracking skeleton fitted to this person."""
+        return self.initialisation.model
+
+    def push(self, cloud):
+        """Track the next cloud ``(K, 3)`` metres (input frame); returns its estimate, positions in the input
+        frame. An empty or all-NaN cloud carries no evidence (the particles are only predicted)."""
+        from dataclasses import replace as _replace
+
+        from ..initialisation.person import voxel_downsample
+
+        pts = np.asarray(cloud, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise ArgumentError(f"a cloud must have shape (K, 3), got {pts.shape}")
+        small = voxel_downsample(pts, self.max_points) if len(pts) else np.zeros((0, 3))
+        est = self.tracker.step(self.initialisation.canonical_points(small))
+        self.frames += 1
+        return _replace(est, positions=est.positions @ self.rotation)

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..tracking.run import PRIOR_NAMES
+from ..tracking.config import PRIOR_NAMES
 from .sweep import PRIOR_STYLE, _save
 
 __all__ = ["study_figure", "write_study_figure"]

@@ -17,7 +17,7 @@ from pathlib import Path
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from ..tracking.run import PRIOR_NAMES
+from ..tracking.config import PRIOR_NAMES
 from ..io._files import atomic_path
 
 __all__ = ["fig4", "error_vs_time", "sensitivity_figure", "write_sweep_figures", "PRIOR_STYLE"]

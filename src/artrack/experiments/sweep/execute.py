@@ -69,7 +69,7 @@ def _prior_for(clip, key: RunKey, spec: SweepSpec, training):
         return fair.make_prior(training, key.prior, clip.model, clip.frame_time, factor=key.factor or None,
                                solver=spec.run_solver)
     if key.factor:
-        from ...tracking.run import learn_prior
+        from ...tracking.prior_source import learn_prior
 
         return fair.scaled_prior(learn_prior(key.prior, clip, solver=spec.run_solver), key.factor)
     return None
@@ -181,7 +181,7 @@ class SweepOutcome:
 
 
 def _prepare(spec: SweepSpec, path: str | None):
-    from ...tracking.run import prepare_clip
+    from ...tracking.clip import prepare_clip
 
     return prepare_clip(path, spec.frames, **spec.clip_options())
 

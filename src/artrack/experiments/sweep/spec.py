@@ -15,7 +15,7 @@ import numpy as np
 
 from ...errors import SweepError
 from ..._version import __version__
-from ...tracking.run import PAPER_PRIORS, PRIOR_NAMES, TrackConfig
+from ...tracking.config import PAPER_PRIORS, PRIOR_NAMES, TrackConfig
 
 
 CSV_COLUMNS = ("clip", "prior", "particles", "trial", "seed", "error_m", "smoothness_m", "seconds_per_frame",
@@ -168,8 +168,8 @@ class SweepSpec:
         return "lm" if self.protocol == "paper" else None
 
     def track_config(self, prior: str, particles: int) -> TrackConfig:
-        return TrackConfig(prior=prior, particles=int(particles), solver=self.run_solver, resampling=self.resampling,
-                           ess_threshold=self.ess_threshold, estimator=self.estimator)
+        return TrackConfig.paper(prior=prior, particles=int(particles), solver=self.run_solver,
+                                 resampling=self.resampling, ess_threshold=self.ess_threshold, estimator=self.estimator)
 
     def clip_options(self) -> dict:
         """The keywords of :func:`artrack.tracking.run.prepare_clip` this sweep films its clips with."""

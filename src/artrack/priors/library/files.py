@@ -12,7 +12,7 @@ import os
 from dataclasses import replace
 
 from ...errors import ArgumentError, LibraryError
-from .mixture import MIXTURE_FORMAT, MixtureLibrary, mixture_from_json
+from .mixture import MIXTURE_FORMAT, MixtureLibrary, default_mixture, mixture_from_json
 from .per_limb import PerLimbLibrary
 from .pooled import FORMAT as LIBRARY_FORMAT
 from .pooled import PriorLibrary, _validate, default_library, read_library_json

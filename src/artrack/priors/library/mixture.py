@@ -37,12 +37,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 
 from ...core.skeleton import Skeleton
 from ...errors import ArgumentError, LibraryError
 from ..state.mixture import SWITCHING, MixturePrior
-from .pooled import FORMAT as LIBRARY_FORMAT
 from .pooled import PriorLibrary, _to_json, _validate, fit_library, prepare_training, read_library_json
 
 __all__ = ["MixtureLibrary", "fit_mixture", "save_mixture", "mixture_from_json", "default_mixture", "MIXTURE_FORMAT",

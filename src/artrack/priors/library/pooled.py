@@ -66,7 +66,7 @@ from ...core.kinematics import forward_kinematics
 from ...core.motion import Motion
 from ...core.skeleton import TRANSLATION, Skeleton
 from ...errors import ArgumentError, LibraryError
-from ..state.dynamics import DYNAMICS, ConstantVelocityPrior, root_dofs, velocity_scope_dofs
+from ..state.dynamics import DYNAMICS, ConstantVelocityPrior, velocity_scope_dofs
 from ..learning import ANGLE_FLOOR, POSITION_FLOOR, dof_scales, end_effector_scales, recorded_end_effectors
 
 __all__ = ["PriorLibrary", "TrainingClip", "prepare_training", "fit_library", "save_library", "load_library",

@@ -40,6 +40,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...core.humans import LIMB_GROUPS
+from ...core.skeleton import Skeleton
 from ..base import check_rng, check_state, check_theta_prev
 from ...errors import ArgumentError
 
