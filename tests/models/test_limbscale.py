@@ -110,15 +110,16 @@ def test_the_filter_runs_it_and_records_the_source():
     assert np.isfinite(res.metrics["error_m"])
 
 
-def test_cli_prior_source():
-    from artrack.cli._common import prior_source
+def test_the_prior_source_with_per_limb_spread():
+    from artrack.tracking.config import TrackConfig
+    from artrack.tracking.prior_source import resolve_prior_source
 
-    _, lib, dyn = prior_source(per_limb=True)
+    _, lib, dyn = resolve_prior_source(TrackConfig(per_limb=True))
     assert isinstance(lib, PerLimbLibrary) and dyn == "constant-velocity"
-    _, lib, _ = prior_source(per_limb=False)
+    _, lib, _ = resolve_prior_source(TrackConfig(per_limb=False))
     assert not isinstance(lib, PerLimbLibrary)
     with pytest.raises(ArgumentError):
-        prior_source(learn_from_clip=True, per_limb=True)
+        TrackConfig(library="clip", per_limb=True)
 
 
 def test_bad_arguments():

@@ -87,19 +87,18 @@ def body_partitions(model) -> list:
 
 
 def _keep_outside(prior, part, before, after, state_before, state_after):
-    """``after`` with the DoFs outside ``part`` (and their velocities) as in ``before``."""
-    from ..priors.state.start import velocity_model
-
+    """``after`` with the DoFs outside ``part`` (and the state columns that move with them: the prior's
+    ``state_dofs``) as in ``before``."""
     out = np.array(after, dtype=np.float64, copy=True)
     outside = np.setdiff1d(np.arange(out.shape[1]), part)
     out[:, outside] = before[:, outside]
     if state_after is None:
         return out, None
-    cv = velocity_model(prior)
-    cv = cv[0] if isinstance(cv, list) else cv
     st = np.array(state_after, dtype=np.float64, copy=True)
-    if cv is not None:
-        cols = np.flatnonzero(~np.isin(cv.dofs, part))
+    dofs = getattr(prior, "state_dofs", None)
+    if dofs is not None:
+        dofs = np.asarray(dofs)
+        cols = np.flatnonzero((dofs >= 0) & ~np.isin(dofs, part))
         st[:, cols] = np.asarray(state_before)[:, cols]
     return out, st
 

@@ -15,7 +15,7 @@ from scipy import special
 
 from ..io.bvh import Motion
 from ..core.skeleton import Skeleton
-from .base import check_rng, check_skeleton, check_theta_prev, check_variances
+from .base import FirstOrderPrior, check_rng, check_skeleton, check_theta_prev, check_variances
 from .learning import ANGLE_FLOOR, difference_variances, dof_scales
 from ..errors import ArgumentError
 
@@ -48,7 +48,7 @@ def truncated_normal(mu, sd, lower, upper, rng: np.random.Generator) -> np.ndarr
     return np.clip(mu + sd * z, lower, upper)
 
 
-class AngularPrior:
+class AngularPrior(FirstOrderPrior):
     """N(θ_{t-1}, diag(variances)) truncated to the joint limits.
 
     Parameters

@@ -1,7 +1,13 @@
 """What every motion prior offers: p(θ_t | θ_{t-1}) to sample from, and how it is checked.
 
-The particle filter sees a prior only through :class:`Prior`: ``sample`` moves
-N particles one frame. The three priors of the paper live in
+The particle filter sees a prior only through :class:`Prior`, and never tests
+its type: ``sample`` moves N particles one frame; ``init_state`` /
+``sample_state`` carry a per-particle state (a velocity, per-limb factors, a
+regime label) when ``state_dim`` > 0; ``diffuse`` moves the particles by the
+prior's own noise at a smaller scale (the annealed layers); ``state_dofs`` says
+which DoF each state column moves with (-1: the particle as a whole).
+:class:`FirstOrderPrior` gives a first-order prior with a noise ``std`` all of
+that but ``sample``. The three priors of the paper live in
 :mod:`.angular`, :mod:`.projected` and :mod:`.tangent`; each learns its
 diagonal variances from ground truth with ``from_motion`` (see
 :mod:`.learning`).
@@ -16,7 +22,7 @@ import numpy as np
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
 
-__all__ = ["Prior", "check_rng", "check_skeleton", "check_theta_prev", "check_variances"]
+__all__ = ["Prior", "FirstOrderPrior", "scaled", "check_rng", "check_skeleton", "check_theta_prev", "check_variances"]
 
 
 @runtime_checkable
@@ -29,9 +35,51 @@ class Prior(Protocol):
 
     name: str
     skeleton: Skeleton
+    #: columns of the per-particle state (0: a first-order prior, the paper's)
+    state_dim: int
+    #: (state_dim,) the DoF each state column moves with (-1: none), or None without state
+    state_dofs: np.ndarray | None
 
     def sample(self, theta_prev: np.ndarray, rng: np.random.Generator, return_info: bool = False):
-        ...
+        """(N, D) draws of θ_t given θ_{t-1} (a first-order prior; a second-order one uses ``sample_state``)."""
+
+    def init_state(self, particles: np.ndarray, rng: np.random.Generator):
+        """(N, state_dim) the state of N particles at the start, or None for a first-order prior."""
+
+    def diffuse(self, theta: np.ndarray, state, scale, rng: np.random.Generator):
+        """``(theta, state)``: every particle moved by the prior's noise at ``scale`` (no drift), within the
+        joint limits; the state (velocities) moved with it."""
+
+
+def scaled(prior, scale):
+    """A shallow copy of a first-order prior with ``std`` × ``scale`` (the prior's draw at that scale)."""
+    import copy
+
+    if not hasattr(prior, "std") or getattr(prior, "state_dim", 0):
+        raise ArgumentError(f"{type(prior).__name__} has no noise scale (a first-order prior with a std)")
+    s = np.asarray(scale, dtype=np.float64)
+    if not (np.all(np.isfinite(s)) and np.all(s > 0)):
+        raise ArgumentError(f"the diffusion scale must be finite and > 0, got {scale!r}")
+    b = copy.copy(prior)
+    b.std = np.asarray(prior.std) * s
+    return b
+
+
+class FirstOrderPrior:
+    """The state-free half of the protocol for a first-order prior that draws its noise as
+    ``std * standard_normal`` (the angular, projected, tangent and Brownian priors): no state, and the
+    diffusion at scale s is the prior's own draw with ``std`` × s, centred on the particle (a scalar s, or an
+    array broadcasting against ``std``: (K,) per variance, (N, K) per particle)."""
+
+    state_dim = 0
+    state_dofs = None
+
+    def init_state(self, particles, rng):
+        return None
+
+    def diffuse(self, theta, state, scale, rng):
+        th, _ = check_theta_prev(self.skeleton, theta, "theta")
+        return np.asarray(scaled(self, scale).sample(th, check_rng(rng)), dtype=np.float64), state
 
 
 def check_rng(rng) -> np.random.Generator:

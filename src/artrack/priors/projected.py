@@ -15,7 +15,7 @@ from ..manifold.projection import SOLVERS, project_offsets
 from ..manifold.projection import solver_options as _checked_options
 from ..core.skeleton import Skeleton
 from ._spatial import SpatialLearning
-from .base import check_rng, check_skeleton, check_theta_prev, check_variances
+from .base import FirstOrderPrior, check_rng, check_skeleton, check_theta_prev, check_variances
 from ..errors import ArgumentError
 
 __all__ = ["ProjectedPrior", "PRIOR_OPTIONS", "DEFAULT_SOLVER"]
@@ -39,7 +39,7 @@ PRIOR_OPTIONS = {"lm": dict(gtol=1e-4, ftol=1e-6), "steepest": dict(gtol=1e-4, f
 DEFAULT_SOLVER = "lm-fast"
 
 
-class ProjectedPrior(SpatialLearning):
+class ProjectedPrior(FirstOrderPrior, SpatialLearning):
     """Spatial Gaussian projected onto the skeleton's manifold.
 
     Parameters

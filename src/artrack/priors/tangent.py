@@ -22,7 +22,7 @@ import numpy as np
 from ..core.kinematics import end_effector_jacobian
 from ..core.skeleton import Skeleton
 from ._spatial import SpatialLearning
-from .base import check_rng, check_skeleton, check_theta_prev, check_variances
+from .base import FirstOrderPrior, check_rng, check_skeleton, check_theta_prev, check_variances
 from ..errors import ArgumentError
 
 __all__ = ["TangentPrior"]
@@ -30,7 +30,7 @@ __all__ = ["TangentPrior"]
 _RCOND = 1e-10
 
 
-class TangentPrior(SpatialLearning):
+class TangentPrior(FirstOrderPrior, SpatialLearning):
     """Gaussian in the tangent space of the pose manifold, mapped to angles by J⁺ and truncated.
 
     Parameters

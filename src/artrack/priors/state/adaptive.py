@@ -250,3 +250,14 @@ class AdaptivePrior:
         out = self.inner.sample(theta_prev, rng)
         self.last_info = getattr(self.inner, "last_info", None)
         return (out, self.last_info) if return_info else out
+
+    @property
+    def state_dofs(self):
+        """The inner prior's."""
+        return getattr(self.inner, "state_dofs", None)
+
+    def diffuse(self, theta, state, scale, rng):
+        """Its current (adapted) inner prior's diffusion, without observing anything."""
+        from ..diffusion import diffuse
+
+        return diffuse(self.inner, theta, state, scale, rng)

@@ -44,7 +44,7 @@ from ...core.skeleton import Skeleton
 from ..base import check_rng, check_state, check_theta_prev
 from ...errors import ArgumentError
 
-__all__ = ["ConstantVelocityPrior", "DYNAMICS", "root_dofs", "velocity_scope_dofs"]
+__all__ = ["ConstantVelocityPrior", "DYNAMICS", "root_dofs", "velocity_scope_dofs", "velocity_step"]
 
 #: the dynamics a library prior can have
 DYNAMICS = ("random-walk", "constant-velocity")
@@ -141,6 +141,21 @@ class ConstantVelocityPrior:
         self.last_info = getattr(self.base, "last_info", None)
         return (out, self.last_info) if return_info else out
 
+    @property
+    def state_dofs(self) -> np.ndarray:
+        """The DoF of each velocity column."""
+        return self.dofs
+
+    def diffuse(self, theta, state, scale, rng):
+        """The velocity takes a step of its own noise at ``scale``, ``v' = v + s · noise · ε``; the pose's
+        velocity DoFs move by the same ``v' − v`` (a changed velocity changes where the particle is this
+        frame, as a full step would), then the base prior's noise at ``scale``."""
+        th, _ = check_theta_prev(self.skeleton, theta, "theta")
+        centre, v = velocity_step(self, th, np.asarray(state, dtype=np.float64), self.noise, scale, check_rng(rng))
+        from ..diffusion import diffuse
+
+        return diffuse(self.base, centre, None, scale, rng)[0], v
+
 
 def velocity_scope_dofs(model: Skeleton, scope: str) -> np.ndarray:
     """Indices of the DoFs that carry a velocity in a library learned with ``velocity=scope``."""
@@ -151,3 +166,12 @@ def velocity_scope_dofs(model: Skeleton, scope: str) -> np.ndarray:
     legs = set(LIMB_GROUPS["left_leg"]) | set(LIMB_GROUPS["right_leg"])
     leg = np.array([i for i, n in enumerate(model.dof_names) if n.rsplit(".", 1)[0] in legs], dtype=np.int64)
     return np.union1d(root_dofs(model), leg).astype(np.int64)
+
+
+def velocity_step(vm, theta, v, noise, scale, rng):
+    """``(centre (N, D), v')`` after a velocity step of ``noise`` (N or 1, |C|) × ``scale`` about ``v``: the
+    velocity model ``vm``'s DoFs move by ``v' − v`` (clipped to the joint limits)."""
+    v2 = v + scale * noise * rng.standard_normal(v.shape)
+    th = np.array(theta, dtype=np.float64, copy=True)
+    th[:, vm.dofs] += v2 - v
+    return vm.skeleton.clip(th), v2

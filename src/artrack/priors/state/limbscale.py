@@ -184,3 +184,25 @@ class LimbScalePrior:
         out = self.base.sample(theta_prev, rng)
         self.last_info = getattr(self.base, "last_info", None)
         return (out, self.last_info) if return_info else out
+
+    @property
+    def state_dofs(self) -> np.ndarray:
+        """The velocity columns' DoFs, then -1 for each per-limb factor."""
+        head = np.zeros(0, np.int64) if self.velocity is None else np.asarray(self.velocity.dofs, np.int64)
+        return np.r_[head, np.full(self.n_factors, -1, np.int64)]
+
+    def diffuse(self, theta, state, scale, rng):
+        """The particle's own per-limb factors times ``scale`` (the factors do not drift within a frame), and
+        the velocity's noise times the particle's velocity factor and ``scale``."""
+        from .dynamics import velocity_step
+
+        th, _ = check_theta_prev(self.skeleton, theta, "theta")
+        rng = check_rng(rng)
+        st = np.array(state, dtype=np.float64, copy=True)
+        f = self.factors(st)
+        centre = th
+        if self.velocity is not None:
+            nv = self.n_velocity
+            centre, st[:, :nv] = velocity_step(self.velocity, th, st[:, :nv], self.velocity.noise * f[:, -1:],
+                                               scale, rng)
+        return self.draw(centre, scale * f[:, :self.n_groups], rng), st

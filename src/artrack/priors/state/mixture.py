@@ -144,3 +144,28 @@ class MixturePrior:
             out[idx] = self.components[k].sample(th[idx], rng)
         out = out[0] if single else out
         return (out, None) if return_info else out
+
+    @property
+    def state_dofs(self) -> np.ndarray:
+        """The components' state columns (they share one layout), then -1 for the label."""
+        inner = getattr(self.components[0], "state_dofs", None) if self.inner_dim else None
+        head = np.zeros(0, np.int64) if inner is None else np.asarray(inner, np.int64)
+        return np.r_[head, [-1]].astype(np.int64)
+
+    def diffuse(self, theta, state, scale, rng):
+        """Each particle diffused by its own component; the labels are kept."""
+        from ..diffusion import diffuse
+
+        th, _ = check_theta_prev(self.skeleton, theta, "theta")
+        rng = check_rng(rng)
+        st = np.array(state, dtype=np.float64, copy=True)
+        labels = self.labels(st)
+        out = np.empty_like(th)
+        for k in np.unique(labels):
+            idx = np.flatnonzero(labels == k)
+            comp = self.components[k]
+            if self.inner_dim:
+                out[idx], st[idx, :-1] = diffuse(comp, th[idx], st[idx, :-1], scale, rng)
+            else:
+                out[idx] = diffuse(comp, th[idx], None, scale, rng)[0]
+        return out, st
