@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 
-.PHONY: demo test lint bench clean browser library
+.PHONY: demo test lint bench clean browser library docs
 
 $(BIN)/artrack: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -14,7 +14,7 @@ $(BIN)/artrack: pyproject.toml
 demo: $(BIN)/artrack
 	$(BIN)/artrack demo --out demo-output
 
-test: lint browser
+test: lint browser docs
 	$(BIN)/python -m pytest -q -n 2
 
 # headless Chromium for the browser tests of the viewer (tests/viz): installed from the Debian package when it
@@ -33,6 +33,15 @@ browser:
 lint: $(BIN)/artrack
 	$(BIN)/lint-imports
 	$(BIN)/ruff check src tests
+
+# the documentation site (mkdocs.yml: docs/ and the API reference from the docstrings) in build/site; every
+# warning (a broken link, a missing page or module) fails the build
+$(BIN)/mkdocs: pyproject.toml $(BIN)/artrack
+	$(BIN)/python -m pip install --quiet -e ".[docs]"
+	touch $@
+
+docs: $(BIN)/mkdocs
+	$(BIN)/mkdocs build --strict --quiet --site-dir build/site
 
 bench: $(BIN)/artrack
 	$(BIN)/python -m pip install --quiet -e ".[test,bench]"

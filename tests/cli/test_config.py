@@ -19,7 +19,17 @@ from artrack.errors import ConfigError
 
 runner = CliRunner()
 TIMING = {"seconds_per_frame", "fps", "stage_ms"}
-SMALL = ["--frames", "6", "--points", "200", "-n", "20", "--quiet"]
+SMALL = ["--frames", "6", "--sim-points", "200", "-n", "20", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def clip(tmp_path_factory):
+    """The built-in motion as a BVH file (``artrack track`` takes a clip)."""
+    from artrack import default_motion, write_bvh
+
+    path = tmp_path_factory.mktemp("clip") / "builtin.bvh"
+    write_bvh(path, default_motion())
+    return str(path)
 
 
 def _track(*args):
@@ -32,14 +42,14 @@ def _metrics(folder):
     return json.loads((folder / "metrics.json").read_text())
 
 
-def test_flags_to_config_toml_to_the_same_run_bit_for_bit(tmp_path):
+def test_flags_to_config_toml_to_the_same_run_bit_for_bit(tmp_path, clip):
     first = tmp_path / "first"
-    _track(*SMALL, "--prior", "angular", "--seed", "7", "--sensor-seed", "3", "--sigma", "0.12",
+    _track(clip, *SMALL, "--prior", "angular", "--seed", "7", "--sensor-seed", "3", "--sigma", "0.12",
            "--scale", "neck.Rx=0.5", "--out", str(first))
     cfg = tomllib.loads((first / "config.toml").read_text())
     assert cfg["prior"] == "angular" and cfg["seed"] == 7 and cfg["sensor-seed"] == 3
     assert cfg["sigma"] == 0.12 and cfg["scale"] == ["neck.Rx=0.5"] and cfg["particles"] == 20
-    assert cfg["out"] == str(first.resolve())                      # paths absolute
+    assert cfg["out"] == str(first.resolve()) and cfg["bvh"] == clip  # paths absolute
     assert {"tau", "resampling", "estimator", "start", "ess-threshold"} <= set(cfg)  # the defaults too
     again = tmp_path / "again"
     _track("--config", str(first / "config.toml"), "--out", str(again))
@@ -53,9 +63,9 @@ def test_flags_to_config_toml_to_the_same_run_bit_for_bit(tmp_path):
     assert {k: v for k, v in cfg2.items() if k != "out"} == {k: v for k, v in cfg.items() if k != "out"}
 
 
-def test_flags_override_the_file_and_underscore_keys_work(tmp_path):
+def test_flags_override_the_file_and_underscore_keys_work(tmp_path, clip):
     conf = tmp_path / "run.toml"
-    conf.write_text('prior = "angular"\nparticles = 30\nsensor_seed = 2\nframes = 5\npoints = 200\n'
+    conf.write_text(f'bvh = "{clip}"\nprior = "angular"\nparticles = 30\nsensor_seed = 2\nframes = 5\nsim-points = 200\n'
                     f'out = "{tmp_path / "from-file"}"\nquiet = true\n')
     _track("--config", str(conf), "-n", "12", "--out", str(tmp_path / "flag"))
     m = _metrics(tmp_path / "flag")
@@ -116,8 +126,8 @@ def test_the_writer_reads_back_exactly():
 def test_sweep_takes_a_config_and_writes_its_own(tmp_path):
     conf = tmp_path / "sweep.toml"
     out = tmp_path / "sw"
-    conf.write_text(f'bvh = ["default"]\nout = "{out}"\npriors = "angular"\nparticles = "8"\ntrials = 1\n'
-                    'frames = 4\npoints = 150\nworkers = 1\nquiet = true\n')
+    conf.write_text(f'bvh = ["default"]\nout = "{out}"\nprior = "angular"\nparticles = "8"\ntrials = 1\n'
+                    'frames = 4\nsim-points = 150\nworkers = 1\nquiet = true\n')
     dry = runner.invoke(app, ["sweep", "--config", str(conf), "--dry-run"])
     assert dry.exit_code == 0, dry.output
     assert dry.output.count("angular") == 1 and "1 runs: 0 done, 1 pending" in dry.output
@@ -125,8 +135,68 @@ def test_sweep_takes_a_config_and_writes_its_own(tmp_path):
     assert res.exit_code == 0, res.output
     written = tomllib.loads((out / "config.toml").read_text())
     assert (out / "sweep.json").is_file()
-    assert written["priors"] == "angular" and written["particles"] == "8" and written["bvh"] == ["default"]
+    assert written["prior"] == "angular" and written["particles"] == "8" and written["bvh"] == ["default"]
+    assert written["sim-points"] == 150 and written["depth-noise-factor"] == 1.0
     assert written["out"] == str(out.resolve()) and written["gt-particles"] == 10000  # defaults too
     # the written file repeats the same sweep: everything is already done
     again = runner.invoke(app, ["sweep", "--config", str(out / "config.toml"), "--dry-run"])
     assert again.exit_code == 0 and "1 runs: 1 done, 0 pending" in again.output, again.output
+
+
+@pytest.mark.parametrize("text, words", [
+    ('priors = "angular"\n', ["key 'priors'", "now 'prior'", "--prior"]),
+    ("points = 300\n", ["key 'points'", "now 'sim-points'"]),
+    ("depth-noise = 3.0\n", ["key 'depth-noise'", "now 'depth-noise-factor'"]),
+    ('prior = "angular,gaussian"\n', ["key 'prior'", "gaussian"]),
+    ('particles = "10,0"\n', ["key 'particles'", "[1, 100000]", "got 0"]),
+    ('solver = "newton"\n', ["key 'solver'", "lm-fast", "'newton'"]),
+    ("workers = 0\n", ["key 'workers'", "at least 1"]),
+])
+def test_a_sweep_config_of_an_earlier_version_or_with_bad_values_is_refused(tmp_path, text, words):
+    conf = tmp_path / "old.toml"
+    conf.write_text(f'bvh = ["default"]\nout = "{tmp_path / "sw"}"\n' + text)
+    res = runner.invoke(app, ["sweep", "--config", str(conf), "--dry-run"])
+    assert res.exit_code == 2, res.output
+    assert str(conf) in res.output and "Traceback" not in res.output
+    for w in words:
+        assert w in res.output, res.output
+    assert not (tmp_path / "sw").exists()
+
+
+def test_a_track_config_with_points_as_a_count_names_sim_points(tmp_path):
+    for value in ("1000", '"1000"'):  # an integer, or the string earlier versions wrote
+        conf = tmp_path / "old.toml"
+        conf.write_text(f"points = {value}\n")
+        res = runner.invoke(app, ["track", "--config", str(conf), "--out", str(tmp_path / "run")])
+        assert res.exit_code == 2, res.output
+        assert "key 'points'" in res.output and "'sim-points'" in res.output, res.output
+    assert not (tmp_path / "run").exists()
+
+
+def test_study_writes_a_config_that_it_reads_back(tmp_path, monkeypatch):
+    """``study --config OUT/config.toml`` repeats the study: the keys are the study's options."""
+    from artrack.experiments import study as st
+
+    calls = []
+
+    def fake_run_study(base, names, out, **kw):
+        calls.append((base, names))
+        out.mkdir(parents=True, exist_ok=True)
+        return {}
+
+    monkeypatch.setattr(st, "run_study", fake_run_study)
+    monkeypatch.setattr("artrack.cli.sweep._figures", lambda spec, out: None)
+    monkeypatch.setattr("artrack.viz.study.write_study_figure", lambda specs, out: None)
+    clips = []
+    for n in ("a", "b"):
+        (tmp_path / f"{n}.bvh").write_text("HIERARCHY\n")
+        clips.append(str(tmp_path / f"{n}.bvh"))
+    out = tmp_path / "study"
+    res = runner.invoke(app, ["study", *clips, "-o", str(out), "--conditions", "baseline,15hz", "--prior",
+                              "angular", "-n", "4", "-t", "5", "--trials", "1", "-q"])
+    assert res.exit_code == 0, res.output
+    written = tomllib.loads((out / "config.toml").read_text())
+    assert written["conditions"] == "baseline,15hz" and written["prior"] == "angular" and written["frames"] == 5
+    res = runner.invoke(app, ["study", "--config", str(out / "config.toml")])
+    assert res.exit_code == 0, res.output
+    assert calls[0] == calls[1] and calls[0][1] == ("baseline", "15hz")

@@ -38,7 +38,7 @@ def test_a_bug_is_one_line_and_exit_1_unless_debug(capsys, monkeypatch):
     def broken(*a, **k):
         raise ZeroDivisionError("a bug")
 
-    monkeypatch.setattr("artrack.tracking.run.prepare_clip", broken)
+    monkeypatch.setattr("artrack.tracking.clip.prepare_clip", broken)
     code, text = _run(capsys, "covariance")
     assert code == 1, text
     assert "internal error: ZeroDivisionError: a bug" in text and "Traceback" not in text

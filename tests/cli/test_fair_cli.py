@@ -13,7 +13,7 @@ runner = CliRunner()
 
 def test_track_with_the_brownian_prior(tmp_path, wave_path):
     r = runner.invoke(app, ["track", str(wave_path), "--prior", "brownian", "--frames", "3", "--particles", "6",
-                            "--points", "100", "--out", str(tmp_path / "run"), "-q"])
+                            "--sim-points", "100", "--out", str(tmp_path / "run"), "-q"])
     assert r.exit_code == 0, r.output
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert m["prior"] == "brownian" and m["error_m"] > 0
@@ -22,8 +22,8 @@ def test_track_with_the_brownian_prior(tmp_path, wave_path):
 def test_fair_sweep_with_sensitivity_and_a_bad_protocol(tmp_path, data_dir):
     clips = [str(data_dir / "bandai" / f) for f in ("wave-both-hands_normal_001.bvh", "punch_normal_001.bvh")]
     out = tmp_path / "sweep"
-    args = ["sweep", *clips, "--out", str(out), "--protocol", "fair", "--priors", "angular,brownian",
-            "--particles", "4", "--trials", "1", "--frames", "5", "--points", "60", "--std-factors", "0.5,2",
+    args = ["sweep", *clips, "--out", str(out), "--protocol", "fair", "--prior", "angular,brownian",
+            "--particles", "4", "--trials", "1", "--frames", "5", "--sim-points", "60", "--std-factors", "0.5,2",
             "--workers", "1", "-q"]
     r = runner.invoke(app, args)
     assert r.exit_code == 0, r.output
@@ -34,7 +34,7 @@ def test_fair_sweep_with_sensitivity_and_a_bad_protocol(tmp_path, data_dir):
         assert (out / c / "sensitivity.png").is_file() and (out / c / "fair-library.json").is_file()
     assert len(list((out / "runs").glob("*__x*.json"))) == 2 * 2 * 2
     r = runner.invoke(app, ["sweep", *clips, "--out", str(tmp_path / "x"), "--protocol", "lenient"])
-    assert r.exit_code == 2 and "protocol must be one of" in r.output
+    assert r.exit_code == 2 and "--protocol" in r.output and "'lenient'" in r.output
 
 
 def test_bench_priors_section_reports_every_prior_and_the_ratios(monkeypatch, data_dir):

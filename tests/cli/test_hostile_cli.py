@@ -31,25 +31,42 @@ def _fails(args, *expect):
     return out
 
 
+@pytest.fixture(scope="module")
+def clip(tmp_path_factory):
+    """The built-in motion as a BVH file (``artrack track`` takes a clip)."""
+    from artrack import default_motion, write_bvh
+
+    path = tmp_path_factory.mktemp("clip") / "builtin.bvh"
+    write_bvh(path, default_motion())
+    return str(path)
+
+
+def _refused_by_the_parser(args, option):
+    """A value out of an option's range: Typer's usage error naming the option, exit 2, before any work."""
+    r = runner.invoke(app, args)
+    assert r.exit_code == 2, r.output
+    assert "Traceback" not in r.output and option in r.output and "--help' for help" in r.output, r.output
+    return r.output
+
+
 def _npy(arr) -> bytes:
     buf = io.BytesIO()
     np.save(buf, arr)
     return buf.getvalue()
 
 
-@pytest.mark.parametrize("opt, value, what", [("--sigma", "1e-300", "sigma"), ("--sigma", "nan", "sigma"),
-                                              ("--sigma", "100", "sigma"), ("--tau", "0", "tau"),
-                                              ("--tau", "-1", "tau"), ("--tau", "inf", "tau")])
-def test_track_refuses_unphysical_sigma_and_tau(tmp_path, opt, value, what):
+@pytest.mark.parametrize("opt, value", [("--sigma", "1e-300"), ("--sigma", "nan"), ("--sigma", "100"),
+                                        ("--tau", "0"), ("--tau", "-1"), ("--tau", "inf")])
+def test_track_refuses_unphysical_sigma_and_tau(tmp_path, opt, value):
     out = tmp_path / "run"
-    _fails(["track", "--frames", "3", opt, value, "--out", str(out), "-q"], what, "[0.0001, 10]")
+    _refused_by_the_parser(["track", "--frames", "3", opt, value, "--out", str(out), "-q"], opt)
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
-def test_track_refuses_a_run_that_does_not_fit_in_memory(tmp_path):
+def test_track_refuses_a_run_that_does_not_fit_in_memory(tmp_path, clip):
     out = tmp_path / "run"
-    msg = _fails(["track", "--frames", "3", "--particles", "100000000", "--out", str(out), "-q"], "memory",
-                 "--force", "100000000 particles")
+    msg = _fails(["track", clip, "--frames", "100000", "--particles", "100000", "--sim-points", "1000000",
+                  "--out", str(out), "-q"], "memory", "--force", "100000 particles")
     assert "GiB" in msg or "TiB" in msg
     assert not out.exists()
 
@@ -63,19 +80,19 @@ def test_memory_check_numbers():
     assert resources.available_memory() is None or resources.available_memory() > 0
 
 
-def test_track_refuses_a_non_run_out_folder_before_tracking(tmp_path):
+def test_track_refuses_a_non_run_out_folder_before_tracking(tmp_path, clip):
     out = tmp_path / "mine"
     out.mkdir()
     (out / "thesis.tex").write_text("precious")
-    _fails(["track", "--frames", "3", "--out", str(out), "-q"], "not a run folder", str(out))
+    _fails(["track", clip, "--frames", "3", "--out", str(out), "-q"], "not a run folder", str(out))
     assert (out / "thesis.tex").read_text() == "precious" and len(list(out.iterdir())) == 1
 
 
-def test_track_refuses_an_unwritable_out_before_tracking(tmp_path):
-    _fails(["track", "--frames", "3", "--out", "/proc/artrack-out", "-q"], "cannot write")
+def test_track_refuses_an_unwritable_out_before_tracking(tmp_path, clip):
+    _fails(["track", clip, "--frames", "3", "--out", "/proc/artrack-out", "-q"], "cannot write")
     f = tmp_path / "file"
     f.write_text("x")
-    _fails(["track", "--frames", "3", "--out", str(f / "run"), "-q"], "not a folder")
+    _fails(["track", clip, "--frames", "3", "--out", str(f / "run"), "-q"], "not a folder")
 
 
 def test_track_finds_a_bad_frame_time_before_tracking(tmp_path):
@@ -112,7 +129,10 @@ def test_track_on_a_truncated_points_file(tmp_path):
 def test_simulate_output_must_be_npz_and_writable(tmp_path):
     _fails(["simulate", "nope.bvh", "--out", str(tmp_path / "x.dat")], ".npz")
     _fails(["simulate", "nope.bvh", "--out", "/proc/x.npz"], "cannot write")
-    _fails(["simulate", "nope.bvh", "--points", "2000000000", "--out", str(tmp_path / "x.npz")])
+    _refused_by_the_parser(["simulate", "nope.bvh", "--sim-points", "2000000000", "--out", str(tmp_path / "x.npz")],
+                           "--sim-points")
+    _fails(["simulate", "nope.bvh", "--sim-points", "1000000", "-t", "100000", "--out", str(tmp_path / "x.npz")],
+           "memory", "--force")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -149,8 +169,8 @@ def test_sweep_refuses_orphan_runs_and_memory(tmp_path):
             "--dry-run"], "--adopt")
     assert sorted(p.name for p in out.iterdir()) == ["runs"]
     out2 = tmp_path / "big"
-    _fails(["sweep", "default", "--out", str(out2), "--particles", "100000000", "--trials", "1", "--frames", "3",
-            "--workers", "2", "-q"], "memory", "2 workers")
+    _fails(["sweep", "default", "--out", str(out2), "--particles", "100000", "--trials", "1", "--frames", "100000",
+            "--sim-points", "1000000", "--workers", "2", "-q"], "memory", "2 workers")
     assert not out2.exists()
     _fails(["sweep", "default", "--out", str(out2), "--particles", "10", "--trials", "1", "--frames", "3",
             "--scheduler", "tcp://nohost", "-q"], "address like")

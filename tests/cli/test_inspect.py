@@ -74,11 +74,11 @@ def test_inspect_partial_mapping_and_a_joint_map_file(tmp_path):
     assert rep["mapping"]["l_shoulder"] == {"joint": "L_bone_A", "how": "user"}
     # the same file drives a command that builds the tracking model
     out = tmp_path / "pts.npz"
-    r = runner.invoke(app, ["simulate", str(p), "--frames", "1", "--points", "50", "--joint-map", str(jm),
+    r = runner.invoke(app, ["simulate", str(p), "--frames", "1", "--sim-points", "50", "--joint-map", str(jm),
                             "--out", str(out)])
     assert r.exit_code == 0, r.output
     assert np.load(out, allow_pickle=False)["truth"].shape[:2] == (1, 16)
-    r = runner.invoke(app, ["simulate", str(p), "--frames", "1", "--points", "50", "--out", str(out)])
+    r = runner.invoke(app, ["simulate", str(p), "--frames", "1", "--sim-points", "50", "--out", str(out)])
     assert r.exit_code == 2 and "cannot map skeleton" in r.output and "--joint-map" in r.output
 
 
@@ -117,7 +117,7 @@ def test_inspect_malformed_file_is_a_clean_error(tmp_path):
 def test_commands_print_bvh_warnings_as_lines(tmp_path):
     p = write(tmp_path, make_bvh("secondlife", unit="inch", frames=2, trailing=("3 1 9 99",)))
     out = tmp_path / "pts.npz"
-    r = runner.invoke(app, ["simulate", str(p), "--frames", "1", "--points", "30", "--out", str(out)])
+    r = runner.invoke(app, ["simulate", str(p), "--frames", "1", "--sim-points", "30", "--out", str(out)])
     assert r.exit_code == 0, r.output
     assert f"warning: {p}:" in r.output and "more frame lines than the 2 declared" in r.output
     assert "BVHWarning" not in r.output

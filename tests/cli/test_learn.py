@@ -1,4 +1,4 @@
-"""``artrack learn`` and ``artrack track --priors``/the bundled library, end to end on shared clips."""
+"""``artrack learn`` and ``artrack track --library``/the bundled library, end to end on shared clips."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from artrack.priors.library.pooled import load_library
 runner = CliRunner()
 
 
-def test_learn_then_track_with_priors(data_dir, tmp_path):
+def test_learn_then_track_with_the_library(data_dir, tmp_path):
     clips = [str(data_dir / "bandai" / f) for f in ("bye_normal_001.bvh", "raise-up-both-hands_normal_001.bvh")]
     lib_path = tmp_path / "priors.json"
     r = runner.invoke(app, ["learn", *clips, "--out", str(lib_path), "--no-calibrate", "--quiet",
@@ -24,9 +24,9 @@ def test_learn_then_track_with_priors(data_dir, tmp_path):
     lib = load_library(lib_path)
     assert [c["name"] for c in lib.provenance["clips"]] == ["bye_normal_001", "raise-up-both-hands_normal_001"]
     assert lib.provenance["attribution"] == ["Bandai Namco Research Motion Dataset, CC BY-NC 4.0"]
-    for extra, source in ((["--priors", str(lib_path)], f"library:{lib_path} (2 clips)"),
+    for extra, source in ((["--library", str(lib_path)], f"library:{lib_path} (2 clips)"),
                           ([], "regimes:artrack-"),
-                          (["--pooled"], "library:artrack-"),
+                          (["--limb-spread", "pooled"], "library:artrack-"),
                           (["--learn-from-clip"], "clip:")):
         out = tmp_path / ("run" + "".join(extra).replace("/", "_")[-20:])
         r = runner.invoke(app, ["track", clips[1], "-n", "12", "-t", "4", "--prior", "angular", "-q",
@@ -35,7 +35,8 @@ def test_learn_then_track_with_priors(data_dir, tmp_path):
         m = json.loads((out / "metrics.json").read_text())
         assert m["prior_source"].startswith(source)
         # the default regimes: a person raising both hands in place gets the in-place random walk
-        assert m["dynamics"] == ("constant-velocity" if extra[:1] in (["--priors"], ["--pooled"]) else "random-walk")
+        assert m["dynamics"] == ("constant-velocity" if extra[:1] in (["--library"], ["--limb-spread"])
+                                 else "random-walk")
         assert ("regime" in m) == (extra == [])
         assert m["camera_placement"]["mode"] == "front" and m["out_of_view_frames"] == []
         if not extra:  # the bundled two regimes: a person raising both hands stands
@@ -48,7 +49,7 @@ def test_learn_then_track_with_priors(data_dir, tmp_path):
             assert m["trunk_prior"]["dofs"] == ["spine.Rx", "spine.Rz", "spine.Ry",  # + the hips' abduction, twist
                                                 "l_hip.Rz", "l_hip.Ry", "r_hip.Rz", "r_hip.Ry"]
             assert all(s >= 0.05 for s in m["trunk_prior"]["std_rad"])
-        if extra[:1] == ["--priors"]:
+        if extra[:1] == ["--library"]:
             np.testing.assert_allclose(m["trunk_prior"]["mean_rad"], np.round(lib.trunk_prior.mean, 4))
     off = tmp_path / "off"
     r = runner.invoke(app, ["track", clips[1], "-n", "12", "-t", "4", "-q", "--trunk", "off", "-o", str(off)])
@@ -64,14 +65,14 @@ def test_bad_library_is_a_clean_error(data_dir, tmp_path):
     bad.write_text('{"format": "artrack-prior-library", "format_version": 7}')
     clip = str(data_dir / "bandai" / "raise-up-both-hands_normal_001.bvh")
     r = runner.invoke(app, ["track", clip, "-n", "4", "-t", "3", "-q", "-o", str(tmp_path / "r"),
-                            "--priors", str(bad)])
+                            "--library", str(bad)])
     assert r.exit_code == 2 and "bad.json" in r.output and "format version 7" in r.output
     r = runner.invoke(app, ["track", clip, "-n", "4", "-t", "3", "-q", "-o", str(tmp_path / "r"),
                             "--learn-from-clip", "--dynamics", "constant-velocity"])
     assert r.exit_code == 2 and "library" in r.output
 
 
-@pytest.mark.parametrize("flags", [["--learn-from-clip", "--priors", "x.json"]])
+@pytest.mark.parametrize("flags", [["--learn-from-clip", "--library", "x.json"]])
 def test_one_prior_source_at_a_time(data_dir, tmp_path, flags):
     clip = str(data_dir / "bandai" / "raise-up-both-hands_normal_001.bvh")
     r = runner.invoke(app, ["track", clip, "-q", "-o", str(tmp_path / "r"), *flags])

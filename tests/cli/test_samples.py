@@ -16,7 +16,7 @@ runner = CliRunner()
 
 def test_samples_all_default_motion(tmp_path):
     out, js = tmp_path / "fig.png", tmp_path / "fig.json"
-    r = runner.invoke(app, ["samples", "--prior", "all", "--n", "12", "--out", str(out), "--json", str(js)])
+    r = runner.invoke(app, ["samples", "--prior", "all", "--count", "12", "--out", str(out), "--json-out", str(js)])
     assert r.exit_code == 0, r.output
     assert out.stat().st_size > 10_000
     data = json.loads(js.read_text())
@@ -34,8 +34,8 @@ def test_samples_all_default_motion(tmp_path):
 def test_samples_real_clip_with_scales(tmp_path, data_dir):
     clip = data_dir / "bandai" / "wave-both-hands_normal_001.bvh"
     js = tmp_path / "p.json"
-    base = ["samples", "--prior", "projected", "--n", "40", "--bvh", str(clip), "--frame", "100",
-            "--out", str(tmp_path / "p.png"), "--json", str(js)]
+    base = ["samples", str(clip), "--prior", "projected", "--count", "40", "--frame", "100",
+            "--out", str(tmp_path / "p.png"), "--json-out", str(js)]
     r = runner.invoke(app, base)
     assert r.exit_code == 0, r.output
     free = json.loads(js.read_text())["projected"]["chains"]["left_leg"][-1]["std_m"]
@@ -46,14 +46,23 @@ def test_samples_real_clip_with_scales(tmp_path, data_dir):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--n", "0"], "--n must be at least 1"),
-    (["--prior", "gaussian"], "--prior must be one of"),
+    (["--count", "0"], "--count"),
+    (["--prior", "gaussian"], "--prior"),
     (["--frame", "100000"], "--frame must be in"),
+    (["--frame", "-1"], "--frame"),
     (["--scale", "l_ankle=-2"], "FACTOR must be"),
     (["--scale", "nose=0.5"], "unknown names"),
-    (["--bvh", "/nonexistent/clip.bvh"], "error"),
+    (["/nonexistent/clip.bvh"], "error"),
 ])
 def test_samples_bad_arguments(tmp_path, args, message):
     r = runner.invoke(app, ["samples", "--out", str(tmp_path / "x.png")] + args)
     assert r.exit_code == 2
     assert message in r.output
+
+
+def test_samples_takes_a_list_of_priors(tmp_path):
+    js = tmp_path / "two.json"
+    r = runner.invoke(app, ["samples", "--prior", "tangent,angular", "--count", "5", "-o", str(tmp_path / "two.png"),
+                            "--json-out", str(js)])
+    assert r.exit_code == 0, r.output
+    assert list(json.loads(js.read_text())) == ["tangent", "angular"]

@@ -21,7 +21,7 @@ from ..conftest import needs_data
 runner = CliRunner()
 pytestmark = needs_data
 
-SMALL = ["--particles", "10,20", "--trials", "2", "--frames", "20", "--points", "300", "--quiet"]
+SMALL = ["--particles", "10,20", "--trials", "2", "--frames", "20", "--sim-points", "300", "--quiet"]
 
 
 @pytest.fixture(scope="module")
@@ -134,15 +134,15 @@ def test_dry_run_lists_the_tasks_and_writes_nothing(clip_path, tmp_path):
 
 def test_other_settings_into_the_same_folder_are_refused(small_sweep, clip_path):
     res = runner.invoke(app, ["sweep", clip_path, "--out", str(small_sweep), "--particles", "10,20", "--trials",
-                              "2", "--frames", "25", "--points", "300", "--quiet"])
+                              "2", "--frames", "25", "--sim-points", "300", "--quiet"])
     assert res.exit_code == 2
     assert "holds a sweep made with other settings (frames: 20 there, 25 now)" in res.output
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--priors", "angular,gaussian"], "priors must be among"),
+    (["--prior", "angular,gaussian"], "got 'gaussian'"),
     (["--particles", "10,x"], "comma-separated integers"),
-    (["--ground-truth", "truth"], "ground truth must be one of"),
+    (["--ground-truth", "truth"], "'truth'"),
 ])
 def test_bad_arguments_are_clear_errors(clip_path, tmp_path, args, message):
     res = runner.invoke(app, ["sweep", clip_path, "--out", str(tmp_path / "x"), "--quiet", *args])
@@ -158,8 +158,8 @@ def test_missing_clip_is_a_clear_error(tmp_path):
 def test_pseudo_ground_truth_sweep(clip_path, tmp_path):
     """--ground-truth pf: a projected-prior filter's estimate is the truth; the report says so, with its error."""
     out = tmp_path / "pf"
-    args = ["sweep", clip_path, "--out", str(out), "--priors", "angular,projected", "--particles", "10",
-            "--trials", "1", "--frames", "10", "--points", "200", "--ground-truth", "pf", "--gt-particles", "60",
+    args = ["sweep", clip_path, "--out", str(out), "--prior", "angular,projected", "--particles", "10",
+            "--trials", "1", "--frames", "10", "--sim-points", "200", "--ground-truth", "pf", "--gt-particles", "60",
             "--quiet", "--workers", "2"]
     res = runner.invoke(app, args)
     assert res.exit_code == 0, res.output
@@ -188,6 +188,6 @@ def test_existing_scheduler_gives_the_same_rows(small_sweep, clip_path, tmp_path
                       env={"NUMBA_NUM_THREADS": "1"}) as cluster:
         assert cluster.scheduler_address.startswith("tcp://")
         out = tmp_path / "remote"
-        _sweep(clip_path, out, "--scheduler", cluster.scheduler_address, "--priors", "angular")
+        _sweep(clip_path, out, "--scheduler", cluster.scheduler_address, "--prior", "angular")
     mine = [r for r in _no_timing(_rows(small_sweep)) if r["prior"] == "angular"]
     assert _no_timing(_rows(out)) == mine

@@ -14,7 +14,7 @@ runner = CliRunner()
 def test_layers_are_tracked_recorded_and_repeatable(data_dir, tmp_path):
     clip = str(data_dir / "bandai" / "wave-left-hand_normal_001.bvh")
     run = tmp_path / "run"
-    r = runner.invoke(app, ["track", clip, "-n", "12", "-t", "3", "--points", "200", "--prior", "angular",
+    r = runner.invoke(app, ["track", clip, "-n", "12", "-t", "3", "--sim-points", "200", "--prior", "angular",
                             "--layers", "2", "-q", "-o", str(run)])
     assert r.exit_code == 0, r.output
     metrics = json.loads((run / "metrics.json").read_text())
@@ -37,7 +37,7 @@ def test_a_bvh_clip_is_tracked_with_three_layers_by_default(data_dir, tmp_path):
 
     clip = str(data_dir / "bandai" / "wave-left-hand_normal_001.bvh")
     run = tmp_path / "run"
-    r = runner.invoke(app, ["track", clip, "-n", "8", "-t", "3", "--points", "200", "--prior", "angular", "-q",
+    r = runner.invoke(app, ["track", clip, "-n", "8", "-t", "3", "--sim-points", "200", "--prior", "angular", "-q",
                             "-o", str(run)])
     assert r.exit_code == 0, r.output
     metrics = json.loads((run / "metrics.json").read_text())
@@ -51,7 +51,7 @@ def test_a_bvh_clip_is_tracked_with_three_layers_by_default(data_dir, tmp_path):
 def test_partitioned_layers_from_the_command_line(data_dir, tmp_path):
     clip = str(data_dir / "bandai" / "wave-left-hand_normal_001.bvh")
     run = tmp_path / "run"
-    r = runner.invoke(app, ["track", clip, "-n", "8", "-t", "3", "--points", "200", "--prior", "angular", "-q",
+    r = runner.invoke(app, ["track", clip, "-n", "8", "-t", "3", "--sim-points", "200", "--prior", "angular", "-q",
                             "--partitioned", "-o", str(run)])
     assert r.exit_code == 0, r.output
     metrics = json.loads((run / "metrics.json").read_text())
@@ -67,7 +67,7 @@ def test_the_rays_are_weighed_by_the_cameras_noise_by_default_and_can_be_switche
     got = {}
     for rays in ("auto", "off"):
         run = tmp_path / rays
-        r = runner.invoke(app, ["track", clip, "-n", "8", "-t", "3", "--points", "200", "--rays", rays, "-q",
+        r = runner.invoke(app, ["track", clip, "-n", "8", "-t", "3", "--sim-points", "200", "--rays", rays, "-q",
                                 "-o", str(run)])
         assert r.exit_code == 0, r.output
         got[rays] = json.loads((run / "metrics.json").read_text())

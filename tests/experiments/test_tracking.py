@@ -60,7 +60,7 @@ def test_same_seed_bit_identical_and_seed_matters(short_clip):
 def test_streaming_api_equals_track_command(tmp_path, wave_path):
     out = tmp_path / "run"
     r = runner.invoke(app, ["track", str(wave_path), "--prior", "projected", "--particles", "64", "--frames", "12",
-                            "--points", "400", "--seed", "3", "--out", str(out), "--quiet", "--learn-from-clip"])
+                            "--sim-points", "400", "--seed", "3", "--out", str(out), "--quiet", "--learn-from-clip"])
     assert r.exit_code == 0, r.output
     saved = np.load(out / "estimate.npz")
     # the same run by hand, one frame at a time (with the command's default annealed layers and recovery)
@@ -95,7 +95,7 @@ def test_streaming_api_equals_track_command(tmp_path, wave_path):
 
 def test_track_recorded_point_clouds(tmp_path, wave_path):
     pts = tmp_path / "points.npz"
-    r = runner.invoke(app, ["simulate", str(wave_path), "--frames", "8", "--points", "300", "--out", str(pts)])
+    r = runner.invoke(app, ["simulate", str(wave_path), "--frames", "8", "--sim-points", "300", "--out", str(pts)])
     assert r.exit_code == 0, r.output
     out = tmp_path / "rec"
     r = runner.invoke(app, ["track", "--points", str(pts), "--init", str(wave_path), "--prior", "angular",
@@ -177,7 +177,7 @@ def test_fit_from_another_clip(tmp_path, wave_path, data_dir):
     for prior in ("angular", "tangent"):
         out = tmp_path / prior
         r = runner.invoke(app, ["track", str(wave_path), "--prior", prior, "--particles", "30", "--frames", "5",
-                                "--points", "200", "--fit-from", str(other), "--out", str(out), "--quiet"])
+                                "--sim-points", "200", "--fit-from", str(other), "--out", str(out), "--quiet"])
         assert r.exit_code == 0, r.output
         assert json.loads((out / "metrics.json").read_text())["frames"] == 5
     # the variances really come from the other clip

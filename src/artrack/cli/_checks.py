@@ -89,13 +89,14 @@ def check_writable_file(out: Path) -> None:
 
 
 def before_tracking(out: Path, particles: int, points: int | None, frames: int | None, bvh, force: bool) -> None:
-    """``artrack track``'s checks before reading anything: the output folder, and memory by the options."""
+    """``artrack track``'s checks before reading anything: the output folder, and memory by the options
+    (``points``: ``--sim-points``, None for recorded clouds)."""
     from ..io.rundir import check_out_dir
 
     check_out_dir(out)
     if points is not None:
         from ..tracking.resources import MAX_POINTS, check_count
-        check_count(points, "--points", MAX_POINTS)
+        check_count(points, "--sim-points", MAX_POINTS)
         T = frames if frames is not None else bvh_frames(bvh)
         check_track_memory(particles, points, T, force)
 

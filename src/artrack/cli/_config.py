@@ -17,12 +17,14 @@ command function's signature) (so options added to a
 command later are picked up with no edit here) and hands the values to click
 as the context's ``default_map``. Flags given on the command line therefore
 override the file, and the file overrides the built-in defaults. Values are
-checked against the parameter's annotation and bounds in the command's
-signature (an integer option takes a TOML integer, a ``min=1`` option a
-value of at least 1) and a wrong one is a
-:class:`~artrack.errors.ConfigError` naming the file and the key. Relative
-paths in a file are read like relative paths on the command line: from the
-current directory.
+checked against the parameter's annotation, bounds and choices in the
+command's signature (an integer option takes a TOML integer, a ``min=1``
+option a value of at least 1, a ``Literal`` one of its names, a
+comma-separated list option its :class:`~artrack.cli._options.Items`) and a
+wrong one is a :class:`~artrack.errors.ConfigError` naming the file and the
+key; so is a key of an earlier version (:data:`RENAMED`: ``priors``,
+``points`` as K, ...), which names the new one. Relative paths in a file are
+read like relative paths on the command line: from the current directory.
 
 :func:`resolved_config` is the other direction: every parameter of the
 running command with its final value (paths made absolute, options left at
@@ -49,6 +51,7 @@ from pathlib import Path
 import typer
 
 from ..errors import ConfigError
+from ._options import RUN, choices_of, items_of
 
 try:  # Typer >= 0.2x carries its own fork of click
     from typer._click.globals import get_current_context
@@ -73,6 +76,7 @@ class _Param:
     min: float | None
     max: float | None
     choices: tuple | None = None
+    items: object = None  # a comma-separated list option's :class:`~artrack.cli._options.Items`
 
 
 def _base(annotation):
@@ -88,6 +92,15 @@ def _base(annotation):
     if typing.get_origin(annotation) is typing.Annotated:
         annotation = typing.get_args(annotation)[0]
     return annotation, multi
+
+
+def _choices(kind) -> tuple | None:
+    """The values an ``Enum`` or ``Literal`` annotation allows (None for any other type)."""
+    if isinstance(kind, type) and issubclass(kind, enum.Enum):
+        return tuple(m.value for m in kind)
+    if typing.get_origin(kind) is typing.Literal:
+        return typing.get_args(kind)
+    return None
 
 
 def command_params(command) -> dict:
@@ -110,9 +123,9 @@ def command_params(command) -> dict:
         kind, multi = _base(ann)
         longs = [d for d in (getattr(info, "param_decls", None) or ()) if d.startswith("--")]
         key = longs[0][2:].split("/")[0] if isinstance(info, typer.models.OptionInfo) and longs else name
-        choices = tuple(m.value for m in kind) if isinstance(kind, type) and issubclass(kind, enum.Enum) else None
-        out[name] = _Param(name, key, kind if kind in (bool, int, float, Path) else (str if choices is None
-                           else kind), multi, info.min, info.max, choices)
+        choices = _choices(kind) or choices_of(info)
+        out[name] = _Param(name, key, kind if kind in (bool, int, float, Path) else str, multi, info.min, info.max,
+                           choices, items_of(info))
     return out
 
 
@@ -126,7 +139,7 @@ def _check_scalar(value, p: _Param, where: str):
     ok = {bool: isinstance(value, bool),
           int: isinstance(value, int) and not isinstance(value, bool),
           float: number,
-          # a plain string option also takes a number, as the command line does (--points 1000)
+          # a plain string option also takes a number, as the command line does (--scale-units 0.01)
           str: isinstance(value, str) or number,
           Path: isinstance(value, str)}.get(kind, isinstance(value, str))
     if not ok:
@@ -141,7 +154,33 @@ def _check_scalar(value, p: _Param, where: str):
         raise ConfigError(f"{where} must be at most {p.max}, got {value!r}")
     if p.choices is not None and value not in p.choices:
         raise ConfigError(f"{where} must be one of {', '.join(map(str, p.choices))}, got {value!r}")
+    if p.items is not None and p.items.problem(value) is not None:
+        raise ConfigError(f"{where} {p.items.problem(value)}")
     return value
+
+
+#: keys of earlier versions' config files, by command: ``{old key: (new key, test)}``; the old key is refused
+#: with the new one named when the command has the new key and the value passes ``test`` (None: any value).
+#: ``track --points`` was K (an integer) or a path and is now a path only.
+RENAMED = {
+    "sweep": {"priors": ("prior", None), "points": ("sim-points", None),
+              "depth-noise": ("depth-noise-factor", None)},
+    "study": {"priors": ("prior", None), "regimes": ("conditions", None)},
+    "track": {"priors": ("library", None),
+              "points": ("sim-points", lambda v: isinstance(v, int) or (isinstance(v, str) and v.isdigit()
+                                                                         and not os.path.exists(v)))},
+}
+
+
+def _renamed(path, command, key, value, params) -> None:
+    """Refuse an old key (see :data:`RENAMED`) with a message naming the new one."""
+    old = RENAMED.get(command.name or "", {}).get(key.replace("_", "-"))
+    if old is None:
+        return
+    new, test = old
+    if any(p.key == new for p in params.values()) and (test is None or test(value)):
+        raise ConfigError(f"{path}: key {key!r} is an option of earlier versions; it is now {new!r} "
+                          f"(artrack {command.name} --{new})")
 
 
 def load_config(path, command) -> dict:
@@ -165,6 +204,7 @@ def load_config(path, command) -> dict:
     out: dict = {}
     for key, value in data.items():
         where = f"{path}: key {key!r}"
+        _renamed(path, command, key, value, params)
         if key not in known:
             takes = ", ".join(p.key for p in params.values())
             raise ConfigError(f"{path}: unknown key {key!r} ({name} takes: {takes})")
@@ -197,7 +237,8 @@ def _load(ctx: typer.Context, param: typer.CallbackParam, value):
 
 def config_option():
     """The ``--config FILE.toml`` option; a command adds ``config: Path | None = config_option()``."""
-    return typer.Option(None, "--config", callback=_load, is_eager=True, dir_okay=False,
+    return typer.Option(None, "--config", callback=_load, is_eager=True, dir_okay=False, metavar="FILE",
+                        rich_help_panel=RUN,
                         help="Read every option from this TOML file (keys as the long options without dashes; "
                              "flags given here override it). Each run writes its own as config.toml.")
 

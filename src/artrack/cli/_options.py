@@ -34,13 +34,11 @@ import typer
 
 from ..errors import ArgumentError
 from ..experiments.generalise import FACTOR_CRITERIA, SETTINGS, STUDIES
-from ..experiments.study import REGIMES
 from ..experiments.sweep.spec import GROUND_TRUTHS, PROTOCOLS
 from ..manifold.projection import SOLVERS
 from ..priors.library.pooled import PRIOR_NAMES as LIBRARY_PRIORS
 from ..priors.library.pooled import VELOCITY_SCOPES
 from ..tracking.config import DYNAMICS_CHOICES, PAPER_PRIORS, PRIOR_NAMES
-from ..tracking.resources import MAX_PARTICLES, MAX_POINTS
 
 # --------------------------------------------------------------------------- help panels
 INPUT, SENSOR, PRIOR, FILTER, OUTPUT, RUN = "Input", "Sensor", "Prior", "Filter", "Output", "Run"
@@ -48,10 +46,15 @@ INPUT, SENSOR, PRIOR, FILTER, OUTPUT, RUN = "Input", "Sensor", "Prior", "Filter"
 PANELS = (INPUT, SENSOR, PRIOR, FILTER, OUTPUT, RUN)
 
 # --------------------------------------------------------------------------- ranges
-#: the largest seed (the sweep's run seeds are 63-bit: ``artrack.experiments.sweep.spec.run_seed``)
-MAX_SEED = 2 ** 63 - 1
+#: seeds are non-negative and unbounded above (the sweep's run seeds are 63-bit:
+#: ``artrack.experiments.sweep.spec.run_seed``); the only numeric options without a maximum
+UNBOUNDED = ("--seed", "--sensor-seed", "--seeds")
 #: frames of a clip (a frame index or a count); far above any recording, small enough to be a typo guard
 MAX_FRAMES = 10 ** 7
+#: particles of a filter and points a simulated frame: far above the paper's (1500 particles, 1000 points) and
+#: what a machine holds; the memory check (``artrack.tracking.resources``) refuses what does not fit below them
+MAX_PARTICLES = 100_000
+MAX_POINTS = 1_000_000
 MAX_TRIALS = 10_000
 MAX_WORKERS = 256
 
@@ -66,10 +69,6 @@ FactorCriterion = Literal[FACTOR_CRITERIA]
 VelocityScope = Literal[VELOCITY_SCOPES]
 Subsample = Literal["random", "voxel"]  # artrack.simulation.sensor.subsample's methods
 
-#: ``artrack samples --prior``: the paper's three priors (Fig. 2), ``all`` for the three panels
-SAMPLE_PRIORS = PAPER_PRIORS
-
-
 def option(default, *decls: str, help: str, panel: str, **kw) -> typer.models.OptionInfo:  # noqa: A002
     """``typer.Option`` with the help text and the panel required (the two things every option must have)."""
     if panel not in PANELS:
@@ -77,9 +76,9 @@ def option(default, *decls: str, help: str, panel: str, **kw) -> typer.models.Op
     return typer.Option(default, *decls, help=help, rich_help_panel=panel, **kw)
 
 
-def argument(default, *, help: str, panel: str = INPUT, **kw) -> typer.models.ArgumentInfo:  # noqa: A002
-    """``typer.Argument`` with its help text, listed in the Input panel."""
-    return typer.Argument(default, help=help, rich_help_panel=panel, **kw)
+def argument(default, *, help: str, **kw) -> typer.models.ArgumentInfo:  # noqa: A002
+    """``typer.Argument`` with its help text required (listed under Arguments, above the panels)."""
+    return typer.Argument(default, help=help, **kw)
 
 
 # --------------------------------------------------------------------------- comma-separated lists
@@ -123,9 +122,8 @@ class Items:
                 return f"takes values in [{self._bound(self.min)}, {self._bound(self.max)}], got {v!r}"
         return None
 
-    @staticmethod
-    def _bound(b) -> str:
-        return "..." if b is None else f"{b:g}"
+    def _bound(self, b) -> str:
+        return "..." if b is None else str(int(b)) if self.kind is int else f"{b:g}"
 
     def parse(self, text, option: str) -> tuple:
         """The values of ``text`` (a tuple, in the given order), or an ArgumentError naming ``option``."""
@@ -159,8 +157,35 @@ def items_of(info) -> Items | None:
     return getattr(info, "artrack_items", None)
 
 
+def choice_option(values, default, *decls: str, help: str, panel: str, **kw) -> typer.models.OptionInfo:  # noqa: A002
+    """An option of one of ``values`` (a ``str`` annotation; a ``Literal`` annotation does the same natively).
+
+    For vocabularies built at run time: checked by a callback on every path (flags and --config), listed in
+    the help as ``<a|b|c>``, and recorded (``artrack_choices``) for the config reader and the tests."""
+    values = tuple(values)
+
+    def check(value):
+        if value is not None and value not in values:
+            raise typer.BadParameter(f"{value!r} is not one of {', '.join(map(repr, values))}.")
+        return value
+
+    info = option(default, *decls, help=help, panel=panel, callback=check, metavar=f"<{'|'.join(values)}>", **kw)
+    info.artrack_choices = values
+    return info
+
+
+def choices_of(info) -> tuple | None:
+    """The values a :func:`choice_option` takes (None for other options)."""
+    return getattr(info, "artrack_choices", None)
+
+
 PARTICLE_ITEMS = Items(int, min=1, max=MAX_PARTICLES)
-SEED_ITEMS = Items(int, min=0, max=MAX_SEED)
+PRIOR_ITEMS = Items(str, choices=PRIOR_NAMES)
+#: ``learn --evaluate --prior``: the priors a library holds
+LIBRARY_PRIOR_ITEMS = Items(str, choices=LIBRARY_PRIORS)
+#: ``samples --prior``: the paper's three priors (Fig. 2), or ``all`` for the three panels
+SAMPLE_PRIOR_ITEMS = Items(str, choices=PAPER_PRIORS, extra=("all",))
+SEED_ITEMS = Items(int, min=0)
 STD_FACTOR_ITEMS = Items(float, min=1e-3, max=100.0)
 
 
@@ -190,21 +215,20 @@ def quiet_option(help: str = "No progress output and no summary."):  # noqa: A00
 
 
 def seed_option(help: str, default: int = 0):  # noqa: A002
-    return option(default, "--seed", min=0, max=MAX_SEED, help=help, panel=RUN)
+    return option(default, "--seed", min=0, help=help, panel=RUN)
 
 
 def sensor_seed_option(help: str = "Seed of the simulated camera's noise and point sampling."):  # noqa: A002
-    return option(0, "--sensor-seed", min=0, max=MAX_SEED, help=help, panel=RUN)
+    return option(0, "--sensor-seed", min=0, help=help, panel=RUN)
 
 
 def sim_points_option(default: int = 1000, help: str = "Points a frame of the simulated camera (K)."):  # noqa: A002
     return option(default, "--sim-points", min=1, max=MAX_POINTS, help=help, panel=SENSOR, metavar="K")
 
 
-def prior_list_option(default: str, help: str, choices: tuple = PRIOR_NAMES, extra: tuple = ()):  # noqa: A002
-    """``--prior NAME,...``: the priors' names, comma-separated (``extra``: words like ``all``)."""
-    return list_option(default, "--prior", items=Items(str, choices=tuple(choices), extra=tuple(extra)),
-                       help=help, panel=PRIOR, metavar="NAME,...")
+def prior_list_option(default: str, help: str, items: Items = PRIOR_ITEMS):  # noqa: A002
+    """``--prior NAME,...``: the priors' names, comma-separated (``items``: the names a command takes)."""
+    return list_option(default, "--prior", items=items, help=help, panel=PRIOR, metavar="NAME,...")
 
 
 def trials_option(default: int):
@@ -233,8 +257,8 @@ def gt_particles_option():
                   "filter (--ground-truth pf).", panel=INPUT)
 
 
-def train_option(help: str):  # noqa: A002
-    return option(None, "--train", help=help, panel=PRIOR, metavar="BVH")
+def train_option(help: str, **kw):  # noqa: A002
+    return option(None, "--train", help=help, panel=PRIOR, metavar="BVH", **kw)
 
 
 def std_factors_option():

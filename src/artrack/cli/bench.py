@@ -6,15 +6,18 @@ from __future__ import annotations
 import typer
 
 from ._common import dumps, user_errors
+from ._options import OUTPUT, RUN, option
 from ..errors import ArgumentError
 
 
 def register(app: typer.Typer) -> None:
     @app.command("bench")
     def bench(
-        json_output: bool = typer.Option(False, "--json", help="Print one JSON object keyed by section."),
-        section: list[str] | None = typer.Option(None, "--section", "-s",
-                                                    help="Run only this section (repeatable)."),
+        section: list[str] | None = option(None, "--section", "-s", panel=RUN, metavar="NAME",
+                                           show_default="every section available here",
+                                           help="Run only this section (repeatable)."),
+        json_output: bool = option(False, "--json", panel=OUTPUT,
+                                   help="Print one JSON object keyed by section instead of tables."),
     ):
         """Measure the hot kernels against references and outside libraries, in one run."""
         from .. import bench as benchmarks
@@ -23,7 +26,8 @@ def register(app: typer.Typer) -> None:
             names = list(section) if section else benchmarks.available()
             for name in names:
                 if name not in benchmarks.SECTIONS:
-                    raise ArgumentError(f"unknown section {name!r}; choose from {', '.join(benchmarks.SECTIONS)}")
+                    raise ArgumentError(f"--section: unknown section {name!r}; choose from "
+                                        f"{', '.join(benchmarks.SECTIONS)}")
             results = {}
             for name in names:
                 if not json_output:

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import typer
 
-from ._common import dumps, joint_map_option, load_joint_map, scale_units_option, user_errors
+from ._common import dumps, load_joint_map, user_errors
+from ._options import INPUT, OUTPUT, argument, joint_map_option, option, scale_units_option
 
 #: joints listed in the text tree before it is cut short
 TREE_LINES = 400
@@ -136,11 +137,12 @@ def _print(report: dict) -> None:
 def register(app: typer.Typer) -> None:
     @app.command("inspect")
     def inspect(
-        bvh: Path = typer.Argument(..., help="A BVH file."),
-        json_output: bool = typer.Option(False, "--json", help="Print JSON."),
+        bvh: Path = argument(..., help="A BVH file."),
         joint_map: Path | None = joint_map_option(),
         scale_units: str | None = scale_units_option(),
-        strict: bool = typer.Option(False, "--strict", help="Frame lines beyond the declared count are errors."),
+        strict: bool = option(False, "--strict", panel=INPUT,
+                              help="Frame lines beyond the declared count are errors (not warnings)."),
+        json_output: bool = option(False, "--json", panel=OUTPUT, help="Print JSON instead of text."),
     ):
         """Show a BVH file's skeleton, units, up axis, frames and its mapping onto the tracking model."""
         with user_errors():

@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from ._common import dumps, joint_map_option, read_motion, scale_units_option, user_errors
+from ._common import dumps, read_motion, user_errors
+from ._options import INPUT, MAX_FRAMES, OUTPUT, PRIOR, argument, joint_map_option, option, scale_units_option
 from ..errors import ArgumentError
 
 #: readable names of the tracking model's chains, keyed by their leaf
@@ -52,11 +53,13 @@ def covariance_report(bvh=None, isotropic_deg: float | None = None, frame: int =
 def register(app: typer.Typer) -> None:
     @app.command("covariance")
     def covariance(
-        bvh: Path | None = typer.Argument(None, help="Clip (default: the built-in motion)."),
-        isotropic: float | None = typer.Option(None, "--isotropic", help="Same angle std (degrees) on "
-                                                                            "every rotation instead."),
-        frame: int = typer.Option(0, "--frame", min=0, help="The pose to linearise at."),
-        json_output: bool = typer.Option(False, "--json", help="Print JSON."),
+        bvh: Path | None = argument(None, help="Clip whose variances and pose are used.",
+                                    show_default="the built-in motion"),
+        frame: int = option(0, "--frame", min=0, max=MAX_FRAMES, panel=INPUT, help="The pose to linearise at."),
+        isotropic: float | None = option(None, "--isotropic", min=0.01, max=180.0, panel=PRIOR, metavar="DEG",
+                                         help="The same angle std (degrees) on every rotation instead of the "
+                                              "clip's variances."),
+        json_output: bool = option(False, "--json", panel=OUTPUT, help="Print JSON instead of a table."),
         joint_map: Path | None = joint_map_option(),
         scale_units: str | None = scale_units_option(),
     ):

@@ -7,16 +7,18 @@ from pathlib import Path
 import typer
 
 from ._common import ProgressBar, user_errors
+from ._options import OUTPUT, argument, option, out_option, quiet_option
 
 
 def register(app: typer.Typer) -> None:
     @app.command("render")
     def render(
-        run_dir: Path = typer.Argument(..., help="Output directory of 'artrack track'."),
-        out: Path = typer.Option(..., "--out", "-o", help="video.gif or video.mp4"),
-        fps: float | None = typer.Option(None, "--fps", help="Frames per second (default: the clip's)."),
-        every: int = typer.Option(1, "--every", min=1, help="Draw every n-th frame."),
-        quiet: bool = typer.Option(False, "--quiet", "-q"),
+        run_dir: Path = argument(..., help="Output directory of 'artrack track'."),
+        out: Path = out_option(..., "The video: a .gif or .mp4 file."),
+        fps: float | None = option(None, "--fps", min=0.1, max=1000.0, panel=OUTPUT, show_default="the clip's",
+                                   help="Frames per second of the video."),
+        every: int = option(1, "--every", min=1, max=10_000, panel=OUTPUT, help="Draw every n-th frame."),
+        quiet: bool = quiet_option("No progress bar and no closing line."),
     ):
         """Render a run as the paper's Figs. 3 and 5: camera and side views per frame."""
         from ..viz.video import render_video

@@ -6,31 +6,34 @@ from pathlib import Path
 
 import typer
 
-from ._common import joint_map_option, read_motion, scale_units_option, user_errors, write_json
+from ._common import read_motion, user_errors, write_json
+from ._options import (INPUT, MAX_FRAMES, OUTPUT, PRIOR, SAMPLE_PRIOR_ITEMS, Solver, argument, joint_map_option,
+                       option, out_option, prior_list_option, scale_units_option, seed_option)
 from ..errors import ArgumentError
-
-PRIOR_CHOICES = ("angular", "projected", "tangent", "all")
 
 
 def samples(
-    prior: str = typer.Option("all", "--prior", help="angular, projected, tangent or all (three panels)."),
-    n: int = typer.Option(50, "--n", help="Samples per prior."),
-    bvh: Path | None = typer.Option(None, "--bvh", help="Clip to learn variances from and take the pose "
-                                       "from (default: the built-in motion)."),
-    frame: int | None = typer.Option(None, "--frame", help="Frame whose pose the samples start from "
-                                        "(default: the middle frame)."),
-    out: Path = typer.Option(..., "--out", help="Figure file (PNG, PDF, SVG)."),
-    json_path: Path | None = typer.Option(None, "--json", help="Write every end-effector's sample "
-                                             "spread, chain by chain, to this JSON file."),
-    scale: list[str] = typer.Option([], "--scale", help="NAME=FACTOR multiplying an end-effector's std "
-                                    "(spatial priors) and/or a DoF's or a point's DoFs' std (angular), e.g. "
-                                    "--scale l_ankle=0.1 --scale r_ankle=0.1. Repeatable."),
-    solver: str = typer.Option("lm", "--solver", help="Projection solver: lm, lm-fast or steepest."),
-    seed: int = typer.Option(0, "--seed", help="Random seed."),
+    bvh: Path | None = argument(None, show_default="the built-in motion",
+                                help="Clip to learn the variances from and take the pose from."),
+    frame: int | None = option(None, "--frame", min=0, max=MAX_FRAMES, panel=INPUT, show_default="the middle frame",
+                               help="Frame whose pose the samples start from."),
     joint_map: Path | None = joint_map_option(),
     scale_units: str | None = scale_units_option(),
+    prior: str = prior_list_option("all", "Priors to draw from, comma-separated, or all (three panels).",
+                                   items=SAMPLE_PRIOR_ITEMS),
+    count: int = option(50, "--count", min=1, max=10_000, panel=PRIOR, help="Samples drawn from each prior."),
+    scale: list[str] = option([], "--scale", panel=PRIOR, metavar="NAME=FACTOR",
+                              help="A factor on an end-effector's std (spatial priors) and/or a DoF's or a point's "
+                                   "DoFs' std (angular), e.g. --scale l_ankle=0.1 --scale r_ankle=0.1 "
+                                   "(repeatable)."),
+    solver: Solver = option("lm", "--solver", panel=PRIOR, help="Projection solver of the projected prior."),
+    out: Path = out_option(..., "Figure file (PNG, PDF, SVG)."),
+    json_out: Path | None = option(None, "--json-out", panel=OUTPUT, metavar="FILE",
+                                   help="Also write every end-effector's sample spread, chain by chain, to this "
+                                        "JSON file."),
+    seed: int = seed_option("Seed of the samples."),
 ):
-    """Draw N samples of each prior from the pose at FRAME, variances learned from the clip (Fig. 2)."""
+    """Draw --count samples of each prior from the pose at --frame, variances learned from the clip (Fig. 2)."""
     import numpy as np
 
     from ..manifold.fitting import fit_angles, model_for
@@ -39,10 +42,8 @@ def samples(
     from ..priors import make_prior, parse_scales
 
     with user_errors():
-        if prior not in PRIOR_CHOICES:
-            raise ArgumentError(f"--prior must be one of {', '.join(PRIOR_CHOICES)}, got {prior!r}")
-        if n < 1:
-            raise ArgumentError(f"--n must be at least 1, got {n}")
+        chosen = SAMPLE_PRIOR_ITEMS.parse(prior, "--prior")
+        names = list(SAMPLE_PRIOR_ITEMS.choices) if "all" in chosen else list(dict.fromkeys(chosen))
         scales = parse_scales(scale)
         motion = read_motion(bvh, joint_map, scale_units) if bvh is not None else default_motion()
         T = motion.n_frames
@@ -51,7 +52,6 @@ def samples(
             raise ArgumentError(f"--frame must be in [0, {T - 1}] for this clip, got {frame}")
         model = model_for(motion)
         fit = fit_angles(motion, model)
-        names = ["angular", "projected", "tangent"] if prior == "all" else [prior]
         # --scale names: DoFs or points with DoFs for the angular prior, end-effectors for the spatial ones
         has_dofs = {p for p, sl in zip(model.joint_names, model.dof_slices) if sl.stop > sl.start}
         ang_scales = {k: v for k, v in scales.items() if k in model.dof_names or k in has_dofs}
@@ -67,15 +67,15 @@ def samples(
                                       scales=ang_scales if name == "angular" else sp_scales, **kw)
         rng = np.random.default_rng(seed)
         theta0 = fit.theta[f]
-        drawn = draw_samples(priors, theta0, n, rng)
+        drawn = draw_samples(priors, theta0, count, rng)
         clip = bvh.name if bvh is not None else "built-in motion"
-        plot_samples(model, theta0, drawn, out, title=f"{n} samples from frame {f} of {clip}")
+        plot_samples(model, theta0, drawn, out, title=f"{count} samples from frame {f} of {clip}")
         report = {}
         for name, s in drawn.items():
-            report[name] = {**chain_spreads(model, s), "hand_std_m": hand_spread(model, s), "n": n,
+            report[name] = {**chain_spreads(model, s), "hand_std_m": hand_spread(model, s), "n": count,
                             "frame": f, "clip": clip}
-        if json_path is not None:
-            write_json(json_path, report)
+        if json_out is not None:
+            write_json(json_out, report)
         hands = "  ".join(f"{k}: {v['hand_std_m'] * 100:.2f} cm" for k, v in report.items())
         typer.echo(f"wrote {out} (fit residual {fit.residual_m * 1000:.1f} mm; hand spread {hands})")
 

@@ -7,36 +7,48 @@ from pathlib import Path
 import typer
 
 from ._common import user_errors
-from .sweep import _Reporter, _clips, _float_list, _int_list
+from ._config import config_option, write_resolved_config
+from ._options import (SENSOR, GroundTruth, Items, argument, frames_option, ground_truth_option,
+                       gt_particles_option, list_option, out_option, particle_list_option, prior_list_option,
+                       quiet_option, scheduler_option, seed_option, sensor_seed_option, std_factors_option,
+                       train_option, trials_option, workers_option)
+from .sweep import _clips, _particles, _priors, _Reporter, _std_factors
 from ..errors import ArgumentError
+from ..experiments.study import REGIMES
+from ..tracking.config import PAPER_PRIORS
+
+#: ``--conditions``: the study's regimes (:data:`artrack.experiments.study.REGIMES`)
+CONDITION_ITEMS = Items(str, choices=tuple(REGIMES))
 
 
 def register(app: typer.Typer) -> None:
     @app.command("study")
     def study(
-        bvh: list[str] = typer.Argument(..., metavar="BVH...", help="Clips (at least two, or give --train)."),
-        out: Path = typer.Option(..., "--out", "-o", help="Output folder: one sweep a regime, and study.md."),
-        regimes: str | None = typer.Option(None, "--regimes",
-                                           help="Comma-separated regimes (default: all of baseline, points-300, "
-                                                "points-100, depth-x3, occluded, 15hz)."),
-        priors: str = typer.Option("angular,projected,tangent", "--priors", help="Comma-separated priors."),
-        particles: str = typer.Option("50,250", "--particles", help="Comma-separated particle counts."),
-        trials: int = typer.Option(2, "--trials", help="Trials per clip, prior and particle count."),
-        frames: int | None = typer.Option(None, "--frames", help="Frames from the start of each clip."),
-        seed: int = typer.Option(0, "--seed", help="Root seed of the runs."),
-        sensor_seed: int = typer.Option(0, "--sensor-seed", help="Seed of the simulated camera."),
-        ground_truth: str = typer.Option("recorded", "--ground-truth", help="'recorded' or 'pf'."),
-        gt_particles: int = typer.Option(10000, "--gt-particles", help="Particles of the pseudo-ground-truth."),
-        train: list[str] | None = typer.Option(None, "--train", help="BVH clips to train on (repeatable; "
-                                                  "default: each clip is trained on the others)."),
-        std_factors: str | None = typer.Option(None, "--std-factors", help="Sensitivity factors, e.g. 0.5,1,2."),
-        scheduler: str | None = typer.Option(None, "--scheduler", help="Address of a running Dask scheduler."),
-        workers: int | None = typer.Option(None, "--workers", help="LocalCluster workers (default: one a core)."),
-        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress output."),
+        bvh: list[str] = argument(..., metavar="BVH...", help="Clips (at least two, or give --train)."),
+        frames: int | None = frames_option(),
+        ground_truth: GroundTruth = ground_truth_option(),
+        gt_particles: int = gt_particles_option(),
+        conditions: str | None = list_option(None, "--conditions", items=CONDITION_ITEMS, panel=SENSOR,
+                                             metavar="NAME,...", show_default="all of them",
+                                             help="The study's conditions (regimes), comma-separated: "
+                                                  f"{', '.join(REGIMES)}."),
+        prior: str = prior_list_option(",".join(PAPER_PRIORS), "Priors to compare, comma-separated."),
+        train: list[str] | None = train_option("A clip to train on (repeatable).",
+                                               show_default="each clip is trained on the others"),
+        std_factors: str | None = std_factors_option(),
+        particles: str = particle_list_option("50,250"),
+        trials: int = trials_option(2),
+        out: Path = out_option(..., "Output folder: one sweep a condition, study.md and config.toml."),
+        quiet: bool = quiet_option(),
+        seed: int = seed_option("Root seed of the runs (each run's seed is drawn from it)."),
+        sensor_seed: int = sensor_seed_option(),
+        scheduler: str | None = scheduler_option(),
+        workers: int | None = workers_option(),
+        config: Path | None = config_option(),
     ):
-        """Run the fair comparison in every regime (points a frame, depth noise, occlusion, frame rate) and
+        """Run the fair comparison in every condition (points a frame, depth noise, occlusion, frame rate) and
         write OUT/study.md: orderings, equal-compute winners, the paper's claims, and when the spatial
-        priors help. Rerun the same command to resume."""
+        priors help. Rerun the same command (or --config OUT/config.toml) to resume."""
         from ..experiments import study as st
         from ..experiments import sweep as sw
         from ..viz.study import write_study_figure
@@ -45,12 +57,11 @@ def register(app: typer.Typer) -> None:
         with user_errors():
             if scheduler and workers is not None:
                 raise ArgumentError("--workers sizes the embedded LocalCluster; it cannot be used with --scheduler")
-            names = st.parse_regimes(regimes)
-            base = sw.SweepSpec(clips=_clips(bvh), priors=tuple(p for p in priors.replace(" ", "").split(",") if p),
-                                particles=_int_list(particles, "particles"), trials=trials, frames=frames,
-                                seed=seed, sensor_seed=sensor_seed, ground_truth=ground_truth,
-                                gt_particles=gt_particles, protocol="fair", train=tuple(train or ()),
-                                std_factors=_float_list(std_factors, "std-factors"))
+            names = st.parse_regimes(conditions)
+            base = sw.SweepSpec(clips=_clips(bvh), priors=_priors(prior), particles=_particles(particles),
+                                trials=trials, frames=frames, seed=seed, sensor_seed=sensor_seed,
+                                ground_truth=ground_truth, gt_particles=gt_particles, protocol="fair",
+                                train=tuple(train or ()), std_factors=_std_factors(std_factors))
             reporter = _Reporter(quiet)
             try:
                 outcomes = st.run_study(base, names, out, scheduler=scheduler, n_workers=workers,
@@ -61,11 +72,12 @@ def register(app: typer.Typer) -> None:
             for r, spec in specs.items():
                 _figures(spec, out / r)
             write_study_figure(specs, out)
+            write_resolved_config(out)  # --config OUT/config.toml repeats (resumes) the study
         failures = sum(len(o.failures) for o in outcomes.values())
         if not quiet:
             done = sum(o.done for o in outcomes.values())
             total = sum(o.total for o in outcomes.values())
-            typer.echo(f"study: {done} of {total} runs in {len(names)} regimes; wrote {out / 'study.md'}", err=True)
+            typer.echo(f"study: {done} of {total} runs in {len(names)} conditions; wrote {out / 'study.md'}", err=True)
         if failures:
             typer.secho(f"{failures} runs failed; rerun the command to retry them", fg=typer.colors.RED, err=True)
             raise typer.Exit(1)

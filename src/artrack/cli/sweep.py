@@ -11,28 +11,41 @@ import typer
 from . import _checks
 from ._common import user_errors
 from ._config import config_option, write_resolved_config
+from ._options import (INPUT, PARTICLE_ITEMS, PRIOR, PRIOR_ITEMS, RUN, SENSOR, STD_FACTOR_ITEMS, GroundTruth, Protocol,
+                       Solver, argument, force_option, list_option, frames_option, ground_truth_option, gt_particles_option,
+                       option, out_option, particle_list_option, prior_list_option, quiet_option, scheduler_option,
+                       seed_option, sensor_seed_option, sim_points_option, std_factors_option, train_option,
+                       trials_option, workers_option)
 from ..errors import ArgumentError
+from ..experiments.sweep.spec import PAPER_PARTICLES
+from ..tracking.config import PAPER_PRIORS
 
 BUILTIN = "default"
 
 
-def _int_list(text: str, what: str) -> tuple:
-    try:
-        vals = tuple(int(v) for v in text.replace(" ", "").split(",") if v)
-    except ValueError:
-        raise ArgumentError(f"--{what} takes comma-separated integers, got {text!r}") from None
-    if not vals:
-        raise ArgumentError(f"--{what} is empty")
-    return vals
+def _priors(text: str) -> tuple:
+    """``--prior``'s names (the sweep puts them in its canonical order)."""
+    return PRIOR_ITEMS.parse(text, "--prior")
 
 
-def _float_list(text: str | None, what: str) -> tuple:
-    if not text:
-        return ()
-    try:
-        return tuple(float(v) for v in text.replace(" ", "").split(",") if v)
-    except ValueError:
-        raise ArgumentError(f"--{what} takes comma-separated numbers, got {text!r}") from None
+def _particles(text: str | None, option: str = "--particles") -> tuple:
+    return () if text is None else PARTICLE_ITEMS.parse(text, option)
+
+
+def _std_factors(text: str | None) -> tuple:
+    return () if text is None else STD_FACTOR_ITEMS.parse(text, "--std-factors")
+
+
+def _check_occlusion(value):
+    """``--occlusion START:STOP``: checked before any work (exit 2 naming the option)."""
+    if value is not None:
+        from ..simulation.perturbations import parse_occlusion
+
+        try:
+            parse_occlusion(value)
+        except ArgumentError as exc:
+            raise typer.BadParameter(str(exc)) from None
+    return value
 
 
 def _clips(bvh: list[str]) -> tuple:
@@ -95,58 +108,55 @@ class _Reporter:
 def register(app: typer.Typer) -> None:
     @app.command("sweep")
     def sweep(
-        bvh: list[str] = typer.Argument(..., metavar="BVH...",
-                                        help="Clips to track (BVH files; 'default' is the built-in motion)."),
-        out: Path = typer.Option(..., "--out", "-o", help="Output folder (results, figures, report, run files)."),
-        priors: str = typer.Option("angular,projected,tangent", "--priors", help="Comma-separated priors."),
-        particles: str = typer.Option("25,50,100,250,500,1000,1500", "--particles",
-                                      help="Comma-separated particle counts."),
-        trials: int = typer.Option(5, "--trials", help="Trials per clip, prior and particle count."),
-        frames: int | None = typer.Option(None, "--frames", help="Frames from the start of each clip "
-                                             "(default: whole clips)."),
-        points: int = typer.Option(1000, "--points", help="Points a frame of the simulated camera."),
-        seed: int = typer.Option(0, "--seed", help="Root seed of the runs (SeedSequence)."),
-        sensor_seed: int = typer.Option(0, "--sensor-seed", help="Seed of the simulated camera."),
-        ground_truth: str = typer.Option("recorded", "--ground-truth",
-                                         help="'recorded' (the motion capture) or 'pf' (the paper's "
-                                              "pseudo-ground-truth: a projected-prior filter)."),
-        gt_particles: int = typer.Option(10000, "--gt-particles", help="Particles of the pseudo-ground-truth."),
-        solver: str | None = typer.Option(None, "--solver", help="Projection solver of the projected "
-                                                 "prior: lm-fast, lm or steepest (default: lm under the paper "
-                                                 "protocol, whose rows it reproduces; lm-fast under fair)."),
-        resampling: str = typer.Option("systematic", "--resampling", help="Resampling scheme."),
-        protocol: str = typer.Option("paper", "--protocol",
-                                     help="'paper' (each prior learned on the clip it is scored on, as in the "
-                                          "paper) or 'fair' (a prior library learned and calibrated on the other "
-                                          "clips, on --train clips, or the bundled one for a single clip)."),
-        train: list[str] | None = typer.Option(None, "--train", help="Fair protocol: BVH clips to train on "
-                                                  "(repeatable; default: the sweep's other clips)."),
-        std_factors: str | None = typer.Option(None, "--std-factors",
-                                               help="Sensitivity: also run every prior with every std × "
-                                                    "each factor, e.g. 0.5,1,1.5,2,3."),
-        sensitivity_particles: str | None = typer.Option(None, "--sensitivity-particles",
-                                                         help="Particle counts of the sensitivity runs "
-                                                              "(default: the smallest and largest)."),
-        frame_step: int = typer.Option(1, "--frame-step", help="Keep every k-th frame (2: 30 Hz clips at 15 Hz)."),
-        depth_noise: float = typer.Option(1.0, "--depth-noise", help="Factor on the camera's depth noise."),
-        occlusion: str | None = typer.Option(None, "--occlusion",
-                                             help="START:STOP fractions of each clip during which an occluder "
-                                                  "hides the image-right half of the body, e.g. 0.3:0.7."),
-        scheduler: str | None = typer.Option(None, "--scheduler",
-                                                help="Address of a running Dask scheduler (tcp://HOST:PORT); "
-                                                     "default: an embedded LocalCluster."),
-        workers: int | None = typer.Option(None, "--workers", help="LocalCluster workers (default: one a "
-                                              "core)."),
-        limit: int | None = typer.Option(None, "--limit", help="Run at most this many pending runs, then "
-                                            "stop (rerun to go on)."),
-        dry_run: bool = typer.Option(False, "--dry-run", help="List the runs (done or pending) and exit."),
-        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress output."),
-        adopt: bool = typer.Option(False, "--adopt", help="Accept a folder with run files but no sweep.json "
-                                                          "(runs sealed with other settings are run again)."),
-        force: bool = typer.Option(False, "--force", help="Run even when the memory estimate exceeds what the "
-                                                          "machine has."),
-        scheduler_timeout: float = typer.Option(30.0, "--scheduler-timeout", min=0.1,
-                                                help="Seconds to connect to --scheduler and get its handshake."),
+        bvh: list[str] = argument(..., metavar="BVH...",
+                                  help="Clips to track (BVH files; 'default' is the built-in motion)."),
+        frames: int | None = frames_option(),
+        frame_step: int = option(1, "--frame-step", min=1, max=100, panel=INPUT,
+                                 help="Keep every k-th frame (2: 30 Hz clips tracked at 15 Hz)."),
+        ground_truth: GroundTruth = ground_truth_option(),
+        gt_particles: int = gt_particles_option(),
+        sim_points: int = sim_points_option(),
+        depth_noise_factor: float = option(1.0, "--depth-noise-factor", min=0.0, max=100.0, panel=SENSOR,
+                                           help="Factor on the simulated camera's depth noise (0: none)."),
+        occlusion: str | None = option(None, "--occlusion", panel=SENSOR, metavar="START:STOP",
+                                       callback=_check_occlusion,
+                                       help="Fractions of each clip during which an occluder hides the "
+                                            "image-right half of the body, e.g. 0.3:0.7."),
+        prior: str = prior_list_option(",".join(PAPER_PRIORS), "Priors to compare, comma-separated."),
+        protocol: Protocol = option("paper", "--protocol", panel=PRIOR,
+                                    help="paper (each prior learned on the clip it is scored on, as in the "
+                                         "paper) or fair (a prior library learned and calibrated on the other "
+                                         "clips, on --train clips, or the bundled one for a single clip)."),
+        train: list[str] | None = train_option("Fair protocol: a clip to train on (repeatable).",
+                                               show_default="the sweep's other clips"),
+        std_factors: str | None = std_factors_option(),
+        sensitivity_particles: str | None = list_option(None, "--sensitivity-particles", items=PARTICLE_ITEMS,
+                                                        panel=PRIOR, metavar="N,...",
+                                                        show_default="the smallest and largest of --particles",
+                                                        help="With --std-factors: the particle counts of the "
+                                                             "sensitivity runs, comma-separated."),
+        solver: Solver | None = option(None, "--solver", panel=PRIOR,
+                                       show_default="lm under the paper protocol, lm-fast under fair",
+                                       help="Projection solver of the projected prior (lm reproduces the "
+                                            "paper protocol's recorded rows; steepest is the paper's own)."),
+        particles: str = particle_list_option(",".join(map(str, PAPER_PARTICLES))),
+        trials: int = trials_option(5),
+        out: Path = out_option(..., "Output folder (results, figures, report, run files)."),
+        quiet: bool = quiet_option(),
+        seed: int = seed_option("Root seed of the runs (each run's seed is drawn from it)."),
+        sensor_seed: int = sensor_seed_option(),
+        scheduler: str | None = scheduler_option(),
+        scheduler_timeout: float = option(30.0, "--scheduler-timeout", min=0.1, max=3600.0, panel=RUN,
+                                          help="Seconds to connect to --scheduler and get its handshake."),
+        workers: int | None = workers_option(),
+        limit: int | None = option(None, "--limit", min=0, max=10 ** 9, panel=RUN, show_default="all",
+                                   help="Run at most this many pending runs, then stop (rerun to go on; 0 "
+                                        "rebuilds the results and figures only)."),
+        dry_run: bool = option(False, "--dry-run", panel=RUN, help="List the runs (done or pending) and exit."),
+        adopt: bool = option(False, "--adopt", panel=RUN,
+                             help="Accept a folder with run files but no sweep.json (runs sealed with other "
+                                  "settings are run again)."),
+        force: bool = force_option(),
         config: Path | None = config_option(),
     ):
         """Compare the priors: error, smoothness and running time against particles (paper Figs. 4, 6).
@@ -158,15 +168,14 @@ def register(app: typer.Typer) -> None:
         from ..experiments import sweep as sw
 
         with user_errors():
-            spec = sw.SweepSpec(clips=_clips(bvh), priors=tuple(p for p in priors.replace(" ", "").split(",") if p),
-                                particles=_int_list(particles, "particles"), trials=trials, frames=frames,
-                                points=points, seed=seed, sensor_seed=sensor_seed, ground_truth=ground_truth,
-                                gt_particles=gt_particles, solver=solver, resampling=resampling,
-                                protocol=protocol, train=tuple(train or ()),
-                                std_factors=_float_list(std_factors, "std-factors"),
-                                sensitivity_particles=(_int_list(sensitivity_particles, "sensitivity-particles")
-                                                       if sensitivity_particles else ()),
-                                frame_step=frame_step, depth_noise=depth_noise, occlusion=occlusion)
+            if sensitivity_particles is not None and std_factors is None:
+                raise ArgumentError("--sensitivity-particles is for the sensitivity runs of --std-factors")
+            spec = sw.SweepSpec(clips=_clips(bvh), priors=_priors(prior), particles=_particles(particles),
+                                trials=trials, frames=frames, points=sim_points, seed=seed, sensor_seed=sensor_seed,
+                                ground_truth=ground_truth, gt_particles=gt_particles, solver=solver,
+                                protocol=protocol, train=tuple(train or ()), std_factors=_std_factors(std_factors),
+                                sensitivity_particles=_particles(sensitivity_particles, "--sensitivity-particles"),
+                                frame_step=frame_step, depth_noise=depth_noise_factor, occlusion=occlusion)
             if scheduler and workers is not None:
                 raise ArgumentError("--workers sizes the embedded LocalCluster; it cannot be used with --scheduler")
             if dry_run:

@@ -9,35 +9,26 @@ import typer
 from . import _checks
 from ._common import ProgressBar, joint_map_option, read_motion, scale_units_option, user_errors
 from ._config import config_extras, config_option
+from ._options import FILTER, INPUT, MAX_FRAMES, OUTPUT, PRIOR, RUN, SENSOR, choice_option
 from ..errors import ArgumentError
-from ..tracking.config import DYNAMICS_CHOICES, HEADS, RAYS, STANCES, TRUNKS, TrackConfig
+from ..tracking.config import DYNAMICS_CHOICES, HEADS, PRIOR_NAMES, RAYS, STANCES, TRUNKS, TrackConfig
 from ..tracking.pipeline import SIMULATED_POINTS
 
 #: the defaults, from the one place they are set (``TrackConfig()`` is what ``artrack track`` runs)
 D = TrackConfig()
-PRIORS = ("angular", "projected", "tangent", "brownian")
+PRIORS = PRIOR_NAMES
 SKINS = ("auto", "half", "full")
 UPS = ("y", "z", "-y", "-z")
 SPREADS = ("auto", "per-limb", "pooled")
 SOLVERS = ("lm-fast", "lm", "steepest")
 RESAMPLING = ("systematic", "stratified", "residual", "multinomial")
 ESTIMATORS = ("angles", "positions")
-# help panels, in the order help shows them
-INPUT, SENSOR, PRIOR, FILTER, OUTPUT, RUN = "Input", "Sensor", "Prior", "Filter", "Output", "Run"
 
 
-def _choice(values, default, flag: str, help: str, panel: str):
-    """An option that takes one of ``values``, checked as it is parsed (from the flags or a --config file), on
-    every input path: anything else exits 2 naming the option and the values it takes."""
-    values = tuple(values)
-
-    def check(value):
-        if value is not None and value not in values:
-            raise typer.BadParameter(f"{value!r} is not one of {', '.join(values)}")
-        return value
-
-    return typer.Option(default, flag, callback=check, help=f"{help} One of: {', '.join(values)}.",
-                        rich_help_panel=panel)
+def _choice(values, default, flag: str, help: str, panel: str):  # noqa: A002
+    """An option that takes one of ``values`` (:func:`~artrack.cli._options.choice_option`: checked as it is
+    parsed, from the flags or a --config file, on every input path)."""
+    return choice_option(values, default, flag, help=help, panel=panel)
 
 
 def _for_stranger_only(bvh, init, skin: str, up, max_points) -> None:
@@ -97,12 +88,12 @@ def register(app: typer.Typer) -> None:
                                                                  "pose (and with --learn-from-clip the variances). "
                                                                  "Without it the person is found in the clouds.",
                                          rich_help_panel=INPUT),
-        init_frame: int = typer.Option(0, "--init-frame", min=0, help="With --init: the frame to start from.",
+        init_frame: int = typer.Option(0, "--init-frame", min=0, max=MAX_FRAMES, help="With --init: the frame to start from.",
                                        rich_help_panel=INPUT),
-        frames: int | None = typer.Option(None, "--frames", "-t", min=2, help="Track the first T frames "
+        frames: int | None = typer.Option(None, "--frames", "-t", min=2, max=MAX_FRAMES, help="Track the first T frames "
                                                                                  "(default: all).",
                                           rich_help_panel=INPUT),
-        start: int = typer.Option(0, "--start", min=0, help="Start at this frame of the clip (e.g. 1 to skip "
+        start: int = typer.Option(0, "--start", min=0, max=MAX_FRAMES, help="Start at this frame of the clip (e.g. 1 to skip "
                                                             "the reference T-pose of CMU/cgspeed files).",
                                   rich_help_panel=INPUT),
         joint_map: Path | None = joint_map_option(),
@@ -272,7 +263,7 @@ def register(app: typer.Typer) -> None:
                                  rich_help_panel=OUTPUT),
         particles: int = typer.Option(200, "--particles", "-n", min=1, max=100_000, help="Number of particles.",
                                       rich_help_panel=FILTER),
-        frames: int = typer.Option(120, "--frames", "-t", min=2, help="Track the first T frames.",
+        frames: int = typer.Option(120, "--frames", "-t", min=2, max=MAX_FRAMES, help="Track the first T frames.",
                                    rich_help_panel=INPUT),
         seed: int = typer.Option(0, "--seed", min=0, help="Seed of the filter and of the simulated camera.",
                                  rich_help_panel=FILTER),

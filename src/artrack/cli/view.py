@@ -9,6 +9,7 @@ from pathlib import Path
 import typer
 
 from ._common import user_errors
+from ._options import OUTPUT, RUN, argument, option, out_option
 
 
 class _PageHandler(http.server.BaseHTTPRequestHandler):
@@ -58,21 +59,21 @@ def _refuse_sweep_folder(folder: Path) -> None:
         raise ArgumentError(
             f"{folder} is a sweep folder: its runs keep their metrics only, not the tracked motion. To look at "
             f"one, track it again into a run folder — 'artrack track CLIP --prior P --particles N --seed SEED "
-            f"--frames F --points K --sensor-seed S [--solver, --resampling] --out RUN' with the run's 'seed' from "
-            f"{folder}/runs/*.json and the sweep's settings from {folder}/config.toml gives the same run — then 'artrack view RUN'")
+            f"--frames F --sim-points K --sensor-seed S --layers 1 --no-recovery --learn-from-clip [--solver S] "
+            f"--out RUN' (the paper protocol's filter) with the run's 'seed' from {folder}/runs/*.json and the "
+            f"sweep's settings from {folder}/config.toml gives the same run — then 'artrack view RUN'")
 
 
 def register(app: typer.Typer) -> None:
     @app.command("view")
     def view(
-        run_dir: Path = typer.Argument(..., help="Output directory of 'artrack track' (or of 'artrack demo': "
-                                                 "one of its prior folders)."),
-        out: Path | None = typer.Option(None, "--out", "-o", help="Write the page here (view.html) instead of "
-                                                                  "serving it."),
-        max_points: int = typer.Option(500, "--max-points", min=0, help="Points shown a frame (a random "
-                                                                        "subset; 0: none)."),
-        port: int = typer.Option(0, "--port", min=0, max=65535, help="Without --out: the port on 127.0.0.1 "
-                                                                      "(0: a free one)."),
+        run_dir: Path = argument(..., help="Output directory of 'artrack track' (or of 'artrack demo': one of its "
+                                           "prior folders)."),
+        out: Path | None = out_option(None, "Write the page here (view.html) instead of serving it."),
+        max_points: int = option(500, "--max-points", min=0, max=10 ** 7, panel=OUTPUT,
+                                 help="At most this many points shown a frame (a random subset; 0: none)."),
+        port: int = option(0, "--port", min=0, max=65535, panel=RUN,
+                           help="Without --out: the port on 127.0.0.1 (0: a free one)."),
     ):
         """Look at a run in 3-D in the browser: points, estimate with its skin, recorded skeleton, error curve.
 

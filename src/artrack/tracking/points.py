@@ -1,4 +1,4 @@
-"""Tracking a person nobody recorded: from raw point clouds to a track, and simulated strangers to test it.
+"""Tracking point clouds: a person nobody recorded, clouds from a known start, and live, one frame at a time.
 
 :func:`track_points` is what ``artrack track --points FILE`` does without
 ``--init``:
@@ -12,37 +12,24 @@
 4. the skin: ``"half"`` when a camera centre is known (one camera: the
    paper's half-cylinders), else ``"full"`` (fused multi-camera clouds see
    every side); ``skin=`` overrides;
-5. the prior comes from the bundled **two regimes**
-   (:func:`artrack.priors.library.regimes.default_regimes`, as for ``artrack
-   track CLIP.bvh``): "standing" (the recordings' in-place stretches, per-limb
-   spread, the random walk) or "moving" (every frame, a velocity on the root
-   and the legs), chosen from the clouds' speed — never from the clip being
-   tracked. The pooled library (one Gaussian over all recordings) must let
-   every body part move as much as in any of them, and on a person standing
-   and gesturing it shakes the whole body (8.8-11.8 cm after 15 frames on the
-   shared wave clip, true body and start). Before the regimes, the default was
-   the bundled **mixture** of motion models
-   (:func:`artrack.priors.library.mixture.default_mixture`); with another
-   library than the regimes the **dynamics** are the random walk when the root
-   moved less than :data:`WALKING_SPEED` over the initialisation's first
-   frames, else the library's constant velocity. ``learn_from`` (another
-   clip), ``library`` or ``dynamics`` override them. The filter's settings are
-   ``config``'s; :func:`artrack.tracking.run.user_config` gives
-   ``artrack track``'s (3 annealed layers and the body-part recovery of
-   :mod:`artrack.filter.recovery`: issue 10's five simulated strangers at
-   seeds 0-2, priors learned without the clip, E after 15 frames at or under
-   6 cm in all 15 runs, 3.0-5.5 cm with the head's skin measured, against 11
-   of 15 with the mixture, one layer and no recovery);
-6. :func:`artrack.tracking.run.run_tracking` tracks from frame 0. Its
-   metrics carry the ground-truth-free fit measure (share of points near the
-   skin, mean distance) of every frame and the lost frames.
+5. the prior comes from ``config``'s source, by default the bundled **two
+   regimes** (:func:`artrack.priors.library.regimes.default_regimes`, as for
+   ``artrack track CLIP.bvh``): "standing" (the recordings' in-place
+   stretches, per-limb spread, the random walk) or "moving" (a velocity on the
+   root and the legs), chosen from the clouds' speed, never from a recording.
+   With another library and no dynamics given, the dynamics are the random
+   walk when the root moved less than :data:`WALKING_SPEED` over the
+   initialisation's frames, else the library's constant velocity.
+   ``learn_from`` (another clip), ``library`` or ``dynamics`` override them;
+6. :func:`artrack.tracking.run.run_tracking` tracks from frame 0 with
+   ``config`` (default ``TrackConfig()``, ``artrack track``'s). Its metrics
+   carry the ground-truth-free fit measure (share of points near the skin,
+   mean distance) of every frame and the lost frames.
 
 Everything (estimate, points, camera centre) is in the canonical frame; the
-metrics record the rotation (``initialisation.rotation``).
-
-:func:`simulate_stranger` makes test data: a shared clip's recorded body
-scaled, turned about the vertical and moved across the room, filmed by one or
-several simulated stereo cameras (merged, the floor cropped or kept).
+metrics record the rotation (``initialisation.rotation``: ``p_canonical = R
+p_input``). :func:`track_recorded` tracks clouds from a BVH start pose
+(``--init``), :class:`PointStream` one cloud at a time.
 """
 
 from __future__ import annotations

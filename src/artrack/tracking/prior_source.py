@@ -42,7 +42,7 @@ def resolve_prior_source(config, *, learn_from=None, library=None, dynamics=None
             return None, None, "random-walk"
     if learn_from is not None:
         if config.per_limb:
-            raise ArgumentError("per_limb (--per-limb) is for library priors, not a prior learned from a clip")
+            raise ArgumentError("per_limb (--limb-spread per-limb) is for library priors, not a prior learned from a clip")
         if dynamics not in (None, "random-walk"):
             raise ArgumentError(f"dynamics {dynamics!r} needs a prior library (learning from a clip gives the "
                                 f"paper's random walk)")
@@ -55,10 +55,10 @@ def resolve_prior_source(config, *, learn_from=None, library=None, dynamics=None
     library = resolve_library(library)
     if config.per_limb:
         if isinstance(library, RegimeLibrary):
-            raise ArgumentError("per_limb (--per-limb) is for a pooled library; a regime library chooses its own "
+            raise ArgumentError("per_limb (--limb-spread per-limb) is for a pooled library; a regime library chooses its own "
                                 "spread")
         if not isinstance(library, PriorLibrary):
-            raise ArgumentError(f"per_limb (--per-limb) needs a pooled prior library; {config.library} is a "
+            raise ArgumentError(f"per_limb (--limb-spread per-limb) needs a pooled prior library; {config.library} is a "
                                 f"mixture or regime library")
         library = PerLimbLibrary(library)
     if dynamics is None and not isinstance(library, RegimeLibrary):

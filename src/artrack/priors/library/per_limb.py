@@ -23,7 +23,7 @@ def limb_scale_prior(lib, name: str, model, *, dynamics: str = "random-walk", fr
 class PerLimbLibrary:
     """A :class:`~.library.PriorLibrary` whose priors are :class:`LimbScalePrior` s (uncalibrated: see below).
 
-    It stands where a library does (``artrack track --per-limb``, :func:`artrack.tracking.run.run_tracking`'s
+    It stands where a library does (``artrack track --limb-spread per-limb``, :func:`artrack.tracking.run.run_tracking`'s
     ``library``): ``make_prior``, ``source``, ``check_model``, ``uncalibrated``, ``frame_time``.
 
     The library's variances are used UNCALIBRATED: the calibration's global factor and per-point
