@@ -51,6 +51,9 @@ def test_flags_to_config_toml_to_the_same_run_bit_for_bit(tmp_path, clip):
     assert cfg["sigma"] == 0.12 and cfg["scale"] == ["neck.Rx=0.5"] and cfg["particles"] == 20
     assert cfg["out"] == str(first.resolve()) and cfg["bvh"] == clip  # paths absolute
     assert {"tau", "resampling", "estimator", "start", "ess-threshold"} <= set(cfg)  # the defaults too
+    # every option that shapes a run, the filter's and the prior source's included
+    assert {"layers", "solver", "dynamics", "limb-spread", "recovery", "trunk", "rays", "head", "sim-points",
+            "partitioned"} <= set(cfg), sorted(cfg)
     again = tmp_path / "again"
     _track("--config", str(first / "config.toml"), "--out", str(again))
     a, b = _metrics(first), _metrics(again)

@@ -108,7 +108,7 @@ def test_track_recorded_point_clouds(tmp_path, wave_path):
 
 def test_track_errors_are_clean(tmp_path, wave_path):
     r = runner.invoke(app, ["track", str(wave_path), "--prior", "gaussian", "--out", str(tmp_path / "x")])
-    assert r.exit_code == 2 and "prior must be one of" in r.output
+    assert r.exit_code == 2 and "--prior" in r.output and "gaussian" in r.output
     r = runner.invoke(app, ["track", "--points", str(tmp_path / "none.npz"), "--out", str(tmp_path / "x")])
     assert r.exit_code == 2 and "none.npz: no such file or directory" in r.output  # no --init: the stranger path
     r = runner.invoke(app, ["track", str(tmp_path / "missing.bvh"), "--out", str(tmp_path / "x")])

@@ -166,7 +166,7 @@ def test_render_on_a_truncated_run_prints_one_line(tmp_path, run):
     raw = (out / "estimate.npz").read_bytes()
     (out / "estimate.npz").write_bytes(raw[:100])
     video = tmp_path / "v.gif"
-    r = subprocess.run([sys.executable, "-m", "artrack.cli.app", "render", str(out), "--out", str(video)],
+    r = subprocess.run([sys.executable, "-m", "artrack", "render", str(out), "--out", str(video)],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2, r.stderr
     assert "estimate.npz" in r.stderr and "Traceback" not in r.stderr + r.stdout

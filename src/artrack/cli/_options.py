@@ -219,7 +219,7 @@ def seed_option(help: str, default: int = 0):  # noqa: A002
 
 
 def sensor_seed_option(help: str = "Seed of the simulated camera's noise and point sampling."):  # noqa: A002
-    return option(0, "--sensor-seed", min=0, help=help, panel=RUN)
+    return option(0, "--sensor-seed", min=0, help=help, panel=SENSOR)
 
 
 def sim_points_option(default: int = 1000, help: str = "Points a frame of the simulated camera (K)."):  # noqa: A002

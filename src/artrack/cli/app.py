@@ -66,7 +66,7 @@ def _register_all():
     import pkgutil
     from pathlib import Path
 
-    package = __name__.rsplit(".", 1)[0]  # this package: every module with register(app)
+    package = __spec__.parent  # this package, also under ``python -m artrack.cli.app``: every module with register(app)
     for info in sorted(pkgutil.iter_modules([str(Path(__file__).parent)]), key=lambda i: i.name):
         module = importlib.import_module(f"{package}.{info.name}")
         if hasattr(module, "register"):
@@ -76,4 +76,4 @@ def _register_all():
 _register_all()
 
 if __name__ == "__main__":  # pragma: no cover
-    app()
+    run()

@@ -9,9 +9,12 @@ import typer
 from . import _checks
 from ._common import ProgressBar, joint_map_option, read_motion, scale_units_option, user_errors
 from ._config import config_extras, config_option
-from ._options import FILTER, INPUT, MAX_FRAMES, OUTPUT, PRIOR, RUN, SENSOR, choice_option
+from ._options import (FILTER, INPUT, MAX_FRAMES, PRIOR, SENSOR, argument, choice_option, force_option,
+                       frames_option, option, out_option, particles_option, quiet_option, seed_option,
+                       sensor_seed_option, sim_points_option)
 from ..errors import ArgumentError
 from ..tracking.config import DYNAMICS_CHOICES, HEADS, PRIOR_NAMES, RAYS, STANCES, TRUNKS, TrackConfig
+from ..initialisation.person import DEFAULT_MAX_POINTS
 from ..tracking.pipeline import SIMULATED_POINTS
 
 #: the defaults, from the one place they are set (``TrackConfig()`` is what ``artrack track`` runs)
@@ -77,57 +80,49 @@ def _figures(result) -> dict:
 def register(app: typer.Typer) -> None:
     @app.command("track")
     def track(
-        bvh: Path | None = typer.Argument(None, help="Motion-capture clip (BVH) to track with the simulated "
-                                                        "camera (its recorded motion is the ground truth). Omit "
-                                                        "with --points.", rich_help_panel=INPUT),
-        points: Path | None = typer.Option(None, "--points", help="Recorded point clouds to track instead of a "
-                                                                    "simulated camera: an .npz file or a folder "
-                                                                    "of .ply/.npy files or depth PNGs.",
-                                           rich_help_panel=INPUT),
-        init: Path | None = typer.Option(None, "--init", help="With --points: a BVH giving the model, the start "
-                                                                 "pose (and with --learn-from-clip the variances). "
-                                                                 "Without it the person is found in the clouds.",
-                                         rich_help_panel=INPUT),
-        init_frame: int = typer.Option(0, "--init-frame", min=0, max=MAX_FRAMES, help="With --init: the frame to start from.",
-                                       rich_help_panel=INPUT),
-        frames: int | None = typer.Option(None, "--frames", "-t", min=2, max=MAX_FRAMES, help="Track the first T frames "
-                                                                                 "(default: all).",
-                                          rich_help_panel=INPUT),
-        start: int = typer.Option(0, "--start", min=0, max=MAX_FRAMES, help="Start at this frame of the clip (e.g. 1 to skip "
-                                                            "the reference T-pose of CMU/cgspeed files).",
-                                  rich_help_panel=INPUT),
+        bvh: Path | None = argument(None, help="Motion-capture clip (BVH) to track with the simulated camera (its "
+                                               "recorded motion is the ground truth). Omit with --points."),
+        points: Path | None = option(None, "--points", panel=INPUT, metavar="PATH",
+                                     help="Recorded point clouds to track instead of a simulated camera: an .npz "
+                                          "file or a folder of .ply/.npy files or depth PNGs."),
+        init: Path | None = option(None, "--init", panel=INPUT, metavar="BVH",
+                                   show_default="the person is found in the clouds",
+                                   help="With --points: a BVH giving the model, the start pose (and with "
+                                        "--learn-from-clip the variances)."),
+        init_frame: int = option(0, "--init-frame", min=0, max=MAX_FRAMES, panel=INPUT,
+                                 help="With --init: the frame to start from."),
+        frames: int | None = frames_option(None, "Track the first T frames.", show_default="all"),
+        start: int = option(0, "--start", min=0, max=MAX_FRAMES, panel=INPUT,
+                            help="Start at this frame of the clip (e.g. 1 to skip the reference T-pose of "
+                                 "CMU/cgspeed files)."),
         joint_map: Path | None = joint_map_option(),
         scale_units: str | None = scale_units_option(),
-        up: str | None = _choice(UPS, None, "--up", "With --points and no --init: the up axis of the clouds "
-                                                      "(default: found from the floor or the cloud's shape).",
-                                 INPUT),
-        max_points: int | None = typer.Option(None, "--max-points", min=50, max=100_000,
-                                              help="With --points and no --init: points a frame after voxel "
-                                                   "downsampling (default 1500).", rich_help_panel=INPUT),
-        sim_points: int = typer.Option(SIMULATED_POINTS, "--sim-points", min=1, max=1_000_000,
-                                       help="Points a frame of the simulated camera (a BVH clip).",
-                                       rich_help_panel=SENSOR),
-        sensor_seed: int = typer.Option(0, "--sensor-seed", min=0, help="Seed of the simulated camera.",
-                                        rich_help_panel=SENSOR),
-        depth_noise: float | None = typer.Option(None, "--depth-noise", min=0.0, max=1.0,
-                                                 help="With --points: the sensor's depth-noise constant k (1/m; "
-                                                      "sigma_z = k z^2; a Kinect v1's is about 0.0016). Default: "
-                                                      "the file's camera's when it names one, else none.",
-                                                 rich_help_panel=SENSOR),
+        up: str | None = choice_option(UPS, None, "--up", panel=INPUT,
+                                       show_default="found from the floor or the cloud's shape",
+                                       help="With --points and no --init: the up axis of the clouds."),
+        max_points: int | None = option(None, "--max-points", min=50, max=100_000, panel=INPUT,
+                                        show_default=str(DEFAULT_MAX_POINTS),
+                                        help="With --points and no --init: points a frame after voxel "
+                                             "downsampling."),
+        sim_points: int = sim_points_option(SIMULATED_POINTS, "Points a frame of the simulated camera (a BVH "
+                                                              "clip)."),
+        sensor_seed: int = sensor_seed_option(),
+        depth_noise: float | None = option(None, "--depth-noise", min=0.0, max=1.0, panel=SENSOR,
+                                           show_default="the file's camera's when it names one, else none",
+                                           help="With --points: the sensor's depth-noise constant k (1/m; "
+                                                "sigma_z = k z^2; a Kinect v1's is about 0.0016)."),
         skin: str = _choice(SKINS, "auto", "--skin", "With --points and no --init: half (one camera), full "
                                                      "(fused clouds) or auto (half when the file carries the "
                                                      "camera centre).", SENSOR),
         prior: str = _choice(PRIORS, D.prior, "--prior", "The motion prior.", PRIOR),
-        library: Path | None = typer.Option(None, "--library", help="A prior library file (artrack learn) "
-                                                                       "instead of the bundled one.",
-                                            rich_help_panel=PRIOR),
-        learn_from_clip: bool = typer.Option(False, "--learn-from-clip",
-                                             help="The paper's protocol: learn the variances from the tracked "
-                                                  "clip itself (the --init clip with --points).",
-                                             rich_help_panel=PRIOR),
-        fit_from: Path | None = typer.Option(None, "--fit-from", help="Learn the variances from this BVH clip "
-                                                                         "instead of a library.",
-                                             rich_help_panel=PRIOR),
+        library: Path | None = option(None, "--library", panel=PRIOR, metavar="FILE",
+                                      show_default="the bundled regime library",
+                                      help="A prior library file (artrack learn) instead of the bundled one."),
+        learn_from_clip: bool = option(False, "--learn-from-clip", panel=PRIOR,
+                                       help="The paper's protocol: learn the variances from the tracked clip "
+                                            "itself (the --init clip with --points)."),
+        fit_from: Path | None = option(None, "--fit-from", panel=PRIOR, metavar="BVH",
+                                       help="Learn the variances from this BVH clip instead of a library."),
         dynamics: str = _choice(("auto",) + DYNAMICS_CHOICES, "auto", "--dynamics",
                                 "Library priors: auto (the library's choice: for the bundled regimes, the random "
                                 "walk for a person in place and constant velocity for one who travels), "
@@ -152,8 +147,7 @@ def register(app: typer.Typer) -> None:
                                             help="Constant velocity: start the root's velocity from the "
                                                  "displacement of the first two clouds.",
                                             rich_help_panel=PRIOR),
-        particles: int = typer.Option(D.particles, "--particles", "-n", min=1, max=100_000,
-                                      help="Number of particles.", rich_help_panel=FILTER),
+        particles: int = particles_option(D.particles),
         layers: int = typer.Option(D.layers, "--layers", min=1, max=20,
                                    help="Annealed layers a frame (each costs one more likelihood evaluation; "
                                         "1 = the paper's filter).", rich_help_panel=FILTER),
@@ -183,15 +177,11 @@ def register(app: typer.Typer) -> None:
         head: str = _choice(HEADS, D.head, "--head", "The skin's head: auto (measured from the first cloud with "
                                                      "a library prior), joint (the paper's: ends at the head "
                                                      "point) or measured.", FILTER),
-        seed: int = typer.Option(0, "--seed", min=0, help="Seed of the filter (and of the start from the "
-                                                          "clouds).", rich_help_panel=FILTER),
-        out: Path = typer.Option(..., "--out", "-o", help="Output run folder: created, or replaced whole when it "
-                                                         "is empty or a previous run folder (anything else is "
-                                                         "refused).", rich_help_panel=OUTPUT),
-        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar, no summary.",
-                                   rich_help_panel=OUTPUT),
-        force: bool = typer.Option(False, "--force", help="Run even when the memory estimate exceeds what the "
-                                                          "machine has.", rich_help_panel=RUN),
+        seed: int = seed_option("Seed of the filter (and of the start from the clouds)."),
+        out: Path = out_option(..., "Output run folder: created, or replaced whole when it is empty or a previous "
+                                    "run folder (anything else is refused)."),
+        quiet: bool = quiet_option("No progress bar, no summary."),
+        force: bool = force_option(),
         config: Path | None = config_option(),
     ):
         """Track a BVH clip (simulated stereo camera) or recorded point clouds; write DIR/metrics.json,
@@ -257,19 +247,14 @@ def register(app: typer.Typer) -> None:
 
     @app.command("demo")
     def demo(
-        bvh: Path | None = typer.Argument(None, help="A BVH clip instead of the built-in motion.",
-                                          rich_help_panel=INPUT),
-        out: Path = typer.Option(Path("demo-output"), "--out", "-o", help="Output directory.",
-                                 rich_help_panel=OUTPUT),
-        particles: int = typer.Option(200, "--particles", "-n", min=1, max=100_000, help="Number of particles.",
-                                      rich_help_panel=FILTER),
-        frames: int = typer.Option(120, "--frames", "-t", min=2, max=MAX_FRAMES, help="Track the first T frames.",
-                                   rich_help_panel=INPUT),
-        seed: int = typer.Option(0, "--seed", min=0, help="Seed of the filter and of the simulated camera.",
-                                 rich_help_panel=FILTER),
-        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bars.", rich_help_panel=OUTPUT),
+        bvh: Path | None = argument(None, help="A BVH clip to track.", show_default="the built-in motion"),
+        frames: int = frames_option(120, "Track the first T frames."),
         joint_map: Path | None = joint_map_option(),
         scale_units: str | None = scale_units_option(),
+        particles: int = particles_option(200),
+        out: Path = out_option(Path("demo-output"), "Output folder (one run folder a prior, and errors.png)."),
+        quiet: bool = quiet_option("No progress bars."),
+        seed: int = seed_option("Seed of the filter and of the simulated camera."),
     ):
         """Track the built-in motion with each of the paper's three priors in the paper's filter
         (TrackConfig.paper: variances learned from the motion); print E, S and speed; plot the errors."""

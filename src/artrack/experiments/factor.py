@@ -4,8 +4,8 @@
 one-frame spread to the data's, then picks one factor g on all stds by the
 one-step energy score. That score rewards the typical frame: the pooled frame
 differences are heavy-tailed (a still subject most of the time, a fast limb
-now and then), so the score's optimum lies BELOW moment matching (about
-g = 0.5-0.6 on the shared clips, under the old grid's lowest value 0.8), while
+now and then), so the score's optimum lies BELOW moment matching (on the shared
+clips under the old grid's lowest value 0.8: docs/tried-and-not-kept.md), while
 a particle filter that is too narrow falls behind a fast limb and does not
 come back. The issue allows the other criterion, the one that is checked:
 

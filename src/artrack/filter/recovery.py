@@ -20,44 +20,39 @@ other arm), so each part can be searched on its own, cheaply:
    (default one) with the lowest weights, each keeping θ*'s velocity; they
    are weighed like every other particle, so θ_r dominates the resampling only
    where it explains the points markedly better than every particle of the
-   prior (replacing 2 % of the particles made no difference on bye, 5.76
-   against 5.64 cm, or run, 6.16 against 5.56, seed 0).
+   prior (replacing more of the particles did not track better:
+   docs/tried-and-not-kept.md).
 
 The torso is searched first (``torso="before"``, the default) because that
-tracked best on real clips (seed 0: punch 5.74 cm against 6.95 after the limbs
-and bye 5.64 against 5.48; 5.29 without the torso's search), though on a
-synthetic arm that rises 0.2 rad a frame moving the torso first explains part
-of the misplaced arm's points (0.44 rad behind after six frames, 0.15 without
-the torso's search; ``tests/models/test_recovery.py``).
+tracked the shared clips best (the torso after the limbs, or not at all:
+docs/tried-and-not-kept.md), though on a synthetic arm that rises fast moving
+the torso first explains part of the misplaced arm's points
+(``tests/filter/test_recovery.py``).
 
-People turn faster than that step: the shared kick spins three times (19 rad
-in 12 s, up to 0.39 rad a frame at 30 Hz), and the shared walker turning left
-up to 0.06 rad a frame. The torso's search therefore also starts from the
-heading (the root's rotation about the vertical) turned by each of
-:data:`HEADING_TURNS` (radians a reference frame) and, given the motion, from
-the torso's motion continued; each start is refitted by the same anneal and
-the best of them, if it gains :data:`TURN_MARGIN` (1 nat) over the refit from
-the particle's own heading, competes as the torso's refit. Leave-one-clip-out,
-whole clips, 250 particles, mean E over seeds 0-3 (cm), before / the turns
-without the margin / with it: kick 14.4 / 10.4 / 9.1, walk 12.2 / 10.4 /
-10.1, raise-up-both-hands 2.2 / 2.6 / 1.9, bow 2.8 / 2.9 / 2.6, walk-turn-left
-6.7 / 6.7 / 8.2, punch 5.4 / 5.3 / 6.0 (±0.3-1.2 over the seeds); the mean of
-the eleven shared clips 5.24 / 4.71 / 4.66.
+People turn faster than that step: the shared kick spins three times, and the
+shared walker turning left turns by more than it too (docs/tracker-defaults.md,
+"Turns"). The torso's search therefore also starts from the heading (the
+root's rotation about the vertical) turned by each of :data:`HEADING_TURNS`
+(radians a reference frame) and, given the motion, from the torso's motion
+continued; each start is refitted by the same anneal and the best of them, if
+it gains :data:`TURN_MARGIN` (1 nat) over the refit from the particle's own
+heading, competes as the torso's refit. Leave-one-clip-out the turns track the
+kick and the walk better, and the margin keeps an extra start from winning by
+chance on a person raising both arms (docs/tracker-defaults.md, "Turns").
 
 A turned start moves the limbs in one of two ways (``turn_limbs``, default :data:`TURN_LIMBS`): rigidly
 with the torso ("rigid", the spin itself), or keeping each limb's world rotation
 (:func:`~artrack.core.euler.keep_world_rotations` on the shoulders and hips: "kept"), so that limbs the
 filter already fitted to the points stay on them while the torso turns under them. After a spin the
-kick's tracks had the heading up to 1 rad behind with the arms fitted to the points anyway; the truth
-explained the cloud better by 4-60 nats, but a rigidly turned torso carried the arms off their points and
-lost 190-670 nats, so no rigid start reached it. And whichever start wins the torso's refit, its limbs are
-refitted too, side by side with those of the plain refit, and it is taken only if it still gains the
-margin then: a torso turned under limbs that stayed is favoured by them, one turned with them penalised,
-until both sets of limbs have been refitted. Leave-one-clip-out, whole clips, 250 particles, seeds 0-3,
-E in cm, rigid turns chosen at the torso's refit / kept turns, chosen after the limbs' refit: kick 9.8 /
-6.8, walk 12.4 / 11.9, punch 4.5 / 4.4, bow 3.1 / 3.3 (README, "Turns"). Kept turns chosen at the torso's
-refit (kick 6.7) lost on punch (5.8) and bow; both kinds of start together, chosen after the limbs,
-tracked the kick to 10.6 (seeds 0-2).
+kick's tracks had the heading behind with the arms fitted to the points anyway; the truth explained the
+cloud better, but a rigidly turned torso carried the arms off their points and lost far more, so no rigid
+start reached it. And whichever start wins the torso's refit, its limbs are refitted too, side by side
+with those of the plain refit, and it is taken only if it still gains the margin then: a torso turned
+under limbs that stayed is favoured by them, one turned with them penalised, until both sets of limbs
+have been refitted. Leave-one-clip-out, kept turns chosen after the limbs' refit track the kick, and the
+shared clips on average, better than rigid turns (docs/tracker-defaults.md, "Turning the torso under the limbs");
+kept turns chosen at the torso's refit, and both kinds of start together, were not kept
+(docs/tried-and-not-kept.md).
 
 With the trunk prior in the weights (:mod:`artrack.priors.trunk`: the likelihood handed in is a
 :class:`~artrack.priors.trunk.TrunkWeighted`), the torso's search also starts from the same body
@@ -110,9 +105,8 @@ TORSO_STEP = 0.05
 ROOT_STEP = 0.03
 #: what a group's refit must gain, in nats of the log-likelihood per DoF it moves, to be kept. Akaike's
 #: penalty (1: a fit of k free parameters to noise alone gains about k/2 nats on average) keeps the gentle
-#: gestures' tracks where they were without the search, but measured (seed 0, 500 particles, 3 layers) it
-#: loses more than that on fast motion: punch 7.8-10.1 cm at 0.25-1 against 5.7 ungated, run 5.9-7.5
-#: against 5.6. So every gain counts by default.
+#: gestures' tracks where they were without the search, but loses more than that on fast motion
+#: (docs/tried-and-not-kept.md). So every gain counts by default.
 PENALTY = 0.0
 #: when the torso group is searched: before the limbs, after them, or not at all
 TORSO_ORDERS = ("before", "after", "off")

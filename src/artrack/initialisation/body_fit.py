@@ -3,10 +3,11 @@
 Scaling the built-in human to a measured height keeps its proportions, and a
 stranger's differ: the shared Bandai subjects' legs are 15 % longer than the
 built-in's at the same stature, their shoulders sit 4 cm nearer the neck and
-their head joint half as high above it. Those differences cost a tracker that
-keeps the built-in's proportions 2.5-4.6 cm of end-effector error *before* it
+their head joint half as high above it. Those differences already cost a
+tracker that keeps the built-in's proportions end-effector error *before* it
 tracks anything (the error of the best pose of that model fitted to the true
-joints), and a wrong leg length shifts the whole body as it is fitted.
+joints; docs/strangers.md), and a wrong leg length shifts the whole body as it
+is fitted.
 
 :func:`fit_body` refines ten bone parameters (left and right symmetric)::
 
@@ -35,8 +36,8 @@ bounds, the soft-L1 loss with scale τ). Residuals, in units of σ (3 cm):
 * the stature held (``stature_sd``, 1 cm, weighted as the whole cloud): the
   height search of :func:`~.initialisation.initialise` scores whole-body sizes,
   while a cloud says little about where the pelvis sits between the torso and
-  the legs; left free, the fit traded torso for leg length and grew one
-  simulated stranger 8 % too tall.
+  the legs; left free, the fit traded torso for leg length and grew a
+  simulated stranger too tall (docs/strangers.md).
 
 Bounds, as factors of the height-scaled built-in human: 0.75-1.33 for the
 torso and the limbs (adult segment proportions vary by about ±10 %, children's
@@ -52,8 +53,7 @@ from the offsets (a 16-point tree walk); the Jacobian is by finite differences
 with the sparsity pattern given (frame f's residuals depend on the bone
 parameters and on frame f's pose only), about 40 evaluations a Jacobian. On
 F = 3 frames of 400 points (the initialisation's setting): ~1,500 residuals,
-94 unknowns, 20 iterations: 3 s on a quiet machine (2 cores), up to 40 s
-when it is shared by many jobs.
+94 unknowns, 20 iterations (its measured time: docs/benchmarks.md).
 
 Shapes: clouds (K_f, 3) metres, canonical frame (+Y up); poses (F, D).
 """

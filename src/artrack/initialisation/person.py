@@ -76,9 +76,10 @@ MAX_FILL = 0.75
 #: ... and has a top at least this wide against its middle (a person's head is narrower than the shoulders)
 MAX_TOP = 0.7
 #: ... and is this thin (m): the 5-95 % spread of its points across their main vertical plane. A wall's
-#: points lie on a plane (5 cm at 3 m, with the stereo noise); a body's seen surface curves round a torso
-#: and limbs (14-15 cm for a person with hanging arms, front-on or in profile), and a person in profile
-#: fills its outline and has a head as deep as its chest, so fill and top alone would call it a wall
+#: points lie on a plane, spread only by the stereo noise; a body's seen surface curves round a torso and
+#: limbs, thicker than this even with hanging arms, front-on or in profile (the measured spreads:
+#: docs/strangers.md), and a person in profile fills its outline and has a head as deep as its chest, so
+#: fill and top alone would call it a wall
 MAX_WALL_THICKNESS = 0.10
 
 

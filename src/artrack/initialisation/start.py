@@ -68,8 +68,8 @@ the follow-up ``2 · frames · 0.4 n · 4`` (8,000), the height search
 ``7 · 3 · 0.4 n · 4`` (≈ 17,000), the bone fit's start (3 local anneals, ≈ 2,000)
 and the final fit (≈ 15,000): about 110,000 evaluations; plus two bone-length fits
 (``fit_iterations`` = 20 trust-region steps of ~40 evaluations of the
-least-squares residuals on ``fit_points`` = 400 points a frame, 2–4 s each). See
-the closing note of issue 10 for measured times (``artrack bench --section init``);
+least-squares residuals on ``fit_points`` = 400 points a frame). The measured
+times are in docs/benchmarks.md (``artrack bench --section init``). The start is
 a deterministic function of the clouds and the ``rng``.
 
 Shapes and units: clouds (K, 3) metres in the input frame; ``theta0`` (D,)
@@ -236,7 +236,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     fit_points, fit_iterations : points a frame and solver iterations of the bone-length fit
         (:func:`artrack.initialisation.body_fit.fit_body`)
     restarts : independent pose searches per heading hypothesis (the best kept); 1 halves the search's
-        largest stage, but on wave x0.8 at 40° (issue 10) it chose the wrong sense at seeds 0 and 1 (179°)
+        largest stage, but then chose the wrong sense on a simulated stranger (docs/strangers.md)
     source : the file the clouds came from, for error messages
     """
     import time

@@ -71,9 +71,10 @@ The head above the head point
 A recording's "head" joint is not the top of the head: Bandai's sits at the
 skull's base (its end site has zero length), CMU's a head's height below its
 end site. The skin of the neck -> head bone stops at that point, so the points
-of the skull above it are explained only by a model lifted towards them: on
-the shared walk the likelihood of the true pose shifted vertically peaks
-4 cm above it, and the tracker's whole body floats 4-9 cm high.
+of the skull above it are explained only by a model lifted towards them: the
+likelihood of the true pose, shifted vertically, peaks above it, and the
+tracker's whole body floats high (docs/tracker-defaults.md, "The head above
+the head point").
 ``head_extension`` (m) prolongs the skin of that bone beyond the head point
 along the bone; :func:`measure_head_extension` measures it per person from a
 cloud at a known pose (the crown's height above the head point). The default,
@@ -90,8 +91,8 @@ side it is 11-14 cm, larger than every limb's radius, and the paper's
 Euclidean distance is then biased: a point scattered behind a limb's axis is
 explained by the limb's silhouette line (``√(x² + r²)``), more cheaply than one
 scattered as far in front (``|x − r|``), so the likelihood's peak moves the
-limb towards the camera (a vertical limb of radius 7 cm at 8.3 m: +1.6 to
-+2.0 cm; the whole walker: +4.3 cm).
+limb, and the whole walker, towards the camera (docs/tracker-defaults.md,
+"The depth noise along the rays", has the measured shifts).
 
 ``depth_noise = κ > 0`` models the measurement instead: the noise of point
 ``k`` is ``σ² I + σ_ray,k² w_k w_kᵀ``, with ``w_k`` its unit ray from the camera
@@ -115,10 +116,10 @@ noise (M = I − β w wᵀ, β = g / (1 + g)):
 
 Every term is at least the Euclidean one over ``1 + g`` (the entry point and
 the silhouette lie on the skin), so the kernel's pruning stays exact with the
-reach ``τ √(1 + g_k)``. The limb above then peaks within 2 mm of the truth,
-the walker at +3.3 cm (the rest is the union of bones: a point scattered
-behind the near arm is explained by the torso behind it). 0, the default,
-is the paper's distance (and the paper's protocol uses it); κ > 0 needs the
+reach ``τ √(1 + g_k)``. The limb above then peaks at the truth, and the
+walker's peak moves part of the way back (the rest is the union of bones: a
+point scattered behind the near arm is explained by the torso behind it). 0,
+the default, is the paper's distance (and the paper's protocol uses it); κ > 0 needs the
 half skin (a fused cloud has no single ray per point).
 
 Units: metres. Shapes: ``starts``, ``ends`` (N, B, 3); ``radii`` (B,);

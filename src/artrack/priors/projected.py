@@ -26,11 +26,9 @@ __all__ = ["ProjectedPrior", "PRIOR_OPTIONS", "DEFAULT_SOLVER"]
 #: DoF with a 1 m lever; the LM solver gets there in 2–3 iterations from θ_{t-1}. ``"lm-fast"``
 #: applies ftol to the decrease its model predicts for the next step: it stops when no step is
 #: expected to lower f by more than 1 % — the accuracy the paper's time claim is held to (issue 12:
-#: the objective within 1 % of scipy's). Over the bench clip's samples the objective is then on
-#: average 0.45 % above a tight solve's (0.13 % at ftol = 1e-3), and the tracking error is the same
-#: to the seeds' spread (projected prior, paper protocol, 80 frames, 3 seeds, 50 and 250
-#: particles: wave-both-hands 4.64 / 2.97 cm against 4.69 / 3.00 at 1e-3, bye 3.34 / 3.11 against
-#: 3.34 / 3.17, punch 6.89 / 5.93 against 6.94 / 6.09). ``"lm"`` keeps ftol on the actual decrease.
+#: the objective within 1 % of scipy's). The objective then stays within that 1 % of a tight solve's, and
+#: the tracking error is the same to the seeds' spread (docs/benchmarks.md, "The paper's running-time claim
+#: holds with the fast solver"). ``"lm"`` keeps ftol on the actual decrease.
 PRIOR_OPTIONS = {"lm": dict(gtol=1e-4, ftol=1e-6), "steepest": dict(gtol=1e-4, ftol=1e-6),
                  "lm-fast": dict(gtol=1e-4, ftol=1e-2)}
 

@@ -10,12 +10,10 @@ cloud nor a spatial prior (no end-effector moves) tells the two apart. The
 same holds, more weakly, for the pelvis's heading against the torso's twist
 (the hips are 13 cm apart). A random walk drifts freely along such a
 direction, and the tracker's body-part search follows whichever way the
-noise favours: on the shared kick (seed 0, 250 particles) the estimate held
-the pelvis tilted back by 0.5-1.0 rad with the torso bent forward by as much
-(truth: 0.1 and 0.0 rad) and the torso twisted by up to 1 rad against the
-pelvis, its legs near their limits, the angles it writes to ``estimate.bvh``
-wrong. Over the eleven shared clips (leave-one-clip-out, seeds 0-3) the mean
-error of the pelvis's tilt was 0.13-0.57 rad per clip.
+noise favours: on the shared clips the estimate drifted into holding the
+pelvis tilted back under a torso bent forward as much, and twisted against
+the pelvis, its legs near their limits, the angles it writes to
+``estimate.bvh`` wrong (docs/tracker-defaults.md, "The trunk prior").
 
 The hips. A thigh's skin is a cylinder about the thigh itself, so the hip's
 twist about the thigh (the tracking skeleton's hip ``Ry``) moves no skin until
@@ -23,20 +21,17 @@ the knee bends, and then it swings the shin sideways; the hip's abduction
 (``Rz``) moves the leg sideways, which a camera beside a walker sees only in
 depth, where a stereo camera 8 m away is noisiest (σ_z 11 cm). Along both the
 random walk drifts, and with it the legs trade places: on the shared 8 m walk
-(leave-one-clip-out, 250 particles) the estimate held a hip twisted by 0.4-0.9
-rad and abducted by 0.3-0.5 on average over the clip (seeds 4 and 7; the
-truth's means are within 0.06 rad of zero), its knees bent further, so that
-each leg stood in the other's depth, and its knees and ankles lay nearer the
-other leg's than their own in 14-174 of 195 frames (seeds 0-7); with the prior
-on these four DoFs too, in 1-39, and E fell from 12.86 to 9.81 cm (README,
-"The hips in the trunk prior"). At 500 particles, where the legs swapped less,
-it cost the walk 0.8 cm (9.93 against 10.69): the abduction's learned mean is
-the training set's stance, wider than a walker's. :func:`at_stance` centres
-the hips on the start pose instead (``TrackConfig.stance = "start"``): the
-walk at 500 particles 9.77 cm against 10.40 (seeds 0-15), but the eleven
-clips at 250 particles 4.41 against 4.16, so the library's means stay the
-default. The hips' flexion (``Rx``), which walking and kicking move, is left
-to the data.
+the estimate held a hip twisted and abducted far from the truth's, its knees
+bent further, so that each leg stood in the other's depth and the legs
+swapped; with the prior on these four DoFs too they swap far less, and the
+walk tracks better at 250 particles (docs/tracker-defaults.md, "The hips in
+the trunk prior"). At 500 particles, where the legs swapped less, it costs the
+walk a little: the abduction's learned mean is the training set's stance,
+wider than a walker's. :func:`at_stance` centres the hips on the start pose
+instead (``TrackConfig.stance = "start"``): better on the walk at 500
+particles, worse on the shared clips' mean at 250, so the library's means stay
+the default (docs/tracker-defaults.md, "The hips' stance"). The hips'
+flexion (``Rx``), which walking and kicking move, is left to the data.
 
 What. A static Gaussian on the angles of the spine joint (the torso relative
 to the pelvis) and on the hips' abduction and twist (:data:`HIP_JOINTS`,
@@ -51,10 +46,11 @@ its annealed layers and body-part recovery) weighs particles by, so the
 posterior puts a bend where recorded people put it whenever the cloud cannot
 say. The data decide wherever they can: a torso the cloud contradicts loses
 far more likelihood than the prior's few nats (a bend 0.3 rad from the mean
-costs 5.6 nats at a learned spread of 0.09 rad). With it the same tracks' tilt
-error fell to 0.03-0.12 rad (README, "The trunk prior"). The paper's filter has no such term (its weights are the
-likelihood alone): ``artrack track`` turns it on with library priors, the
-paper's protocol leaves it off (:attr:`artrack.tracking.run.TrackConfig.trunk`).
+costs 5.6 nats at a learned spread of 0.09 rad). With it the shared clips'
+tracks hold the pelvis's tilt near the truth (docs/tracker-defaults.md, "The
+trunk prior"). The paper's filter has no such term (its weights are the likelihood
+alone): ``artrack track`` turns it on with library priors, the paper's
+protocol leaves it off (:attr:`artrack.tracking.run.TrackConfig.trunk`).
 """
 
 from __future__ import annotations

@@ -49,9 +49,8 @@ class SearchScore:
     while its own few points (an arm hanging half hidden beside the body) are
     explained nearly as well by the torso. A third of the sensor's σ, so that
     a configuration no body can take costs more than a misfit of the same
-    size (measured on wave ×0.8 at 40°, seed 2, issue 10, with the first form
-    of the term, a mover's axis inside the other's skin: at 3 cm the per-limb
-    restarts kept the folded arm at one of three seeds, at 1 cm at none).
+    size: at the sensor's σ the per-limb restarts could keep the folded arm
+    (docs/strangers.md).
 
     A weak Gaussian preference for natural poses (every non-root angle, σ =
     0.8 rad, weight 4: a few points' worth) breaks the front/back ambiguity of

@@ -7,11 +7,9 @@ just outside the model's skin. With one camera the pose search of
 arm folded onto the face or laid along the chest explains the head's or the
 chest's surplus points, while the arm's own points (an arm hanging beside the
 body, partly hidden by it) are few and the torso explains them nearly as well.
-Measured on a simulated stranger (wave ×0.8, 40°, issue 10): the right arm
-folded onto the face and the true hanging arm scored within 0.1 log units on
-frame 0, and the folded arm better on each of the next four frames; its
-forearm's axis lay 5 cm in front of the head's axis, inside the head's skin
-(radius 8 cm). A real arm cannot be there — the head is in the way.
+On a simulated stranger an arm folded onto the face, its forearm's axis inside
+the head's skin, scored as well as the true hanging arm, and better on later
+frames (docs/strangers.md). A real arm cannot be there — the head is in the way.
 
 This term charges that. The model's parts are solids (cylinders of the
 skin radii), and two solids cannot share space. For each ``mover`` bone (the
@@ -31,10 +29,9 @@ cost nothing.
 
 Why the two radii and not the other's alone (a mover's axis inside the other's
 skin): on the case above, with the other's radius alone the per-limb restarts
-(:func:`artrack.search.limbs.limb_restarts`) refitted with 48 particles and 6
-layers, or 24 and 8, put the forearm against the face, its axis on the head's
-skin, in 6 of 6 runs (frame-0 error 9.2-9.4 cm); with the two radii the
-hanging arm won in 9 of 9 (3.7-3.9 cm).
+(:func:`artrack.search.limbs.limb_restarts`) still put the forearm against the
+face, its axis on the head's skin; with the two radii the hanging arm won
+(docs/strangers.md).
 
 Shapes: positions (N, J, 3) metres; charges (N,).
 """

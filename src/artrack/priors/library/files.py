@@ -43,19 +43,12 @@ def load_prior_library(path):
 #: what ``artrack track`` uses when given no prior source: "regimes" (:func:`~.regimes.default_regimes`: a
 #: moving and a standing library, the regime chosen from the clouds' speed), "pooled"
 #: (:func:`~.library.default_library`), "mixture" (:func:`default_mixture`) or "per-limb" (the pooled library
-#: with per-particle, per-limb spread, :class:`~.limbscale.PerLimbLibrary`). Measured leave-one-clip-out on the
-#: shared clips (angular prior, constant velocity, 250 particles, 40 frames, one seed) the recording mixture
-#: wins on 4 clips (wave-both-hands 3.6 vs 8.9 cm, wave-left-hand, kick, punch), loses on 4 (walk-turn-left 21.4
-#: vs 10.8 cm, bow, raise-up-both-hands, bye) and ties on 2: not a better default, so it is an option
-#: (--priors). The per-limb spread on the pooled library (all three priors, constant velocity, 250 particles,
-#: 40 frames, seeds 0 and 1) lowers the mean E of the standing clips from 8.8 to 6.2 cm and of run from 36-49
-#: to 15-18 cm, but is worse on walk (12.7-14.8 against 11.6-12.1 cm), walk-turn-left (angular 18.6 against
-#: 9.9 cm) and bow: an option (--per-limb) too.
-#: The two regimes (:mod:`.regimes`) are the default: a person in place gets the in-place stretches' library
-#: with per-limb spread and the random walk (leave-one-clip-out on the seven shared clips of a person in
-#: place, 250 particles, 40 frames, seeds 0 and 1: mean E 4.9 cm projected, 5.3 tangent, 6.8 angular, against
-#: 9.0, 9.0 and 8.4 pooled), a walker the legs' velocity (projected prior, 500 particles, whole clips: run from
-#: 40.6 to 9.8-12.0 cm, walk-turn-left from 15.0 to 10.1-13.1 cm)
+#: with per-particle, per-limb spread, :class:`~.limbscale.PerLimbLibrary`). The two regimes (:mod:`.regimes`)
+#: are the default: leave-one-clip-out on the shared clips they track a person in place (the in-place
+#: stretches' library with per-limb spread and the random walk) and a walker (the legs' velocity) better than
+#: the pooled library. The recording mixture and the per-limb spread on the pooled library each win on some
+#: clips and lose on others, so they are options (``--library mixture.json``, ``--limb-spread per-limb``);
+#: the measurements are in docs/priors-library.md.
 DEFAULT_KIND = "regimes"
 KINDS = ("pooled", "mixture", "per-limb", "regimes")
 

@@ -3,10 +3,11 @@
 A single Gaussian learned from many recordings (:func:`~.library.fit_library`)
 must let every body part move as much as it does in *any* of them, so on a
 person who only waves one hand it shakes the whole body: on the shared Bandai
-clips, a library pooled from the other clips tracks ``wave-left-hand`` 5× worse
-than the variances of the clip itself, while the library of one other
-recording (``raise-up-both-hands``) alone tracks it as well as its own. Which
-recording fits is not known in advance, so the filter is left to find out.
+clips, a library pooled from the other clips tracks ``wave-left-hand`` several
+times worse than the variances of the clip itself (docs/priors-library.md),
+while the library of one other recording (``raise-up-both-hands``) alone
+tracks it as well as its own. Which recording fits is not known in advance, so
+the filter is left to find out.
 
 :class:`MixturePrior` is a multiple-model (mixed-state) prior, as in Isard &
 Blake's mixed-state CONDENSATION (ECCV 1998) and the interacting-multiple-model

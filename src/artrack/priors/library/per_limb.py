@@ -28,9 +28,9 @@ class PerLimbLibrary:
 
     The library's variances are used UNCALIBRATED: the calibration's global factor and per-point
     corrections (:mod:`.calibration`) match the pooled spread of all the training recordings, and the
-    per-limb factors take over that role. Measured leave-one-clip-out (issue 11's note), the wrapped
-    prior with a standing subject's own per-limb magnitudes tracks as well as the clip's own variances
-    uncalibrated (wave-left-hand, angular: 1.94 cm against 1.95), and 1.5–2× worse with the calibration.
+    per-limb factors take over that role: leave-one-clip-out, the wrapped prior with a standing subject's
+    own per-limb magnitudes tracks as well as the clip's own variances uncalibrated, and worse with the
+    calibration (docs/priors-library.md, "Per-limb spread and adaptive variances").
     """
 
     def __init__(self, library, *, calibrated: bool = False, **settings):

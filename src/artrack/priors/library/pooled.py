@@ -164,8 +164,7 @@ class PriorLibrary:
                                f"{model.name!r}")
 
     def make_prior(self, name: str, model: Skeleton, *, solver: str | None = None, scale: dict | None = None,
-                   dynamics: str = "random-walk", frame_time: float | None = None, calibrated: bool = True,
-                   adaptive: bool = False):
+                   dynamics: str = "random-walk", frame_time: float | None = None, calibrated: bool = True):
         """A ready prior ``name`` for the tracking skeleton ``model``.
 
         Parameters
@@ -178,8 +177,6 @@ class PriorLibrary:
         dynamics : "random-walk" (the paper's first-order prior) or "constant-velocity"
         frame_time : seconds between the tracked frames (default: the library's)
         calibrated : apply the stored calibration (default) or not
-        adaptive : learn the subject's own spread while tracking, starting from the library's
-            (:class:`~.adaptive.AdaptivePrior`)
         """
         from .. import AngularPrior, BrownianPrior, ProjectedPrior, TangentPrior
 
@@ -201,13 +198,11 @@ class PriorLibrary:
         if name == "angular":
             var = np.array([table["dofs"][n] for n in model.dof_names])
             var = np.where(np.asarray(model.dof_kind) == TRANSLATION, var * h2, var) * r
-            raw = np.maximum(var, ANGLE_FLOOR)
             if cal:
                 var = var * (cal["factor"] * dof_scales(model, cal["points"])) ** 2
             prior = AngularPrior(model, np.maximum(var, ANGLE_FLOOR))
         else:
             var = np.concatenate([table["points"][n] for n in model.end_effector_names]) * h2 * r
-            raw = np.maximum(var, POSITION_FLOOR)
             if cal:
                 var = var * (cal["factor"] * end_effector_scales(model, cal["points"])) ** 2
             var = np.maximum(var, POSITION_FLOOR)
@@ -218,7 +213,7 @@ class PriorLibrary:
         if scale:
             prior = prior.with_scales(scale)
         if dynamics == "random-walk":
-            return self._adapt(prior, raw, r) if adaptive else prior
+            return prior
         dofs = self.velocity_dofs(model)
         names = [model.dof_names[i] for i in dofs]
         kind = np.asarray(model.dof_kind)[dofs]
@@ -228,12 +223,7 @@ class PriorLibrary:
         spread = np.where(kind == TRANSLATION, spread * h2, spread)
         noise = np.where(kind == TRANSLATION, noise * h2, noise)
         prior = ConstantVelocityPrior(prior, dofs, damping, np.sqrt(spread), np.sqrt(noise))
-        return self._adapt(prior, raw, r) if adaptive else prior
-
-    def _adapt(self, prior, reference, r: float):
-        from ..state.adaptive import AdaptivePrior
-
-        return AdaptivePrior(prior, reference, self.frame_time * r)
+        return prior
 
 
 # ---------------------------------------------------------------------------------------------- learning

@@ -2,14 +2,13 @@
 
 A library pooled over every recording (:func:`~.library.fit_library`) must let
 each body part move as much as it does in ANY of them, and walks dominate the
-spread of the root and the legs: the pooled pelvis moves 16-28 mm a frame
-horizontally, the pelvis of a person raising both hands 0.2 mm. Tracking a
-person in place with it scatters the torso and legs and loses the arms
-(leave-one-clip-out, issue 11: 6-15 cm where the clip's own variances give
-2-3.5 cm). A walker, in turn, needs a velocity on the legs as well as the root
-(``fit_library(velocity="legs")``): it takes the run from 17.7 to 9.8 cm and
-walk-turn-left from 14.4 to 10.1 cm, but punch from 8.5 to 12.1 cm (projected
-prior, 500 particles, one layer, seed 0).
+spread of the root and the legs: the pooled pelvis moves far more a frame than
+that of a person gesturing in place. Tracking a person in place with it
+scatters the torso and legs and loses the arms, well behind the clip's own
+variances. A walker, in turn, needs a velocity on the legs as well as the root
+(``fit_library(velocity="legs")``), which makes a person standing worse. The
+measurements are in docs/priors-library.md ("Two regimes, standing and moving,
+and the first velocity").
 
 :class:`RegimeLibrary` holds one library of each (one file, format
 :data:`REGIMES_FORMAT`, ``artrack learn --regimes``; :func:`fit_regimes`):
@@ -22,10 +21,9 @@ prior, 500 particles, one layer, seed 0).
   standing start), with the root's velocity. A track in this regime uses it as
   a random walk with per-limb spread (:class:`~.limbscale.PerLimbLibrary`:
   which limbs this person moves is selected by the filter). Leave-one-clip-out
-  on the seven shared clips of a person in place (250 particles, 40 frames,
-  seeds 0 and 1) the mean E is 4.9 cm (projected), 5.3 (tangent) and 6.8
-  (angular) against 9.0, 9.0 and 8.4 for the pooled library with the root's
-  velocity; the clips' own variances give 3.3, 3.6 and 3.6.
+  on the shared clips of a person in place it tracks better than the pooled
+  library with the root's velocity, for every prior, though not as well as the
+  clips' own variances (docs/priors-library.md).
 
 Its :attr:`~RegimeLibrary.choice` says how a tracker picks the regime
 (:meth:`RegimeLibrary.choose`; :func:`artrack.tracking.run.run_tracking`
@@ -51,12 +49,10 @@ records ``metrics["regime"]``):
   particle keeps its root velocity across a switch — on the root DoFs the
   standing library's damping, spread and noise, on the legs' DoFs damping 0,
   spread 0 and noise 0 (the legs' velocity is dropped on the first standing
-  step). :meth:`RegimeLibrary.make_prior` gives it. Measured (one layer, seed
-  0, before the standing library was learned on in-place stretches) it is
-  worse than the choice at the start on five of six clips (walk-turn-left 14.2
-  against 10.1 cm, punch 10.6 against 8.5, wave-left-hand 12.6 against 9.5;
-  131_01 6.1 against 7.9 is its one win). A likely reason, not tested: half
-  the particles move by the wrong regime, and with a mean ESS of 2-26 of 500
+  step). :meth:`RegimeLibrary.make_prior` gives it. It was measured worse than
+  the choice at the start on most of the shared clips, so it is an option
+  (docs/tried-and-not-kept.md). A likely reason, not tested: half the
+  particles move by the wrong regime, and with a small effective sample size
   the selection is greedy: the regime that fits one frame best wins rather
   than the one that fits the motion.
 """
@@ -215,8 +211,6 @@ class RegimeLibrary:
         :meth:`at_start` and :meth:`regime` first; see :func:`artrack.tracking.run.run_tracking`)."""
         if dynamics == "random-walk":
             return self.standing.make_prior(name, model, dynamics=dynamics, **kw)
-        if kw.get("adaptive"):
-            raise ArgumentError("the two-regime prior does not adapt (give adaptive=False)")
         moving = self.moving.make_prior(name, model, dynamics=dynamics, **kw)
         standing = self.standing.make_prior(name, model, dynamics=dynamics, **kw)
         if not (isinstance(moving, ConstantVelocityPrior) and isinstance(standing, ConstantVelocityPrior)):

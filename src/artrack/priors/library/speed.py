@@ -32,8 +32,8 @@ WALKING_SPEED = 0.3
 WINDOW = 1.0
 #: seconds over which a track's travel is measured from its clouds: two gait cycles, so that a person who
 #: steps forward and back (a kick, a punch with a lunge) nets little, while the slowest walker (0.5 m/s) nets
-#: a metre. On the shared clips the 90th percentile is 0.01-0.17 m/s for the people in place and 0.9-2.5 for
-#: the walks and the run (over 1 s: up to 0.33 for kick, which is why it is not 1 s)
+#: a metre. On the shared clips it separates the people in place from the walks and the run, which one second
+#: does not do for the kick (the measured speeds: docs/priors-library.md)
 TRAVEL_WINDOW = 2.0
 #: shortest in-place stretch (frames) used for learning: the constant-velocity statistics need three frames
 MIN_SEGMENT = 3

@@ -1,9 +1,9 @@
 """Per-particle, per-limb spread: the filter learns how much each limb of this person moves (self-organising).
 
 A library pooled over many recordings lets every body part move as much as in
-any of them (issue 11: on a person who waves one hand, the still parts' one-frame
-second moments are 1–10 % of the pooled library's, and a person who raises both
-hands moves them more than the library's arms). Which limbs move, and how much,
+any of them (on a person who waves one hand, the still parts move far less than
+the pooled library lets them, and a person who raises both hands moves them more
+than the library's arms: docs/priors-library.md). Which limbs move, and how much,
 is a property of the person being tracked, unknown in advance and changing over
 time: :class:`LimbScalePrior` makes it part of every particle's state, as in
 Kitagawa's self-organising state-space model (JASA 1998), and lets the
@@ -25,11 +25,11 @@ travel, a walker those that do (the update is
 Resampling keeps the particles whose spread explains the data: a still arm's
 large factors scatter it and die out, a waving arm's small ones fall behind.
 
-Measured leave-one-clip-out (issue 11's note; :class:`PerLimbLibrary`, 250
-particles, 40 frames, 2 seeds) it lowers the mean error on the clips of a person
-in place from 8.8 to 6.2 cm and on run from 36–49 to 15–18 cm, but it is worse
-on walk and walk-turn-left, and a run either locks on or loses a limb (seeds
-differ by up to 2×): an option, not the default.
+Leave-one-clip-out on the pooled library (:class:`PerLimbLibrary`) it tracks
+the clips of a person in place and the run better, but it is worse on walk and
+walk-turn-left, and a run either locks on or loses a limb: an option for the
+pooled library, and the standing regime's spread (docs/priors-library.md,
+"Per-limb spread and adaptive variances").
 With every factor 1 (``low = high = 1``) the draw is the base prior's, bit for bit.
 
 The base prior's sampler is used as it is, with a per-particle ``std`` (N, K)

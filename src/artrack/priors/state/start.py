@@ -6,8 +6,8 @@ particles' first velocities from the library's stationary spread
 spread of recordings that are mostly of people standing. A subject who is
 already running when the track starts (8–9 cm a frame) is then 4 s away; the
 velocity's own noise (a few mm a frame per frame) needs 15–20 frames to catch
-up, and the estimate trails the body meanwhile (issue 11: the run's error grew
-to 34 cm in its first 10 frames).
+up, and the estimate trails the body meanwhile (on the shared run:
+docs/priors-library.md).
 
 The data say how fast the subject moves from the start. As in the two-point
 differencing initialisation of target tracking (Bar-Shalom, Li & Kirubarajan,
@@ -27,15 +27,16 @@ the measurement a·d with variance a·r² (a linear-Gaussian update, g the gain)
 
 Where the clouds are sparse or noisy (r ≫ s: a far camera, 120 Hz frames that
 move less than the noise) the gain is small and the library's spread stays;
-where the motion is clear (a runner: d = 8.4 cm, r = 0.5 cm) the particles
-start at the runner's speed. A standing person's clouds move by their
-sampling noise only, which the gain weighs against s. The pose is not moved:
-the velocity acts from the first step on.
+where the motion is clear (a runner, whose cloud moves many times its
+sampling noise between two frames) the particles start at the runner's speed.
+A standing person's clouds move by their sampling noise only, which the gain
+weighs against s. The pose is not moved: the velocity acts from the first step
+on.
 
 Only the root's horizontal translation DoFs are started this way; the heading
 and the limbs' velocities (``velocity="legs"`` libraries) keep their draws.
 :func:`start_velocity` understands every second-order prior of this package
-(constant-velocity, per-limb, mixture, adaptive) through its velocity model.
+(constant-velocity, per-limb, mixture) through its velocity model.
 """
 
 from __future__ import annotations
@@ -91,8 +92,6 @@ def velocity_model(prior):
         return None if all(m is None for m in models) else models
     if hasattr(prior, "n_velocity"):  # LimbScalePrior: its velocity model's columns come first
         return prior.velocity
-    if hasattr(prior, "inner"):  # AdaptivePrior: the inner prior's state as it is
-        return velocity_model(prior.inner)
     return None
 
 
