@@ -42,7 +42,7 @@ def load_prior_library(path):
 
 #: what ``artrack track`` uses when given no prior source: "regimes" (:func:`~.regimes.default_regimes`: a
 #: moving and a standing library, the regime chosen from the clouds' speed), "pooled"
-#: (:func:`~.library.default_library`), "mixture" (:func:`default_mixture`) or "per-limb" (the pooled library
+#: (:func:`~.pooled.default_library`), "mixture" (:func:`default_mixture`) or "per-limb" (the pooled library
 #: with per-particle, per-limb spread, :class:`~.limbscale.PerLimbLibrary`). The two regimes (:mod:`.regimes`)
 #: are the default: leave-one-clip-out on the shared clips they track a person in place (the in-place
 #: stretches' library with per-limb spread and the random walk) and a walker (the legs' velocity) better than

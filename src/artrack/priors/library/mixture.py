@@ -1,6 +1,6 @@
 """A mixture of motion models: every particle carries which recording's statistics it moves by.
 
-A single Gaussian learned from many recordings (:func:`~.library.fit_library`)
+A single Gaussian learned from many recordings (:func:`~.pooled.fit_library`)
 must let every body part move as much as it does in *any* of them, so on a
 person who only waves one hand it shakes the whole body: on the shared Bandai
 clips, a library pooled from the other clips tracks ``wave-left-hand`` several
@@ -9,24 +9,12 @@ while the library of one other recording (``raise-up-both-hands``) alone
 tracks it as well as its own. Which recording fits is not known in advance, so
 the filter is left to find out.
 
-:class:`MixturePrior` is a multiple-model (mixed-state) prior, as in Isard &
-Blake's mixed-state CONDENSATION (ECCV 1998) and the interacting-multiple-model
-filters of target tracking: the state of particle ``i`` is its pose and a
-discrete label ``k_i ∈ {1..K}``; per frame
+:class:`~artrack.priors.state.mixture.MixturePrior` is the multiple-model
+(mixed-state) prior that does it: every particle carries a component label,
+which switches now and then, and the likelihood selects labels along with
+poses (see that module for the model).
 
-    k_t^i = k_{t-1}^i            with probability 1 − s
-          ~ uniform on the others  with probability s        (``switching``)
-    θ_t^i ~ p_{k_t^i}(θ_t | θ_{t-1}^i)                        (component k's prior)
-
-and the likelihood selects labels along with poses (labels are resampled with
-their particles). The labels start spread evenly over the components; the
-switching probability lets a component that was dropped come back when the
-motion changes (a person who stops waving and starts walking). Component
-priors may be second order (:class:`~.dynamics.ConstantVelocityPrior`): their
-velocities are part of the state and are carried across a switch (all
-components move the same root DoFs).
-
-:class:`MixtureLibrary` holds one :class:`~.library.PriorLibrary` a training
+:class:`MixtureLibrary` holds one :class:`~.pooled.PriorLibrary` a training
 recording (each learned and calibrated on that recording alone) and makes a
 :class:`MixturePrior` for any tracking skeleton; :func:`fit_mixture` learns one
 from recordings, :func:`save_mixture` / :func:`load_prior_library` store it
@@ -55,7 +43,7 @@ DEFAULT_MIXTURE_PATH = Path(__file__).with_name("data") / "default-mixture.json"
 
 @dataclass(frozen=True, eq=False)
 class MixtureLibrary:
-    """One :class:`~.library.PriorLibrary` a training recording; :meth:`make_prior` gives a :class:`MixturePrior`."""
+    """One :class:`~.pooled.PriorLibrary` a training recording; :meth:`make_prior` gives a :class:`MixturePrior`."""
 
     components: tuple
     switching: float = SWITCHING
@@ -114,7 +102,7 @@ def fit_mixture(motions, *, names=None, calibrate: bool = True, attribution=(), 
     """A :class:`MixtureLibrary` with one component a recording, each learned (and calibrated) on it alone.
 
     ``motions`` are :class:`~artrack.core.motion.Motion` or already prepared
-    :class:`~.library.TrainingClip` (keywords go to :func:`~.library.fit_library`).
+    :class:`~.pooled.TrainingClip` (keywords go to :func:`~.pooled.fit_library`).
     """
     motions = list(motions)
     if not motions:

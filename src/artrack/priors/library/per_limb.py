@@ -21,7 +21,7 @@ def limb_scale_prior(lib, name: str, model, *, dynamics: str = "random-walk", fr
 
 
 class PerLimbLibrary:
-    """A :class:`~.library.PriorLibrary` whose priors are :class:`LimbScalePrior` s (uncalibrated: see below).
+    """A :class:`~.pooled.PriorLibrary` whose priors are :class:`LimbScalePrior` s (uncalibrated: see below).
 
     It stands where a library does (``artrack track --limb-spread per-limb``, :func:`artrack.tracking.run.run_tracking`'s
     ``library``): ``make_prior``, ``source``, ``check_model``, ``uncalibrated``, ``frame_time``.
@@ -73,7 +73,7 @@ class PerLimbLibrary:
 
     def make_prior(self, name: str, model, *, dynamics: str = "random-walk", frame_time=None, **kw):
         """The :class:`LimbScalePrior` of the library's prior ``name`` (keywords as
-        :meth:`~.library.PriorLibrary.make_prior`, except ``calibrated``)."""
+        :meth:`~.pooled.PriorLibrary.make_prior`, except ``calibrated``)."""
         kw.pop("calibrated", None)
         return limb_scale_prior(self.library, name, model, dynamics=dynamics, frame_time=frame_time,
                                 calibrated=self.calibrated, settings=self.settings, **kw)

@@ -1,6 +1,6 @@
 """Two motion regimes, moving and standing: a person who travels and a person who stays in place.
 
-A library pooled over every recording (:func:`~.library.fit_library`) must let
+A library pooled over every recording (:func:`~.pooled.fit_library`) must let
 each body part move as much as it does in ANY of them, and walks dominate the
 spread of the root and the legs: the pooled pelvis moves far more a frame than
 that of a person gesturing in place. Tracking a person in place with it
@@ -237,7 +237,7 @@ def start_speed(cv: ConstantVelocityPrior, points0, points1, frame_time: float) 
 def fit_regimes(clips, *, names=None, switching: float = SWITCHING, choice: str = "clouds", progress=None,
                 **kw) -> RegimeLibrary:
     """Both regimes from recordings (:class:`~artrack.core.motion.Motion` or prepared
-    :class:`~.library.TrainingClip`): :func:`~.library.fit_library` with ``velocity="legs"`` on all of
+    :class:`~.pooled.TrainingClip`): :func:`~.pooled.fit_library` with ``velocity="legs"`` on all of
     them (moving) and with ``velocity="root"`` on their in-place stretches (standing); keywords go to both.
 
     Recordings without any in-place stretch (a set of walks) give a standing library of all their frames,

@@ -66,7 +66,7 @@ def root_speeds(clip: TrainingClip, window: float = WINDOW) -> np.ndarray:
 def in_place_segments(clip: TrainingClip, speed: float = WALKING_SPEED, window: float = WINDOW) -> list:
     """The stretches of ``clip`` where the root's windowed speed is under ``speed``, as clips of their own.
 
-    Each stretch of at least :data:`MIN_SEGMENT` frames becomes a :class:`~.library.TrainingClip` named
+    Each stretch of at least :data:`MIN_SEGMENT` frames becomes a :class:`~.pooled.TrainingClip` named
     ``"NAME[a:b]"`` (frames a to b − 1 at the library's rate); differences are never taken across two.
     """
     if not (np.isfinite(speed) and speed > 0 and np.isfinite(window) and window > 0):
