@@ -15,7 +15,51 @@ file and frame (:class:`PointCloudError`), the argument or key.
 from __future__ import annotations
 
 __all__ = ["ArtrackError", "ArgumentError", "SkeletonError", "BVHError", "PointCloudError", "RunDirError",
-           "SweepError", "SweepSettingsError", "ConfigError", "BVHWarning", "LibraryError"]
+           "SweepError", "SweepSettingsError", "ConfigError", "BVHWarning", "LibraryError", "short"]
+
+
+def short(value, limit: int = 80) -> str:
+    """``short(value, limit=80) -> str``: ``repr(value)`` cut to ``limit`` characters with ``'… (N characters)'``.
+
+    For messages that echo a value taken from a file or an argument: a 20 MB joint name or a 3-million-item list
+    must not become a 20 MB error line. Strings and bytes say how many characters (bytes) they had; lists, tuples,
+    sets and dicts say how many items, and their ``repr`` is built only as far as ``limit`` reaches, never in full
+    (containers nested deeper than a few levels show as ``...``, so a 5,000-deep list cannot recurse). Being a
+    ``repr``, the result shows control characters escaped (``'\\x1b'``).
+    """
+    return _short(value, max(int(limit), 8), 0)
+
+
+def _short(value, limit: int, depth: int) -> str:
+    if isinstance(value, (str, bytes, bytearray)):
+        if len(value) <= limit:
+            return repr(value)
+        unit = "characters" if isinstance(value, str) else "bytes"
+        return f"{repr(value[:limit])[:limit]}… ({len(value)} {unit})"
+    if isinstance(value, (list, tuple, set, frozenset, dict)):
+        return "..." if depth >= 4 else _short_container(value, limit, depth + 1)
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit]}… ({len(text)} characters)"
+
+
+def _short_container(value, limit: int, depth: int) -> str:
+    """The ``repr`` of a container, built item by item only until it passes ``limit``."""
+    opening, closing = {list: "[]", tuple: "()"}.get(type(value), "{}")
+    if isinstance(value, (set, frozenset)) and not value:
+        return f"{type(value).__name__}()"
+    items = value.items() if isinstance(value, dict) else value
+    parts, length = [], 1
+    for item in items:
+        piece = (f"{_short(item[0], limit, depth)}: {_short(item[1], limit, depth)}" if isinstance(value, dict)
+                 else _short(item, limit, depth))
+        parts.append(piece)
+        length += len(piece) + 2
+        if length > limit:
+            text = opening + ", ".join(parts)
+            return f"{text[:limit]}… ({len(value)} items)"
+    if isinstance(value, tuple) and len(parts) == 1:
+        return f"({parts[0]},)"
+    return opening + ", ".join(parts) + closing
 
 
 class ArtrackError(ValueError):

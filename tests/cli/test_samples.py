@@ -20,6 +20,7 @@ def test_samples_all_default_motion(tmp_path):
     assert r.exit_code == 0, r.output
     assert out.stat().st_size > 10_000
     data = json.loads(js.read_text())
+    assert data.pop("format") == "artrack-sample-spread"  # what marks it as artrack's (issue 34)
     assert set(data) == {"angular", "projected", "tangent"}
     for prior in data.values():
         chains = prior["chains"]
@@ -65,4 +66,4 @@ def test_samples_takes_a_list_of_priors(tmp_path):
     r = runner.invoke(app, ["samples", "--prior", "tangent,angular", "--count", "5", "-o", str(tmp_path / "two.png"),
                             "--json-out", str(js)])
     assert r.exit_code == 0, r.output
-    assert list(json.loads(js.read_text())) == ["tangent", "angular"]
+    assert list(json.loads(js.read_text())) == ["format", "tangent", "angular"]

@@ -1,4 +1,4 @@
-"""Checks the commands run before any work: output folders, memory, frame times, clip lengths.
+"""Checks the commands run before any work: outputs (:mod:`artrack.io.outputs`), memory, frame times, clip lengths.
 
 Each raises an :class:`~artrack.errors.ArtrackError` that ``user_errors``
 prints as one line (exit code 2). The memory model and the physical ranges
@@ -52,8 +52,17 @@ def bvh_frames(path) -> int:
     if path is None:
         from ..core.humans import default_motion
         return default_motion().n_frames
+    import os
+
+    from ..errors import BVHError
+    from ..io._reading import check_regular_file
+
+    try:  # a regular file only (a FIFO or a device would block or never end): BVHError naming it
+        check_regular_file(path, "bvh", BVHError)
+    except OSError:
+        return GUESS_FRAMES  # a missing file: read_bvh says so
     try:
-        with open(path, "rb") as fh:
+        with os.fdopen(os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0)), "rb") as fh:
             for _ in range(100000):
                 line = fh.readline(4096)
                 if not line:
@@ -66,34 +75,72 @@ def bvh_frames(path) -> int:
     return GUESS_FRAMES
 
 
-def check_npz_out(out: Path) -> None:
-    """An ``.npz`` destination: the suffix readers expect, and a writable folder."""
+def check_npz_out(out: Path, inputs=()) -> None:
+    """An ``.npz`` destination: the suffix readers expect, and the output rule (:func:`check_writable_file`)."""
     if out.suffix.lower() != ".npz":
         raise ArgumentError(f"--out must end in .npz (what 'artrack track --points' reads), got {out.name!r}")
-    check_writable_file(out)
+    check_writable_file(out, inputs)
 
 
-def check_writable_file(out: Path) -> None:
-    """A file destination whose folder can be written (tested with a real probe file)."""
-    if out.is_dir():
-        raise ArgumentError(f"--out {out} is a folder; give a file name")
-    from ..io._files import nearest_existing, probe_writable
+def check_writable_file(out: Path, inputs=(), option: str = "--out") -> None:
+    """A file destination artrack may write (:func:`artrack.io.outputs.check_output_file`): a new path in a
+    writable folder or a file artrack wrote; never one of ``inputs`` (``[(label, path)]``), a special file
+    or a user's file."""
+    from ..io.outputs import check_output_file
 
-    try:
-        probe_writable(out.parent)
-    except NotADirectoryError as exc:
-        raise ArgumentError(f"--out {out}: {exc}") from None
-    except OSError as exc:
-        raise ArgumentError(f"--out {out}: cannot write in {nearest_existing(out.parent)} "
-                            f"({exc.strerror or exc})") from None
+    check_output_file(out, inputs, option)
 
 
-def before_tracking(out: Path, particles: int, points: int | None, frames: int | None, bvh, force: bool) -> None:
-    """``artrack track``'s checks before reading anything: the output folder, and memory by the options
-    (``points``: ``--sim-points``, None for recorded clouds)."""
+def check_run_out(out: Path, inputs=()) -> None:
+    """``artrack track``'s run folder: new, empty or a run folder holding only its own files, and none of
+    ``inputs`` inside it (``--config`` aside: it is read whole first, and the run writes the same options back)."""
+    from ..io.outputs import check_not_input
     from ..io.rundir import check_out_dir
+    from ..errors import RunDirError
 
     check_out_dir(out)
+    if Path(out).is_dir():
+        for label, inp in inputs:
+            if Path(inp).exists() and _inside(inp, out):
+                raise RunDirError(f"--out {out} holds {label} {inp}, and a run folder is replaced whole: artrack "
+                                  "never writes over its input; choose another --out")
+    check_not_input(out, inputs)
+
+
+def _inside(path, folder) -> bool:
+    import os
+
+    try:
+        Path(os.path.realpath(path)).relative_to(os.path.realpath(folder))
+    except ValueError:
+        return False
+    return True
+
+
+def check_demo_out(out: Path, priors, inputs=()) -> None:
+    """``artrack demo``'s folder: new, empty or a demo folder (one run folder a prior and ``errors.png``)."""
+    from ..io._rundir_atomic import is_run_dir
+    from ..io.outputs import check_folder
+    from ..errors import RunDirError
+
+    def older(d):  # a demo folder from before the marker: the priors' run folders and the figure, nothing else
+        names = {p.name for p in d.iterdir() if not p.name.startswith(".")}
+        return names <= set(priors) | {"errors.png"} and any(is_run_dir(d / p) for p in priors)
+
+    check_folder(out, "demo", demo_writes(priors), legacy=older, inputs=inputs, error=RunDirError)
+    for p in priors:
+        check_run_out(out / p, inputs)
+
+
+def demo_writes(priors) -> list[str]:
+    return ["errors.png"] + [f"{p}/" for p in priors]
+
+
+def before_tracking(out: Path, particles: int, points: int | None, frames: int | None, bvh, force: bool,
+                    inputs=()) -> None:
+    """``artrack track``'s checks before reading anything: the output folder (:func:`check_run_out`), and memory
+    by the options (``points``: ``--sim-points``, None for recorded clouds)."""
+    check_run_out(out, inputs)
     if points is not None:
         from ..tracking.resources import MAX_POINTS, check_count
         check_count(points, "--sim-points", MAX_POINTS)
@@ -107,12 +154,27 @@ def before_run(clip, particles: int, force: bool) -> None:
     check_track_memory(particles, largest_frame(clip), clip.n_frames, force)
 
 
-def before_sweep(spec, out: Path, scheduler: str | None, workers: int | None, force: bool) -> None:
-    """``artrack sweep``'s checks before any work: the folder is a folder, and the embedded cluster's memory.
+def sweep_inputs(spec) -> list:
+    """``[(label, path)]`` of a sweep's clip files (the built-in motion has none)."""
+    clips = [("the clip", Path(c)) for c in spec.clips if c is not None]
+    return clips + [("--train", Path(t)) for t in spec.train if t is not None]
+
+
+def check_sweep_out(spec, out: Path, adopt: bool = False) -> None:
+    """``artrack sweep``'s folder (:func:`artrack.experiments.sweep.folder.check_sweep_folder`), also for
+    ``--dry-run``."""
+    from ..experiments.sweep.folder import check_sweep_folder
+
+    check_sweep_folder(out, spec.clip_names, sweep_inputs(spec), adopt=adopt)
+
+
+def before_sweep(spec, out: Path, scheduler: str | None, workers: int | None, force: bool,
+                 adopt: bool = False) -> None:
+    """``artrack sweep``'s checks before any work: the folder (:func:`check_sweep_out`), and the embedded
+    cluster's memory.
 
     With ``--scheduler`` the workers' memory is the remote cluster's (not checked here)."""
-    if out.exists() and not out.is_dir():
-        raise ArgumentError(f"--out {out} exists and is not a folder")
+    check_sweep_out(spec, out, adopt)
     if scheduler:
         from ..experiments.sweep.guard import _host_port
 

@@ -8,6 +8,7 @@ from contextlib import contextmanager
 import typer
 
 from ._options import joint_map_option, scale_units_option  # noqa: F401  (re-exported for the command modules)
+from ._text import MESSAGE_LIMIT, PATH_LIMIT, safe
 
 _DEBUG = False
 
@@ -30,6 +31,8 @@ def user_errors():
     ``ValueError``), an ``OSError`` (a missing or unreadable file) or a
     ``KeyError`` (an unknown name). A :class:`~artrack.errors.BVHWarning` (a
     file's problem, not the code's) prints as a ``warning: FILE:LINE: ...`` line.
+    Both are printed through :func:`~artrack.cli._text.safe`: the names and paths they carry cannot
+    drive the terminal, and the line stays one line of at most ``MESSAGE_LIMIT`` characters.
     """
     import warnings
 
@@ -39,9 +42,9 @@ def user_errors():
 
     def show(message, category, filename, lineno, file=None, line=None):
         if issubclass(category, BVHWarning):  # the file's problem, not the code's: no source line
-            typer.secho(f"warning: {message}", fg=typer.colors.YELLOW, err=True)
-        else:
-            original(message, category, filename, lineno, file, line)
+            typer.secho(f"warning: {safe(message, MESSAGE_LIMIT)}", fg=typer.colors.YELLOW, err=True)
+        else:  # the code's warning, with its source line; its text may still carry a name from a file
+            original(safe(message, MESSAGE_LIMIT), category, filename, lineno, file, line)
 
     try:
         with warnings.catch_warnings():
@@ -51,12 +54,21 @@ def user_errors():
         if _DEBUG:
             raise
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        typer.secho(f"error: {msg}", fg=typer.colors.RED, err=True)
+        typer.secho(f"error: {one_line(msg)}", fg=typer.colors.RED, err=True)
         raise typer.Exit(2) from None
 
 
+def one_line(message) -> str:
+    """An error message as one terminal-safe line: a line break or control character it carries (from a
+    name or a value in a file) is shown escaped, and the whole is cut to ``MESSAGE_LIMIT`` characters."""
+    return safe(message, MESSAGE_LIMIT)
+
+
 class ProgressBar:
-    """A rich progress bar on a terminal, nothing elsewhere or with --quiet."""
+    """A rich progress bar on a terminal, nothing elsewhere or with --quiet.
+
+    The description (``tracking CLIP``) is printed as text, never as Rich markup: a clip's name is the user's.
+    """
 
     def __init__(self, total: int, description: str, enabled: bool):
         self.enabled = enabled and sys.stderr.isatty()
@@ -66,10 +78,10 @@ class ProgressBar:
     def __enter__(self):
         if self.enabled:
             from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-            self._p = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+            self._p = Progress(TextColumn("{task.description}", markup=False), BarColumn(), MofNCompleteColumn(),
                                TimeRemainingColumn(), transient=True)
             self._p.__enter__()
-            self._task = self._p.add_task(self.description, total=self.total)
+            self._task = self._p.add_task(safe(self.description, PATH_LIMIT), total=self.total)
         return self
 
     def __call__(self, *_):
@@ -86,26 +98,23 @@ def load_joint_map(path) -> dict | None:
     """``{model point: joint name}`` from a TOML file (top-level keys or a ``[joint_map]`` table)."""
     if path is None:
         return None
-    import tomllib
-
     from ..core.joint_map import MAPPED_POINTS
     from ..errors import ConfigError
+    from ..io._reading import parse_toml, read_input_text, shorten
 
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+    try:  # a regular file only, never blocking, at most JOINT_MAP_MAX_BYTES, nested at most MAX_NESTING deep
+        text = read_input_text(path, "joint map", error=ConfigError)
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read the joint map: {exc.strerror or exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not a TOML file: {exc}") from None
+    data = parse_toml(text, path, ConfigError, message="not a TOML file")
     if set(data) == {"joint_map"} and isinstance(data["joint_map"], dict):
         data = data["joint_map"]
     for key, value in data.items():
         if key not in MAPPED_POINTS:
-            raise ConfigError(f"{path}: key {key!r} is not a point of the tracking model; its points are "
+            raise ConfigError(f"{path}: key {shorten(key)} is not a point of the tracking model; its points are "
                               f"{list(MAPPED_POINTS)}")
         if not isinstance(value, str):
-            raise ConfigError(f"{path}: {key} must be a joint name (a string), got {value!r}")
+            raise ConfigError(f"{path}: {key} must be a joint name (a string), got {shorten(value)}")
     return dict(data)
 
 

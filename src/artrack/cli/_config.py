@@ -42,7 +42,6 @@ import inspect
 import json
 import math
 import os
-import tomllib
 import types
 import typing
 from dataclasses import dataclass
@@ -190,14 +189,14 @@ def load_config(path, command) -> dict:
     file, an unknown key (naming the keys the command takes), a key given
     twice under its two spellings, and a value of the wrong type or range.
     """
+    from ..io._reading import parse_toml, read_input_text
+
     path = Path(path)
-    try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
+    try:  # a regular file only, never blocking, at most CONFIG_MAX_BYTES, nested at most MAX_NESTING deep
+        text = read_input_text(path, "config", error=ConfigError)
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read the config file ({exc.strerror or exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not a valid TOML file ({exc})") from None
+    data = parse_toml(text, path, ConfigError, message="not a valid TOML file")
     params = command_params(command)
     known = {**{p.key: p for p in params.values()}, **params}
     name = f"artrack {command.name}" if command.name else "the command"
@@ -288,7 +287,10 @@ def _toml_value(v) -> str:
         r = repr(v)  # the shortest text that reads back to the same double
         return r if any(c in r for c in ".en") else r + ".0"
     if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)  # JSON's escapes are TOML basic-string escapes
+        # JSON's escapes are TOML basic-string escapes. A path's bytes that are not UTF-8 (surrogates) have no
+        # TOML form: they are written as U+FFFD, so the config is still written and names the path it can
+        v = v.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
+        return json.dumps(v, ensure_ascii=False)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, os.PathLike):

@@ -38,9 +38,8 @@ def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_
     clouds, each with its dynamics), or learned from ``fit_from`` (a Motion: the paper's random walk);
     ``config.library == "clip"`` has no clip to learn from here.
     """
-    from rich.console import Console
-
     from ..errors import ArgumentError
+    from ._text import MESSAGE_LIMIT, console, markup_safe
 
     if config.library == "clip":
         raise ArgumentError("--learn-from-clip needs --init BVH: a stranger's clouds come with no clip to learn "
@@ -73,12 +72,12 @@ def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_
                                               else depth_noise)
     from ._config import config_extras
     save_run(out, result, clip, extras=config_extras())
-    console = Console(stderr=True)
-    for w in caught:
-        console.print(f"warning: {w.message}")
+    err = console(stderr=True)
+    for w in caught:  # a warning may name the file, or carry its text: printed as text, never as markup
+        err.print(f"warning: {markup_safe(w.message, MESSAGE_LIMIT)}")
     if not quiet:
         m = result.metrics["initialisation"]
-        Console().print(f"initialised: height {m['height_m']:.2f} m (measured {m['measured_height_m']:.2f}), "
+        console().print(f"initialised: height {m['height_m']:.2f} m (measured {m['measured_height_m']:.2f}), "
                         f"heading {m['heading_deg']:.0f}°, up axis {m['up_axis']} ({m['up_source']}), "
                         f"skin {result.metrics['skin']}, {m['seconds']:.1f} s")
     return result

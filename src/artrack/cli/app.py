@@ -56,8 +56,8 @@ def run(argv: list[str] | None = None) -> None:
     except Exception as exc:  # a bug, not bad input: say so in one line
         if _common.debug_enabled() or "--debug" in args:
             raise
-        typer.secho(f"internal error: {type(exc).__name__}: {exc} (run 'artrack --debug ...' for the traceback; "
-                    f"please report it)", fg=typer.colors.RED, err=True)
+        typer.secho(f"internal error: {type(exc).__name__}: {_common.one_line(exc)} (run 'artrack --debug ...' "
+                    f"for the traceback; please report it)", fg=typer.colors.RED, err=True)
         raise SystemExit(1) from None
 
 

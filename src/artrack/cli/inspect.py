@@ -18,6 +18,7 @@ from pathlib import Path
 import typer
 
 from ._common import dumps, load_joint_map, user_errors
+from ._text import MESSAGE_LIMIT, PATH_LIMIT, safe
 from ._options import INPUT, OUTPUT, argument, joint_map_option, option, scale_units_option
 
 #: joints listed in the text tree before it is cut short
@@ -95,43 +96,48 @@ def inspect_report(path, joint_map: dict | None = None, scale_units=None, strict
 
 
 def _print(report: dict) -> None:
+    """The report as text. Every name, path and message in it comes from the file (or its path): each goes
+    through :func:`~artrack.cli._text.safe`, so a joint named ``ESC ] 0 ; ... BEL`` prints as that text."""
     echo = typer.echo
-    echo(f"{report['file']}: {report['joints']} joints, {report['dof']} channels, {report['frames']} frames "
-         f"at {report['frame_rate_hz']:.4g} Hz ({report['duration_s']:.2f} s)")
+    echo(f"{safe(report['file'], PATH_LIMIT)}: {report['joints']} joints, {report['dof']} channels, "
+         f"{report['frames']} frames at {report['frame_rate_hz']:.4g} Hz ({report['duration_s']:.2f} s)")
     u = report["units"]
     how = "given" if u["given"] else "detected"
-    line = f"units: {u['unit']} ({u['metres_per_unit']:.6g} m per unit), {how}, confidence {u['confidence']:.2f}"
+    line = (f"units: {safe(u['unit'])} ({u['metres_per_unit']:.6g} m per unit), {how}, "
+            f"confidence {u['confidence']:.2f}")
     if u.get("detected") is not None:
-        line += (f"; the body looks like {'an' if u['body'] == 'adult' else 'a'} {u['body']} "
-                 f"{u['height_m']:.2f} m tall, from {', '.join(u['measured_from'])}")
+        line += (f"; the body looks like {'an' if u['body'] == 'adult' else 'a'} {safe(u['body'])} "
+                 f"{u['height_m']:.2f} m tall, from {', '.join(safe(n) for n in u['measured_from'])}")
     echo(line)
     if not u["given"] and u["confidence"] < 0.6:
         echo("  the file cannot tell its unit: give --scale-units (m, cm, mm, inch, cmu or metres per unit)")
     up = report["up_axis"]
-    echo(f"up axis: {up['axis']}" + (f" (from {up['measured_from']})" if up["measured_from"] else "")
+    echo(f"up axis: {safe(up['axis'])}" + (f" (from {safe(up['measured_from'], MESSAGE_LIMIT)})"
+                                           if up["measured_from"] else "")
          + ("" if up["axis"] == "Y" else "; turned to Y up for the tracker"))
     for w in report["warnings"]:
-        echo(f"warning: {w}")
+        echo(f"warning: {safe(w, MESSAGE_LIMIT)}")
     echo("skeleton:")
     for k, j in enumerate(report["tree"]):
         if k == TREE_LINES:
             echo(f"  ... {len(report['tree']) - TREE_LINES} more joints")
             break
-        chans = " ".join(c.replace("rotation", "r").replace("position", "p") for c in j["channels"])
+        chans = " ".join(safe(c).replace("rotation", "r").replace("position", "p") for c in j["channels"])
         label = "(End Site)" if j["end_site"] else f"[{chans}]" if chans else "[no channels]"
-        bone = "" if j["parent"] is None else f", {100 * j['length_m']:.1f} cm from {j['parent']}"
-        echo(f"  {'  ' * min(j['depth'], 40)}{j['name']} {label}{bone}")
+        bone = "" if j["parent"] is None else f", {100 * j['length_m']:.1f} cm from {safe(j['parent'])}"
+        echo(f"  {'  ' * min(j['depth'], 40)}{safe(j['name'])} {label}{bone}")
     echo("tracking model:")
     for p, e in report["mapping"].items():
         if e["how"] == "synthesised":
-            src = f"synthesised on {e['from'][0]} -> {e['from'][1]}" + (f" ({e['recipe']})" if "recipe" in e else "")
+            src = (f"synthesised on {safe(e['from'][0])} -> {safe(e['from'][1])}"
+                   + (f" ({safe(e['recipe'], MESSAGE_LIMIT)})" if "recipe" in e else ""))
         elif e["how"] == "missing":
             src = "MISSING"
         else:
-            src = f"{e['joint']} ({e['how']})"
+            src = f"{safe(e['joint'])} ({safe(e['how'])})"
         echo(f"  {p:<11} <- {src}")
     m = report["tracking_model"]
-    echo("  built" if m["built"] else f"  cannot be built: {m['error']}")
+    echo("  built" if m["built"] else f"  cannot be built: {safe(m['error'], MESSAGE_LIMIT)}")
 
 
 def register(app: typer.Typer) -> None:

@@ -70,13 +70,14 @@ def register(app: typer.Typer) -> None:
         if json_output:
             typer.echo(dumps(report))
             return
-        from rich.console import Console
         from rich.table import Table
 
-        table = Table(title=f"spatial std under the angular prior — {report['clip']}, frame {frame}\n"
+        from ._text import console, markup_safe
+
+        table = Table(title=f"spatial std under the angular prior — {markup_safe(report['clip'])}, frame {frame}\n"
                             f"({report['variances']})")
         table.add_column("chain")
         table.add_column("from the pelvis outward (std in cm)")
         for chain, items in report["chains"].items():
-            table.add_row(chain, "  →  ".join(f"{i['name']} {100 * i['std_m']:.2f}" for i in items))
-        Console().print(table)
+            table.add_row(chain, "  →  ".join(f"{markup_safe(i['name'])} {100 * i['std_m']:.2f}" for i in items))
+        console().print(table)

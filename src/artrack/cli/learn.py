@@ -7,35 +7,41 @@ from pathlib import Path
 import typer
 
 from ._common import user_errors
+from ._text import MESSAGE_LIMIT, PATH_LIMIT, console, markup_safe, safe
 from ._options import (FILTER, INPUT, LIBRARY_PRIOR_ITEMS, OUTPUT, PARTICLE_ITEMS, PRIOR, RUN, SEED_ITEMS, Dynamics,
                        FactorCriterion, Settings, Study, VelocityScope, argument, frames_option, given, list_option,
                        option, out_option, particle_list_option, prior_list_option, quiet_option, seed_option)
 
 
+def _say(msg) -> None:
+    """A progress line of the fitting (it may name a clip): as text, on stderr."""
+    typer.echo(safe(msg, MESSAGE_LIMIT), err=True)
+
+
 def _print_summary(lib, out: Path) -> None:
-    from rich.console import Console
+    """The library's calibration as a table; the output path prints as text, never as markup."""
     from rich.table import Table
 
-    t = Table(title=f"artrack learn: {lib.n_clips} clips, {lib.provenance['frames']} frames -> {out}")
+    t = Table(title=f"artrack learn: {lib.n_clips} clips, {lib.provenance['frames']} frames -> "
+                    f"{markup_safe(out, PATH_LIMIT)}")
     for col in ("prior", "dynamics", "global factor", "largest point corrections"):
         t.add_column(col)
     for prior, per in lib.calibration.items():
         for dyn, cal in per.items():
             pts = sorted(cal["points"].items(), key=lambda kv: -abs(__import__("math").log(kv[1])))[:4]
-            t.add_row(prior, dyn, f"{cal['factor']:g}", ", ".join(f"{k} ×{v:.2f}" for k, v in pts))
-    Console().print(t)
+            t.add_row(markup_safe(prior), markup_safe(dyn), f"{cal['factor']:g}",
+                      ", ".join(f"{markup_safe(k)} ×{v:.2f}" for k, v in pts))
+    console().print(t)
     trunk = lib.trunk_prior
     if trunk is not None:  # the static prior on the torso against the pelvis and the hips' abduction and twist
-        Console().print("trunk prior (rad): " + ", ".join(f"{n} {m:+.3f} ± {s:.3f}" for n, m, s in
+        console().print("trunk prior (rad): " + ", ".join(f"{markup_safe(n)} {m:+.3f} ± {s:.3f}" for n, m, s in
                                                           zip(trunk.dof_names, trunk.mean, trunk.std)))
 
 
 def _evaluate(study, clips, out, rows_file, quiet, **kw) -> None:
     """``artrack learn --evaluate STUDY``: run the study (or read ``rows_file``), print each cell's mean E and
     the paired verdicts of its kinds of run (:func:`artrack.experiments.generalise.paired_verdicts`)."""
-    import json
-
-    from ..errors import ArgumentError
+    from ..errors import ArgumentError, ArtrackError
     from ..experiments.generalise import check_rows, paired_verdicts, run_study, summary
     from ._common import write_json
 
@@ -43,10 +49,14 @@ def _evaluate(study, clips, out, rows_file, quiet, **kw) -> None:
         if rows_file is not None:
             if clips:
                 raise ArgumentError("--rows summarises an earlier study: give no CLIPS with it")
-            try:
-                saved = json.loads(Path(rows_file).read_text())
+            from ..io._reading import parse_json, read_input_text
+
+            try:  # a regular file only, never blocking, at most ROWS_MAX_BYTES, nested at most MAX_NESTING deep
+                saved = parse_json(read_input_text(rows_file, "rows", error=ArgumentError), rows_file, ArgumentError)
                 rows = saved["rows"]
                 study = study or saved["study"]
+            except ArtrackError:  # already names the file: not a regular file, too large, too deep, not JSON
+                raise
             except (OSError, ValueError, KeyError, TypeError) as exc:
                 raise ArgumentError(f"{rows_file}: not the rows of an artrack learn --evaluate study ({exc})") \
                     from None
@@ -56,6 +66,7 @@ def _evaluate(study, clips, out, rows_file, quiet, **kw) -> None:
         else:
             if not clips or out is None:
                 raise ArgumentError("--evaluate needs the CLIPS and --out FILE for the rows (or --rows FILE)")
+            _check_out(out, clips)  # before any clip is read or any library fitted
             if kw["frames"] == 1:
                 raise ArgumentError("--frames must be 0 (the whole clips) or at least 2 (one given, one tracked), "
                                     "got 1")
@@ -64,19 +75,22 @@ def _evaluate(study, clips, out, rows_file, quiet, **kw) -> None:
                              seeds=list(SEED_ITEMS.parse(kw["seeds"], "--seeds")), frames=kw["frames"] or None,
                              dynamics=kw["dynamics"],
                              clips=kw["only"], factor=kw["factor"], velocity=kw["velocity"], cache=kw["cache"],
-                             settings=kw["settings"], progress=None if quiet else (lambda msg: typer.echo(msg, err=True)))
+                             settings=kw["settings"], progress=None if quiet else _say)
         verdicts = paired_verdicts(study, rows)
         if rows_file is None:
-            write_json(out, {"study": study, "frames": kw["frames"] or None, "settings": kw["settings"],
-                             "rows": rows, "paired": verdicts})
+            from ..io.outputs import FORMATS
+
+            write_json(out, {"format": FORMATS["study_rows"], "study": study, "frames": kw["frames"] or None,
+                             "settings": kw["settings"], "rows": rows, "paired": verdicts})
     for key in summary(rows):
-        typer.echo(" ".join(str(k) for k in key[:5]) + f" E={100 * key[5]:.2f}cm max={100 * key[6]:.1f}cm")
+        typer.echo(" ".join(safe(k) for k in key[:5]) + f" E={100 * key[5]:.2f}cm max={100 * key[6]:.1f}cm")
     for v in verdicts:
         p = v["p_worse"] if v["difference"] > 0 else v["p_better"]
         spread = "" if v["seeds"] < 2 else f" ± {100 * v['se']:.2f}"
-        typer.echo(f"{v['clip']} {v['prior']} N={v['particles']}: {v['a']} - {v['b']} = "
+        typer.echo(f"{safe(v['clip'])} {safe(v['prior'])} N={v['particles']}: {safe(v['a'])} - {safe(v['b'])} = "
                    f"{100 * v['difference']:+.2f}{spread} cm over {v['seeds']} seed{'s' if v['seeds'] != 1 else ''} "
-                   f"({v['a']} better in {v['a_better']}): {v['verdict']}" + ("" if v["seeds"] < 2 else f" (p = {p:.3f})"))
+                   f"({safe(v['a'])} better in {v['a_better']}): {v['verdict']}"
+                   + ("" if v["seeds"] < 2 else f" (p = {p:.3f})"))
     if verdicts:
         worse = sum(v["verdict"] == "worse" for v in verdicts)
         typer.echo(f"{worse} of {len(verdicts)} cells worse at the one-sided 5 % level "
@@ -123,11 +137,11 @@ def _check_kind(ctx: typer.Context, mixture: bool, regimes: bool, factor: str) -
 def _fit_regimes(training, out, quiet, **kw) -> None:
     from ..priors.library.regimes import fit_regimes, save_regimes
 
-    reg = fit_regimes(training, progress=None if quiet else (lambda msg: typer.echo(msg, err=True)), **kw)
+    reg = fit_regimes(training, progress=None if quiet else _say, **kw)
     save_regimes(reg, out)
     if not quiet:
-        typer.echo(f"{out}: two regimes of {reg.n_clips} clips; moving: velocity on the root and the "
-                   f"legs; standing: {len(reg.standing.provenance['stretches'])} stretches, "
+        typer.echo(f"{safe(out, PATH_LIMIT)}: two regimes of {reg.n_clips} clips; moving: velocity on the root "
+                   f"and the legs; standing: {len(reg.standing.provenance['stretches'])} stretches, "
                    f"{reg.standing.provenance['frames']} frames; the standing regime's calibration:")
         _print_summary(reg.standing, out)
 
@@ -139,14 +153,14 @@ def _fit_mixture(training, out, quiet, **kw) -> None:
                                                                                     err=True)), **kw)
     save_mixture(mix, out)
     if not quiet:
-        typer.echo(f"{out}: a mixture of {len(mix.components)} components ({mix.n_clips} clips), "
+        typer.echo(f"{safe(out, PATH_LIMIT)}: a mixture of {len(mix.components)} components ({mix.n_clips} clips), "
                    f"switching {mix.switching:g} a frame")
 
 
 def _fit_pooled(training, motions, out, quiet, factor, **kw) -> None:
     from ..priors.library.pooled import fit_library, save_library
 
-    say = None if quiet else (lambda msg: typer.echo(msg, err=True))
+    say = None if quiet else _say
     lib = fit_library(training, progress=say, **kw)
     if kw["calibrate"] and factor == "tracking":
         from ..experiments.factor import choose_factor_by_tracking
@@ -159,6 +173,21 @@ def _fit_pooled(training, motions, out, quiet, factor, **kw) -> None:
         _print_summary(lib, out)
 
 
+def _check_out(out: Path, clips) -> None:
+    """--out: never one of the CLIPS ("PATH@N" names PATH), a special file or a file artrack did not write."""
+    from ..errors import ArgumentError
+    from ..experiments.generalise import split_start
+    from ._checks import check_writable_file
+
+    def path_of(spec):
+        try:
+            return Path(split_start(spec)[0])
+        except ArgumentError:  # a bad "@N": said when the clip is read
+            return Path(spec)
+
+    check_writable_file(out, [("the clip", path_of(c)) for c in clips])
+
+
 def _learn(ctx, clips, out, calibrate, attribution, rate, seed, mixture, regimes, factor, velocity, quiet) -> None:
     """``artrack learn CLIPS --out FILE``: a pooled library, a mixture or two regimes."""
     from ..errors import ArgumentError
@@ -169,11 +198,13 @@ def _learn(ctx, clips, out, calibrate, attribution, rate, seed, mixture, regimes
         raise ArgumentError("give the CLIPS to learn from and --out FILE (or --evaluate STUDY, or "
                             "--rows FILE to summarise an earlier study)")
     _check_kind(ctx, mixture, regimes, factor)
+    _check_out(out, clips)  # before any clip is read or fitted
     training, motions = [], []
     for spec in clips:
         path, motion = read_from_start(spec)
         if not quiet:
-            typer.echo(f"fitting {path} ({motion.n_frames} frames, {motion.frame_rate:g} Hz)", err=True)
+            typer.echo(f"fitting {safe(path, PATH_LIMIT)} ({motion.n_frames} frames, {motion.frame_rate:g} Hz)",
+                       err=True)
         training.append(prepare_training(motion, rate=rate))
         motions.append(motion)
     kw = {"calibrate": calibrate, "attribution": attribution or (), "rate": rate, "seed": seed}

@@ -7,6 +7,7 @@ from pathlib import Path
 import typer
 
 from ._common import ProgressBar, user_errors
+from ._text import PATH_LIMIT, safe
 from ._options import OUTPUT, argument, option, out_option, quiet_option
 
 
@@ -24,10 +25,16 @@ def register(app: typer.Typer) -> None:
         from ..viz.video import render_video
 
         with user_errors():
+            from ..errors import ArgumentError
             from ..io.rundir import load_run
+            from ._checks import check_writable_file
+
+            if out.suffix.lower() not in (".gif", ".mp4"):
+                raise ArgumentError(f"--out: the video must end in .gif or .mp4, got {out.name!r}")
+            check_writable_file(out, [("the run folder", run_dir)])
             run = load_run(run_dir)
             n = len(run.positions)
             with ProgressBar((n + every - 1) // every, "rendering", not quiet) as bar:
                 path = render_video(run, out, fps=fps, every=every, progress=bar)
         if not quiet:
-            typer.echo(f"wrote {path}")
+            typer.echo(f"wrote {safe(path, PATH_LIMIT)}")

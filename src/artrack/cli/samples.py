@@ -7,6 +7,7 @@ from pathlib import Path
 import typer
 
 from ._common import read_motion, user_errors, write_json
+from ._text import PATH_LIMIT, safe
 from ._options import (INPUT, MAX_FRAMES, OUTPUT, PRIOR, SAMPLE_PRIOR_ITEMS, Solver, argument, joint_map_option,
                        option, out_option, prior_list_option, scale_units_option, seed_option)
 from ..errors import ArgumentError
@@ -42,6 +43,14 @@ def samples(
     from ..priors import make_prior, parse_scales
 
     with user_errors():
+        from ..io.outputs import FORMATS, check_distinct, inputs_of
+        from ._checks import check_writable_file
+
+        inputs = inputs_of(**{"the clip": bvh, "--joint-map": joint_map})
+        check_distinct([("--out", out), ("--json-out", json_out)])
+        check_writable_file(out, inputs)
+        if json_out is not None:
+            check_writable_file(json_out, inputs, "--json-out")
         chosen = SAMPLE_PRIOR_ITEMS.parse(prior, "--prior")
         names = list(SAMPLE_PRIOR_ITEMS.choices) if "all" in chosen else list(dict.fromkeys(chosen))
         scales = parse_scales(scale)
@@ -70,14 +79,14 @@ def samples(
         drawn = draw_samples(priors, theta0, count, rng)
         clip = bvh.name if bvh is not None else "built-in motion"
         plot_samples(model, theta0, drawn, out, title=f"{count} samples from frame {f} of {clip}")
-        report = {}
+        report = {"format": FORMATS["sample_spread"]}  # first: what marks the file as artrack's (io.outputs)
         for name, s in drawn.items():
             report[name] = {**chain_spreads(model, s), "hand_std_m": hand_spread(model, s), "n": count,
                             "frame": f, "clip": clip}
         if json_out is not None:
             write_json(json_out, report)
-        hands = "  ".join(f"{k}: {v['hand_std_m'] * 100:.2f} cm" for k, v in report.items())
-        typer.echo(f"wrote {out} (fit residual {fit.residual_m * 1000:.1f} mm; hand spread {hands})")
+        hands = "  ".join(f"{k}: {v['hand_std_m'] * 100:.2f} cm" for k, v in report.items() if k != "format")
+        typer.echo(f"wrote {safe(out, PATH_LIMIT)} (fit residual {fit.residual_m * 1000:.1f} mm; hand spread {hands})")
 
 
 def register(app: typer.Typer) -> None:

@@ -8,6 +8,7 @@ import typer
 
 from . import _checks
 from ._common import read_motion, user_errors
+from ._text import PATH_LIMIT, safe
 from ._options import (INPUT, MAX_FRAMES, SENSOR, Subsample, argument, force_option, frames_option, joint_map_option,
                        option, out_option, scale_units_option, sensor_seed_option, sim_points_option)
 from ..errors import ArgumentError
@@ -43,14 +44,16 @@ def simulate(bvh: Path = argument(..., help="Motion-capture clip (BVH)."),
         from ..io import save_npz
         from ..simulation.sensor import simulate_sequence
 
-        _checks.check_npz_out(out)
+        from ..io.outputs import TAG, inputs_of
+
+        _checks.check_npz_out(out, inputs_of(**{"the clip": bvh, "--joint-map": joint_map}))
         _checks.check_track_memory(1, sim_points, frames if frames is not None else _checks.bvh_frames(bvh), force)
         motion, model, truth, camera = _setup(bvh, joint_map, scale_units)
         T = len(truth) if frames is None else min(frames, len(truth))
         clouds = simulate_sequence(model, None, camera, sensor_seed, sim_points, positions=truth[:T], method=method)
         save_npz(out, clouds, camera=camera, truth=truth[:T], truth_names=model.joint_names,
-                 frame_time=motion.frame_time, source=str(bvh), seed=sensor_seed)
-        typer.echo(f"wrote {T} frames, {sum(len(c) for c in clouds)} points, to {out}")
+                 frame_time=motion.frame_time, source=str(bvh), seed=sensor_seed, generator=TAG)
+        typer.echo(f"wrote {T} frames, {sum(len(c) for c in clouds)} points, to {safe(out, PATH_LIMIT)}")
 
 
 def show_frame(bvh: Path = argument(..., help="Motion-capture clip (BVH)."),
@@ -65,7 +68,9 @@ def show_frame(bvh: Path = argument(..., help="Motion-capture clip (BVH)."),
     with user_errors():
         import numpy as np
 
-        _checks.check_writable_file(out)
+        from ..io.outputs import inputs_of
+
+        _checks.check_writable_file(out, inputs_of(**{"the clip": bvh, "--joint-map": joint_map}))
         from ..viz.frame import frame_figure
         from ..simulation.sensor import simulate_points_from_positions
 
@@ -76,10 +81,11 @@ def show_frame(bvh: Path = argument(..., help="Motion-capture clip (BVH)."),
         pts = simulate_points_from_positions(model, truth[frame], camera, rng, sim_points)
         fig = frame_figure(model, truth[frame], pts, camera, title=f"{bvh.name} frame {frame}")
         from ..io._files import atomic_path
+        from ..io.outputs import figure_metadata
 
         with atomic_path(out) as tmp:  # keeps the suffix: matplotlib picks the format by it
-            fig.savefig(tmp, dpi=100)
-        typer.echo(f"wrote {out}")
+            fig.savefig(tmp, dpi=100, metadata=figure_metadata(out))
+        typer.echo(f"wrote {safe(out, PATH_LIMIT)}")
 
 
 def register(app: typer.Typer) -> None:

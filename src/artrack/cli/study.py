@@ -8,6 +8,7 @@ import typer
 
 from ._common import user_errors
 from ._config import config_option, write_resolved_config
+from ._text import PATH_LIMIT, safe
 from ._options import (SENSOR, GroundTruth, Items, argument, frames_option, ground_truth_option,
                        gt_particles_option, list_option, out_option, particle_list_option, prior_list_option,
                        quiet_option, scheduler_option, seed_option, sensor_seed_option, std_factors_option,
@@ -62,6 +63,11 @@ def register(app: typer.Typer) -> None:
                                 trials=trials, frames=frames, seed=seed, sensor_seed=sensor_seed,
                                 ground_truth=ground_truth, gt_particles=gt_particles, protocol="fair",
                                 train=tuple(train or ()), std_factors=_std_factors(std_factors))
+            from ..experiments.sweep.folder import check_study_folder, claim_study_folder
+            from ._checks import sweep_inputs
+
+            check_study_folder(out, names, base.clip_names, sweep_inputs(base))  # before the cluster starts
+            claim_study_folder(out, names)  # the manifest before the files it lists (config.toml, study.md)
             reporter = _Reporter(quiet)
             try:
                 outcomes = st.run_study(base, names, out, scheduler=scheduler, n_workers=workers,
@@ -77,7 +83,8 @@ def register(app: typer.Typer) -> None:
         if not quiet:
             done = sum(o.done for o in outcomes.values())
             total = sum(o.total for o in outcomes.values())
-            typer.echo(f"study: {done} of {total} runs in {len(names)} conditions; wrote {out / 'study.md'}", err=True)
+            typer.echo(f"study: {done} of {total} runs in {len(names)} conditions; wrote "
+                       f"{safe(out / 'study.md', PATH_LIMIT)}", err=True)
         if failures:
             typer.secho(f"{failures} runs failed; rerun the command to retry them", fg=typer.colors.RED, err=True)
             raise typer.Exit(1)

@@ -11,6 +11,7 @@ import typer
 from . import _checks
 from ._common import user_errors
 from ._config import config_option, write_resolved_config
+from ._text import MESSAGE_LIMIT, PATH_LIMIT, console, markup_safe, safe
 from ._options import (INPUT, PARTICLE_ITEMS, PRIOR, PRIOR_ITEMS, RUN, SENSOR, STD_FACTOR_ITEMS, GroundTruth, Protocol,
                        Solver, argument, force_option, list_option, frames_option, ground_truth_option, gt_particles_option,
                        option, out_option, particle_list_option, prior_list_option, quiet_option, scheduler_option,
@@ -72,26 +73,26 @@ class _Reporter:
     def status(self, msg: str) -> None:
         if self.quiet:
             return
-        if self.bar is not None:
-            self.bar.console.print(msg, style="dim")
+        if self.bar is not None:  # a status may name a clip or a file: text, never markup
+            self.bar.console.print(markup_safe(msg, MESSAGE_LIMIT), style="dim")
         else:
-            typer.echo(msg, err=True)
+            typer.echo(safe(msg, MESSAGE_LIMIT), err=True)
 
     def __call__(self, done: int, total: int, row) -> None:
         if self.quiet or total == 0:
             return
         if sys.stderr.isatty():
             if self.bar is None:
-                from rich.console import Console
                 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
                     TimeRemainingColumn
 
                 self.bar = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                                    TimeRemainingColumn(), TextColumn("{task.description}"),
-                                    console=Console(stderr=True))
+                                    TimeRemainingColumn(), TextColumn("{task.description}", markup=False),
+                                    console=console(stderr=True))
                 self.bar.start()
                 self.task = self.bar.add_task("", total=total)
-            desc = "" if row is None else f"{row['clip']} {row['prior']} N={row['particles']} #{row['trial']}"
+            desc = "" if row is None else safe(f"{row['clip']} {row['prior']} N={row['particles']} #{row['trial']}",
+                                               PATH_LIMIT)
             self.bar.update(self.task, completed=done, description=desc)
         else:
             step = max(1, total // 10)
@@ -178,17 +179,18 @@ def register(app: typer.Typer) -> None:
                                 frame_step=frame_step, depth_noise=depth_noise_factor, occlusion=occlusion)
             if scheduler and workers is not None:
                 raise ArgumentError("--workers sizes the embedded LocalCluster; it cannot be used with --scheduler")
+            _checks.check_sweep_out(spec, out, adopt)  # a user's folder or a track run folder: refused, dry run too
             if dry_run:
                 rows = sw.plan(spec, out, adopt=adopt)
                 n_done = sum(d for _, _, d in rows)
                 for key, s, done in rows:
-                    typer.echo(f"{key.clip}\t{key.prior}\t{key.particles}\t{key.trial}\t{s}\t"
+                    typer.echo(f"{safe(key.clip)}\t{key.prior}\t{key.particles}\t{key.trial}\t{safe(s)}\t"
                                f"{'done' if done else 'pending'}" + (f"\tstd×{key.factor:g}" if key.factor else ""))
                 extra = (f"; plus the pseudo-ground-truth filter ({spec.gt_particles} particles) per clip"
                          if spec.ground_truth == "pf" else "")
                 typer.echo(f"{len(rows)} runs: {n_done} done, {len(rows) - n_done} pending{extra}", err=True)
                 return
-            _checks.before_sweep(spec, out, scheduler, workers, force)
+            _checks.before_sweep(spec, out, scheduler, workers, force, adopt)
             reporter = _Reporter(quiet)
             try:
                 outcome = sw.run_sweep(spec, out, scheduler=scheduler, n_workers=workers, limit=limit,
@@ -199,8 +201,8 @@ def register(app: typer.Typer) -> None:
                 write_resolved_config(out)
                 _figures(spec, out)
                 done = sum(sw.RunStore(out).done(k) for k in sw.tasks(spec))  # no re-hashing of the clips
-                typer.secho(f"interrupted: {done} of {len(sw.tasks(spec))} runs are saved in {out}; rerun the "
-                            f"same command to resume", fg=typer.colors.YELLOW, err=True)
+                typer.secho(f"interrupted: {done} of {len(sw.tasks(spec))} runs are saved in {safe(out, PATH_LIMIT)}; "
+                            f"rerun the same command to resume", fg=typer.colors.YELLOW, err=True)
                 raise typer.Exit(130) from None
             finally:
                 reporter.close()
@@ -212,14 +214,15 @@ def register(app: typer.Typer) -> None:
         if not quiet:
             typer.echo(f"{outcome.ran} runs done now, {outcome.skipped} already done, {outcome.done} of "
                        f"{outcome.total} in all ({outcome.seconds:.1f} s)", err=True)
-            typer.echo(f"wrote {out / 'results.csv'}, {out / 'report.md'} and "
-                       f"{', '.join(str(out / c / 'fig4.png') for c in spec.clip_names)}", err=True)
+            wrote = ", ".join(str(out / c / "fig4.png") for c in spec.clip_names)
+            typer.echo(safe(f"wrote {out / 'results.csv'}, {out / 'report.md'} and {wrote}", MESSAGE_LIMIT), err=True)
         if outcome.failures:
             for what, msg in outcome.failures:
                 label = what.label if hasattr(what, "label") else what
                 if "KilledWorker" in msg or msg.endswith("cancelled") or msg.endswith("lost"):
                     msg += " (its worker died: out of memory? fewer particles or --workers may help)"
-                typer.secho(f"failed: {label}: {msg}", fg=typer.colors.RED, err=True)
+                typer.secho(f"failed: {safe(label, PATH_LIMIT)}: {safe(msg, MESSAGE_LIMIT)}", fg=typer.colors.RED,
+                            err=True)
             typer.secho(f"{len(outcome.failures)} runs failed; rerun the command to retry them",
                         fg=typer.colors.RED, err=True)
             raise typer.Exit(1)

@@ -7,8 +7,9 @@ from pathlib import Path
 import typer
 
 from . import _checks
-from ._common import ProgressBar, joint_map_option, read_motion, scale_units_option, user_errors
+from ._common import ProgressBar, debug_enabled, joint_map_option, read_motion, scale_units_option, user_errors
 from ._config import config_extras, config_option
+from ._text import MESSAGE_LIMIT, PATH_LIMIT, console, markup_safe, safe
 from ._options import (FILTER, INPUT, MAX_FRAMES, PRIOR, SENSOR, argument, choice_option, force_option,
                        frames_option, option, out_option, particles_option, quiet_option, seed_option,
                        sensor_seed_option, sim_points_option)
@@ -45,12 +46,12 @@ def _for_stranger_only(bvh, init, skin: str, up, max_points) -> None:
 
 
 def _print_summary(metrics: dict, out: Path) -> None:
-    from rich.console import Console
+    """The run's numbers as a table; the clip's name and the output path print as text, never as markup."""
     from rich.table import Table
 
-    t = Table(title=f"artrack track: {metrics['clip']}", show_header=False)
+    t = Table(title=f"artrack track: {markup_safe(metrics['clip'])}", show_header=False)
     t.add_column("metric")
-    t.add_column("value", justify="right")
+    t.add_column("value", justify="right", overflow="fold")  # a long output path wraps, never loses its end
     rows = [("prior", metrics["prior"]), ("prior source", f"{metrics.get('prior_source')} "
                                                           f"({metrics.get('dynamics')})"),
             ("particles", metrics["particles"]), ("frames", metrics["frames"])]
@@ -65,16 +66,36 @@ def _print_summary(metrics: dict, out: Path) -> None:
                  ("lost frames", str(len(metrics.get("lost_frames", []))))]
     rows.append(("output", str(out)))
     for k, v in rows:
-        t.add_row(k, str(v))
-    Console(stderr=False).print(t)
+        t.add_row(k, markup_safe(v, PATH_LIMIT))
+    console().print(t)
 
 
-def _figures(result) -> dict:
-    """The run folder's figures: ``error.png`` when there is a recording to compare with."""
+def _figures(result, failed: list) -> dict:
+    """The run folder's figures: ``error.png`` when there is a recording to compare with.
+
+    A figure is a by-product of the run: one that cannot be drawn is left out of the folder, and what went
+    wrong is added to ``failed`` (said by :func:`_say_failed` once the run is saved), never the reason the
+    tracked run is lost (with ``--debug`` it raises, with its traceback).
+    """
     if result.truth is None:
         return {}
     from ..viz.track import plot_error_curves
-    return {"error.png": lambda path: plot_error_curves(result, path)}
+
+    def draw(path):
+        try:
+            plot_error_curves(result, path)
+        except Exception as exc:  # noqa: BLE001  (any failure of the plotting library: the run is kept)
+            if debug_enabled():
+                raise
+            failed.append(f"{Path(path).name} ({type(exc).__name__}: {exc})")
+    return {"error.png": draw}
+
+
+def _say_failed(failed: list, out: Path) -> None:
+    """One warning line a figure that could not be drawn; the run itself is saved."""
+    for what in failed:
+        typer.secho(f"warning: the run is saved in {safe(out, PATH_LIMIT)}, without its figure "
+                    f"{safe(what, MESSAGE_LIMIT)}", fg=typer.colors.YELLOW, err=True)
 
 
 def register(app: typer.Typer) -> None:
@@ -212,7 +233,12 @@ def register(app: typer.Typer) -> None:
                               library="clip" if learn_from_clip else (str(library) if library else "default"),
                               dynamics=None if dynamics == "auto" else dynamics,
                               per_limb={"auto": None, "per-limb": True, "pooled": False}[spread])
-            _checks.before_tracking(out, particles, sim_points if points is None else None, frames, bvh, force)
+            from ..io.outputs import inputs_of
+
+            inputs = inputs_of(**{"the clip": bvh, "--points": points, "--init": init, "--fit-from": fit_from,
+                                  "--library": library, "--joint-map": joint_map})
+            _checks.before_tracking(out, particles, sim_points if points is None else None, frames, bvh, force,
+                                    inputs)
             fit = read_motion(fit_from, joint_map, scale_units)
             if points is not None:
                 from ..io.pointclouds import load_point_clouds
@@ -241,7 +267,9 @@ def register(app: typer.Typer) -> None:
                 _checks.before_run(clip, particles, force)  # frame time, camera, memory with the real sizes
                 with ProgressBar(clip.n_frames - 1, f"tracking {clip.name}", not quiet) as bar:
                     result = track_clip(clip, config=cfg, seed=seed, fit_from=fit, progress=bar)
-            save_run(out, result, clip, extras={**_figures(result), **config_extras()})
+            failed = []
+            save_run(out, result, clip, extras={**_figures(result, failed), **config_extras()})
+        _say_failed(failed, out)
         if not quiet:
             _print_summary(result.metrics, out)
 
@@ -258,7 +286,6 @@ def register(app: typer.Typer) -> None:
     ):
         """Track the built-in motion with each of the paper's three priors in the paper's filter
         (TrackConfig.paper: variances learned from the motion); print E, S and speed; plot the errors."""
-        from rich.console import Console
         from rich.table import Table
 
         from ..tracking.config import PAPER_PRIORS
@@ -268,7 +295,10 @@ def register(app: typer.Typer) -> None:
         from ..viz.track import plot_prior_comparison
 
         with user_errors():
-            out.mkdir(parents=True, exist_ok=True)
+            from ..io.outputs import claim_folder, inputs_of
+
+            _checks.check_demo_out(out, PAPER_PRIORS, inputs_of(**{"the clip": bvh, "--joint-map": joint_map}))
+            claim_folder(out, "demo", _checks.demo_writes(PAPER_PRIORS))  # the manifest before the files
             bvh = read_motion(bvh, joint_map, scale_units)
             clip = prepare_clip(bvh, frames, points=1000, sensor_seed=seed)
             results = {}
@@ -276,15 +306,19 @@ def register(app: typer.Typer) -> None:
                 with ProgressBar(clip.n_frames - 1, f"{prior:>9} prior", not quiet) as bar:
                     results[prior] = run_tracking(clip, TrackConfig.paper(prior=prior, particles=particles), seed,
                                                   progress=bar)
-                save_run(out / prior, results[prior], clip, extras=_figures(results[prior]))
+                failed = []
+                save_run(out / prior, results[prior], clip, extras=_figures(results[prior], failed))
+                _say_failed(failed, out / prior)
             plot_prior_comparison(results, out / "errors.png",
                                   title=f"{clip.name} motion, {particles} particles, {clip.n_frames} frames")
-        table = Table(title=f"artrack demo — {clip.name} motion, {particles} particles, {clip.n_frames} frames")
+        table = Table(title=f"artrack demo — {markup_safe(clip.name)} motion, {particles} particles, "
+                            f"{clip.n_frames} frames")
         for col in ("prior", "error E (cm)", "smoothness S (cm)", "frames/s"):
             table.add_column(col, justify="right")
         for prior, res in results.items():
             m = res.metrics
             table.add_row(prior, f"{100 * m['error_m']:.2f}", f"{100 * m['smoothness_m']:.3f}", f"{m['fps']:.1f}")
-        console = Console()
-        console.print(table)
-        console.print(f"figure: {out / 'errors.png'}; per-prior runs in {out}/<prior>/")
+        con = console()
+        con.print(table)
+        con.print(f"figure: {markup_safe(out / 'errors.png', PATH_LIMIT)}; per-prior runs in "
+                  f"{markup_safe(out, PATH_LIMIT)}/<prior>/")

@@ -9,6 +9,7 @@ from pathlib import Path
 import typer
 
 from ._common import user_errors
+from ._text import PATH_LIMIT, safe
 from ._options import OUTPUT, RUN, argument, option, out_option
 
 
@@ -84,16 +85,20 @@ def register(app: typer.Typer) -> None:
         from ..viz.viewer import viewer_html, write_viewer
 
         with user_errors():
+            if out is not None:  # before the run is read: the page never replaces an input or a user's file
+                from ._checks import check_writable_file
+
+                check_writable_file(out, [("the run folder", run_dir)])
             _refuse_sweep_folder(run_dir)
             if out is not None:
                 path = write_viewer(run_dir, out, max_points=max_points)
-                typer.echo(f"wrote {path} ({path.stat().st_size / 1024:.0f} kB); open it in a browser "
-                           f"(add ?frame=N to open at frame N)")
+                typer.echo(f"wrote {safe(path, PATH_LIMIT)} ({path.stat().st_size / 1024:.0f} kB); open it in a "
+                           f"browser (add ?frame=N to open at frame N)")
                 return
             html = viewer_html(run_dir, max_points=max_points)
             server = make_server(html, port)
         url = f"http://127.0.0.1:{server.server_port}/view.html"
-        typer.echo(f"serving {run_dir} at {url} (Ctrl-C stops)")
+        typer.echo(f"serving {safe(run_dir, PATH_LIMIT)} at {url} (Ctrl-C stops)")
         serve(server)
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import ArgumentError
+from ..errors import ArgumentError, short
 from .skeleton import ROTATION, Skeleton
 
 __all__ = ["joint_axes", "joint_rotation", "joint_angles", "keep_world_rotations"]
@@ -32,7 +32,7 @@ def joint_axes(model: Skeleton, j: int) -> tuple[np.ndarray, str, np.ndarray]:
         a = np.asarray(model.dof_axis[n], dtype=np.float64)
         k = int(np.argmax(np.abs(a)))
         if not np.isclose(abs(a[k]), 1.0):
-            raise ArgumentError(f"joint {model.joint_names[j]!r} turns about an axis that is not x, y or z")
+            raise ArgumentError(f"joint {short(model.joint_names[j])} turns about an axis that is not x, y or z")
         letters += "XYZ"[k]
         signs.append(float(np.sign(a[k])))
     return idx, letters, np.array(signs)
@@ -59,7 +59,7 @@ def joint_angles(model: Skeleton, j: int, R, near) -> np.ndarray:
 
     idx, seq, signs = joint_axes(model, j)
     if idx.size != 3:
-        raise ArgumentError(f"joint {model.joint_names[j]!r} has {idx.size} rotation DoFs; only a ball joint "
+        raise ArgumentError(f"joint {short(model.joint_names[j])} has {idx.size} rotation DoFs; only a ball joint "
                             "(3) can take any rotation")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
@@ -84,7 +84,7 @@ def keep_world_rotations(model: Skeleton, before, after, joints) -> np.ndarray:
         p = model.parents[j]
         while p >= 0:
             if p in ids:
-                raise ArgumentError(f"{model.joint_names[p]!r} is an ancestor of {model.joint_names[j]!r}: "
+                raise ArgumentError(f"{short(model.joint_names[p])} is an ancestor of {short(model.joint_names[j])}: "
                                     "keep the world rotations of joints on separate branches")
             p = model.parents[p]
     _, R_before = forward_kinematics(model, b, rotations=True)

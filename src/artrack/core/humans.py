@@ -34,7 +34,7 @@ import re
 
 import numpy as np
 
-from ..errors import SkeletonError
+from ..errors import SkeletonError, short
 from .joint_map import JointMapping, aliases, map_joints, match_joint
 from .motion import Motion
 from .skeleton import ROTATION, TRANSLATION, Skeleton
@@ -131,8 +131,8 @@ def find_joint(skeleton: Skeleton, point: str) -> str:
     found = match_joint(skeleton.joint_names, point)
     if found is not None:
         return found
-    raise SkeletonError(f"cannot find a joint for the model's {point!r} in skeleton {skeleton.name!r}; "
-                        f"tried names {_aliases(point)} among {list(skeleton.joint_names)[:120]}")
+    raise SkeletonError(f"cannot find a joint for the model's {short(point)} in skeleton {short(skeleton.name)}; "
+                        f"tried names {_aliases(point)} among {short(list(skeleton.joint_names), 2000)}")
 
 
 def _build(lengths: dict, shoulder_offset, hip_offset, name: str, ground_truth=None,
@@ -269,7 +269,7 @@ def _recorded_point(motion: Motion, entry: str, pos: np.ndarray) -> np.ndarray:
         t = float(m.group(3))
         a, b = pos[:, names.index(m.group(1))], pos[:, names.index(m.group(2))]
         return a + t * (b - a)
-    raise SkeletonError(f"the motion's skeleton {motion.skeleton.name!r} lacks joint {entry!r}")
+    raise SkeletonError(f"the motion's skeleton {short(motion.skeleton.name)} lacks joint {short(entry)}")
 
 
 def tracking_skeleton(full: Skeleton | Motion, motion: Motion | None = None, *,
@@ -363,12 +363,12 @@ def ground_truth_positions(motion: Motion, model: Skeleton) -> np.ndarray:
     if not isinstance(model, Skeleton):
         raise TypeError(f"model must be a Skeleton, got {type(model).__name__}")
     if model.ground_truth is None:
-        raise SkeletonError(f"model {model.name!r} has no ground-truth map (build it with tracking_skeleton)")
+        raise SkeletonError(f"model {short(model.name)} has no ground-truth map (build it with tracking_skeleton)")
     names = set(motion.joint_names)
     missing = [g for g in model.ground_truth
                if g not in names and not ((m := _LERP.match(g)) and m.group(1) in names and m.group(2) in names)]
     if missing:
-        raise SkeletonError(f"the motion's skeleton {motion.skeleton.name!r} lacks joints {missing}")
+        raise SkeletonError(f"the motion's skeleton {short(motion.skeleton.name)} lacks joints {short(missing, 1000)}")
     pos = motion.upright_positions()
     if all(g in names for g in model.ground_truth):
         return pos[:, [motion.skeleton.index(g) for g in model.ground_truth]]

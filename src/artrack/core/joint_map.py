@@ -41,13 +41,21 @@ import os
 import re
 from dataclasses import dataclass, field
 
-from ..errors import SkeletonError
+from ..errors import SkeletonError, short
 
-__all__ = ["MAPPED_POINTS", "JointMapping", "map_joints", "match_joint", "aliases", "normalise"]
+__all__ = ["MAPPED_POINTS", "CHAIN_PARENT", "JointMapping", "map_joints", "match_joint", "aliases", "normalise",
+           "check_chain"]
 
 #: the tracking model's points that a recording's joints stand for (the zero-length spine helper excluded)
 MAPPED_POINTS = ("pelvis", "neck", "head", "l_shoulder", "l_elbow", "l_wrist", "r_shoulder", "r_elbow",
                  "r_wrist", "l_hip", "l_knee", "l_ankle", "r_hip", "r_knee", "r_ankle")
+
+#: each mapped point's nearest mapped ancestor in the tracking model (the spine helper sits at the pelvis):
+#: its joint in a recording must lie below that ancestor's joint (:func:`check_chain`)
+CHAIN_PARENT = {"neck": "pelvis", "head": "neck", "l_shoulder": "pelvis", "l_elbow": "l_shoulder",
+                "l_wrist": "l_elbow", "r_shoulder": "pelvis", "r_elbow": "r_shoulder", "r_wrist": "r_elbow",
+                "l_hip": "pelvis", "l_knee": "l_hip", "l_ankle": "l_knee", "r_hip": "pelvis", "r_knee": "r_hip",
+                "r_ankle": "r_knee"}
 
 # Unsided points: whole normalised names, most specific first.
 _CENTRAL = {
@@ -137,14 +145,15 @@ class JointMapping:
 
     def error(self, skeleton_name: str = "") -> SkeletonError:
         """The error to raise when the mapping is incomplete: model points, file joints, what did not match."""
-        shown = list(self.file_joints[:120])
-        more = f" ... ({len(self.file_joints) - 120} more)" if len(self.file_joints) > 120 else ""
-        matched = {p: j for p, j in self.joints.items() if j is not None}
+        shown = _names(self.file_joints)
+        more = ""
+        matched = {p: j if len(j) <= 60 else j[:60] + "…" for p, j in self.joints.items() if j is not None}
+        # the advice first: a long list of the file's joints may be cut where the message is shown
         return SkeletonError(
-            f"cannot map skeleton {skeleton_name!r} onto the tracking model: no joint matched the model's "
-            f"points {self.missing}. Model points: {list(MAPPED_POINTS)}. Matched: {matched}. "
-            f"The file's joints: {shown}{more}. Name them with joint_map={{'{self.missing[0]}': '<joint>', ...}} "
-            f"(on the command line: --joint-map FILE.toml with lines like {self.missing[0]} = \"<joint>\").")
+            f"cannot map skeleton {short(skeleton_name)} onto the tracking model: no joint matched the model's "
+            f"points {self.missing}. Name them with joint_map={{'{self.missing[0]}': '<joint>', ...}} "
+            f"(on the command line: --joint-map FILE.toml with lines like {self.missing[0]} = \"<joint>\"). "
+            f"Model points: {list(MAPPED_POINTS)}. Matched: {matched}. The file's joints: {shown}{more}.")
 
 
 def map_joints(joint_names, joint_map: dict | None = None, parents=None) -> JointMapping:
@@ -170,9 +179,13 @@ def map_joints(joint_names, joint_map: dict | None = None, parents=None) -> Join
         if joint not in names:
             folded = [n for n in names if n.lower() == str(joint).lower()]
             if len(folded) != 1:
-                raise SkeletonError(f"joint_map: {point!r} = {joint!r}, but the file has no joint {joint!r}; "
-                                    f"its joints are {names[:120]}")
+                raise SkeletonError(f"joint_map: {point!r} = {short(str(joint))}, but the file has no joint "
+                                    f"{short(str(joint))}; its joints are {_names(names)}")
             joint = folded[0]
+        if joint in user.values():
+            other = next(p for p, j in user.items() if j == joint)
+            raise SkeletonError(f"joint_map: {other!r} and {point!r} are both mapped to the joint {joint!r}; "
+                                "each point of the tracking model needs a joint of its own")
         user[point] = joint
     prefix = _shared_prefix(names)
     index = {}
@@ -197,6 +210,8 @@ def map_joints(joint_names, joint_map: dict | None = None, parents=None) -> Join
                 joints[point], how[point] = found, "alias"
                 used.add(found)
                 break
+    if parents is not None:
+        check_chain(names, parents, joints, how)
     synthesised = {}
     if joints["neck"] is None and joints["head"] is not None and parents is not None:
         parent = int(parents[names.index(joints["head"])])
@@ -204,6 +219,39 @@ def map_joints(joint_names, joint_map: dict | None = None, parents=None) -> Join
             synthesised["neck"] = (names[parent], joints["head"])
             how["neck"] = "synthesised"
     return JointMapping(joints=joints, how=how, synthesised=synthesised, file_joints=tuple(names))
+
+
+def _names(names, most: int = 120) -> str:
+    """A recording's joint names as echoed in an error: at most ``most``, each shortened."""
+    more = f", ... ({len(names) - most} more)" if len(names) > most else ""
+    return "[" + ", ".join(short(str(n)) for n in list(names)[:most]) + more + "]"
+
+
+def check_chain(names, parents, joints: dict, how: dict | None = None) -> None:
+    """Refuse a mapping that breaks the model's chain: every mapped point's joint must lie below the joint of
+    its :data:`CHAIN_PARENT` in the recording's tree (``pelvis = "Head"`` with ``head = "Hips"`` would
+    track a body upside down without a word). :class:`SkeletonError` naming both points and joints."""
+    index = {n: i for i, n in enumerate(names)}
+    parents = [int(p) for p in parents]
+
+    def below(j: int, ancestor: int) -> bool:
+        seen = 0
+        j = parents[j]
+        while j >= 0 and seen <= len(parents):  # bounded: a corrupt parent list cannot loop
+            if j == ancestor:
+                return True
+            j, seen = parents[j], seen + 1
+        return False
+
+    for point, parent in CHAIN_PARENT.items():
+        a, b = joints.get(point), joints.get(parent)
+        if a is None or b is None or a not in index or b not in index:
+            continue
+        if not below(index[a], index[b]):
+            by = "" if how is None else f" (mapped by {how.get(point)} and {how.get(parent)})"
+            raise SkeletonError(f"joint_map: {point!r} = {short(a)} is not below {parent!r} = {short(b)} in "
+                                f"the file's skeleton{by}, but the tracking model's chain runs {parent} -> "
+                                f"{point}; map the points to joints in that order (--joint-map FILE.toml)")
 
 
 def match_joint(joint_names, point: str) -> str | None:

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
-from ..errors import SkeletonError
+from ..errors import SkeletonError, short
 
 ROTATION = 0
 TRANSLATION = 1
@@ -151,12 +151,13 @@ class Skeleton:
         if self.ground_truth is not None and len(self.ground_truth) != J:
             problems.append("ground_truth must have one entry per point")
         if problems:
-            raise SkeletonError(f"invalid skeleton {self.name!r}: " + "; ".join(problems))
+            raise SkeletonError(f"invalid skeleton {short(self.name)}: " + "; ".join(problems))
         # DoFs of one point must be contiguous so a point's transform is one block.
         if D:
             order = np.argsort(self.dof_joint, kind="stable")
             if not np.array_equal(order, np.arange(D)):
-                raise SkeletonError(f"invalid skeleton {self.name!r}: DoFs must be grouped by point in point order")
+                raise SkeletonError(f"invalid skeleton {short(self.name)}: DoFs must be grouped by point in "
+                                    "point order")
 
     # ------------------------------------------------------------- printing
     def __repr__(self) -> str:
@@ -229,7 +230,7 @@ class Skeleton:
         try:
             return self.joint_names.index(name)
         except ValueError:
-            raise KeyError(f"skeleton {self.name!r} has no point named {name!r}") from None
+            raise KeyError(f"skeleton {short(self.name)} has no point named {short(name)}") from None
 
     def dof_index(self, name: str) -> int:
         try:

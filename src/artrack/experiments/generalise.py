@@ -27,7 +27,7 @@ import os
 
 import numpy as np
 
-from ..errors import ArgumentError
+from ..errors import ArgumentError, short
 from ..tracking.config import TrackConfig, user_config
 from ..tracking.clip import prepare_clip
 from ..tracking.run import run_tracking
@@ -105,7 +105,7 @@ def held_out_library(training: dict, held: str, *, calibrate: bool = True, seed:
     if held not in training:
         raise ArgumentError(f"no clip {held!r} among {sorted(training)}")
     if factor not in FACTOR_CRITERIA:
-        raise ArgumentError(f"factor must be one of {', '.join(FACTOR_CRITERIA)}, got {factor!r}")
+        raise ArgumentError(f"factor must be one of {', '.join(FACTOR_CRITERIA)}, got {short(factor)}")
     rest = {n: c for n, c in training.items() if n != held}
     lib = fit_library(list(rest.values()), calibrate=calibrate, seed=seed, calibration_frames=calibration_frames,
                       calibration_samples=calibration_samples, velocity=velocity or DEFAULT_VELOCITY_SCOPE)
@@ -175,12 +175,12 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
     from ..priors.library.pooled import DEFAULT_DYNAMICS, load_library, save_library
     from ..priors.library.per_limb import PerLimbLibrary
     if study not in STUDIES:
-        raise ArgumentError(f"study must be one of {', '.join(STUDIES)}, got {study!r}")
+        raise ArgumentError(f"study must be one of {', '.join(STUDIES)}, got {short(study)}")
     dyn = DEFAULT_DYNAMICS if dynamics is None else dynamics
     if factor not in FACTOR_CRITERIA:
-        raise ArgumentError(f"factor must be one of {', '.join(FACTOR_CRITERIA)}, got {factor!r}")
+        raise ArgumentError(f"factor must be one of {', '.join(FACTOR_CRITERIA)}, got {short(factor)}")
     if settings not in SETTINGS:
-        raise ArgumentError(f"settings must be one of {', '.join(SETTINGS)}, got {settings!r}")
+        raise ArgumentError(f"settings must be one of {', '.join(SETTINGS)}, got {short(settings)}")
     training = training_set(paths, progress)
     names = [clip_name(p) for p in paths]
     todo = names if clips is None else [n for n in names if n in set(clips)]
@@ -313,7 +313,7 @@ def paired_verdicts(study: str, rows: list, alpha: float = 0.05) -> list:
     from .stats import paired_comparison
 
     if study not in STUDIES:
-        raise ArgumentError(f"study must be one of {', '.join(STUDIES)}, got {study!r}")
+        raise ArgumentError(f"study must be one of {', '.join(STUDIES)}, got {short(study)}")
     out = []
     for by, a, b in PAIRED.get(study, ()):
         out += paired_comparison(rows, a, b, alpha=alpha, by=by)

@@ -78,9 +78,12 @@ def run_study(base, regimes, out, *, scheduler: str | None = None, n_workers: in
               progress: Callable | None = None, on_status: Callable | None = None, track_fn=None) -> dict:
     """Run every regime's sweep into ``out/<regime>`` on one cluster; write ``study.md``. Returns the outcomes."""
     from .sweep import open_client, run_sweep
+    from .sweep.folder import check_study_folder, claim_study_folder
 
     out = Path(out)
     specs = regime_specs(base, regimes)
+    check_study_folder(out, list(specs), base.clip_names)  # before the cluster starts
+    claim_study_folder(out, list(specs))
     outcomes = {}
     say = on_status or (lambda m: None)
     with open_client(scheduler, n_workers) as client:

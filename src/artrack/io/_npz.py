@@ -21,6 +21,8 @@ Every failure is ``error_cls(f"{path}: ...")`` naming the file and the member.
 
 from __future__ import annotations
 
+import os
+import stat
 import zipfile
 import zlib
 from pathlib import Path
@@ -28,8 +30,9 @@ from pathlib import Path
 import numpy as np
 from numpy.lib import format as npformat
 
-from ..errors import ArtrackError, PointCloudError
+from ..errors import ArtrackError, PointCloudError, RunDirError
 from ._memory import available_memory
+from ._reading import check_regular_file
 
 __all__ = ["read_npz", "read_npy", "MAX_DEFLATE_RATIO"]
 
@@ -39,6 +42,16 @@ MAX_DEFLATE_RATIO = 1032
 
 _READ_ERRORS = (zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, EOFError, OSError, ValueError, KeyError,
                 NotImplementedError, RuntimeError, UnicodeDecodeError, OverflowError, SyntaxError, TypeError)
+
+
+def _open_regular(path, error_cls):
+    """``path`` open for reading if it is a regular file (checked before and after opening, never blocking)."""
+    check_regular_file(path, "estimate" if error_cls is RunDirError else "points", error_cls)
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise error_cls(f"{path}: is not a regular file")
+    return os.fdopen(fd, "rb")
 
 
 def _header(fh, where: str, error_cls):
@@ -73,12 +86,25 @@ def read_npz(path, error_cls: type[ArtrackError] = PointCloudError, max_bytes: i
     path = Path(path)
     if max_bytes is None:
         max_bytes = available_memory()
-    try:
-        zf = zipfile.ZipFile(path)
+    try:  # a regular file only, opened without blocking (a FIFO swapped in after the check is refused too)
+        raw = _open_regular(path, error_cls)
     except FileNotFoundError:
         raise error_cls(f"{path}: no such file") from None
+    except OSError as exc:
+        raise error_cls(f"{path}: cannot read ({exc.strerror or exc})") from None
+    with raw:  # ZipFile does not close a file object it was given
+        return _read_members(_zipfile_of(raw, path, error_cls), path, error_cls, max_bytes)
+
+
+def _zipfile_of(fh, path, error_cls) -> zipfile.ZipFile:
+    """The zip directory of the open file ``fh``; ``error_cls`` naming ``path`` when it is not a zip."""
+    try:
+        return zipfile.ZipFile(fh)
     except _READ_ERRORS as exc:
         raise error_cls(f"{path}: not a readable .npz (truncated or corrupt zip: {exc})") from None
+
+
+def _read_members(zf: zipfile.ZipFile, path, error_cls, max_bytes) -> dict:
     out = {}
     total = 0
     with zf:
@@ -132,7 +158,7 @@ def read_npy(path, error_cls: type[ArtrackError] = PointCloudError) -> np.ndarra
     """The array of the ``.npy`` at ``path``, its header checked against the file's size before reading."""
     path = Path(path)
     try:
-        with open(path, "rb") as fh:
+        with _open_regular(path, error_cls) as fh:
             shape, fortran, dtype, hlen = _header(fh, str(path), error_cls)
             if dtype.hasobject:
                 raise error_cls(f"{path} holds Python objects (dtype {dtype}); artrack never unpickles")

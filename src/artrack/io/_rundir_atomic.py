@@ -14,6 +14,13 @@ of ``NAME``:
 * anything else (a file, a folder holding other things): :class:`RunDirError`,
   raised by :func:`check_out_dir` before any work.
 
+The marker is the run's manifest: JSON ``{"artrack": version, "files": [...]}``
+listing every file the run wrote. A run folder is replaced only when it holds
+nothing but those files (and the marker): a user's ``notes.txt`` beside a
+run, or a ``thesis.tex`` beside a stray marker, is refused by name, never
+deleted. A marker without a readable list (an empty or older one) lists
+:data:`RUN_FILES` and ``config.toml``, what ``artrack track`` writes.
+
 On error or interruption the staging folder is removed. Staging folders left
 by a killed process (their pid no longer runs) are removed the next time the
 same destination is written.
@@ -33,15 +40,17 @@ from pathlib import Path
 
 from .._version import __version__
 from ..errors import RunDirError
-from ._files import nearest_existing, probe_writable
+from ._files import nearest_existing, probe_writable, renamed_error, special_kind
 from ._files import process_alive as _alive
 
-__all__ = ["MARKER", "RUN_FILES", "is_run_dir", "check_out_dir", "staged_dir"]
+__all__ = ["MARKER", "RUN_FILES", "is_run_dir", "run_manifest", "unlisted_files", "check_out_dir", "staged_dir"]
 
 #: the file that makes a folder a run folder (written last)
 MARKER = ".artrack-run"
 #: what a run folder written before the marker existed may hold
 RUN_FILES = frozenset({"metrics.json", "estimate.npz", "estimate.bvh", "error.png"})
+#: what a marker without a list of files stands for
+_UNLISTED = RUN_FILES | {"config.toml"}
 _HIDDEN = re.compile(r"^\.(?P<name>.+)\.(partial|old)-(?P<pid>\d+)-[0-9a-f]+$")
 
 
@@ -55,6 +64,26 @@ def is_run_dir(d: Path) -> bool:
     return {"metrics.json", "estimate.npz"} <= names and names <= RUN_FILES
 
 
+def run_manifest(d: Path) -> frozenset:
+    """The files the run folder ``d`` lists in its marker (see the module docstring)."""
+    d = Path(d)
+    try:
+        with open(d / MARKER, "rb") as fh:
+            data = json.loads(fh.read(1024 * 1024))
+        files = data["files"]
+        if isinstance(files, list) and all(isinstance(f, str) for f in files):
+            return frozenset(files)
+    except (OSError, ValueError, KeyError, TypeError, RecursionError):
+        pass
+    return _UNLISTED if (d / MARKER).is_file() else RUN_FILES
+
+
+def unlisted_files(d: Path) -> list[str]:
+    """The entries of run folder ``d`` that its manifest does not list (what replacing it would delete)."""
+    listed = run_manifest(d) | {MARKER}
+    return sorted(p.name for p in Path(d).iterdir() if p.name not in listed or not (p.is_file() or p.is_symlink()))
+
+
 def check_out_dir(out) -> Path:
     """Refuse, before any work, an output folder that could not take a run: the reason in a :class:`RunDirError`.
 
@@ -66,11 +95,19 @@ def check_out_dir(out) -> Path:
     out = Path(out)
     if out.exists() or out.is_symlink():
         if not out.is_dir() or out.is_symlink():
-            raise RunDirError(f"{out}: exists and is not a folder; choose another --out")
+            what = special_kind(out) or ("a symbolic link" if out.is_symlink() else "a file")
+            raise RunDirError(f"{out}: exists and is {what}, not a folder; choose another --out")
         if any(out.iterdir()) and not is_run_dir(out):
             raise RunDirError(f"{out}: exists and is not a run folder of 'artrack track' (it holds "
                               f"{', '.join(sorted(p.name for p in out.iterdir())[:5])}…); choose another --out or "
                               "remove it")
+        if any(out.iterdir()):
+            foreign = unlisted_files(out)
+            if foreign:
+                raise RunDirError(f"{out}: holds {', '.join(foreign[:5])}{' …' if len(foreign) > 5 else ''} beside "
+                                  f"the run's own files ({MARKER} does not list "
+                                  f"{'it' if len(foreign) == 1 else 'them'}); a run folder is replaced whole: move "
+                                  f"{'it' if len(foreign) == 1 else 'them'} or choose another --out")
     try:
         probe_writable(out.parent)
     except NotADirectoryError as exc:
@@ -152,6 +189,9 @@ def staged_dir(out):
             os.rename(stage, out)
             shutil.rmtree(old, ignore_errors=True)
         _fsync_dir(out.parent)
+    except OSError as exc:  # name the user's folder, never the staging one
+        shutil.rmtree(stage, ignore_errors=True)
+        raise renamed_error(exc, stage, out) from None
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise

@@ -41,6 +41,7 @@ import warnings
 import numpy as np
 
 from ._files import atomic_path
+from ._reading import read_input_bytes
 from .bvh_units import UNITS, detect_scale, detect_up_axis, guess_units
 from ..core.joint_map import map_joints
 from ..core.motion import Motion
@@ -344,9 +345,8 @@ def read_bvh(path, scale: float | str | None = None, *, strict: bool = False,
     path = os.fspath(path)
     if scale is not None:
         scale = parse_units(scale)
-    try:
-        with open(path, "rb") as fh:
-            raw = fh.read()
+    try:  # a regular file only, never blocking, at most BVH_MAX_BYTES (artrack.io._reading)
+        raw = read_input_bytes(path, "bvh", error=BVHError)
     except OSError as exc:
         raise BVHError(path, None, f"cannot read file: {exc.strerror or exc}") from None
     try:

@@ -36,6 +36,7 @@ import numpy as np
 from ..errors import PointCloudError
 from ._files import atomic_path
 from ._npz import read_npy, read_npz
+from ._reading import check_regular_file, parse_json, read_input_bytes, read_input_text
 from .validate import check_camera_record, check_frame_time, check_intrinsics, parse_ply_header
 
 __all__ = ["PointCloudError", "PointCloudSequence", "load_point_clouds", "save_npz", "pack_frames", "unpack_frames", "read_ply", "write_ply",
@@ -129,8 +130,8 @@ def _clean(arr, where: str) -> np.ndarray:
 def read_ply(path) -> np.ndarray:
     """The vertices (K, 3) of a PLY file (ASCII or binary), metres as stored."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
+    try:  # a regular file only, never blocking, at most POINTS_MAX_BYTES (artrack.io._reading)
+        raw = read_input_bytes(path, "points", error=PointCloudError)
     except OSError as exc:
         raise PointCloudError(f"{path}: cannot read ({exc.strerror or exc})") from None
     fmt, elements, body = parse_ply_header(raw, str(path))
@@ -176,16 +177,11 @@ def write_ply(path, points, binary: bool = True) -> None:
 
 # --------------------------------------------------------------------------- depth images
 def _read_intrinsics(path: Path) -> dict:
-    try:
-        d = json.loads(path.read_text())
+    try:  # a regular file only, never blocking, at most INTRINSICS_MAX_BYTES, nested at most MAX_NESTING deep
+        text = read_input_text(path, "intrinsics", error=PointCloudError)
     except OSError as exc:
         raise PointCloudError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    except UnicodeDecodeError:
-        raise PointCloudError(f"{path}: not a text (UTF-8) JSON file") from None
-    except (json.JSONDecodeError, RecursionError) as exc:
-        raise PointCloudError(f"{path}: not valid JSON ({getattr(exc, 'msg', exc)}, line "
-                              f"{getattr(exc, 'lineno', '?')})") from None
-    return check_intrinsics(d, str(path))
+    return check_intrinsics(parse_json(text, path, PointCloudError), str(path))
 
 
 def read_depth_image(path, intrinsics: dict) -> np.ndarray:
@@ -194,6 +190,10 @@ def read_depth_image(path, intrinsics: dict) -> np.ndarray:
 
     path = Path(path)
     intrinsics = check_intrinsics(intrinsics, "intrinsics")
+    try:
+        check_regular_file(path, "points", PointCloudError)  # imageio would block on a FIFO
+    except OSError as exc:
+        raise PointCloudError(f"{path}: cannot read ({exc.strerror or exc})") from None
     try:
         img = np.asarray(iio.imread(path))
     except Exception as exc:  # imageio raises many types for a bad image
@@ -325,6 +325,8 @@ def load_point_clouds(path, crop=None, frame_time: float = 1.0 / 30.0) -> PointC
     path = Path(path)
     if not path.exists():
         raise PointCloudError(f"{path}: no such file or directory")
+    if not path.is_dir():
+        check_regular_file(path, "points", PointCloudError)  # a device, a FIFO or a socket: refused, named
     if path.is_file():
         if path.suffix.lower() == ".npz":
             seq = _load_npz(path)
@@ -334,7 +336,10 @@ def load_point_clouds(path, crop=None, frame_time: float = 1.0 / 30.0) -> PointC
             raise PointCloudError(f"{path}: unknown point-cloud file type {path.suffix!r} "
                                   "(expected .npz, .ply, .npy or a folder)")
     else:
-        files = sorted((p for p in path.iterdir() if p.is_file()), key=lambda p: natural_key(p.name))
+        files = sorted((p for p in path.iterdir() if p.suffix.lower() in (".ply", ".npy", ".png")),
+                       key=lambda p: natural_key(p.name))
+        for p in files:  # a frame that is a FIFO or a link to a device is refused, not skipped nor read
+            check_regular_file(p, "points", PointCloudError)
         by = {ext: [p for p in files if p.suffix.lower() == ext] for ext in (".ply", ".npy", ".png")}
         kinds = [e for e, v in by.items() if v]
         if not kinds:

@@ -28,7 +28,8 @@ A run folder is written whole or not at all (:mod:`artrack.io._rundir_atomic`):
 it is assembled in a hidden sibling ``.DIR.partial-<pid>-<random>`` and renamed
 into place. When ``DIR`` already exists, it is replaced only if it is empty or a
 run folder (it has the marker, or — from before the marker — nothing but the
-files above); anything else is refused with :class:`RunDirError` before any
+files above) holding nothing its marker does not list (a user's ``notes.txt``
+beside a run is refused by name, never deleted); anything else is refused with :class:`RunDirError` before any
 work, so ``--out ~`` never wipes a home folder. The replacement is one atomic
 ``renameat2(RENAME_EXCHANGE)`` on Linux (two renames elsewhere), so an
 interruption leaves the old run folder or the new one, never a mix.
@@ -36,7 +37,6 @@ interruption leaves the old run folder or the new one, never a mix.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,6 +44,7 @@ import numpy as np
 
 from ._json import write_json
 from ._npz import read_npz
+from ._reading import check_regular_file, parse_json, read_input_text, shorten
 from ._rundir_atomic import check_out_dir, staged_dir
 from .bvh import Motion, write_bvh
 from .pointclouds import pack_frames, unpack_frames
@@ -133,8 +134,9 @@ def load_run(run_dir) -> RunOutput:
     if not d.is_dir():
         raise RunDirError(f"{d}: no such run folder (the output directory of 'artrack track')")
     for f in (npz, mj):
-        if not f.is_file():
+        if not f.exists():
             raise RunDirError(f"{f} not found: is {d} the output directory of 'artrack track'?")
+        check_regular_file(f, "metrics" if f == mj else "estimate", RunDirError)  # a FIFO or device: refused
     data = read_npz(npz, RunDirError)
     need = ["theta", "positions", "end_effectors", "joint_names", "bones", "points", "counts"]
     missing = [k for k in need if k not in data]
@@ -145,20 +147,35 @@ def load_run(run_dir) -> RunOutput:
         clouds = unpack_frames(data["points"], data["counts"])
     except ValueError as exc:
         raise RunDirError(f"{npz}: {exc}") from None
-    try:
-        metrics = json.loads(mj.read_text())
-    except (OSError, UnicodeDecodeError, RecursionError) as exc:
-        raise RunDirError(f"{mj}: cannot read ({exc})") from None
-    except json.JSONDecodeError as exc:
-        raise RunDirError(f"{mj}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
-    if not isinstance(metrics, dict):
-        raise RunDirError(f"{mj}: must hold a JSON object, got {type(metrics).__name__}")
+    try:  # a regular file only, never blocking, at most METRICS_MAX_BYTES, nested at most MAX_NESTING deep
+        metrics = parse_json(read_input_text(mj, "metrics", error=RunDirError), mj, RunDirError)
+    except OSError as exc:
+        raise RunDirError(f"{mj}: cannot read ({exc.strerror or exc})") from None
+    _check_metrics(metrics, mj)
     return RunOutput(metrics=metrics, theta=data["theta"], positions=data["positions"],
                      truth=data.get("truth"), end_effectors=data["end_effectors"],
                      joint_names=tuple(str(n) for n in data["joint_names"]), bones=data["bones"],
                      points=clouds, camera_centre=data.get("camera_centre", np.zeros(3)),
                      frame_time=float(data.get("frame_time", 1 / 30)), radii=data.get("radii"),
                      truth_positions=data.get("truth_positions"), error_per_frame=data.get("error_per_frame"))
+
+
+#: the keys of ``metrics.json`` that the viewer, the video and the summaries read, and the JSON types each
+#: may have (any of them may be null or absent)
+METRIC_TYPES = {"clip": (str,), "prior": (str,), "particles": (int,), "frames": (int,), "tracked_frames": (int,),
+                "seed": (int,), "error_m": (int, float), "smoothness_m": (int, float), "fps": (int, float),
+                "seconds_per_frame": (int, float), "truth_smoothness_m": (int, float)}
+
+
+def _check_metrics(metrics, mj: Path) -> None:
+    """A ``metrics.json`` is an object whose :data:`METRIC_TYPES` keys hold values of their type (or null)."""
+    if not isinstance(metrics, dict):
+        raise RunDirError(f"{mj}: must hold a JSON object, got {type(metrics).__name__}")
+    for key, types in METRIC_TYPES.items():
+        v = metrics.get(key)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, types)):
+            want = "a string" if types == (str,) else "an integer" if types == (int,) else "a number"
+            raise RunDirError(f"{mj}: key {key!r} must be {want} or null, got {shorten(v)} ({type(v).__name__})")
 
 
 def _check_estimate(data: dict, npz: Path) -> None:

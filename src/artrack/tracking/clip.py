@@ -19,7 +19,7 @@ import numpy as np
 
 from ..core.humans import ground_truth_positions, default_motion
 from ..core.skeleton import Skeleton
-from ..errors import ArgumentError
+from ..errors import ArgumentError, short
 from ..io.bvh import Motion, read_bvh
 from .likelihood_settings import check_depth_noise, sequence_depth_noise
 
@@ -115,9 +115,9 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
     if not 0 <= start < motion.n_frames:
         raise ArgumentError(f"start frame {start} is outside the clip's {motion.n_frames} frames")
     if int(frame_step) != frame_step or frame_step < 1:
-        raise ArgumentError(f"frame_step must be a positive integer, got {frame_step!r}")
+        raise ArgumentError(f"frame_step must be a positive integer, got {short(frame_step)}")
     if not (np.isfinite(depth_noise) and depth_noise >= 0):
-        raise ArgumentError(f"depth_noise must be a finite factor >= 0, got {depth_noise!r}")
+        raise ArgumentError(f"depth_noise must be a finite factor >= 0, got {short(depth_noise)}")
     window = parse_occlusion(occlusion)
     step = int(frame_step)
     stop = motion.n_frames if frames is None else min(motion.n_frames, start + step * (int(frames) - 1) + 1)

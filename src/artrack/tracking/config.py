@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..errors import ArgumentError
+from ..errors import ArgumentError, short
 from ..filter import check_options
 from ..filter.annealed import ALPHA, SHRINK
 
@@ -144,24 +144,24 @@ class TrackConfig:
 
     def __post_init__(self):
         if self.head not in HEADS:
-            raise ArgumentError(f"head must be one of {', '.join(HEADS)}, got {self.head!r}")
+            raise ArgumentError(f"head must be one of {', '.join(HEADS)}, got {short(self.head)}")
         if self.trunk not in TRUNKS:
-            raise ArgumentError(f"trunk must be one of {', '.join(TRUNKS)}, got {self.trunk!r}")
+            raise ArgumentError(f"trunk must be one of {', '.join(TRUNKS)}, got {short(self.trunk)}")
         if self.stance not in STANCES:
-            raise ArgumentError(f"stance must be one of {', '.join(STANCES)}, got {self.stance!r}")
+            raise ArgumentError(f"stance must be one of {', '.join(STANCES)}, got {short(self.stance)}")
         if self.rays not in RAYS:
-            raise ArgumentError(f"rays must be one of {', '.join(RAYS)}, got {self.rays!r}")
+            raise ArgumentError(f"rays must be one of {', '.join(RAYS)}, got {short(self.rays)}")
         if not isinstance(self.library, str) or not self.library:
-            raise ArgumentError(f"library must be 'default', 'clip' or a prior-library path, got {self.library!r}")
+            raise ArgumentError(f"library must be 'default', 'clip' or a prior-library path, got {short(self.library)}")
         if self.dynamics is not None and self.dynamics not in DYNAMICS_CHOICES:
-            raise ArgumentError(f"dynamics must be one of {', '.join(DYNAMICS_CHOICES)}, got {self.dynamics!r}")
+            raise ArgumentError(f"dynamics must be one of {', '.join(DYNAMICS_CHOICES)}, got {short(self.dynamics)}")
         if self.per_limb is not None and not isinstance(self.per_limb, bool):
-            raise ArgumentError(f"per_limb must be true, false or unset, got {self.per_limb!r}")
+            raise ArgumentError(f"per_limb must be true, false or unset, got {short(self.per_limb)}")
         if self.library == "clip" and (self.per_limb or self.dynamics not in (None, "random-walk")):
             raise ArgumentError("per_limb and constant-velocity dynamics need a prior library, not library='clip' "
                                 "(learning from the clip gives the paper's random walk)")
         if self.prior not in PRIOR_NAMES:
-            raise ArgumentError(f"prior must be one of {', '.join(PRIOR_NAMES)}, got {self.prior!r}")
+            raise ArgumentError(f"prior must be one of {', '.join(PRIOR_NAMES)}, got {short(self.prior)}")
         from .resources import MAX_PARTICLES, check_count, check_sigma_tau  # physical ranges, in one place
 
         check_count(self.particles, "particles", MAX_PARTICLES)
@@ -173,7 +173,7 @@ class TrackConfig:
         if self.solver is not None:
             from ..manifold.projection import SOLVERS
             if self.solver not in SOLVERS:
-                raise ArgumentError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
+                raise ArgumentError(f"solver must be one of {SOLVERS}, got {short(self.solver)}")
         from ..priors.learning import _check_factor
 
         for k, v in self.scale.items():

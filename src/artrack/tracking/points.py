@@ -38,7 +38,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..errors import ArgumentError
+from ..errors import ArgumentError, short
 from ..priors.library.speed import WALKING_SPEED
 from .clip import Clip
 from .config import TrackConfig
@@ -69,7 +69,7 @@ def stranger_dynamics(root_step_m, frame_time: float) -> str:
 def choose_skin(skin: str, camera_centre) -> str:
     """"half" or "full" from ``skin`` ("half", "full", "auto": half exactly when the camera centre is known)."""
     if skin not in ("half", "full", "auto"):
-        raise ArgumentError(f"skin must be half, full or auto, got {skin!r}")
+        raise ArgumentError(f"skin must be half, full or auto, got {short(skin)}")
     if skin == "auto":
         return "half" if camera_centre is not None else "full"
     if skin == "half" and camera_centre is None:

@@ -11,7 +11,7 @@ the command line, the Python API, the sweep and the study all use it.
 
 from __future__ import annotations
 
-from ..errors import ArgumentError
+from ..errors import ArgumentError, short
 from ..priors.library.files import resolve_library
 from .clip import Clip
 from .config import PRIOR_NAMES
@@ -92,7 +92,7 @@ def learn_prior(name: str, clip: Clip, *, solver: str | None = None, scale: dict
                             f"paper's random walk)")
     src = clip if learn_from is None else learn_from
     if name not in PRIOR_NAMES:
-        raise ArgumentError(f"prior must be one of {', '.join(PRIOR_NAMES)}, got {name!r}")
+        raise ArgumentError(f"prior must be one of {', '.join(PRIOR_NAMES)}, got {short(name)}")
     scale = dict(scale or {})
     if name == "angular":
         if src.model.dof_names != clip.model.dof_names:

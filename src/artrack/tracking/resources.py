@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 
-from ..errors import ArgumentError
+from ..errors import ArgumentError, short
 from ..io._memory import available_memory
 
 __all__ = ["SIGMA_RANGE", "TAU_RANGE", "MAX_PARTICLES", "MAX_POINTS", "run_bytes", "available_memory",
@@ -86,7 +86,7 @@ def check_count(value, name: str, limit: int) -> int:
     except (TypeError, ValueError, OverflowError):
         ok = False
     if not ok:
-        raise ArgumentError(f"{name} must be an integer in [1, {limit}], got {value!r}")
+        raise ArgumentError(f"{name} must be an integer in [1, {limit}], got {short(value)}")
     return int(value)
 
 
@@ -94,4 +94,4 @@ def check_sigma_tau(sigma, tau) -> None:
     """σ and τ (metres) numbers within :data:`SIGMA_RANGE` and :data:`TAU_RANGE`."""
     for name, v, (lo, hi) in (("sigma", sigma, SIGMA_RANGE), ("tau", tau, TAU_RANGE)):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
-            raise ArgumentError(f"{name} must be a positive number of metres in [{lo:g}, {hi:g}], got {v!r}")
+            raise ArgumentError(f"{name} must be a positive number of metres in [{lo:g}, {hi:g}], got {short(v)}")

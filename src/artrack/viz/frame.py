@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._text import figure_text
+
 
 def half_cylinder_samples(a, e, radius, camera_centre, n_along: int = 6, n_around: int = 9) -> np.ndarray:
     """Points (n_along·n_around, 3) on the visible half-shell of the bone a→e (metres)."""
@@ -72,5 +74,5 @@ def frame_figure(skeleton, positions, points, camera, title: str = ""):
     ax1.legend(loc="upper right")
     fig.colorbar(sc, ax=[ax0, ax1], label="depth (m)", shrink=0.8)
     if title:
-        fig.suptitle(title)
+        fig.suptitle(figure_text(title, None))  # the caller's title holds the clip's name
     return fig

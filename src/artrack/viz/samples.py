@@ -15,6 +15,8 @@ from ..core.kinematics import forward_kinematics
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
 from ..io._files import atomic_path
+from ..io.outputs import figure_metadata
+from ._text import figure_text
 
 __all__ = ["draw_samples", "sample_spread", "chain_spreads", "plot_samples", "hand_spread"]
 
@@ -103,10 +105,10 @@ def plot_samples(skeleton: Skeleton, theta_mean, samples: dict, path=None, title
         ax.set_zlabel("y (m)")
         ax.set_title(f"{name} prior ({len(P)} samples)")
     if title:
-        fig.suptitle(title)
+        fig.suptitle(figure_text(title, None))  # the caller's title holds the clip's name
     fig.tight_layout()
     if path is not None:
         with atomic_path(path) as tmp:  # whole or not at all
-            fig.savefig(tmp, dpi=110)
+            fig.savefig(tmp, dpi=110, metadata=figure_metadata(path))
         plt.close(fig)
     return fig

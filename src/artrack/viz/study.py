@@ -16,6 +16,7 @@ from matplotlib.figure import Figure
 
 from ..tracking.config import PRIOR_NAMES
 from .sweep import PRIOR_STYLE, _save
+from ._text import figure_text
 
 __all__ = ["study_figure", "write_study_figure"]
 
@@ -46,7 +47,8 @@ def study_figure(summary: dict, path, title: str | None = None) -> Path:
         ax.set_title(f"N = {n}")
         ax.grid(True, axis="y", alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
-    fig.suptitle(title or "Fair comparison by regime: lower error than the angular prior (> 0) or higher (< 0)")
+    fig.suptitle(figure_text(title, None) if title else
+                 "Fair comparison by regime: lower error than the angular prior (> 0) or higher (< 0)")
     fig.tight_layout()
     return _save(fig, path)
 

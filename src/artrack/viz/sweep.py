@@ -19,6 +19,8 @@ from matplotlib.figure import Figure
 
 from ..tracking.config import PRIOR_NAMES
 from ..io._files import atomic_path
+from ..io.outputs import figure_metadata
+from ._text import figure_text
 
 __all__ = ["fig4", "error_vs_time", "sensitivity_figure", "write_sweep_figures", "PRIOR_STYLE"]
 
@@ -42,7 +44,7 @@ def _save(fig: Figure, path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     FigureCanvasAgg(fig)
     with atomic_path(path) as tmp:  # whole or not at all
-        fig.savefig(tmp, dpi=110)
+        fig.savefig(tmp, dpi=110, metadata=figure_metadata(path))
     return path
 
 
@@ -74,7 +76,7 @@ def fig4(summary_clip: dict, path, title: str | None = None) -> Path:
             ax.set_ylim(bottom=0)
     axes[0].legend(loc="best")
     if title:
-        fig.suptitle(title)
+        fig.suptitle(figure_text(title, None))  # the clip's name
     fig.tight_layout()
     return _save(fig, path)
 
@@ -95,7 +97,7 @@ def error_vs_time(summary_clip: dict, path, title: str | None = None) -> Path:
     ax.set_xscale("log")
     ax.set_xlabel("Time per frame (s)")
     ax.set_ylabel("Error E (m)")
-    ax.set_title(title or "Error at equal compute")
+    ax.set_title(figure_text(title, None) if title else "Error at equal compute")
     ax.grid(True, alpha=0.3, which="both")
     ax.legend(loc="best")
     fig.tight_layout()
@@ -129,7 +131,8 @@ def sensitivity_figure(sens_clip: dict, path, calibrated: dict | None = None, ti
             ax.set_ylim(bottom=0)
             ax.grid(True, alpha=0.3)
     axes[0][0].legend(loc="best")
-    fig.suptitle((title + ": " if title else "") + "sensitivity to the std factor (dotted: calibrated factor)")
+    fig.suptitle((figure_text(title, None) + ": " if title else "")
+                 + "sensitivity to the std factor (dotted: calibrated factor)")
     fig.tight_layout()
     return _save(fig, path)
 

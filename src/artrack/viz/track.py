@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..io._files import atomic_path
+from ..io.outputs import figure_metadata
+from ._text import figure_text
 
 
 def _pyplot():
@@ -17,6 +19,8 @@ def _pyplot():
 def plot_error_curves(result, path, title: str | None = None) -> None:
     """``error.png`` of ``artrack track``: the mean error per frame and each limb's, in cm.
 
+    The clip's name in the title is drawn literally (:func:`~artrack.viz._text.figure_text`).
+
     ``result`` is a :class:`artrack.tracking.run.TrackResult`.
     """
     plt = _pyplot()
@@ -28,15 +32,18 @@ def plot_error_curves(result, path, title: str | None = None) -> None:
     ax.set_xlabel("frame")
     ax.set_ylabel("distance to the recorded joints (cm)")
     m = result.metrics
-    ax.set_title(title or f"{m['clip']}: {m['prior']} prior, {m['particles']} particles — "
-                          f"E = {100 * m['error_m']:.1f} cm, S = {100 * m['smoothness_m']:.2f} cm")
+    ax.set_title(figure_text(title, None) if title else
+                 f"{figure_text(m['clip'])}: {figure_text(m['prior'])} prior, {m['particles']} particles — "
+                 f"E = {100 * m['error_m']:.1f} cm, S = {100 * m['smoothness_m']:.2f} cm")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, ncol=3, loc="upper left")
     ax.set_ylim(bottom=0)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:  # whole or not at all
-        fig.savefig(tmp)
-    plt.close(fig)
+    try:
+        fig.tight_layout()
+        with atomic_path(path) as tmp:  # whole or not at all
+            fig.savefig(tmp, metadata=figure_metadata(path))
+    finally:
+        plt.close(fig)
 
 
 def plot_prior_comparison(results: dict, path, title: str = "") -> None:
@@ -52,11 +59,11 @@ def plot_prior_comparison(results: dict, path, title: str = "") -> None:
                       f"{m['fps']:.0f} fps")
     ax.set_xlabel("frame")
     ax.set_ylabel("error per frame (cm)")
-    ax.set_title(title)
+    ax.set_title(figure_text(title, None))  # the caller's title holds the clip's name
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_ylim(bottom=0)
     fig.tight_layout()
     with atomic_path(path) as tmp:  # whole or not at all
-        fig.savefig(tmp)
+        fig.savefig(tmp, metadata=figure_metadata(path))
     plt.close(fig)

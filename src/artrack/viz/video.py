@@ -16,6 +16,7 @@ import numpy as np
 
 from ..io._files import atomic_path
 from ..errors import ArgumentError
+from ._text import figure_text
 
 __all__ = ["view_basis", "render_frames", "render_video"]
 
@@ -74,7 +75,8 @@ def _figure_frames(run, every: int = 1, max_points: int = 1500, dpi: int = 80):
         err = ""
         if run.truth is not None:
             err = f" — error {100 * np.linalg.norm(pos[t, ee] - run.truth[t], axis=-1).mean():.1f} cm"
-        fig.suptitle(f"{m.get('clip', '')}: {m.get('prior', '')} prior, {m.get('particles', '')} particles, "
+        fig.suptitle(f"{figure_text(m.get('clip', ''))}: {figure_text(m.get('prior', ''))} prior, "
+                     f"{figure_text(m.get('particles', ''))} particles, "
                      f"frame {t}{err}\nblue: estimate, red dashed: recorded, grey: points", fontsize=9)
         fig.canvas.draw()
         image = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
@@ -112,11 +114,14 @@ def render_video(run, out, fps: float | None = None, every: int = 1, progress=No
                              "or write a .gif") from None
     import imageio.v2 as imageio
 
-    with atomic_path(out) as tmp:
+    from ..io.outputs import TAG
+
+    with atomic_path(out) as tmp:  # marked as artrack's (a GIF comment, an MP4 comment tag): see io.outputs
         if suffix == ".gif":
-            writer = imageio.get_writer(tmp, mode="I", duration=1000.0 / rate, loop=0)
+            writer = imageio.get_writer(tmp, mode="I", duration=1000.0 / rate, loop=0, comment=TAG.encode())
         else:
-            writer = imageio.get_writer(tmp, fps=rate, codec="libx264", quality=7, macro_block_size=8)
+            writer = imageio.get_writer(tmp, fps=rate, codec="libx264", quality=7, macro_block_size=8,
+                                        output_params=["-metadata", f"comment={TAG}"])
         try:
             for image in _figure_frames(run, every):
                 writer.append_data(image)

@@ -265,8 +265,11 @@ def run_sweep(spec: SweepSpec, out, *, scheduler: str | None = None, n_workers: 
     run file, rewrites the CSV and report from them, and is raised again.
     Runs that raise are reported in ``failures`` (no file: a rerun retries them).
     """
+    from .folder import check_sweep_folder, claim_sweep_folder
     from .guard import SweepLock
 
+    check_sweep_folder(out, spec.clip_names, adopt=adopt)  # a user's folder, or a user's file at our paths: refused
+    claim_sweep_folder(out, spec.clip_names)  # the manifest first, then the files it lists
     with SweepLock(out):  # one sweep a folder at a time
         return _run_sweep(spec, out, scheduler, n_workers, limit, progress, track_fn, merge_every, on_status,
                           adopt, timeout)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import SweepError
+from ...errors import SweepError, short
 from ..._version import __version__
 from ...tracking.config import PAPER_PRIORS, PRIOR_NAMES, TrackConfig
 
@@ -93,25 +93,25 @@ class SweepSpec:
         try:
             particles = tuple(sorted({int(n) for n in self.particles}))
         except (TypeError, ValueError):
-            raise SweepError(f"particle counts must be integers, got {self.particles!r}") from None
+            raise SweepError(f"particle counts must be integers, got {short(self.particles)}") from None
         if not particles or any(n < 1 for n in particles) or any(int(n) != n for n in self.particles):
-            raise SweepError(f"particle counts must be positive integers, got {self.particles!r}")
+            raise SweepError(f"particle counts must be positive integers, got {short(self.particles)}")
         if int(self.trials) != self.trials or self.trials < 1:
-            raise SweepError(f"trials must be a positive integer, got {self.trials!r}")
+            raise SweepError(f"trials must be a positive integer, got {short(self.trials)}")
         if self.frames is not None and (int(self.frames) != self.frames or self.frames < 2):
-            raise SweepError(f"frames must be at least 2 (one given, one tracked), got {self.frames!r}")
+            raise SweepError(f"frames must be at least 2 (one given, one tracked), got {short(self.frames)}")
         if int(self.points) != self.points or self.points < 1:
-            raise SweepError(f"points must be a positive integer, got {self.points!r}")
+            raise SweepError(f"points must be a positive integer, got {short(self.points)}")
         for name in ("seed", "sensor_seed"):
             v = getattr(self, name)
             if int(v) != v or v < 0:
-                raise SweepError(f"{name} must be a non-negative integer, got {v!r}")
+                raise SweepError(f"{name} must be a non-negative integer, got {short(v)}")
         if self.ground_truth not in GROUND_TRUTHS:
-            raise SweepError(f"ground truth must be one of {', '.join(GROUND_TRUTHS)}, got {self.ground_truth!r}")
+            raise SweepError(f"ground truth must be one of {', '.join(GROUND_TRUTHS)}, got {short(self.ground_truth)}")
         if int(self.gt_particles) != self.gt_particles or self.gt_particles < 1:
-            raise SweepError(f"gt_particles must be a positive integer, got {self.gt_particles!r}")
+            raise SweepError(f"gt_particles must be a positive integer, got {short(self.gt_particles)}")
         if self.protocol not in PROTOCOLS:
-            raise SweepError(f"protocol must be one of {', '.join(PROTOCOLS)}, got {self.protocol!r}")
+            raise SweepError(f"protocol must be one of {', '.join(PROTOCOLS)}, got {short(self.protocol)}")
         train = tuple(str(Path(c).expanduser().resolve()) for c in self.train)
         for c in train:
             if not os.path.isfile(c):
@@ -124,15 +124,15 @@ class SweepSpec:
         except (TypeError, ValueError):
             raise SweepError("std factors must be numbers and sensitivity particle counts integers") from None
         if any(not (np.isfinite(f) and f > 0) for f in factors):
-            raise SweepError(f"std factors must be positive, got {self.std_factors!r}")
+            raise SweepError(f"std factors must be positive, got {short(self.std_factors)}")
         if factors and not sens:
             sens = (particles[0], particles[-1]) if len(particles) > 1 else particles
         if any(n < 1 for n in sens):
-            raise SweepError(f"sensitivity particle counts must be positive, got {self.sensitivity_particles!r}")
+            raise SweepError(f"sensitivity particle counts must be positive, got {short(self.sensitivity_particles)}")
         if int(self.frame_step) != self.frame_step or self.frame_step < 1:
-            raise SweepError(f"frame step must be a positive integer, got {self.frame_step!r}")
+            raise SweepError(f"frame step must be a positive integer, got {short(self.frame_step)}")
         if not (np.isfinite(self.depth_noise) and self.depth_noise >= 0):
-            raise SweepError(f"depth noise factor must be >= 0, got {self.depth_noise!r}")
+            raise SweepError(f"depth noise factor must be >= 0, got {short(self.depth_noise)}")
         from ...simulation.perturbations import parse_occlusion
 
         object.__setattr__(self, "occlusion", parse_occlusion(self.occlusion))

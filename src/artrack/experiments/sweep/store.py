@@ -60,11 +60,11 @@ class RunStore:
 
     def check_adoption(self, adopt: bool) -> None:
         """Refuse a folder holding run files but no ``sweep.json``, unless ``adopt``."""
+        from .folder import adoption_error
+
         n = self.orphan_runs()
         if n and not adopt:
-            raise SweepSettingsError(f"{self.out} holds {n} run files but no sweep.json, so the settings they were "
-                                     "made with are unknown; rerun with --adopt to keep those whose recorded "
-                                     "settings match these (the others are run again), or choose another --out")
+            raise adoption_error(self.out, n)
 
     @property
     def settings_path(self) -> Path:
@@ -108,7 +108,7 @@ class RunStore:
         self.runs.mkdir(parents=True, exist_ok=True)
         grid = {"clips": list(spec.clips), "priors": list(spec.priors), "particles": list(spec.particles),
                 "trials": spec.trials}
-        _atomic_write(self.settings_path, _dumps({"fingerprint": merged, "last_grid": grid}))
+        _atomic_write(self.settings_path, _dumps({"format": "artrack-sweep", "fingerprint": merged, "last_grid": grid}))
         self._fp = merged
         return merged
 
@@ -200,8 +200,12 @@ class RunStore:
 
 
 def plan(spec: SweepSpec, out, adopt: bool = False) -> list[tuple[RunKey, int, bool]]:
-    """``(key, seed, done)`` of every run of the grid; reads ``out`` but writes nothing."""
+    """``(key, seed, done)`` of every run of the grid; reads ``out`` but writes nothing (a folder a sweep
+    may not write into is refused: :func:`artrack.experiments.sweep.folder.check_sweep_folder`)."""
+    from .folder import check_sweep_folder
+
     store = RunStore(out)
+    check_sweep_folder(out, spec.clip_names, adopt=adopt)
     if store.out.exists():
         fp = spec.fingerprint()
         store.check(fp)

@@ -130,15 +130,18 @@ def save_mixture(lib: MixtureLibrary, path) -> None:
 
 def mixture_from_json(d: dict, where: str) -> MixtureLibrary:
     """A :class:`MixtureLibrary` from its parsed JSON (format ``artrack-prior-mixture``); ``where`` names the file."""
-    if d.get("format_version") != MIXTURE_VERSION:
-        raise LibraryError(f"{where}: mixture format version {d.get('format_version')!r}, this artrack reads "
+    from ...io._reading import shorten
+
+    version = d.get("format_version")
+    if not isinstance(version, int) or isinstance(version, bool) or version != MIXTURE_VERSION:
+        raise LibraryError(f"{where}: mixture format version {shorten(version)}, this artrack reads "
                            f"{MIXTURE_VERSION} — rebuild it with `artrack learn --mixture`")
     comps = d.get("components")
     if not isinstance(comps, list) or not comps:
         raise LibraryError(f"{where}: \"components\" must be a non-empty list of libraries")
     s = d.get("switching", SWITCHING)
     if isinstance(s, bool) or not isinstance(s, (int, float)) or not (0 <= s <= 1):
-        raise LibraryError(f"{where}: \"switching\" must be a probability, got {s!r}")
+        raise LibraryError(f"{where}: \"switching\" must be a probability, got {shorten(s)}")
     libs = tuple(_validate(c, f"{where} (component {i})") for i, c in enumerate(comps))
     names = {(c.dof_names, c.end_effector_names) for c in libs}
     if len(names) != 1:

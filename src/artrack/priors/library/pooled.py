@@ -54,7 +54,6 @@ variances × r, velocity spreads × r², damping ρ^r.
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -457,29 +456,32 @@ def save_library(lib: PriorLibrary, path) -> None:
     write_json(path, _to_json(lib))
 
 
-def _positive(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and np.isfinite(x) and x > 0
-
-
 def _validate(d, where: str) -> PriorLibrary:
+    """The :class:`PriorLibrary` of a parsed file ``where``, every value checked first (:mod:`.validation`)."""
+    from ...io._reading import shorten
+    from .validation import LibraryChecker
+
+    check = LibraryChecker(where)
+
     def bad(msg):
         raise LibraryError(f"{where}: {msg}")
 
     if not isinstance(d, dict) or d.get("format") != FORMAT:
         bad(f"not an artrack prior library (no \"format\": \"{FORMAT}\")")
-    if d.get("format_version") != FORMAT_VERSION:
-        bad(f"format version {d.get('format_version')!r}; this artrack ({__version__}) reads version "
+    version = d.get("format_version")
+    if not isinstance(version, int) or isinstance(version, bool) or version != FORMAT_VERSION:
+        bad(f"format version {shorten(version)}; this artrack ({__version__}) reads version "
             f"{FORMAT_VERSION} — rebuild it with `artrack learn`")
     for key in ("frame_time", "dof_names", "end_effector_names", "variances", "velocity", "calibration",
                 "provenance"):
         if key not in d:
             bad(f"missing key {key!r}")
-    if not _positive(d["frame_time"]):
-        bad(f"frame_time must be a positive number of seconds, got {d['frame_time']!r}")
-    dn, en = d["dof_names"], d["end_effector_names"]
-    if not (isinstance(dn, list) and all(isinstance(n, str) for n in dn) and isinstance(en, list)
-            and all(isinstance(n, str) for n in en)):
-        bad("dof_names and end_effector_names must be lists of names")
+    from .validation import MAX_FRAME_TIME
+
+    frame_time = check.number(d["frame_time"], "frame_time", 0.0, MAX_FRAME_TIME, open_lo=True,
+                              what="a positive number of seconds")
+    dn = check.names(d["dof_names"], "dof_names")
+    en = check.names(d["end_effector_names"], "end_effector_names")
     from ...core.humans import default_human
 
     ref = default_human()
@@ -487,64 +489,38 @@ def _validate(d, where: str) -> PriorLibrary:
         other = sorted(set(ref.dof_names + ref.end_effector_names) - set(dn + en))
         bad(f"made for another skeleton: its names differ from the tracking model's (missing {other[:6]}, "
             f"has {len(dn)} DoFs and {len(en)} end-effectors, the model {ref.n_dof} and {ref.n_end_effectors})")
-    for dyn in DYNAMICS:
-        table = d["variances"].get(dyn) if isinstance(d["variances"], dict) else None
-        if not isinstance(table, dict) or not isinstance(table.get("dofs"), dict) \
-                or not isinstance(table.get("points"), dict):
-            bad(f"variances[{dyn!r}] must hold 'dofs' and 'points'")
-        for n in dn:
-            if not _positive(table["dofs"].get(n)):
-                bad(f"variances[{dyn!r}]['dofs'][{n!r}] must be a positive number, got {table['dofs'].get(n)!r}")
-        for n in en:
-            v = table["points"].get(n)
-            if not (isinstance(v, list) and len(v) == 3 and all(_positive(x) for x in v)):
-                bad(f"variances[{dyn!r}]['points'][{n!r}] must be three positive numbers, got {v!r}")
-    for n, v in d["velocity"].items() if isinstance(d["velocity"], dict) else [(None, None)]:
-        if n not in dn or not isinstance(v, dict) or not (isinstance(v.get("damping"), (int, float))
-                                                         and 0 <= v["damping"] <= 1) \
-                or not (isinstance(v.get("spread"), (int, float)) and v["spread"] >= 0):
-            bad(f"velocity[{n!r}] must be {{'damping': 0..1, 'spread': >= 0}} for a DoF, got {v!r}")
-    if not isinstance(d["calibration"], dict):
-        bad("calibration must be an object")
-    for prior, per in d["calibration"].items():
-        if prior not in PRIOR_NAMES or not isinstance(per, dict):
-            bad(f"calibration[{prior!r}] is not a prior's calibration")
-        for dyn, cal in per.items():
-            names = dn + en + list(ref.joint_names)
-            if dyn not in DYNAMICS or not isinstance(cal, dict) or not _positive(cal.get("factor")) \
-                    or not isinstance(cal.get("points"), dict) \
-                    or not all(k in names and _positive(v) for k, v in cal["points"].items()):
-                bad(f"calibration[{prior!r}][{dyn!r}] must be {{'factor': > 0, 'points': {{name: > 0}}}}")
-    if not isinstance(d["provenance"], dict) or not isinstance(d["provenance"].get("clips", []), list):
-        bad("provenance must be an object with a list of clips")
+    check.variances(d["variances"], dn, en, DYNAMICS)
+    check.velocity(d["velocity"], dn)
+    check.calibration(d["calibration"], PRIOR_NAMES, DYNAMICS, dn + en + list(ref.joint_names))
+    check.provenance(d["provenance"])
+    scope = d["provenance"].get("velocity_scope", DEFAULT_VELOCITY_SCOPE)
+    if scope not in VELOCITY_SCOPES:
+        bad(f"provenance.velocity_scope must be one of {', '.join(VELOCITY_SCOPES)}, got {shorten(scope)}")
     trunk = d.get("trunk")  # optional: a file written before the trunk prior has none
     if trunk is not None:
         from ..trunk import TrunkPrior
 
+        check.trunk(trunk, dn)
         try:
-            t = TrunkPrior.from_json(trunk)
+            TrunkPrior.from_json(trunk)
         except ArgumentError as e:
             bad(str(e))
-        if any(n not in dn for n in t.dof_names):
-            bad(f"the trunk prior names DoFs the library does not have: {list(t.dof_names)}")
-    return PriorLibrary(frame_time=float(d["frame_time"]), dof_names=tuple(dn), end_effector_names=tuple(en),
+    return PriorLibrary(frame_time=frame_time, dof_names=tuple(dn), end_effector_names=tuple(en),
                         variances=d["variances"], velocity=d["velocity"], calibration=d["calibration"],
                         provenance=d["provenance"], trunk=trunk, path=where)
 
 
 def read_library_json(path):
     """The parsed JSON of a prior-library file; :class:`LibraryError` naming the file when it cannot be read."""
+    from ...io._reading import parse_json, read_input_text
+
     where = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
+    try:  # a regular file only, never blocking, at most LIBRARY_MAX_BYTES, nested at most MAX_NESTING deep
+        text = read_input_text(path, "library", error=LibraryError)
     except OSError as e:
         raise LibraryError(f"{where}: cannot read the prior library ({e.strerror or e})") from None
-    except UnicodeDecodeError as e:
-        raise LibraryError(f"{where}: not valid JSON ({e})") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as e:
-        raise LibraryError(f"{where}: not valid JSON ({e})") from None
+    # an integer too long to convert stays a HugeInt marker, refused by the validation naming its key
+    return parse_json(text, where, LibraryError, keep_huge=True)
 
 
 def load_library(path) -> PriorLibrary:

@@ -271,15 +271,18 @@ def save_regimes(lib: RegimeLibrary, path) -> None:
 
 def regimes_from_json(d: dict, where: str) -> RegimeLibrary:
     """The :class:`RegimeLibrary` of a parsed file ``where``; :class:`~artrack.errors.LibraryError` naming it."""
-    if d.get("format_version") != REGIMES_VERSION:
-        raise LibraryError(f"{where}: regimes format version {d.get('format_version')!r}, this artrack reads "
+    from ...io._reading import shorten
+
+    version = d.get("format_version")
+    if not isinstance(version, int) or isinstance(version, bool) or version != REGIMES_VERSION:
+        raise LibraryError(f"{where}: regimes format version {shorten(version)}, this artrack reads "
                            f"{REGIMES_VERSION} — rebuild it with `artrack learn --regimes`")
     s = d.get("switching", SWITCHING)
     if isinstance(s, bool) or not isinstance(s, (int, float)) or not (0 <= s <= 1):
-        raise LibraryError(f"{where}: \"switching\" must be a probability, got {s!r}")
+        raise LibraryError(f"{where}: \"switching\" must be a probability, got {shorten(s)}")
     choice = d.get("choice", "clouds")
     if choice not in CHOICES:
-        raise LibraryError(f"{where}: \"choice\" must be one of {', '.join(CHOICES)}, got {choice!r}")
+        raise LibraryError(f"{where}: \"choice\" must be one of {', '.join(CHOICES)}, got {shorten(choice)}")
     libs = {k: _validate(d.get(k), f"{where} ({k} regime)") for k in REGIMES}
     try:
         return RegimeLibrary(libs["moving"], libs["standing"], float(s), where, choice)
