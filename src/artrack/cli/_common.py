@@ -121,6 +121,12 @@ def load_joint_map(path) -> dict | None:
 def read_motion(bvh, joint_map=None, scale_units=None, strict: bool = False):
     """The clip a command was given, read with its --joint-map, --scale-units (None stays None)."""
     if bvh is None:
+        given = [name for name, v in (("--joint-map", joint_map), ("--scale-units", scale_units)) if v is not None]
+        if given:  # they describe a BVH file: given without one, they would be ignored without a word
+            from ..errors import ArgumentError
+
+            raise ArgumentError(f"{' and '.join(given)} describe{'s' if len(given) == 1 else ''} a BVH clip; "
+                                "give the clip too")
         return None
     from ..io.bvh import read_bvh
 

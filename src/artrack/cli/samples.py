@@ -54,7 +54,7 @@ def samples(
         chosen = SAMPLE_PRIOR_ITEMS.parse(prior, "--prior")
         names = list(SAMPLE_PRIOR_ITEMS.choices) if "all" in chosen else list(dict.fromkeys(chosen))
         scales = parse_scales(scale)
-        motion = read_motion(bvh, joint_map, scale_units) if bvh is not None else default_motion()
+        motion = read_motion(bvh, joint_map, scale_units) or default_motion()
         T = motion.n_frames
         f = T // 2 if frame is None else frame
         if not 0 <= f < T:

@@ -239,7 +239,7 @@ def register(app: typer.Typer) -> None:
                                   "--library": library, "--joint-map": joint_map})
             _checks.before_tracking(out, particles, sim_points if points is None else None, frames, bvh, force,
                                     inputs)
-            fit = read_motion(fit_from, joint_map, scale_units)
+            fit = read_motion(fit_from, joint_map, scale_units) if fit_from is not None else None
             if points is not None:
                 from ..io.pointclouds import load_point_clouds
 
@@ -298,9 +298,9 @@ def register(app: typer.Typer) -> None:
             from ..io.outputs import claim_folder, inputs_of
 
             _checks.check_demo_out(out, PAPER_PRIORS, inputs_of(**{"the clip": bvh, "--joint-map": joint_map}))
-            claim_folder(out, "demo", _checks.demo_writes(PAPER_PRIORS))  # the manifest before the files
             bvh = read_motion(bvh, joint_map, scale_units)
             clip = prepare_clip(bvh, frames, points=1000, sensor_seed=seed)
+            claim_folder(out, "demo", _checks.demo_writes(PAPER_PRIORS))  # the manifest before the files
             results = {}
             for prior in PAPER_PRIORS:
                 with ProgressBar(clip.n_frames - 1, f"{prior:>9} prior", not quiet) as bar:
