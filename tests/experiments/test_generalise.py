@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import os
+import stat
 
 import numpy as np
 import pytest
 
-from artrack.errors import ArgumentError
+from artrack.errors import ArgumentError, ArtrackError
 from artrack.experiments.generalise import _config, clip_name, run_study, split_start
 from artrack.tracking.config import USER_LAYERS, USER_RECOVERY
 
@@ -29,6 +30,23 @@ def test_loo_rows_and_cache(data_dir, tmp_path):
     again = run_study("loo", paths, **kw)  # the held-out libraries come from the cache: nothing is refitted
     assert not any("without" in s for s in said)
     assert [r["error_m"] for r in again] == [r["error_m"] for r in rows]
+
+
+def test_the_cache_never_writes_over_a_special_or_a_users_file(data_dir, tmp_path):
+    """A FIFO where a held-out library would go is refused, not replaced; a user's file there is not
+    overwritten (it is read as a library, and refused as one)."""
+    paths = [str(data_dir / "bandai" / f) for f in ("bye_normal_001.bvh", "raise-up-both-hands_normal_001.bvh")]
+    kw = dict(priors=("projected",), particles=(10,), frames=3, clips=["bye_normal_001"], cache=tmp_path)
+    fifo = tmp_path / "without-bye_normal_001-root.json"
+    os.mkfifo(fifo)
+    with pytest.raises(ArgumentError, match="--cache .*named pipe"):
+        run_study("loo", paths, **kw)
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+    fifo.unlink()
+    fifo.write_text("my notes\n")
+    with pytest.raises(ArtrackError, match="without-bye_normal_001-root.json"):
+        run_study("loo", paths, **kw)
+    assert fifo.read_text() == "my notes\n"
 
 
 def test_loo_with_the_users_settings(data_dir, tmp_path):

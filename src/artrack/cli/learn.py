@@ -67,6 +67,11 @@ def _evaluate(study, clips, out, rows_file, quiet, **kw) -> None:
             if not clips or out is None:
                 raise ArgumentError("--evaluate needs the CLIPS and --out FILE for the rows (or --rows FILE)")
             _check_out(out, clips)  # before any clip is read or any library fitted
+            cache = kw["cache"]
+            if cache is not None and (cache.is_symlink() and not cache.exists() or cache.exists()
+                                      and not cache.is_dir()):
+                raise ArgumentError(f"--cache {cache} exists and is not a folder; give a folder for the held-out "
+                                    "libraries")
             if kw["frames"] == 1:
                 raise ArgumentError("--frames must be 0 (the whole clips) or at least 2 (one given, one tracked), "
                                     "got 1")

@@ -198,7 +198,10 @@ def run_study(study: str, paths, *, priors=("angular", "projected", "tangent"), 
                     progress(f"{kind or 'library '}without {name}".replace("-", " "))
                 libraries[key] = fit()
                 if path is not None:
+                    from ..io.outputs import check_output_file
+
                     os.makedirs(str(cache), exist_ok=True)
+                    check_output_file(path, option="--cache")  # never over a user's or a special file
                     save(libraries[key], path)
         return libraries[key]
 
