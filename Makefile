@@ -1,20 +1,22 @@
-# Each target builds its own virtual environment with nothing but python3.
+# Each target builds its own virtual environment with nothing but python3 (the tests also install the optional
+# export, rerun, video and realsense extras, so that C3D, .rrd, MP4 and RealSense recordings are read and
+# written by their own libraries).
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 
-.PHONY: demo test lint bench clean browser library docs
+.PHONY: demo test lint bench clean browser usb library docs
 
 $(BIN)/artrack: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[test]"
+	$(BIN)/python -m pip install --quiet -e ".[test,export,rerun,video,realsense]"
 	touch $@
 
 demo: $(BIN)/artrack
 	$(BIN)/artrack demo --out demo-output
 
-test: lint browser docs
+test: lint browser usb docs
 	$(BIN)/python -m pytest -q -n 2
 
 # headless Chromium for the browser tests of the viewer (tests/viz): installed from the Debian package when it
@@ -28,6 +30,18 @@ browser:
 	      { apt-get update >/dev/null 2>&1 && apt-get install -y --no-install-recommends chromium >/dev/null 2>&1; } || \
 	      echo "could not install chromium: the browser tests will skip"; \
 	  else echo "chromium not found (and not root with apt-get): the browser tests will skip"; fi; }
+
+# libusb for pyrealsense2 (the RealSense tests, tests/io/test_realsense.py): installed from the Debian package when
+# it is missing and this runs as root with apt-get; never fails the build (the tests then skip, saying why)
+usb:
+	-@ldconfig -p 2>/dev/null | grep -q libusb-1.0.so.0 || \
+	  { if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	      echo "installing libusb-1.0-0 (apt-get) for the RealSense tests"; \
+	      export DEBIAN_FRONTEND=noninteractive; \
+	      apt-get install -y --no-install-recommends libusb-1.0-0 >/dev/null 2>&1 || \
+	      { apt-get update >/dev/null 2>&1 && apt-get install -y --no-install-recommends libusb-1.0-0 >/dev/null 2>&1; } || \
+	      echo "could not install libusb-1.0-0: the RealSense tests will skip"; \
+	  else echo "libusb-1.0 not found (and not root with apt-get): the RealSense tests will skip"; fi; }
 
 # the architecture (layers import downward only: pyproject.toml's contract) and the lint
 lint: $(BIN)/artrack

@@ -47,6 +47,7 @@ from .filter import Estimate, Tracker
 from .tracking import (PointStream, TrackConfig, TrackResult, track_clip, track_points, track_recorded,
                        tracker_from_points)
 from .io import read_bvh, write_bvh
+from .io.export import export_run
 from .metrics import error, evaluate, smoothness
 from .manifold.fitting import FitResult, fit_angles
 from .initialisation.start import Initialisation, initialise
@@ -63,7 +64,7 @@ __all__ = [
     "ArtrackError", "ArgumentError", "SkeletonError", "BVHError", "BVHWarning", "PointCloudError", "RunDirError",
     "SweepError", "SweepSettingsError", "ConfigError",
     # io
-    "read_bvh", "write_bvh",
+    "read_bvh", "write_bvh", "export_run",
     # models
     "fit_angles", "FitResult", "AngularPrior", "ProjectedPrior", "TangentPrior", "PRIORS", "make_prior",
     "project", "ProjectionResult", "initialise", "Initialisation",

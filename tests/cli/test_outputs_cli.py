@@ -241,3 +241,19 @@ def test_rerunning_a_sweep_and_the_demo_onto_their_folders_works(tmp_path):
         _ok(["demo", "--frames", "3", "--particles", "20", "-q", "--out", demo])
     assert sorted(p.name for p in demo.iterdir()) == [".artrack-folder", "angular", "errors.png", "projected",
                                                       "tangent"]
+
+
+def test_an_mp4_render_is_recognised_and_replaced(files, tmp_path):
+    """The MP4's ``comment`` tag marks it as artrack's (needs the video extra's ffmpeg)."""
+    pytest.importorskip("imageio_ffmpeg", reason="the video extra (imageio-ffmpeg) writes MP4")
+    from artrack.io.outputs import written_by_artrack
+
+    video = tmp_path / "v.mp4"
+    for _ in range(2):
+        _ok(["render", files["run"], "--out", video, "-q"])
+        assert written_by_artrack(video)
+    mine = tmp_path / "mine.mp4"
+    mine.write_bytes(video.read_bytes().replace(b"artrack ", b"another "))
+    before = _sha(mine)
+    _refused(["render", files["run"], "--out", mine, "-q"], mine, "not written by artrack")
+    assert _sha(mine) == before

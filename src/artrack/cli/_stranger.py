@@ -31,7 +31,8 @@ def camera_centre_of(seq):
 
 
 def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_points, up, out: Path,
-                   quiet: bool, progress_factory, *, fit_from=None, depth_noise: float | None = None):
+                   quiet: bool, progress_factory, *, fit_from=None, depth_noise: float | None = None, crop=None,
+                   fps: float | None = None):
     """Load, initialise, track and save; returns the result (its metrics hold the initialisation).
 
     The prior is ``config``'s (by default the bundled two regimes, standing or moving, chosen from the
@@ -55,7 +56,7 @@ def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_
     from ..io.pointclouds import load_point_clouds
     from ..io.rundir import save_run
 
-    seq = load_point_clouds(points_path)
+    seq = load_point_clouds(points_path, crop=crop, fps=fps)  # --crop, --fps
     clouds = seq.frames[:frames] if frames is not None else seq.frames
     truth = None
     if seq.truth is not None:

@@ -83,6 +83,8 @@ def inspect_report(path, joint_map: dict | None = None, scale_units=None, strict
             entry["from"] = list(mapping.synthesised[p])
             if p in truth:
                 entry["recipe"] = truth[p]
+            if p == "head" and built is not None:  # along the neck, this far beyond it (the model's head bone)
+                entry["length_m"] = round(float(np.linalg.norm(built.offsets[built.index("head")])), 4)
         points[p] = entry
     return {
         "file": str(path), "joints": sk.n_joints, "dof": sk.n_dof, "frames": motion.n_frames,
@@ -128,7 +130,10 @@ def _print(report: dict) -> None:
         echo(f"  {'  ' * min(j['depth'], 40)}{safe(j['name'])} {label}{bone}")
     echo("tracking model:")
     for p, e in report["mapping"].items():
-        if e["how"] == "synthesised":
+        if e["how"] == "synthesised" and p == "head":
+            src = (f"synthesised along the neck ({safe(e['from'][0])} -> {safe(e['from'][1])})"
+                   + (f", {e['length_m']:.2f} m beyond it" if "length_m" in e else ""))
+        elif e["how"] == "synthesised":
             src = (f"synthesised on {safe(e['from'][0])} -> {safe(e['from'][1])}"
                    + (f" ({safe(e['recipe'], MESSAGE_LIMIT)})" if "recipe" in e else ""))
         elif e["how"] == "missing":

@@ -9,12 +9,14 @@ import typer
 from . import _checks
 from ._common import ProgressBar, debug_enabled, joint_map_option, read_motion, scale_units_option, user_errors
 from ._config import config_extras, config_option
+from ._follow import crop_option, follow_option, fps_option, idle_option
 from ._text import MESSAGE_LIMIT, PATH_LIMIT, console, markup_safe, safe
-from ._options import (FILTER, INPUT, MAX_FRAMES, PRIOR, SENSOR, argument, choice_option, force_option,
+from ._options import (FILTER, INPUT, MAX_FRAMES, OUTPUT, PRIOR, SENSOR, argument, choice_option, force_option,
                        frames_option, option, out_option, particles_option, quiet_option, seed_option,
                        sensor_seed_option, sim_points_option)
 from ..errors import ArgumentError
 from ..tracking.config import DYNAMICS_CHOICES, HEADS, PRIOR_NAMES, RAYS, STANCES, TRUNKS, TrackConfig
+from ..tracking.frames import FRAMES
 from ..initialisation.person import DEFAULT_MAX_POINTS
 from ..tracking.pipeline import SIMULATED_POINTS
 
@@ -105,7 +107,13 @@ def register(app: typer.Typer) -> None:
                                                "recorded motion is the ground truth). Omit with --points."),
         points: Path | None = option(None, "--points", panel=INPUT, metavar="PATH",
                                      help="Recorded point clouds to track instead of a simulated camera: an .npz "
-                                          "file or a folder of .ply/.npy files or depth PNGs."),
+                                          "file, a RealSense .bag/.db3 recording, a .ply/.npy/.pcd file or a "
+                                          "folder of .ply/.npy/.pcd files or depth PNGs."),
+        # the sensor options (issue 31; cli/_follow.py): live folders, frame rate, crop box
+        follow: bool = follow_option(),
+        idle: float | None = idle_option(),
+        fps: float | None = fps_option(),
+        crop: str | None = crop_option(),
         init: Path | None = option(None, "--init", panel=INPUT, metavar="BVH",
                                    show_default="the person is found in the clouds",
                                    help="With --points: a BVH giving the model, the start pose (and with "
@@ -199,6 +207,11 @@ def register(app: typer.Typer) -> None:
                                                      "a library prior), joint (the paper's: ends at the head "
                                                      "point) or measured.", FILTER),
         seed: int = seed_option("Seed of the filter (and of the start from the clouds)."),
+        # not --frame: that name is a frame's index in the other commands (one type a name, tests/cli/test_options)
+        output_frame: str = _choice(FRAMES, D.frame, "--output-frame",
+                                    "With --points and no --init: the frame of the outputs: input (the clouds' own) "
+                                    "or canonical (the tracker's, +Y up); both store the transform between them.",
+                                    OUTPUT),
         out: Path = out_option(..., "Output run folder: created, or replaced whole when it is empty or a previous "
                                     "run folder (anything else is refused)."),
         quiet: bool = quiet_option("No progress bar, no summary."),
@@ -217,12 +230,24 @@ def register(app: typer.Typer) -> None:
                                     "(--points FILE); `artrack demo` tracks the built-in motion")
             if bvh is not None and points is not None:
                 raise ArgumentError("give either a BVH clip to simulate or --points FILE, not both")
+            if bvh is not None:  # clouds or an image given as the clip: say --points (cli/_advice.py)
+                from ._advice import clip_mistake
+
+                advice = clip_mistake(bvh)
+                if advice is not None:
+                    raise ArgumentError(advice)
             if init is not None and points is None:
                 raise ArgumentError("--init is for recorded points (--points FILE)")
             if depth_noise is not None and points is None:
                 raise ArgumentError("--depth-noise is for recorded points (--points FILE); a simulated clip "
                                     "uses its camera's")
             _for_stranger_only(bvh, init, skin, up, max_points)
+            from ._follow import parse_crop, sensor_options_problem
+
+            problem = sensor_options_problem(points, bvh, init, follow, idle, fps, crop, fit_from, learn_from_clip)
+            if problem is not None:
+                raise ArgumentError(problem)
+            box = None if crop is None else parse_crop(crop)
             if sum([fit_from is not None, learn_from_clip, library is not None]) > 1:
                 raise ArgumentError("give at most one of --fit-from, --learn-from-clip and --library")
             cfg = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
@@ -232,7 +257,7 @@ def register(app: typer.Typer) -> None:
                               trunk=trunk, stance=stance,
                               library="clip" if learn_from_clip else (str(library) if library else "default"),
                               dynamics=None if dynamics == "auto" else dynamics,
-                              per_limb={"auto": None, "per-limb": True, "pooled": False}[spread])
+                              per_limb={"auto": None, "per-limb": True, "pooled": False}[spread], frame=output_frame)
             from ..io.outputs import inputs_of
 
             inputs = inputs_of(**{"the clip": bvh, "--points": points, "--init": init, "--fit-from": fit_from,
@@ -240,6 +265,15 @@ def register(app: typer.Typer) -> None:
             _checks.before_tracking(out, particles, sim_points if points is None else None, frames, bvh, force,
                                     inputs)
             fit = read_motion(fit_from, joint_map, scale_units) if fit_from is not None else None
+            if points is not None and follow:  # a live folder (cli/_follow.py)
+                from ._follow import track_follow
+
+                result = track_follow(points, out, cfg, seed, skin=skin, up=up, max_points=max_points,
+                                      depth_noise=depth_noise, frames=frames, idle=idle, fps=fps, crop=crop,
+                                      quiet=quiet)
+                if not quiet:
+                    _print_summary(result.metrics, out)
+                return
             if points is not None:
                 from ..io.pointclouds import load_point_clouds
 
@@ -248,13 +282,13 @@ def register(app: typer.Typer) -> None:
 
                     result = track_stranger(points, frames, cfg, seed, skin, max_points, up, out, quiet,
                                             lambda n, label: ProgressBar(n, label, not quiet), fit_from=fit,
-                                            depth_noise=depth_noise)
+                                            depth_noise=depth_noise, crop=box, fps=fps)
                     if not quiet:
                         _print_summary(result.metrics, out)
                     return
                 from ..tracking.points import track_recorded
 
-                seq = load_point_clouds(points)  # the points first: a bad file is found before any BVH is read
+                seq = load_point_clouds(points, crop=box, fps=fps)  # the points first: a bad file is found before any BVH is read
                 start_motion = read_motion(init, joint_map, scale_units)
                 with ProgressBar(max(len(seq.frames[:frames] if frames else seq.frames) - 1, 1),
                                  f"tracking {Path(str(points)).stem}", not quiet) as bar:
@@ -297,6 +331,12 @@ def register(app: typer.Typer) -> None:
         with user_errors():
             from ..io.outputs import claim_folder, inputs_of
 
+            if bvh is not None:  # clouds or an image given as the clip (cli/_advice.py)
+                from ._advice import clip_mistake
+
+                advice = clip_mistake(bvh)
+                if advice is not None:
+                    raise ArgumentError(advice)
             _checks.check_demo_out(out, PAPER_PRIORS, inputs_of(**{"the clip": bvh, "--joint-map": joint_map}))
             bvh = read_motion(bvh, joint_map, scale_units)
             clip = prepare_clip(bvh, frames, points=1000, sensor_seed=seed)

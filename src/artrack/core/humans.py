@@ -256,6 +256,19 @@ def _synthesised_fraction(P: dict, pos, skel: Skeleton, bone) -> float:
     return 0.5
 
 
+def _synthesised_head(P: dict, pos, skel: Skeleton, bone) -> float:
+    """Where along the bone (a, b) a missing head sits, as ``lerp(a, b, t)``'s t: beyond the neck along the
+    bone's direction by the built-in human's head segment in proportion to the torso (pelvis to neck)."""
+    a, b = (pos[:, skel.index(n)] for n in bone)
+    ab = float(np.median(np.linalg.norm(b - a, axis=-1)))
+    torso = float(np.median(np.linalg.norm(P["neck"] - P["pelvis"], axis=-1)))
+    if not (ab > 1e-6 and torso > 1e-6):
+        raise SkeletonError(f"the recording's neck bone {short(bone[0])} -> {short(bone[1])} has zero length; "
+                            "cannot synthesise a head along it")
+    to_neck = float(np.median(np.linalg.norm(P["neck"] - a, axis=-1)))  # 0 when the bone starts at the neck
+    return (to_neck + torso * BUILTIN_LENGTHS["head"] / BUILTIN_LENGTHS["torso"]) / ab
+
+
 _LERP = re.compile(r"^lerp\((.+),(.+),([-+0-9.eE]+)\)$")
 
 
@@ -287,7 +300,10 @@ def tracking_skeleton(full: Skeleton | Motion, motion: Motion | None = None, *,
         over the aliases (see :mod:`artrack.core.joint_map`).
 
     The recording's joints are matched with :func:`map_joints`; a missing
-    neck is synthesised on the bone into the head, level with the shoulders.
+    neck is synthesised on the bone into the head, level with the shoulders,
+    and a missing head (a chain that ends at the neck) along the neck's
+    direction (its End Site, else the bone into it), beyond the neck by the
+    built-in human's head segment in proportion to the torso (0.16 / 0.50).
     Positions are measured with the file's up axis turned to +Y
     (:meth:`Motion.upright_positions`), so Z-up files give the same Y-up
     model. Segment lengths are the median distances between the recorded
@@ -319,6 +335,11 @@ def tracking_skeleton(full: Skeleton | Motion, motion: Motion | None = None, *,
         t = _synthesised_fraction(P, pos, skel, bone)
         names["neck"] = f"lerp({bone[0]},{bone[1]},{t:.6f})"
         P["neck"] = _recorded_point(motion, names["neck"], pos)
+    if "head" in mapping.synthesised:  # a chain that ends at the neck: a head along the neck's direction
+        bone = mapping.synthesised["head"]
+        t = _synthesised_head(P, pos, skel, bone)
+        names["head"] = f"lerp({bone[0]},{bone[1]},{t:.6f})"
+        P["head"] = _recorded_point(motion, names["head"], pos)
     names["spine"] = names["pelvis"]
     P["spine"] = P["pelvis"]
 

@@ -29,7 +29,8 @@ Words are ordered so that a clavicle never stands for the shoulder when the
 file also has an upper arm (Mixamo's and Xsens' ``LeftShoulder`` is a
 clavicle, CMU 3dsMax's is the shoulder joint). A skeleton without a neck
 (``Hips-Spine-Head``, ASF files from ``thorax`` to ``head``) gets one
-synthesised on the bone into the head (see
+synthesised on the bone into the head, and a skeleton whose chain ends at the
+neck (a CMU cartwheel export) a head along the neck's direction (see
 :func:`artrack.core.humans.tracking_skeleton`). Anything else is given by a
 user mapping, ``joint_map={"l_shoulder": "LeftArm", ...}``, which wins over
 the aliases.
@@ -126,7 +127,8 @@ class JointMapping:
     joints : dict point -> joint name, or None where nothing matched
     how : dict point -> "alias", "user", "synthesised" or "missing"
     synthesised : dict point -> (from_joint, to_joint): a point made on that bone
-        (the neck, between the chest and the head, where a skeleton has none)
+        (the neck, between the chest and the head, where a skeleton has none; the head, along the
+        neck's direction beyond the neck, where a skeleton's chain ends at the neck)
     file_joints : tuple of the recording's joint names
     """
 
@@ -218,7 +220,35 @@ def map_joints(joint_names, joint_map: dict | None = None, parents=None) -> Join
         if parent >= 0:
             synthesised["neck"] = (names[parent], joints["head"])
             how["neck"] = "synthesised"
+    if joints["head"] is None and joints["neck"] is not None and parents is not None:
+        bone = _neck_direction(names, parents, joints["neck"], joints)
+        if bone is not None:
+            synthesised["head"] = bone
+            how["head"] = "synthesised"
     return JointMapping(joints=joints, how=how, synthesised=synthesised, file_joints=tuple(names))
+
+
+def _neck_direction(names, parents, neck: str, joints: dict):
+    """The bone ``(a, b)`` along whose direction a head is synthesised when the skeleton's chain ends at
+    ``neck``: the neck to its End Site (``<neck>_end``: the file's own neck bone), else the neck's parent
+    to the neck. None when the chain does not end there — a child of the neck that is neither an End Site
+    nor on the way to a mapped point (the shoulders) may be an unrecognised head, for the user to map —
+    or when the neck is the root."""
+    parents = [int(p) for p in parents]
+    i = names.index(neck)
+    on_the_way = set()
+    for j in (names.index(v) for v in joints.values() if v is not None and v in names):
+        seen = 0
+        while j >= 0 and j not in on_the_way and seen <= len(parents):
+            on_the_way.add(j)
+            j, seen = parents[j], seen + 1
+    children = [k for k, p in enumerate(parents) if p == i]
+    ends = [k for k in children if names[k].startswith(f"{neck}_end") and k not in parents]
+    if any(k not in on_the_way and k not in ends for k in children):
+        return None
+    if len(ends) == 1:
+        return (neck, names[ends[0]])
+    return (names[parents[i]], neck) if parents[i] >= 0 else None
 
 
 def _names(names, most: int = 120) -> str:

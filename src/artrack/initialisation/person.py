@@ -25,8 +25,12 @@ The first half of a start from the clouds alone (the pose search is
    both Y-up and Z-up data), whichever shows a standing person (a
    person-sized cluster, the taller against its width;
    ``artrack.initialisation.start._up_from_person``), else the one nearest
-   to the cloud's largest principal axis (:func:`principal_up`); ``up=``
-   overrides all of this ("y", "z", "-y", "-z").
+   to the cloud's largest principal axis (:func:`principal_up`). A shape has
+   no sense: which way along that axis is up (+Y, or −Y as in a camera's own
+   frame: x right, y down, z forward) the body's fit decides
+   (:func:`artrack.initialisation.upright.up_sense`). A floor gives both: its
+   normal's sign is the side the points are on. ``up=`` overrides all of
+   this ("y", "z", "-y", "-z").
 3. **Canonical frame.** Everything downstream works in a frame whose +Y is up
    (the tracking model's convention): :func:`up_rotation` is the rotation
    ``R`` with ``R @ up = +Y`` (the identity for Y-up data), applied as

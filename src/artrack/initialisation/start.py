@@ -252,6 +252,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     if int(frames) < 1:
         raise ArgumentError(f"frames must be at least 1, got {frames}")
     where = source or "the point clouds"
+    up_diag = None
     t0 = time.perf_counter()
     clouds = list(points_frames)[: int(frames)]
     if not clouds:
@@ -267,7 +268,16 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     elif floor is not None:
         up_vec, up_source, up_name = floor.normal, "floor", floor.axis
     else:
-        up_name = _up_from_person(raw[0], where)
+        # the axis from the person's shape, its sense from the body's fit both ways up (a camera's own frame
+        # has up along -Y; initialisation/upright.py); on a copy of the generator, so that the rest of the
+        # start draws what it drew before the sense was asked
+        import copy
+
+        from .upright import up_sense
+
+        up_name, up_diag = up_sense(raw, _up_from_person(raw[0], where), copy.deepcopy(rng), model_for=scaled_human,
+                                    skin=skin, camera_centre=camera_centre, n_particles=n_particles, layers=layers,
+                                    search_points=search_points)
         up_vec, up_source = np.asarray(UP_AXES[up_name], float), "principal-axis"
     R = up_rotation(floor.normal if floor is not None else up_vec)
     floor_y = None if floor is None else float(floor.offset)  # n·x = d -> canonical y = d
@@ -434,7 +444,8 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
             "heading_hypotheses": hyp, "size_scores": sizes, "log_likelihood_frame0": ll0,
             "frames_used": len(persons), "search_points": int(len(P0)),
             "floor_inliers": None if floor is None else floor.inliers,
-            "clusters_frame0": info["clusters"] if info else [], "stage_seconds": tick, "seconds": time.perf_counter() - t0}
+            "clusters_frame0": info["clusters"] if info else [], "stage_seconds": tick, "up_sense": up_diag,
+            "seconds": time.perf_counter() - t0}
     return Initialisation(model=final, theta0=theta0, rotation=R, up_axis=up_name, up_source=up_source,
                           floor_height=floor_y, height=stature(final), heading=heading, root=R.T @ root_c,
                           skin=skin, diagnostics=diag)

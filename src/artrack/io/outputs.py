@@ -25,6 +25,14 @@ How artrack recognises its own files: by what they carry, never by their name al
   an existing one is refused.
 * Videos (``render``): a GIF's comment extension, an MP4's ``comment`` tag (both ``artrack <version>``).
 * Point clouds (``simulate``): an ``.npz`` whose ``meta`` entry has ``"generator": "artrack <version>"``.
+* Exports (``export``, :mod:`artrack.io.export`): JSON as above (``"format": "artrack-export"``); C3D its
+  ``MANUFACTURER:SOFTWARE`` parameter ``artrack <version>``; RRD its application id ``artrack`` in the
+  recording's header. CSV and TRC have no room for a mark that other readers would skip, so they are
+  recognised by their exact header: the CSV by its first line, exactly ``frame,time_s`` then
+  ``<joint>_x,<joint>_y,<joint>_z`` per joint (:func:`artrack.io.export.tables.csv_header`); the TRC by its
+  first line ``PathFileType 4 (X/Y/Z) <name> artrack <version>`` (tab-separated) followed by OpenSim's key
+  line. A user's CSV with exactly that header would be taken for artrack's (and replaced); any other CSV is
+  refused. BVH has no room for a mark: an existing ``.bvh`` is refused.
 
 Files written before these marks existed are not recognised: such a file is refused like a user's (the
 message says to remove it or choose another path).
@@ -58,7 +66,7 @@ __all__ = ["TAG", "FORMATS", "FOLDER_MARKER", "special_kind", "written_by_artrac
 #: what artrack writes into every file that has room for it
 TAG = f"artrack {__version__}"
 #: the ``"format"`` values of artrack's JSON outputs (the prior libraries name theirs in priors.library)
-FORMATS = {"study_rows": "artrack-study-rows", "sample_spread": "artrack-sample-spread"}
+FORMATS = {"study_rows": "artrack-study-rows", "sample_spread": "artrack-sample-spread", "export": "artrack-export"}
 #: the marker (and manifest) of a sweep's, a study's or the demo's folder
 FOLDER_MARKER = ".artrack-folder"
 
@@ -104,6 +112,10 @@ _MARKS = (
     (False, rb"\A%!PS[\s\S]*?%%Creator: " + _TAG_RE),                                      # EPS, PS
     (False, rb"\AGIF8[79]a[\s\S]*?\x21\xfe[\s\S]" + _TAG_RE),                              # GIF comment
     (True, rb"\A[\s\S]{4}ftyp[\s\S]*\xa9cmt[\s\S]{0,40}" + _TAG_RE),                       # MP4 comment tag
+    (False, rb"\Aframe,time_s(?:,[^,\r\n]+_x,[^,\r\n]+_y,[^,\r\n]+_z)+\r?\n"),                # CSV export
+    (False, rb"\APathFileType\t4\t\(X/Y/Z\)\t[^\t\r\n]*\t" + _TAG_RE + rb"[^\r\n]*\r?\nDataRate\tCameraRate\t"),  # TRC
+    (False, rb"\A[\s\S]P[\s\S]*?SOFTWARE[\s\S]{3,8}" + _TAG_RE),                                # C3D parameter
+    (False, rb"\ARRF2[\s\S]{0,160}?\n\x07artrack"),                                          # RRD application id
 )
 
 

@@ -1,4 +1,5 @@
-"""Recorded point-cloud sequences: ``.npz`` files, folders of ``.ply``/``.npy`` frames, depth images.
+"""Recorded point-cloud sequences: ``.npz`` files, folders of ``.ply``/``.npy``/``.pcd`` frames, depth images,
+RealSense recordings.
 
 Every reader returns a :class:`PointCloudSequence` of frames in metres.
 
@@ -8,21 +9,39 @@ Sources (:func:`load_point_clouds` picks by path):
   ``counts`` (T,) int (frame t is the next ``counts[t]`` rows), optionally
   ``camera`` (a JSON string of :meth:`StereoCamera.to_dict`), ``truth``
   (T, J, 3) recorded joint positions, ``truth_names``, ``frame_time``;
-* a directory of ``.ply`` (ASCII or binary little/big-endian, vertex x y z) or
-  ``.npy`` ((K, 3) arrays) files, one a frame, in natural sort order
-  (``frame2`` before ``frame10``);
+* a directory of ``.ply`` (ASCII or binary little/big-endian, vertex x y z),
+  ``.npy`` ((K, 3) arrays) or ``.pcd`` (the Point Cloud Library's format,
+  ASCII, binary or binary_compressed, fields x y z: :mod:`artrack.io.pcd`)
+  files, one a frame, in natural sort order (``frame2`` before ``frame10``);
+  one such file is a sequence of one frame;
 * a directory of 16-bit PNG depth images in millimetres with an
   ``intrinsics.json`` (``fx, fy, cx, cy``, optional ``depth_scale`` metres per
   unit, default 0.001, and optional ``rotation`` (3×3 world-from-camera) and
   ``position`` (3,)); a zero pixel means "no depth". Points come out in the
-  camera frame (x right, y down, z forward) unless a pose is given.
+  camera frame (x right, y down, z forward) unless a pose is given;
+* an Intel RealSense recording, ``.bag`` or ``.db3``, through ``pyrealsense2``
+  (the optional extra ``artrack[realsense]``; :mod:`artrack.io.realsense`): its
+  depth stream deprojected with the stream's intrinsics and the sensor's depth
+  scale, in the camera frame (x right, y down, z forward; the camera centre,
+  the origin, is recorded as ``meta["camera_centre"]``), the frame time the
+  median step of its time stamps (``meta["timestamps_s"]``: every frame's,
+  from the first).
+
+Frame times: an ``.npz`` carries its ``frame_time`` and a RealSense recording
+its time stamps; files and folders without time stamps are taken at
+``frame_time`` (default 1/30 s), or at ``fps`` frames a second when given
+(``artrack track --fps``), which also overrides an ``.npz``'s declared
+``frame_time``. A recording's measured time stamps are never overridden:
+``fps`` with one is an error.
 
 Conventions: NaN points (any coordinate NaN) are dropped — stereo pipelines
 mark failed pixels so; ±inf is an error. An empty frame is kept: it carries no
 evidence (the likelihood of every particle is 0 for it). Wrong shapes,
 unreadable files and non-finite values raise :class:`PointCloudError` (a
 ``ValueError``) naming the file. An optional crop box ``(lo (3,), hi (3,))``
-keeps only the points inside it.
+metres in the input frame (``artrack track --crop``) keeps only the points
+inside it (bounds included); it is applied to every frame as it is read,
+before anything else sees the points.
 """
 
 from __future__ import annotations
@@ -33,14 +52,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from ..errors import PointCloudError
+from ..errors import PointCloudError, short
 from ._files import atomic_path
 from ._npz import read_npy, read_npz
 from ._reading import check_regular_file, parse_json, read_input_bytes, read_input_text
+from .pcd import parse_pcd, write_pcd
 from .validate import check_camera_record, check_frame_time, check_intrinsics, parse_ply_header
 
 __all__ = ["PointCloudError", "PointCloudSequence", "load_point_clouds", "save_npz", "pack_frames", "unpack_frames", "read_ply", "write_ply",
-           "read_depth_image", "natural_key"]
+           "read_depth_image", "natural_key", "read_pcd", "write_pcd", "read_frame", "crop_box", "crop_points",
+           "frame_time_of", "frame_files", "FRAME_SUFFIXES"]
+
+#: the files a folder of frames may hold, one a frame (depth PNGs need an ``intrinsics.json`` beside them)
+FRAME_SUFFIXES = (".ply", ".npy", ".pcd", ".png")
 
 
 @dataclass(eq=False)
@@ -88,8 +112,9 @@ class PointCloudSequence:
         return np.array([len(f) for f in self.frames], dtype=np.int64)
 
     def cropped(self, crop) -> PointCloudSequence:
-        lo, hi = _crop_box(crop)
-        frames = [f[np.all((f >= lo) & (f <= hi), axis=1)] for f in self.frames]
+        """The sequence with only the points inside the box ``crop`` ``(lo (3,), hi (3,))`` metres."""
+        lo, hi = crop_box(crop)
+        frames = [crop_points(f, (lo, hi)) for f in self.frames]
         return PointCloudSequence(frames, self.camera, self.truth, self.truth_names, self.frame_time, self.source,
                                   dict(self.meta))
 
@@ -99,15 +124,40 @@ def natural_key(name: str):
     return [int(p) if p.isdigit() else p.lower() for p in re.split(r"(\d+)", str(name))]
 
 
-def _crop_box(crop):
+def crop_box(crop) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo (3,), hi (3,))`` float metres of a crop box given as two corners; :class:`PointCloudError` for
+    anything else, a NaN corner or a lower corner above the upper one."""
     try:
         lo = np.asarray(crop[0], float).reshape(3)
         hi = np.asarray(crop[1], float).reshape(3)
     except (TypeError, ValueError, IndexError):
-        raise PointCloudError(f"crop must be (lo (3,), hi (3,)), got {crop!r}") from None
+        raise PointCloudError(f"crop must be (lo (3,), hi (3,)), got {short(crop)}") from None
+    if np.any(np.isnan(lo)) or np.any(np.isnan(hi)):
+        raise PointCloudError(f"crop box corners must be numbers, got {lo} and {hi}")
     if np.any(lo > hi):
         raise PointCloudError(f"crop box lower corner {lo} is above its upper corner {hi}")
     return lo, hi
+
+
+def crop_points(points: np.ndarray, crop) -> np.ndarray:
+    """The rows of ``points`` (K, 3) inside the box ``crop`` (bounds included); all of them for ``None``."""
+    if crop is None:
+        return points
+    lo, hi = crop_box(crop)
+    return points[np.all((points >= lo) & (points <= hi), axis=1)]
+
+
+def frame_time_of(fps, frame_time: float = 1.0 / 30.0) -> float:
+    """Seconds a frame: ``1 / fps`` when ``fps`` (frames a second) is given, else ``frame_time``."""
+    if fps is None:
+        return float(frame_time)
+    try:
+        f = float(fps)
+    except (TypeError, ValueError):
+        raise PointCloudError(f"fps must be a number of frames a second, got {short(fps)}") from None
+    if not (np.isfinite(f) and f > 0):
+        raise PointCloudError(f"fps must be a positive number of frames a second, got {short(fps)}")
+    return check_frame_time(1.0 / f, "fps")
 
 
 def _clean(arr, where: str) -> np.ndarray:
@@ -173,6 +223,17 @@ def write_ply(path, points, binary: bool = True) -> None:
             fh.write(P.tobytes())
         else:
             fh.write("".join(f"{x:.7g} {y:.7g} {z:.7g}\n" for x, y, z in P).encode("ascii"))
+
+
+# --------------------------------------------------------------------------- PCD
+def read_pcd(path) -> np.ndarray:
+    """The points (K, 3) of a PCD file (ASCII, binary or binary_compressed; :mod:`artrack.io.pcd`), NaNs dropped."""
+    path = Path(path)
+    try:  # a regular file only, never blocking, at most POINTS_MAX_BYTES (artrack.io._reading)
+        raw = read_input_bytes(path, "points", error=PointCloudError)
+    except OSError as exc:
+        raise PointCloudError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    return _clean(parse_pcd(raw, str(path)), str(path))
 
 
 # --------------------------------------------------------------------------- depth images
@@ -316,50 +377,109 @@ def _text(arr: np.ndarray, path, key: str) -> str:
 
 
 # --------------------------------------------------------------------------- entry point
-def load_point_clouds(path, crop=None, frame_time: float = 1.0 / 30.0) -> PointCloudSequence:
-    """Read a point-cloud sequence (``.npz``, or a folder of ``.ply``/``.npy``/``.png`` frames).
+def load_point_clouds(path, crop=None, frame_time: float = 1.0 / 30.0, *, fps: float | None = None
+                      ) -> PointCloudSequence:
+    """Read a point-cloud sequence: an ``.npz``, a RealSense ``.bag``/``.db3``, one ``.ply``/``.npy``/``.pcd``
+    file, or a folder of ``.ply``/``.npy``/``.pcd``/``.png`` frames (see the module docstring).
 
-    ``crop`` ``(lo (3,), hi (3,))`` metres keeps the points inside the box.
-    ``frame_time`` applies to folders (an ``.npz`` carries its own).
+    ``crop`` ``(lo (3,), hi (3,))`` metres keeps the points inside the box, frame by frame as they are read.
+    ``fps`` (frames a second) or else ``frame_time`` (seconds) is the frame time of files without time
+    stamps; ``fps`` also overrides an ``.npz``'s, and is an error with a RealSense recording.
     """
+    from .realsense import RECORDING_SUFFIXES
+
     path = Path(path)
+    box = None if crop is None else crop_box(crop)
+    step = frame_time_of(fps, frame_time)
     if not path.exists():
         raise PointCloudError(f"{path}: no such file or directory")
     if not path.is_dir():
         check_regular_file(path, "points", PointCloudError)  # a device, a FIFO or a socket: refused, named
     if path.is_file():
-        if path.suffix.lower() == ".npz":
+        suffix = path.suffix.lower()
+        if suffix == ".npz":
             seq = _load_npz(path)
-        elif path.suffix.lower() in (".ply", ".npy"):
-            seq = PointCloudSequence([_read_frame(path)], frame_time=frame_time, source=str(path))
-        else:
-            raise PointCloudError(f"{path}: unknown point-cloud file type {path.suffix!r} "
-                                  "(expected .npz, .ply, .npy or a folder)")
+            if fps is not None:
+                seq.frame_time = step
+            return seq.cropped(box) if box is not None else seq
+        if suffix in RECORDING_SUFFIXES:
+            if fps is not None:
+                raise PointCloudError(f"{path}: a RealSense recording carries its frames' time stamps; --fps (fps) "
+                                      "is for files and folders without them")
+            return _load_realsense(path, box)
+        if suffix in (".ply", ".npy", ".pcd"):
+            return PointCloudSequence([read_frame(path, crop=box)], frame_time=step, source=str(path))
+        raise PointCloudError(f"{path}: unknown point-cloud file type {short(path.suffix)} (expected .npz, .ply, "
+                              ".npy, .pcd, a RealSense .bag or .db3, or a folder of frames)")
+    files = frame_files(path)
+    kind = files[0].suffix.lower()
+    intr = _folder_intrinsics(path) if kind == ".png" else None
+    frames = [read_frame(p, intr, crop=box) for p in files]
+    return PointCloudSequence(frames, frame_time=step, source=str(path))
+
+
+def frame_files(folder: Path, files=None) -> list:
+    """The frame files of ``folder`` (or the ``files`` given, paths in it), of one type, in natural sort order.
+
+    Files of other types are ignored, as are hidden ones (a writer's temporary ``.frame7.npy``); a frame that is
+    a FIFO or a link to a device is refused, not skipped nor read; a folder with no frame, or with frames of two
+    types, is an error naming it.
+    """
+    folder = Path(folder)
+    candidates = folder.iterdir() if files is None else files
+    found = sorted((p for p in candidates if p.suffix.lower() in FRAME_SUFFIXES and not p.name.startswith(".")),
+                   key=lambda p: natural_key(p.name))
+    for p in found:
+        check_regular_file(p, "points", PointCloudError)
+    kinds = sorted({p.suffix.lower() for p in found}, key=FRAME_SUFFIXES.index)
+    if not kinds:
+        raise PointCloudError(f"{folder}: the folder holds no {', '.join(FRAME_SUFFIXES)} frames")
+    if len(kinds) > 1:
+        raise PointCloudError(f"{folder}: the folder mixes frame types {kinds}; keep one")
+    return found
+
+
+def _folder_intrinsics(folder: Path) -> dict:
+    intr_path = folder / "intrinsics.json"
+    if not intr_path.exists():
+        raise PointCloudError(f"{folder}: depth images need an intrinsics.json beside them")
+    return _read_intrinsics(intr_path)
+
+
+def read_frame(p, intrinsics: dict | None = None, *, crop=None) -> np.ndarray:
+    """One frame file's points (K, 3) metres: ``.ply``, ``.npy``, ``.pcd``, or a depth ``.png`` with the folder's
+    ``intrinsics`` (:func:`read_depth_image`); NaN points dropped, then the points outside ``crop`` (if given)."""
+    p = Path(p)
+    suffix = p.suffix.lower()
+    if suffix == ".ply":
+        pts = read_ply(p)
+    elif suffix == ".pcd":
+        pts = read_pcd(p)
+    elif suffix == ".png":
+        if intrinsics is None:
+            raise PointCloudError(f"{p}: a depth image needs the intrinsics.json of its folder")
+        pts = _clean(read_depth_image(p, intrinsics), str(p))
     else:
-        files = sorted((p for p in path.iterdir() if p.suffix.lower() in (".ply", ".npy", ".png")),
-                       key=lambda p: natural_key(p.name))
-        for p in files:  # a frame that is a FIFO or a link to a device is refused, not skipped nor read
-            check_regular_file(p, "points", PointCloudError)
-        by = {ext: [p for p in files if p.suffix.lower() == ext] for ext in (".ply", ".npy", ".png")}
-        kinds = [e for e, v in by.items() if v]
-        if not kinds:
-            raise PointCloudError(f"{path}: the folder holds no .ply, .npy or .png frames")
-        if len(kinds) > 1:
-            raise PointCloudError(f"{path}: the folder mixes frame types {kinds}; keep one")
-        ext = kinds[0]
-        if ext == ".png":
-            intr_path = path / "intrinsics.json"
-            if not intr_path.exists():
-                raise PointCloudError(f"{path}: depth images need an intrinsics.json beside them")
-            intr = _read_intrinsics(intr_path)
-            frames = [_clean(read_depth_image(p, intr), str(p)) for p in by[ext]]
-        else:
-            frames = [_read_frame(p) for p in by[ext]]
-        seq = PointCloudSequence(frames, frame_time=frame_time, source=str(path))
-    return seq.cropped(crop) if crop is not None else seq
+        pts = _clean(read_npy(p, PointCloudError), str(p))
+    return crop_points(pts, crop)
 
 
-def _read_frame(p: Path) -> np.ndarray:
-    if p.suffix.lower() == ".ply":
-        return read_ply(p)
-    return _clean(read_npy(p, PointCloudError), str(p))
+def _load_realsense(path: Path, box) -> PointCloudSequence:
+    """A RealSense recording's depth stream as clouds in the camera frame (:mod:`artrack.io.realsense`)."""
+    from .realsense import deproject, read_depth_recording
+
+    rec = read_depth_recording(path)
+    frames = []
+    for t in range(len(rec.depths)):
+        frames.append(crop_points(deproject(rec.depths[t], rec.intrinsics, rec.depth_scale,
+                                            f"{path} (frame {t})"), box))
+        rec.depths[t] = None  # the image is no longer needed once deprojected
+    stamps = (rec.timestamps_ms - rec.timestamps_ms[0]) / 1e3 if len(rec.timestamps_ms) else rec.timestamps_ms
+    steps = np.diff(stamps)
+    if len(steps) and np.any(steps <= 0):
+        t = int(np.flatnonzero(steps <= 0)[0]) + 1
+        raise PointCloudError(f"{path}: the time stamp of depth frame {t} is not after frame {t - 1}'s")
+    ft = check_frame_time(float(np.median(steps)) if len(steps) else 1.0 / max(rec.fps, 1), str(path))
+    meta = {"camera_centre": [0.0, 0.0, 0.0], "timestamps_s": [float(x) for x in stamps],
+            "intrinsics": rec.intrinsics, "depth_scale": rec.depth_scale, "recording": "realsense"}
+    return PointCloudSequence(frames, frame_time=ft, source=str(path), meta=meta)

@@ -17,6 +17,11 @@
     those fields None. The fit measure per tracked frame: ``fit_share``
     (share of points within 3 cm of the skin), ``fit_distance`` (mean
     point-to-skin distance) and ``lost`` (bool), when the run has it.
+    "Per tracked frame": T − 1 rows, row i for frame i + 1 (frame 0 is the given start, not tracked).
+    The model point ``spine`` sits at the pelvis by construction (a zero offset carrying the torso's
+    rotation), so its positions equal ``pelvis``'s; the end-effectors are every point but it, so
+    ``truth`` is ``truth_positions[:, end_effectors]`` where both exist. README.md, "The outputs",
+    lists every key with its shape, unit and frame.
 ``DIR/estimate.bvh``
     the tracked motion on the tracking skeleton, playable in any BVH viewer.
 ``DIR/error.png``
@@ -78,6 +83,10 @@ def _write_run(out: Path, result, clip, extras) -> None:
     for key in ("fit_share", "fit_distance", "lost"):  # the ground-truth-free fit measure, when the run has it
         if getattr(result, key, None) is not None:
             arrays[key] = np.asarray(getattr(result, key))
+    coords = metrics.get("coordinates")  # the outputs' frame and the input -> canonical transform (issue 31)
+    if isinstance(coords, dict) and "to_canonical" in coords:
+        arrays["to_canonical"] = np.asarray(coords["to_canonical"], float)
+        arrays["frame"] = np.array(str(coords.get("frame", "input")))
     if result.truth is not None:
         arrays["truth"] = result.truth
         arrays["error_per_frame"] = result.error_per_frame
@@ -125,6 +134,7 @@ class RunOutput:
     radii: np.ndarray | None = None            # (B,) metres; None in folders of older versions
     truth_positions: np.ndarray | None = None  # (T, J, 3) metres, when the truth is the clip's recording
     error_per_frame: np.ndarray | None = None  # (T-1,) metres, the tracked frames' error
+    to_canonical: np.ndarray | None = None     # (4, 4) input -> canonical (+Y up) frame; None in older folders
 
 
 def load_run(run_dir) -> RunOutput:
@@ -157,7 +167,8 @@ def load_run(run_dir) -> RunOutput:
                      joint_names=tuple(str(n) for n in data["joint_names"]), bones=data["bones"],
                      points=clouds, camera_centre=data.get("camera_centre", np.zeros(3)),
                      frame_time=float(data.get("frame_time", 1 / 30)), radii=data.get("radii"),
-                     truth_positions=data.get("truth_positions"), error_per_frame=data.get("error_per_frame"))
+                     truth_positions=data.get("truth_positions"), error_per_frame=data.get("error_per_frame"),
+                     to_canonical=data.get("to_canonical"))
 
 
 #: the keys of ``metrics.json`` that the viewer, the video and the summaries read, and the JSON types each
@@ -222,5 +233,7 @@ def _check_estimate(data: dict, npz: Path) -> None:
         bad(f"'radii' must be {len(data['bones'])} non-negative numbers (one a bone), got {data['radii'].shape}")
     if "truth_positions" in data and real("truth_positions").shape != (T, J, 3):
         bad(f"'truth_positions' must have shape ({T}, {J}, 3), got {data['truth_positions'].shape}")
+    if "to_canonical" in data and real("to_canonical").shape != (4, 4):
+        bad(f"'to_canonical' must have shape (4, 4), got {data['to_canonical'].shape}")
     if "error_per_frame" in data and real("error_per_frame").shape != (T - 1,):
         bad(f"'error_per_frame' must have shape ({T - 1},), got {data['error_per_frame'].shape}")

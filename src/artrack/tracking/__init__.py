@@ -7,7 +7,8 @@
 * :mod:`.run` — one run: likelihood, prior, filter, metrics (:func:`run_tracking`);
 * :mod:`.pipeline` — :func:`track_clip`, a recording;
 * :mod:`.points` — :func:`track_points` (clouds alone), :func:`track_recorded` (clouds from a known start),
-  :class:`PointStream` (one frame at a time).
+  :class:`PointStream` (one frame at a time);
+* :mod:`.frames` — the outputs in the input's frame or the canonical one, and the transform between them.
 """
 
 from .clip import Clip, prepare_clip, recorded_clip

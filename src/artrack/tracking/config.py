@@ -114,6 +114,10 @@ class TrackConfig:
     walker's legs swing nearer each other than a kicker's stand; :func:`artrack.priors.trunk.at_stance`).
     The spine's means and every spread are the recordings' either way.
 
+    ``frame``: where the outputs of clouds tracked from a start found in them are: "input" (the clouds' own
+    frame, the default) or "canonical" (the tracker's +Y-up frame); either way the run records the transform
+    between the two (:mod:`artrack.tracking.frames`).
+
     Two presets: :meth:`default` (what ``artrack track`` runs, and what ``TrackConfig()`` gives: 3 annealed
     layers, the body-part recovery, the bundled prior source) and :meth:`paper` (the paper's filter: one
     layer, no recovery, the variances learned from the tracked clip; the sweep's paper protocol).
@@ -141,8 +145,12 @@ class TrackConfig:
     library: str = "default"
     dynamics: str | None = None
     per_limb: bool | None = None
+    frame: str = "input"
 
     def __post_init__(self):
+        from .frames import check_frame
+
+        check_frame(self.frame)
         if self.head not in HEADS:
             raise ArgumentError(f"head must be one of {', '.join(HEADS)}, got {short(self.head)}")
         if self.trunk not in TRUNKS:

@@ -11,7 +11,7 @@ import warnings
 
 import numpy as np
 
-__all__ = ["fit_measure"]
+__all__ = ["fit_measure", "fit_summary"]
 
 
 def fit_measure(clip, positions, clouds, head_extension: float = 0.0) -> dict:
@@ -23,17 +23,27 @@ def fit_measure(clip, positions, clouds, head_extension: float = 0.0) -> dict:
     is lost there (:class:`~artrack.observation.likelihood.LostTrackWarning` names the first such frame), and
     the JSON-ready summary ``metrics.json`` takes.
     """
-    from ..observation.likelihood import FIT_LOST_SHARE, FIT_NEAR, LostTrackWarning, skin_fit
+    from ..observation.likelihood import skin_fit
 
     share, dist = skin_fit(clip.model, positions, clouds, clip.camera_centre, skin=getattr(clip, "skin", "half"),
                            head_extension=head_extension)
+    return fit_summary(clip.name, share, dist, stacklevel=4)
+
+
+def fit_summary(name: str, share, dist, *, warn: bool = True, stacklevel: int = 3) -> dict:
+    """:func:`fit_measure`'s result from the per-frame ``share`` and ``distance`` (m) already measured (a live
+    track measures each frame as it comes: :mod:`artrack.tracking.follow`); ``warn``: a
+    :class:`~artrack.observation.likelihood.LostTrackWarning` naming ``name`` and the first lost frame."""
+    from ..observation.likelihood import FIT_LOST_SHARE, FIT_NEAR, LostTrackWarning
+
+    share, dist = np.asarray(share, dtype=np.float64), np.asarray(dist, dtype=np.float64)
     lost = share < FIT_LOST_SHARE
     frames = [int(i) + 1 for i in np.flatnonzero(lost)]
-    if frames:
-        warnings.warn(f"{clip.name}: the model explains almost none of the points in {len(frames)} of "
+    if frames and warn:
+        warnings.warn(f"{name}: the model explains almost none of the points in {len(frames)} of "
                       f"{len(lost)} tracked frames (fewer than {100 * FIT_LOST_SHARE:.0f}% within "
                       f"{100 * FIT_NEAR:.0f} cm of the skin), first frame {frames[0]}: the track is lost",
-                      LostTrackWarning, stacklevel=3)
+                      LostTrackWarning, stacklevel=stacklevel)
     ok = np.isfinite(share)
     metrics = {"fit_near_m": FIT_NEAR,
                "fit_share": float(np.mean(share[ok])) if ok.any() else None,

@@ -26,10 +26,14 @@
    carry the ground-truth-free fit measure (share of points near the skin,
    mean distance) of every frame and the lost frames.
 
-Everything (estimate, points, camera centre) is in the canonical frame; the
-metrics record the rotation (``initialisation.rotation``: ``p_canonical = R
-p_input``). :func:`track_recorded` tracks clouds from a BVH start pose
-(``--init``), :class:`PointStream` one cloud at a time.
+The tracker works in the canonical frame; the run is then turned back into the
+clouds' own frame (``config.frame`` or ``frame=``: "input", the default, or
+"canonical"; :func:`artrack.tracking.frames.in_frame`): estimate, truth,
+points, camera centre and the angles' root. The metrics record the transform
+(``coordinates.to_canonical`` (4, 4) and ``initialisation.rotation``:
+``p_canonical = R p_input``). :func:`track_recorded` tracks clouds from a BVH
+start pose (``--init``) in the clouds' frame, :class:`PointStream` one cloud at
+a time (its estimates in the clouds' frame too, unless ``frame="canonical"``).
 """
 
 from __future__ import annotations
@@ -113,8 +117,12 @@ def track_points(frames, *, config: TrackConfig | None = None, seed=0, skin: str
                  up: str | None = None, max_points: int | None = None, init_frames: int = 5, truth=None,
                  name: str = "points", source: str | None = None, frame_time: float = 1.0 / 30.0,
                  init_options: dict | None = None, initialisation=None, learn_from: Clip | None = None,
-                 library=None, dynamics: str | None = None, progress=None, depth_noise: float | None = None):
+                 library=None, dynamics: str | None = None, progress=None, depth_noise: float | None = None,
+                 frame: str | None = None):
     """Initialise from the clouds alone, then track; returns ``(result, clip, initialisation)``.
+
+    The result and the clip are in ``frame`` (default ``config.frame``: "input", the clouds' frame, or
+    "canonical"); ``result.metrics["coordinates"]["to_canonical"]`` maps the input frame to the canonical one.
 
     Parameters
     ----------
@@ -139,10 +147,13 @@ def track_points(frames, *, config: TrackConfig | None = None, seed=0, skin: str
         :func:`stranger_dynamics` of the root's motion over the initialisation's frames)
     depth_noise : the sensor's depth noise κ (1/m, σ_z = κ z²) or None (unknown): with a camera centre (the
         half skin) the likelihood weighs each point along its ray by it (``TrackConfig.rays``)
+    frame : "input" or "canonical", or None (``config.frame``)
     """
     from ..initialisation.start import initialise
+    from .frames import check_frame, in_frame
 
     config = TrackConfig() if config is None else config
+    frame = check_frame(config.frame if frame is None else frame)
     depth_noise = check_depth_noise(depth_noise)
     frames = list(frames)
     if len(frames) < 2:
@@ -172,6 +183,9 @@ def track_points(frames, *, config: TrackConfig | None = None, seed=0, skin: str
         "root_step_m": d.get("root_step_m"),
         "seconds": d["seconds"],
         "max_points": k}
+    if d.get("up_sense") is not None:
+        result.metrics["initialisation"]["up_sense"] = d["up_sense"]
+    result, clip = in_frame(result, clip, R, frame)
     return result, clip, init
 
 
@@ -273,15 +287,21 @@ class PointStream:
     person, its size and its pose at frame 0, the skin, the prior); :meth:`push` tracks one more cloud and
     returns its :class:`~artrack.filter.tracker.Estimate` with ``positions`` (J, 3) in the frame of the
     clouds given (the tracker works in its canonical Y-up frame: :attr:`rotation` maps input to canonical,
-    ``p_canonical = rotation @ p_input``). The keywords are :func:`tracker_from_points`'s.
+    ``p_canonical = rotation @ p_input``); ``frame="canonical"`` (or ``config.frame``) returns them in the
+    canonical frame instead, as ``artrack track --frame canonical`` writes them. The other keywords are
+    :func:`tracker_from_points`'s.
 
     >>> stream = PointStream(clouds[:5], seed=0)              # doctest: +SKIP
     >>> for cloud in camera: pose = stream.push(cloud)        # doctest: +SKIP
     """
 
     def __init__(self, first_frames, *, config: TrackConfig | None = None, seed=0, max_points: int | None = None,
-                 **options):
+                 frame: str | None = None, **options):
+        from .frames import check_frame
+
         self.config = TrackConfig() if config is None else config
+        #: "input" (positions in the clouds' frame) or "canonical"
+        self.frame = check_frame(self.config.frame if frame is None else frame)
         self.max_points, _ = _downsampled([], max_points)
         self.tracker, self.initialisation = tracker_from_points(first_frames, config=self.config, seed=seed,
                                                                 max_points=max_points, **options)
@@ -293,13 +313,21 @@ class PointStream:
         return self.initialisation.rotation
 
     @property
+    def to_canonical(self) -> np.ndarray:
+        """(4, 4): the input frame's homogeneous coordinates to the canonical ones (as ``estimate.npz`` holds)."""
+        from .frames import homogeneous
+
+        return homogeneous(self.rotation)
+
+    @property
     def model(self):
         """The tracking skeleton fitted to this person."""
         return self.initialisation.model
 
     def push(self, cloud):
         """Track the next cloud ``(K, 3)`` metres (input frame); returns its estimate, positions in the input
-        frame. An empty or all-NaN cloud carries no evidence (the particles are only predicted)."""
+        frame (in the canonical one with ``frame="canonical"``). An empty or all-NaN cloud carries no evidence
+        (the particles are only predicted)."""
         from dataclasses import replace as _replace
 
         from ..initialisation.person import voxel_downsample
@@ -310,4 +338,6 @@ class PointStream:
         small = voxel_downsample(pts, self.max_points) if len(pts) else np.zeros((0, 3))
         est = self.tracker.step(self.initialisation.canonical_points(small))
         self.frames += 1
+        if self.frame == "canonical":
+            return est
         return _replace(est, positions=est.positions @ self.rotation)

@@ -25,6 +25,7 @@ from ..metrics import evaluate, smoothness
 from .clip import Clip, OutOfViewWarning
 from .config import TrackConfig
 from .fit_measure import fit_measure
+from .frames import coordinates
 from .likelihood_settings import head_extension, ray_noise, trunk_prior, weigh_trunk
 from .prior_source import learn_prior, resolve_library, resolve_prior_source
 
@@ -173,6 +174,8 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
         "prior_source": prior_source, "dynamics": dynamics, "head_extension_m": head,
         "depth_noise_per_m": kappa,
         "trunk_prior": trunk.describe() if likelihood is not data_likelihood else None,
+        # the clip's frame is the tracker's: the identity (clouds turned by a start say otherwise: .frames)
+        "coordinates": coordinates(config.frame),
     }
     if regime is not None:
         metrics["regime"] = regime

@@ -6,8 +6,15 @@ server, so it opens offline from disk and can be mailed — that draws, frame
 by frame, the point cloud, the estimated skeleton dressed in its skin (the
 model's cylinders of radius ``radii[b]`` around every bone), the recorded
 skeleton where the run has one, and under the view the per-frame error curve
-with a cursor. Orbit, zoom and pan with the mouse; play/pause, a frame
-slider, and ``view.html?frame=N`` to open at frame N.
+with a cursor. A run with no recording to compare with (clouds alone) has no
+error curve; there the curve is the ground-truth-free fit measure of every
+tracked frame (the share of points within 3 cm of the skin, and their mean
+distance: ``metrics.json``'s ``fit_share_per_frame`` and
+``fit_distance_per_frame_m``) with the lost frames marked. Orbit, zoom and pan
+with the mouse; play/pause, a frame slider, and ``view.html?frame=N`` to open
+at frame N. The scene is shown in the tracker's canonical frame (+Y up): a run
+written in its input's frame (a camera's, Y down) is turned by its
+``to_canonical``, so that the person stands upright on the screen.
 
 The renderer is a small hand-written Canvas 2-D one (``viewer.js``, a few
 hundred lines) rather than a WebGL library: the scene is a few dozen
@@ -94,7 +101,12 @@ def viewer_data(run, max_points: int = DEFAULT_MAX_POINTS, seed: int = 0) -> dic
     blob's index; the blob holds ``positions`` (T, J, 3) int16, ``truth``
     (T, L, 3) and ``truth_positions`` (T, J, 3) int16 where present,
     ``points`` (ΣK, 3) int16 as differences modulo 2^16 within each frame, ``counts`` (T,)
-    uint32 and ``error`` (T,) float32 metres (NaN at frame 0, which is given).
+    uint32, ``error`` (T,) float32 metres (NaN at frame 0, which is given; NaN everywhere without a
+    recording), and, where the run measured it, ``fit_share`` (T,) float32 (the share of points within
+    ``meta["fit"]["near_m"]`` of the skin) and ``fit_distance`` (T,) float32 metres (NaN at frame 0). The
+    meta's ``curve`` says what the page plots under the view: "error", "fit" (no recording: the fit measure,
+    with ``meta["fit"]["lost_frames"]`` marked) or "none". Every coordinate is in the canonical frame
+    (turned by the run's ``to_canonical`` where it has one).
     """
     from ..io.rundir import RunOutput, load_run
 
@@ -116,6 +128,12 @@ def viewer_data(run, max_points: int = DEFAULT_MAX_POINTS, seed: int = 0) -> dic
         clouds.append(p)
     truth = None if run.truth is None else np.asarray(run.truth, float)
     full = None if run.truth_positions is None else np.asarray(run.truth_positions, float)
+    centre = np.asarray(run.camera_centre, float).reshape(3)
+    turn = _canonical_rotation(run)
+    if turn is not None:  # shown upright: the input's frame (a camera's, Y down) turned to the canonical
+        pos, clouds = pos @ turn.T, [c @ turn.T for c in clouds]
+        truth, full = (None if a is None else a @ turn.T for a in (truth, full))
+        centre = turn @ centre
     every = [pos.reshape(-1, 3)] + [c for c in clouds if len(c)]
     every += [a.reshape(-1, 3) for a in (truth, full) if a is not None]
     allp = np.concatenate(every)
@@ -150,6 +168,11 @@ def viewer_data(run, max_points: int = DEFAULT_MAX_POINTS, seed: int = 0) -> dic
         err[1:] = np.linalg.norm(pos[1:, ee] - truth[1:], axis=-1).mean(axis=1)
     blob.add("error", err)
     m = run.metrics
+    fit = _fit_series(m, T)
+    if fit is not None:
+        blob.add("fit_share", fit.pop("share"))
+        blob.add("fit_distance", fit.pop("distance"))
+    curve = "error" if np.isfinite(err).any() else "fit" if fit is not None else "none"
 
     def num(k):
         v = m.get(k)
@@ -161,7 +184,8 @@ def viewer_data(run, max_points: int = DEFAULT_MAX_POINTS, seed: int = 0) -> dic
         "joint_names": list(run.joint_names), "bones": np.asarray(run.bones).astype(int).tolist(),
         "end_effectors": np.asarray(run.end_effectors).astype(int).tolist(),
         "radii": [round(float(r), 4) for r in _radii(run)],
-        "camera_centre": [round(float(v), 4) for v in np.asarray(run.camera_centre, float).reshape(3)],
+        "camera_centre": [round(float(v), 4) for v in centre],
+        "curve": curve, "fit": fit, "turned_to_canonical": turn is not None,
         "points_shown": int(max_points), "radii_from_run": run.radii is not None,
         "run": {"clip": str(m.get("clip", "")), "prior": str(m.get("prior", "")),
                 "particles": m.get("particles"), "error_m": num("error_m"),
@@ -169,6 +193,42 @@ def viewer_data(run, max_points: int = DEFAULT_MAX_POINTS, seed: int = 0) -> dic
         "arrays": blob.index,
     }
     return {"meta": meta, "blob": blob.encoded()}
+
+
+def _canonical_rotation(run):
+    """(3, 3) the run's input -> canonical rotation, or None when it has none or it is the identity."""
+    T = getattr(run, "to_canonical", None)
+    if T is None:
+        return None
+    T = np.asarray(T, float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        return None
+    frame = (run.metrics.get("coordinates") or {}).get("frame") if isinstance(run.metrics, dict) else None
+    if frame == "canonical" or np.allclose(T[:3, :3], np.eye(3)):
+        return None  # the outputs are in the canonical frame already
+    return T[:3, :3]
+
+
+def _fit_series(metrics: dict, T: int):
+    """The fit measure per frame from ``metrics`` (T − 1 tracked frames): ``{"share", "distance"}`` (T,)
+    float32 with NaN at frame 0 and where a frame has none, ``near_m`` and ``lost_frames``; None without one."""
+    share, dist = metrics.get("fit_share_per_frame"), metrics.get("fit_distance_per_frame_m")
+    if not isinstance(share, list) or not isinstance(dist, list) or len(share) != T - 1 or len(dist) != T - 1:
+        return None
+
+    def series(values):
+        out = np.full(T, np.nan, np.float32)
+        for i, v in enumerate(values):
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v):
+                out[i + 1] = v
+        return out
+
+    lost = metrics.get("lost_frames")
+    lost = [int(f) for f in lost if isinstance(f, int) and not isinstance(f, bool) and 0 < f < T] \
+        if isinstance(lost, list) else []
+    near = metrics.get("fit_near_m")
+    return {"share": series(share), "distance": series(dist), "lost_frames": lost,
+            "near_m": float(near) if isinstance(near, (int, float)) and not isinstance(near, bool) else None}
 
 
 def _template(name: str) -> str:

@@ -75,6 +75,8 @@
       }
     }
     d.error = view(buffer, A.error);
+    d.fitShare = A.fit_share ? view(buffer, A.fit_share) : null;      // share of points near the skin, per frame
+    d.fitDistance = A.fit_distance ? view(buffer, A.fit_distance) : null;  // their mean distance, metres
     return d;
   }
 
@@ -271,9 +273,11 @@
       drawText();
       drawCurve();
       slider.value = String(frame);
-      var err = d.error[frame];
+      var err = d.error[frame], fs = d.fitShare ? d.fitShare[frame] : NaN;
       label.textContent = "frame " + frame + " / " + (d.T - 1) + "  (" + (frame * meta.frame_time).toFixed(2) + " s)" +
-        (isFinite(err) ? "  error " + (100 * err).toFixed(1) + " cm" : "");
+        (isFinite(err) ? "  error " + (100 * err).toFixed(1) + " cm" : "") +
+        (!isFinite(err) && isFinite(fs) ? "  fit " + (100 * fs).toFixed(0) + " % near the skin, " +
+          (100 * d.fitDistance[frame]).toFixed(1) + " cm" + (lostAt[frame] ? "  LOST" : "") : "");
       body.dataset.frame = String(frame);
     }
 
@@ -290,17 +294,55 @@
       });
     }
 
-    // the error curve, with the frame on screen as a cursor
+    // the error curve, with the frame on screen as a cursor; without a recording, the fit measure
+    // (share of points near the skin, 0-100 %, and their mean distance) with the lost frames marked
     var curveBox = { left: 46, right: 12, top: 10, bottom: 22 };
-    var emax = 0;
+    var emax = 0, dmax = 0, lostAt = {};
     for (i = 0; i < d.T; i++) if (isFinite(d.error[i]) && d.error[i] > emax) emax = d.error[i];
+    if (d.fitDistance) for (i = 0; i < d.T; i++) if (isFinite(d.fitDistance[i]) && d.fitDistance[i] > dmax) dmax = d.fitDistance[i];
+    ((meta.fit && meta.fit.lost_frames) || []).forEach(function (f) { lostAt[f] = true; });
+    var curveKind = emax > 0 ? "error" : (d.fitShare ? "fit" : "none");
+    body.dataset.curve = curveKind;
+    function polyline(values, yOf, colour) {
+      gc.strokeStyle = colour; gc.lineWidth = 1.5; gc.beginPath();
+      var started = false;
+      for (var t = 0; t < d.T; t++) {
+        if (!isFinite(values[t])) { started = false; continue; }
+        var x = curveX(t), y = yOf(values[t]);
+        if (started) gc.lineTo(x, y); else gc.moveTo(x, y);
+        started = true;
+      }
+      gc.stroke();
+    }
+    function drawFit(w, h, b) {
+      var span = h - b.top - b.bottom, yShare = function (v) { return h - b.bottom - span * v; };
+      var near = meta.fit && meta.fit.near_m ? (100 * meta.fit.near_m).toFixed(0) : "3";
+      gc.fillStyle = "rgba(255, 90, 80, 0.35)";  // the lost frames: a band each
+      var step = (w - b.left - b.right) / Math.max(1, d.T - 1);
+      Object.keys(lostAt).forEach(function (f) { gc.fillRect(curveX(+f) - Math.max(1, step / 2), b.top, Math.max(2, step), span); });
+      gc.strokeStyle = "#3a404b"; gc.lineWidth = 1; gc.fillStyle = "#8a93a3";
+      [0, 0.5, 1].forEach(function (f) {
+        var y = yShare(f); gc.beginPath(); gc.moveTo(b.left, y); gc.lineTo(w - b.right, y); gc.stroke();
+        gc.fillText((100 * f).toFixed(0) + " %", 4, y + 4);
+      });
+      polyline(d.fitShare, yShare, "#5ec8ff");
+      if (dmax > 0) {
+        var top = Math.max(1, Math.ceil(100 * dmax));
+        polyline(d.fitDistance, function (v) { return h - b.bottom - span * (100 * v) / top; }, "#ffb35e");
+      }
+      gc.fillStyle = "#5ec8ff"; gc.fillText("points within " + near + " cm of the skin (no recording: no error curve)", b.left + 6, b.top + 10);
+      gc.fillStyle = "#ffb35e"; gc.fillText("mean distance, 0-" + Math.max(1, Math.ceil(100 * dmax)) + " cm", b.left + 6, b.top + 23);
+      if (Object.keys(lostAt).length) { gc.fillStyle = "#ff6b5e"; gc.fillText("lost frames", b.left + 6, b.top + 36); }
+    }
     function curveX(t) { return curveBox.left + (curve.width - curveBox.left - curveBox.right) * (d.T > 1 ? t / (d.T - 1) : 0); }
     function drawCurve() {
       var w = curve.width, h = curve.height, b = curveBox;
       gc.setTransform(1, 0, 0, 1, 0, 0);
       gc.fillStyle = "#20242b"; gc.fillRect(0, 0, w, h);
       gc.font = "11px system-ui, sans-serif"; gc.fillStyle = "#8a93a3";
-      if (!(emax > 0)) {
+      if (curveKind === "fit") {
+        drawFit(w, h, b);
+      } else if (!(emax > 0)) {
         gc.fillText("no recorded skeleton in this run: no error curve", b.left, h / 2);
       } else {
         var top = Math.max(1, Math.ceil(100 * emax)), yOf = function (e) { return h - b.bottom - (h - b.top - b.bottom) * (100 * e) / top; };
