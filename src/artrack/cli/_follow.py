@@ -16,9 +16,8 @@ import signal
 import sys
 from pathlib import Path
 
-import typer
 
-from ._options import INPUT, RUN, option
+from ._options import INPUT, RUN, option, parsed_by
 
 __all__ = ["follow_option", "idle_option", "fps_option", "crop_option", "parse_crop", "track_follow",
            "sensor_options_problem"]
@@ -47,17 +46,9 @@ def fps_option():
                        "single files; overrides an .npz's frame_time).")
 
 
-def _check_crop(value):
-    if value is not None:
-        try:
-            parse_crop(value)
-        except ValueError as exc:
-            raise typer.BadParameter(str(exc)) from None
-    return value
-
-
 def crop_option():
-    return option(None, "--crop", panel=INPUT, metavar="XMIN,XMAX,YMIN,YMAX,ZMIN,ZMAX", callback=_check_crop,
+    return option(None, "--crop", panel=INPUT, metavar="XMIN,XMAX,YMIN,YMAX,ZMIN,ZMAX",
+                  callback=parsed_by(parse_crop),
                   show_default="no crop",
                   help="With --points: keep only the points inside this box (metres, the clouds' own frame); the "
                        "others are dropped as each frame is read.")

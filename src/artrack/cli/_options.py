@@ -157,6 +157,20 @@ def items_of(info) -> Items | None:
     return getattr(info, "artrack_items", None)
 
 
+def parsed_by(parse, errors=(ValueError,)):
+    """A callback that checks an option's text with ``parse`` as it is parsed (from the flags or --config), so
+    that a bad value exits 2 naming the option before any work; the text itself is kept."""
+    def check(value):
+        if value is not None:
+            try:
+                parse(value)
+            except errors as exc:
+                raise typer.BadParameter(str(exc)) from None
+        return value
+
+    return check
+
+
 def choice_option(values, default, *decls: str, help: str, panel: str, **kw) -> typer.models.OptionInfo:  # noqa: A002
     """An option of one of ``values`` (a ``str`` annotation; a ``Literal`` annotation does the same natively).
 

@@ -14,7 +14,7 @@ from ._config import config_option, write_resolved_config
 from ._text import MESSAGE_LIMIT, PATH_LIMIT, console, markup_safe, safe
 from ._options import (INPUT, PARTICLE_ITEMS, PRIOR, PRIOR_ITEMS, RUN, SENSOR, STD_FACTOR_ITEMS, GroundTruth, Protocol,
                        Solver, argument, force_option, list_option, frames_option, ground_truth_option, gt_particles_option,
-                       option, out_option, particle_list_option, prior_list_option, quiet_option, scheduler_option,
+                       option, out_option, parsed_by, particle_list_option, prior_list_option, quiet_option, scheduler_option,
                        seed_option, sensor_seed_option, sim_points_option, std_factors_option, train_option,
                        trials_option, workers_option)
 from ..errors import ArgumentError
@@ -37,16 +37,11 @@ def _std_factors(text: str | None) -> tuple:
     return () if text is None else STD_FACTOR_ITEMS.parse(text, "--std-factors")
 
 
-def _check_occlusion(value):
-    """``--occlusion START:STOP``: checked before any work (exit 2 naming the option)."""
-    if value is not None:
-        from ..simulation.perturbations import parse_occlusion
+def _parse_occlusion(text: str):
+    """``--occlusion START:STOP`` (imported when used: ``artrack --help`` stays fast)."""
+    from ..simulation.perturbations import parse_occlusion
 
-        try:
-            parse_occlusion(value)
-        except ArgumentError as exc:
-            raise typer.BadParameter(str(exc)) from None
-    return value
+    return parse_occlusion(text)
 
 
 def _clips(bvh: list[str]) -> tuple:
@@ -120,7 +115,7 @@ def register(app: typer.Typer) -> None:
         depth_noise_factor: float = option(1.0, "--depth-noise-factor", min=0.0, max=100.0, panel=SENSOR,
                                            help="Factor on the simulated camera's depth noise (0: none)."),
         occlusion: str | None = option(None, "--occlusion", panel=SENSOR, metavar="START:STOP",
-                                       callback=_check_occlusion,
+                                       callback=parsed_by(_parse_occlusion, ArgumentError),
                                        help="Fractions of each clip during which an occluder hides the "
                                             "image-right half of the body, e.g. 0.3:0.7."),
         prior: str = prior_list_option(",".join(PAPER_PRIORS), "Priors to compare, comma-separated."),

@@ -176,14 +176,19 @@ def _clean(arr, where: str) -> np.ndarray:
     return a
 
 
+def _points_file_bytes(path: Path) -> bytes:
+    """A cloud file's bytes: a regular file only, never blocking, at most POINTS_MAX_BYTES (:mod:`._reading`)."""
+    try:
+        return read_input_bytes(path, "points", error=PointCloudError)
+    except OSError as exc:
+        raise PointCloudError(f"{path}: cannot read ({exc.strerror or exc})") from None
+
+
 # --------------------------------------------------------------------------- PLY
 def read_ply(path) -> np.ndarray:
     """The vertices (K, 3) of a PLY file (ASCII or binary), metres as stored."""
     path = Path(path)
-    try:  # a regular file only, never blocking, at most POINTS_MAX_BYTES (artrack.io._reading)
-        raw = read_input_bytes(path, "points", error=PointCloudError)
-    except OSError as exc:
-        raise PointCloudError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    raw = _points_file_bytes(path)
     fmt, elements, body = parse_ply_header(raw, str(path))
     if not elements or elements[0][0] != "vertex":
         raise PointCloudError(f"{path}: the first PLY element must be 'vertex'")
@@ -229,10 +234,7 @@ def write_ply(path, points, binary: bool = True) -> None:
 def read_pcd(path) -> np.ndarray:
     """The points (K, 3) of a PCD file (ASCII, binary or binary_compressed; :mod:`artrack.io.pcd`), NaNs dropped."""
     path = Path(path)
-    try:  # a regular file only, never blocking, at most POINTS_MAX_BYTES (artrack.io._reading)
-        raw = read_input_bytes(path, "points", error=PointCloudError)
-    except OSError as exc:
-        raise PointCloudError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    raw = _points_file_bytes(path)
     return _clean(parse_pcd(raw, str(path)), str(path))
 
 

@@ -65,6 +65,17 @@ def scaled(prior, scale):
     return b
 
 
+class WrapsBasePrior:
+    """The first-order interface of a prior with per-particle state around a first-order ``base`` prior
+    (:class:`~.state.dynamics.ConstantVelocityPrior`, :class:`~.state.limbscale.LimbScalePrior`): called
+    without its state, it is the base prior's own draw (zero velocity, every factor 1; no state kept)."""
+
+    def sample(self, theta_prev, rng: np.random.Generator, return_info: bool = False):
+        out = self.base.sample(theta_prev, rng)
+        self.last_info = getattr(self.base, "last_info", None)
+        return (out, self.last_info) if return_info else out
+
+
 class FirstOrderPrior:
     """The state-free half of the protocol for a first-order prior that draws its noise as
     ``std * standard_normal`` (the angular, projected, tangent and Brownian priors): no state, and the

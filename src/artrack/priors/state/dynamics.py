@@ -41,7 +41,7 @@ import numpy as np
 
 from ...core.humans import LIMB_GROUPS
 from ...core.skeleton import Skeleton
-from ..base import check_rng, check_state, check_theta_prev
+from ..base import WrapsBasePrior, check_rng, check_state, check_theta_prev
 from ...errors import ArgumentError
 
 __all__ = ["ConstantVelocityPrior", "DYNAMICS", "root_dofs", "velocity_scope_dofs", "velocity_step"]
@@ -72,7 +72,7 @@ def root_dofs(skeleton, up=(0.0, 1.0, 0.0), heading: bool | None = None) -> np.n
     return np.flatnonzero(on_root & ((kind == TRANSLATION) | about_up))
 
 
-class ConstantVelocityPrior:
+class ConstantVelocityPrior(WrapsBasePrior):
     """A prior with a damped per-particle velocity on the DoFs ``dofs``.
 
     Parameters
@@ -134,12 +134,6 @@ class ConstantVelocityPrior:
         theta = np.asarray(self.base.sample(self.predict_mean(th, v), rng), dtype=np.float64)
         self.last_info = getattr(self.base, "last_info", None)
         return (theta[0], v[0]) if single else (theta, v)
-
-    def sample(self, theta_prev, rng: np.random.Generator, return_info: bool = False):
-        """The first-order interface: one step with zero velocity (the base prior's draw)."""
-        out = self.base.sample(theta_prev, rng)
-        self.last_info = getattr(self.base, "last_info", None)
-        return (out, self.last_info) if return_info else out
 
     @property
     def state_dofs(self) -> np.ndarray:

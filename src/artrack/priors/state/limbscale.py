@@ -44,7 +44,7 @@ import copy
 import numpy as np
 
 from ...errors import ArgumentError
-from ..base import check_rng, check_state, check_theta_prev
+from ..base import WrapsBasePrior, check_rng, check_state, check_theta_prev
 
 __all__ = ["GROUPS", "LOW", "HIGH", "DRIFT", "VELOCITY_LOW", "LimbScalePrior",
            "variance_groups"]
@@ -83,7 +83,7 @@ def variance_groups(prior, groups=GROUPS) -> np.ndarray:
     return np.array([where[p] for p in points])
 
 
-class LimbScalePrior:
+class LimbScalePrior(WrapsBasePrior):
     """A base prior whose spread each particle scales per limb, the factors selected by the filter.
 
     Parameters
@@ -178,12 +178,6 @@ class LimbScalePrior:
             centre = vm.predict_mean(th, v)
         theta = self.draw(centre, np.exp(s[:, :self.n_groups]), rng)
         return (theta[0], st[0]) if single else (theta, st)
-
-    def sample(self, theta_prev, rng: np.random.Generator, return_info: bool = False):
-        """The first-order interface: the base prior's draw with every factor 1 (no state kept)."""
-        out = self.base.sample(theta_prev, rng)
-        self.last_info = getattr(self.base, "last_info", None)
-        return (out, self.last_info) if return_info else out
 
     @property
     def state_dofs(self) -> np.ndarray:
