@@ -11,8 +11,9 @@ and elbows bending the way they do) is fitted to the first frames both ways
 up by the start's own global anneal, ``restarts`` independent anneals a frame
 with the best kept (one anneal misses the body now and then), and the sense
 whose fits score better on average per point wins; a tie keeps "+". Upside
-down, the legs must fit the arms and the head the crotch: on simulated
-strangers the right sense scores about 0.1–0.9 log units a point better.
+down, the legs must fit the arms and the head the crotch, so the right sense
+scores better per point (tests/tracking/test_frames.py tracks a stranger in a
+camera's frame and in a Z-up frame).
 """
 
 from __future__ import annotations
