@@ -20,6 +20,12 @@ motion library of :mod:`artrack.priors.library.pooled`:
    Gaussian). A sensitivity run replaces the calibrated global factor c* by a factor f
    (every standard deviation × f / c*; the per-point corrections kept).
 
+4. **The default pipeline** (``SweepSpec(pipeline="default")``): ``artrack track`` takes its priors, trunk
+   prior and dynamics from the bundled two-regime library (:mod:`artrack.priors.library.regimes`), itself
+   learned on the shared clips; its held-out equivalent is :func:`train_regimes` (both regimes fitted and
+   calibrated on the same training clips as step 2, never the scored one). With the ablation "regimes"
+   the pooled library of step 2 stands in for it (:func:`library_kind`).
+
 The entry point is :func:`train` (clips -> library): the scored clip's motion never
 reaches it, and the sweep hands a run only the library and the clip's points, first
 pose and ground truth (for the score).
@@ -32,7 +38,7 @@ import numpy as np
 from ..errors import ArgumentError
 
 __all__ = ["training_clip", "training_set", "train", "make_prior", "calibrated_factor", "scaled_prior",
-           "bundled_library_for"]
+           "bundled_library_for", "library_kind", "train_regimes", "bundled_regimes_for", "train_for"]
 
 
 def training_clip(clip):
@@ -75,6 +81,40 @@ def bundled_library_for(scored: str):
         raise ArgumentError(f"the bundled prior library was learned on {scored!r} itself; the fair protocol "
                             f"needs other clips: add clips to the sweep or give --train CLIPS")
     return lib
+
+
+def library_kind(spec) -> str:
+    """Which held-out library a sweep's runs need: "regimes" (the default pipeline's two-regime library)
+    or "pooled" (the paper pipeline's, and the default pipeline's with the regimes ablated)."""
+    return "regimes" if spec.pipeline == "default" and spec.ablate != "regimes" else "pooled"
+
+
+def train_regimes(clips: list, *, seed: int = 0):
+    """The held-out two-regime library on ``clips`` (never the scored clip), calibrated as ``artrack learn
+    --regimes`` calibrates: :func:`~artrack.priors.library.regimes.fit_regimes`."""
+    from ..priors.library.regimes import fit_regimes
+
+    if not clips:
+        raise ArgumentError("the fair protocol needs at least one training clip")
+    return fit_regimes([training_clip(c) for c in clips], seed=int(seed))
+
+
+def bundled_regimes_for(scored: str):
+    """The bundled two-regime library, for a one-clip sweep without ``--train``; refused if it has seen
+    ``scored`` (its moving regime's provenance lists the recordings)."""
+    from ..priors.library.regimes import default_regimes
+
+    lib = default_regimes()
+    seen = {c.get("name") for c in lib.moving.provenance.get("clips", ())}
+    if scored in seen:
+        raise ArgumentError(f"the bundled regime library was learned on {scored!r} itself; the fair protocol "
+                            f"needs other clips: add clips to the sweep or give --train CLIPS")
+    return lib
+
+
+def train_for(kind: str, clips: list, *, seed: int = 0):
+    """:func:`train` ("pooled") or :func:`train_regimes` ("regimes") on ``clips``."""
+    return train_regimes(clips, seed=seed) if kind == "regimes" else train(clips, seed=seed)
 
 
 def calibrated_factor(library, prior: str) -> float:

@@ -1,10 +1,11 @@
-"""The study's figure: how much each spatial prior lowers the error against the angular prior, by regime.
+"""The study's figure: each spatial prior's gain over the angular prior, with its 95 % interval, by regime.
 
-Bars grouped by regime, one bar a spatial prior, one panel a particle count: the
-gain (E_angular − E_prior) / E_angular in percent, averaged over the clips (each
-clip counts once, whatever the size of its error; each scored by the fair
-protocol). Above zero the spatial prior helps, below it hurts — the same numbers
-as the study's "When do the spatial priors help?".
+One panel a particle count; bars grouped by sweep (pipeline and regime), one bar a
+spatial prior: the paired gain 1 − ΣE_prior / ΣE_angular in percent with its
+clustered-bootstrap interval (:mod:`artrack.experiments.verdicts`) — the same
+numbers as the study's ``verdicts.json`` and "When do the spatial priors help?".
+Above zero the spatial prior's error is lower; a bar whose interval crosses zero
+is no detectable difference.
 """
 
 from __future__ import annotations
@@ -14,50 +15,53 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..tracking.config import PRIOR_NAMES
 from .sweep import PRIOR_STYLE, _save
 from ._text import figure_text
 
 __all__ = ["study_figure", "write_study_figure"]
 
 
-def study_figure(summary: dict, path, title: str | None = None) -> Path:
-    """``summary``: ``{regime: {clip: {prior: {particles: {metric: (mean, sd, n)}}}}}``."""
-    regimes = list(summary)
-    counts = sorted({n for sr in summary.values() for sc in sr.values() for p in sc for n in sc[p]})
-    priors = [p for p in PRIOR_NAMES if p != "angular"
-              and any(p in sc for sr in summary.values() for sc in sr.values())]
-    fig = Figure(figsize=(max(6.0, 1.3 * len(regimes) * max(len(counts), 1)), 4.2))
+def study_figure(verdict_rows: list, path, title: str | None = None) -> Path:
+    """``verdict_rows``: :func:`artrack.experiments.verdicts.prior_verdicts` rows (the error's are drawn)."""
+    rows = [r for r in verdict_rows if r["metric"] == "error_m"]
+    groups = list(dict.fromkeys((r["pipeline"], r["ablate"], r["regime"]) for r in rows))
+    counts = sorted({r["particles"] for r in rows})
+    priors = [p for p in PRIOR_STYLE if p != "angular" and any(r["prior"] == p for r in rows)]
+    fig = Figure(figsize=(max(6.0, 0.7 * len(groups) * max(len(counts), 1)), 4.6))
     axes = fig.subplots(1, max(len(counts), 1), squeeze=False)[0]
     width = 0.8 / max(len(priors), 1)
-    x = np.arange(len(regimes))
+    x = np.arange(len(groups))
+    cell = {(r["pipeline"], r["ablate"], r["regime"], r["particles"], r["prior"]): r for r in rows}
     for ax, n in zip(axes, counts):
         for i, p in enumerate(priors):
-            vals = []
-            for r in regimes:
-                v = [1.0 - sc[p][n]["error_m"][0] / sc["angular"][n]["error_m"][0] for sc in summary[r].values()
-                     if p in sc and n in sc[p] and "angular" in sc and n in sc["angular"]]
-                vals.append(100.0 * float(np.mean(v)) if v else np.nan)
+            got = [cell.get(g + (n, p)) for g in groups]
+            val = np.array([100 * r["gain"] if r else np.nan for r in got])
+            lo = np.array([100 * r["ci_low"] if r else np.nan for r in got])
+            hi = np.array([100 * r["ci_high"] if r else np.nan for r in got])
+            err = np.vstack([np.nan_to_num(val - lo), np.nan_to_num(hi - val)])
             st = PRIOR_STYLE[p]
-            ax.bar(x + (i - (len(priors) - 1) / 2) * width, vals, width, color=st["color"], label=st["label"])
+            ax.bar(x + (i - (len(priors) - 1) / 2) * width, val, width, yerr=err, capsize=2, color=st["color"],
+                   label=st["label"])
         ax.set_xticks(x)
-        ax.set_xticklabels(regimes, rotation=30, ha="right")
+        ax.set_xticklabels([f"{'no ' + a if a else pl} {rg}" for pl, a, rg in groups], rotation=40, ha="right",
+                           fontsize=7)
         ax.axhline(0.0, color="black", linewidth=0.8)
-        ax.set_ylabel("Gain over the angular prior (%), mean over clips")
+        ax.set_ylabel("Gain over the angular prior (%), 95 % CI")
         ax.set_title(f"N = {n}")
         ax.grid(True, axis="y", alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
     fig.suptitle(figure_text(title, None) if title else
-                 "Fair comparison by regime: lower error than the angular prior (> 0) or higher (< 0)")
+                 "Fair comparison: lower error than the angular prior (> 0) or higher (< 0)")
     fig.tight_layout()
     return _save(fig, path)
 
 
 def write_study_figure(specs: dict, out) -> Path | None:
-    """``out/study.png`` from the regimes' run files (None while no regime has runs)."""
-    from ..experiments.study import study_summary
+    """``out/study.png`` from the sweeps' run files (None while no sweep has paired runs)."""
+    from ..experiments.study import study_rows
+    from ..experiments.verdicts import prior_verdicts
 
-    summary = study_summary(specs, out)
-    if not summary:
+    rows = prior_verdicts(study_rows(specs, out), seed=next(iter(specs.values())).seed, metrics=("error_m",))
+    if not rows:
         return None
-    return study_figure(summary, Path(out) / "study.png")
+    return study_figure(rows, Path(out) / "study.png")

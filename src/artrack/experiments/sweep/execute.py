@@ -91,10 +91,17 @@ def run_one(clip, key: RunKey, spec: SweepSpec, pseudo=None, track_fn: Callable 
     _warm_up(clip, spec, track_fn)
     seed = run_seed(spec.seed, key)
     target = clip if pseudo is None else replace(clip, truth=np.asarray(pseudo[0]))
-    prior = _prior_for(clip, key, spec, training)
-    extra = {} if prior is None else {"prior": prior}
-    res = track_fn(target, spec.track_config(key.prior, key.particles), seed,
-                   learn_from=None if pseudo is None else clip, **extra)
+    config = spec.track_config(key.prior, key.particles)
+    if spec.pipeline == "default":
+        if training is None:
+            raise SweepError(f"{key.label}: the fair protocol's prior library is missing")
+        # the held-out library as the default pipeline uses the bundled one: its regime chosen from the
+        # clouds, with its trunk prior, measured head and rays (config "auto"); dynamics the config's
+        res = track_fn(target, config, seed, library=training, dynamics=config.dynamics)
+    else:
+        prior = _prior_for(clip, key, spec, training)
+        extra = {} if prior is None else {"prior": prior}
+        res = track_fn(target, config, seed, learn_from=None if pseudo is None else clip, **extra)
     m = res.metrics
     row = {"clip": key.clip, "prior": key.prior, "particles": int(key.particles), "trial": int(key.trial),
            "seed": seed}
@@ -104,7 +111,15 @@ def run_one(clip, key: RunKey, spec: SweepSpec, pseudo=None, track_fn: Callable 
         from .. import fair
 
         row["protocol"] = spec.protocol
-        row["std_factor"] = float(key.factor or fair.calibrated_factor(training, key.prior))
+        lib = training
+        regime = (m.get("regime") or {}).get("regime")
+        if hasattr(training, "regime"):  # a RegimeLibrary: the factor of the regime the run chose
+            lib = training.regime(regime) if regime else training.moving
+        row["std_factor"] = float(key.factor or fair.calibrated_factor(lib, key.prior))
+    if spec.pipeline != "paper":  # the paper pipeline's rows keep their keys
+        row["pipeline"] = spec.pipeline
+        row["ablate"] = spec.ablate
+        row["motion_regime"] = regime  # the regime library's choice (moving, standing), None without one
     for c in METRICS:
         row[c] = float(m[c])
     for extra in ("frames", "tracked_frames", "truth_smoothness_m", "max_frame_error_m", "fps",
@@ -186,24 +201,40 @@ def _prepare(spec: SweepSpec, path: str | None):
     return prepare_clip(path, spec.frames, **spec.clip_options())
 
 
-def _train_fair(spec: SweepSpec, store, client, clips: dict, paths: dict, by_clip: dict, say) -> dict:
-    """``{clip: PriorLibrary}`` of the fair protocol for every clip with pending runs.
+def _train_fair(spec: SweepSpec, store, client, clips: dict, paths: dict, by_clip: dict, say,
+                shared_training=()) -> dict:
+    """``{clip: library}`` of the fair protocol for every clip with pending runs.
 
-    Read from ``<clip>/fair-library.json`` when a former call trained it, else trained on the cluster
-    (one task a scored clip) on the ``--train`` clips or the sweep's other clips — never the scored one —
-    or, for a single clip without ``--train``, the bundled library (if it has not seen that clip).
+    The library is a PriorLibrary, or for the default pipeline a RegimeLibrary
+    (:func:`artrack.experiments.fair.library_kind`). Read from ``<clip>/fair-library.json`` (or
+    ``fair-regimes.json``) when a former call trained it, or from one of the ``shared_training`` folders
+    (sweeps whose training is this one's: same clips, frames, frame step, seed and library kind — a study's
+    regimes that change only the sensor share it), else trained on the cluster (one task a scored
+    clip) on the ``--train`` clips or the sweep's other clips — never the scored one — or, for a single
+    clip without ``--train``, the bundled library (if it has not seen that clip).
     """
     from .. import fair
 
-    out, todo = {}, []
+    kind = fair.library_kind(spec)
+    which = {} if kind == "pooled" else {"kind": kind}  # the store's keyword, only where not its default
+    siblings = [RunStore(f) for f in shared_training]
+    out, todo, copied = {}, [], []
     for name, keys in by_clip.items():
         if not keys:
             continue
-        lib = store.load_training(name)
+        lib = store.load_training(name, **which)
+        for sib in siblings:
+            if lib is not None:
+                break
+            lib = sib.load_training(name, **which)
+            if lib is not None:
+                copied.append(name)
         if lib is not None:
             out[name] = lib
         else:
             todo.append(name)
+    for name in copied:
+        store.save_training(name, out[name], **which)
     if not todo:
         return out
     if spec.train:
@@ -219,16 +250,17 @@ def _train_fair(spec: SweepSpec, store, client, clips: dict, paths: dict, by_cli
         train_clips = fair.training_set(name, pool)
         if not train_clips and not spec.train and len(pool) == 1:
             say(f"{name}: the bundled prior library (one clip, no --train)")
-            out[name] = fair.bundled_library_for(name)
+            out[name] = fair.bundled_regimes_for(name) if kind == "regimes" else fair.bundled_library_for(name)
             continue
         if not train_clips:
             raise SweepError(f"{name}: no clip to train on other than itself; give --train clips")
-        say(f"{name}: learning and calibrating the priors on {', '.join(c.name for c in train_clips)} …")
-        futures[name] = client.submit(fair.train, train_clips, seed=spec.seed, pure=False, priority=20)
+        what = "the regime library" if kind == "regimes" else "the priors"
+        say(f"{name}: learning and calibrating {what} on {', '.join(c.name for c in train_clips)} …")
+        futures[name] = client.submit(fair.train_for, kind, train_clips, seed=spec.seed, pure=False, priority=20)
     for name, f in futures.items():
         out[name] = f.result()
     for name in todo:
-        store.save_training(name, out[name])
+        store.save_training(name, out[name], **which)
     return out
 
 
@@ -244,7 +276,7 @@ def _clip_info(clip, spec: SweepSpec, path) -> dict:
 def run_sweep(spec: SweepSpec, out, *, scheduler: str | None = None, n_workers: int | None = None,
               limit: int | None = None, progress: Callable | None = None, track_fn: Callable | None = None,
               merge_every: int = 10, on_status: Callable | None = None, adopt: bool = False,
-              timeout: float = 30.0) -> SweepOutcome:
+              timeout: float = 30.0, shared_training=()) -> SweepOutcome:
     """Run what is not done yet of ``spec``'s grid into ``out``; write ``results.csv`` and ``report.md``.
 
     Parameters
@@ -260,6 +292,8 @@ def run_sweep(spec: SweepSpec, out, *, scheduler: str | None = None, n_workers: 
     on_status : ``on_status(message)`` for stage messages (preparing a clip …)
     adopt : accept a folder with run files but no ``sweep.json`` (keeping the runs sealed with these settings)
     timeout : seconds to connect to ``scheduler`` and get its handshake
+    shared_training : sweep folders whose fair-protocol libraries this sweep may take instead of training
+        its own (the caller vouches that their training is this sweep's: :func:`artrack.experiments.study`)
 
     A ``KeyboardInterrupt`` cancels the runs in flight, keeps every finished
     run file, rewrites the CSV and report from them, and is raised again.
@@ -272,11 +306,11 @@ def run_sweep(spec: SweepSpec, out, *, scheduler: str | None = None, n_workers: 
     claim_sweep_folder(out, spec.clip_names)  # the manifest first, then the files it lists
     with SweepLock(out):  # one sweep a folder at a time
         return _run_sweep(spec, out, scheduler, n_workers, limit, progress, track_fn, merge_every, on_status,
-                          adopt, timeout)
+                          adopt, timeout, shared_training)
 
 
 def _run_sweep(spec, out, scheduler, n_workers, limit, progress, track_fn, merge_every, on_status, adopt,
-               timeout) -> SweepOutcome:
+               timeout, shared_training=()) -> SweepOutcome:
     t_start = time.perf_counter()
     say = on_status or (lambda msg: None)
     store = RunStore(out)
@@ -300,7 +334,7 @@ def _run_sweep(spec, out, scheduler, n_workers, limit, progress, track_fn, merge
         progress(0, len(pending), None)
     if pending:
         _execute(spec, fingerprint, store, by_clip, paths, pending, scheduler, n_workers, progress, track_fn,
-                 merge_every, say, outcome, timeout)
+                 merge_every, say, outcome, timeout, shared_training)
     rows = write_outputs(spec, store.out)
     # the sensitivity runs are not among the report's rows: count them from their files
     outcome.done = len(rows) + sum(store.done(k) for k in keys if k.factor)
@@ -313,7 +347,7 @@ MAX_RESUBMITS = 3
 
 
 def _execute(spec, fingerprint, store, by_clip, paths, pending, scheduler, n_workers, progress, track_fn,
-             merge_every, say, outcome, timeout=30.0):
+             merge_every, say, outcome, timeout=30.0, shared_training=()):
     from distributed import as_completed
     from distributed.client import CancelledError
 
@@ -335,7 +369,7 @@ def _execute(spec, fingerprint, store, by_clip, paths, pending, scheduler, n_wor
                 info.update(_clip_info(clip, spec, paths[clip_name_]))
                 store.save_clip_info(clip_name_, info)
                 clips[clip_name_] = clip
-            training = (_train_fair(spec, store, client, clips, paths, by_clip, say)
+            training = (_train_fair(spec, store, client, clips, paths, by_clip, say, shared_training)
                         if spec.protocol == "fair" else {})
             inputs = {}  # clip -> [clip future, pseudo-truth future or None]
             attempts = {}  # RunKey or ("gt", clip) -> times submitted again

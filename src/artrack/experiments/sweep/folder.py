@@ -36,9 +36,9 @@ __all__ = ["SWEEP_FILES", "CLIP_FILES", "STUDY_FILES", "sweep_writes", "is_sweep
 SWEEP_FILES = ("sweep.json", "results.csv", "report.md", "config.toml", ".sweep.lock", "runs/")
 #: what a sweep writes in ``<clip>/`` for each of its clips
 CLIP_FILES = ("fig4.png", "error_vs_time.png", "sensitivity.png", "clip.json", "fair-library.json",
-              "pseudo_truth.npy")
+              "fair-regimes.json", "pseudo_truth.npy")
 #: what a study writes at the top of its folder, beside one sweep folder a regime
-STUDY_FILES = ("study.md", "study.png", "config.toml")
+STUDY_FILES = ("study.md", "study.png", "verdicts.json", "config.toml")
 
 
 def sweep_writes(clip_names) -> list[str]:

@@ -140,7 +140,15 @@ def _protocol_text(spec: SweepSpec) -> str:
     return (f"**Protocol: fair** — each prior from a prior library learned on {where}: variances pooled there "
             f"and calibrated there (a global std factor and per-point corrections, "
             f"artrack.priors.library.calibration); the scored clip gives only its first pose and, as ground "
-            f"truth, the score.")
+            f"truth, the score." + _pipeline_text(spec))
+
+
+def _pipeline_text(spec: SweepSpec) -> str:
+    if spec.pipeline == "paper":
+        return " Tracker: the paper's filter (one layer, no body-part recovery)."
+    text = (" Tracker: **the default pipeline** (artrack track's: annealed layers, body-part recovery, the "
+            "trunk prior, the measured head, the rays), its two-regime library learned on the same clips")
+    return text + (f", with **the {spec.ablate} switched off**." if spec.ablate else ".")
 
 
 def _regime_lines(spec: SweepSpec) -> list:

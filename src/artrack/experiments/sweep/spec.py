@@ -23,6 +23,11 @@ CSV_COLUMNS = ("clip", "prior", "particles", "trial", "seed", "error_m", "smooth
 GROUND_TRUTHS = ("recorded", "pf")
 PROTOCOLS = ("paper", "fair")
 PAPER_PARTICLES = (25, 50, 100, 250, 500, 1000, 1500)
+#: the tracker a sweep runs: "paper" (the paper's filter, :meth:`TrackConfig.paper`) or "default"
+#: (``artrack track``'s, :meth:`TrackConfig.default`, with a held-out regime library)
+PIPELINES = ("paper", "default")
+#: the parts of the default pipeline an ablation switches off, one at a time (:meth:`SweepSpec.track_config`)
+ABLATIONS = ("recovery", "layers", "trunk", "regimes", "head", "velocity")
 FINGERPRINT_VERSION = 1
 
 def _file_sha256(path: str) -> str:
@@ -73,6 +78,9 @@ class SweepSpec:
     frame_step: int = 1
     depth_noise: float = 1.0
     occlusion: tuple | None = None
+    # the tracker (PIPELINES) and one part of the default pipeline switched off (ABLATIONS, or None)
+    pipeline: str = "paper"
+    ablate: str | None = None
 
     def __post_init__(self):
         clips = tuple(None if c is None else str(Path(c).expanduser().resolve()) for c in self.clips)
@@ -133,6 +141,17 @@ class SweepSpec:
             raise SweepError(f"frame step must be a positive integer, got {short(self.frame_step)}")
         if not (np.isfinite(self.depth_noise) and self.depth_noise >= 0):
             raise SweepError(f"depth noise factor must be >= 0, got {short(self.depth_noise)}")
+        if self.pipeline not in PIPELINES:
+            raise SweepError(f"pipeline must be one of {', '.join(PIPELINES)}, got {short(self.pipeline)}")
+        if self.ablate is not None and self.ablate not in ABLATIONS:
+            raise SweepError(f"ablate must be one of {', '.join(ABLATIONS)}, got {short(self.ablate)}")
+        if self.ablate is not None and self.pipeline != "default":
+            raise SweepError("an ablation switches off a part of the default pipeline (pipeline='default')")
+        if self.pipeline == "default" and self.protocol != "fair":
+            raise SweepError("the default pipeline is compared with the fair protocol only (its prior library "
+                             "is trained without the scored clip): give protocol='fair'")
+        if self.pipeline == "default" and factors:
+            raise SweepError("std factors (sensitivity runs) are for the paper pipeline's priors")
         from ...simulation.perturbations import parse_occlusion
 
         object.__setattr__(self, "occlusion", parse_occlusion(self.occlusion))
@@ -168,8 +187,20 @@ class SweepSpec:
         return "lm" if self.protocol == "paper" else None
 
     def track_config(self, prior: str, particles: int) -> TrackConfig:
-        return TrackConfig.paper(prior=prior, particles=int(particles), solver=self.run_solver,
-                                 resampling=self.resampling, ess_threshold=self.ess_threshold, estimator=self.estimator)
+        """The settings of a run: the paper's filter, or the default pipeline with :attr:`ablate`'s part off.
+
+        The ablations: "recovery" (no body-part recovery), "layers" (one layer), "trunk" (no trunk prior),
+        "head" (the joint's head, not measured), "velocity" (the random walk wherever the default pipeline
+        would use the constant velocity); "regimes" changes the prior source, not the settings (the pooled
+        library's single prior instead of the regime library's: :func:`artrack.experiments.fair.library_kind`).
+        """
+        common = dict(prior=prior, particles=int(particles), resampling=self.resampling,
+                      ess_threshold=self.ess_threshold, estimator=self.estimator)
+        if self.pipeline == "paper":
+            return TrackConfig.paper(solver=self.run_solver, **common)
+        off = {"recovery": {"recovery": False}, "layers": {"layers": 1}, "trunk": {"trunk": "off"},
+               "head": {"head": "joint"}, "velocity": {"dynamics": "random-walk"}}.get(self.ablate, {})
+        return TrackConfig.default(solver=self.solver or TrackConfig.solver, **common, **off)
 
     def clip_options(self) -> dict:
         """The keywords of :func:`artrack.tracking.run.prepare_clip` this sweep films its clips with."""
@@ -177,7 +208,10 @@ class SweepSpec:
                 "depth_noise": self.depth_noise, "occlusion": self.occlusion}
 
     def gt_config(self) -> TrackConfig:
-        return self.track_config("projected", self.gt_particles)
+        """The pseudo-ground-truth filter's settings: the paper's filter, whatever the pipeline."""
+        return TrackConfig.paper(prior="projected", particles=int(self.gt_particles), solver=self.run_solver,
+                                 resampling=self.resampling, ess_threshold=self.ess_threshold,
+                                 estimator=self.estimator)
 
     def fingerprint(self) -> dict:
         """Every setting a result depends on, except the grid (which may grow between reruns)."""
@@ -206,12 +240,20 @@ class SweepSpec:
                 # one clip, no --train: the bundled library (its file's hash)
                 from ...priors.library.pooled import DEFAULT_LIBRARY_PATH
                 out["library"] = _file_sha256(str(DEFAULT_LIBRARY_PATH))
+                if self.pipeline == "default":
+                    from ...priors.library.regimes import DEFAULT_REGIMES_PATH
+
+                    out["regimes_library"] = _file_sha256(str(DEFAULT_REGIMES_PATH))
         if self.frame_step != 1:
             out["frame_step"] = self.frame_step
         if self.depth_noise != 1.0:
             out["depth_noise"] = self.depth_noise
         if self.occlusion is not None:
             out["occlusion"] = list(self.occlusion)
+        if self.pipeline != "paper":
+            out["pipeline"] = self.pipeline
+        if self.ablate is not None:
+            out["ablate"] = self.ablate
         return out
 
 

@@ -155,25 +155,34 @@ class RunStore:
     def save_clip_info(self, clip: str, info: dict) -> None:
         _atomic_write(self.clip_dir(clip) / "clip.json", _dumps(info))
 
-    def library_path(self, clip: str) -> Path:
-        """The fair protocol's prior library for scored ``clip`` (trained without it)."""
-        return self.clip_dir(clip) / "fair-library.json"
+    def library_path(self, clip: str, kind: str = "pooled") -> Path:
+        """The fair protocol's prior library for scored ``clip`` (trained without it): the pooled one
+        (``fair-library.json``) or the default pipeline's two-regime one (``fair-regimes.json``)."""
+        return self.clip_dir(clip) / ("fair-regimes.json" if kind == "regimes" else "fair-library.json")
 
-    def load_training(self, clip: str):
-        """The fair protocol's library of ``clip`` (a PriorLibrary), or None when not trained yet."""
+    def load_training(self, clip: str, kind: str = "pooled"):
+        """The fair protocol's library of ``clip`` (a PriorLibrary, or a RegimeLibrary for ``kind``
+        "regimes"), or None when not trained yet."""
         from ...errors import LibraryError
-        from ...priors.library.pooled import load_library
+        from ...priors.library.files import load_prior_library
+        from ...priors.library.pooled import PriorLibrary, load_library
+        from ...priors.library.regimes import RegimeLibrary
 
+        path = self.library_path(clip, kind)
         try:
-            return load_library(self.library_path(clip)) if self.library_path(clip).exists() else None
+            if not path.exists():
+                return None
+            lib = load_prior_library(path) if kind == "regimes" else load_library(path)
         except LibraryError:
             return None  # a torn or foreign file: trained again
+        return lib if isinstance(lib, RegimeLibrary if kind == "regimes" else PriorLibrary) else None
 
-    def save_training(self, clip: str, library) -> None:
+    def save_training(self, clip: str, library, kind: str = "pooled") -> None:
         from ...priors.library.pooled import save_library
+        from ...priors.library.regimes import save_regimes
 
         self.clip_dir(clip).mkdir(parents=True, exist_ok=True)
-        save_library(library, self.library_path(clip))
+        (save_regimes if kind == "regimes" else save_library)(library, self.library_path(clip, kind))
 
     def pseudo_truth_path(self, clip: str) -> Path:
         return self.clip_dir(clip) / "pseudo_truth.npy"
