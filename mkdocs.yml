@@ -51,11 +51,13 @@ nav:
   - Home: index.md
   - User guide:
       - Tracking from point clouds alone: strangers.md
+      - Several people in the clouds: people.md
       - BVH files from any exporter: bvh-exporters.md
   - Measurements:
       - The paper's comparison: paper-reproduction.md
       - The fair protocol: fair-protocol.md
-      - The study by regime: study-regimes.md
+      - Do the spatial priors help?: study-priors.md
+      - The study by regime (earlier): study-regimes.md
       - The motion library: priors-library.md
       - artrack track's filter: tracker-defaults.md
       - The walks: walks.md

@@ -333,3 +333,15 @@ def test_out_of_range_config_values_are_refused_naming_the_key(tmp_path, clip_by
     assert r.exit_code == 2, r.output
     assert r.output.startswith("error: ") and "c.toml" in r.output and key in r.output
     assert "diffusion" not in r.output and not out.exists()
+
+
+def test_artracks_own_warnings_print_as_one_warning_line_without_the_source(capsys):
+    import warnings
+
+    from artrack.cli._common import user_errors
+    from artrack.tracking.clip import OutOfViewWarning
+
+    with user_errors():
+        warnings.warn("the subject leaves the view in 3 frames", OutOfViewWarning)
+    err = capsys.readouterr().err
+    assert err.strip() == "warning: the subject leaves the view in 3 frames"

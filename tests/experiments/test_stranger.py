@@ -152,7 +152,11 @@ def test_tracker_from_points_builds_the_filter_from_the_clouds_alone():
                                                 camera_centre=s["camera_centre"], init_frames=2,
                                                 init_options=cheap)
     assert tracker.model is init.model and tracker.n_particles == 60
-    np.testing.assert_allclose(tracker.particles, np.repeat(init.theta0[None], 60, axis=0))
+    # the filter's particles at the start's pose; where the start kept both front/back senses, half at each
+    other = init.theta0 if init.theta0_other is None else init.theta0_other
+    np.testing.assert_allclose(tracker.particles[:30], np.repeat(init.theta0[None], 30, axis=0))
+    np.testing.assert_allclose(tracker.particles[30:], np.repeat(init.model.clip(other[None]), 30, axis=0))
+    assert (init.theta0_other is None) == (init.diagnostics["sense"]["sense"] == "decided")
     # the bundled regimes' standing one (per-limb spread), not a recording's prior; the config's settings
     assert type(tracker.prior).__name__ == "LimbScalePrior"
     assert tracker.anneal.layers == 3 and tracker.recovery is not None

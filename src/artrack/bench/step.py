@@ -23,6 +23,15 @@ A third case, ``user``, is ``artrack track CLIP.bvh``'s filter on the first clip
 particles, annealed layers, the body-part recovery and the likelihood's depth noise along the rays
 (the camera's κ; ``user_no_rays_ms`` without it), the prior still learned from the clip so that only the
 filter differs. Its time a frame is the median over the steps.
+
+Every time of the default pipeline is also given as a ratio to the paper's step measured in the same run
+(``_x``: the machine's absolute times swing with its load, the ratios much less): the whole frame
+(``large_cloud_x``, ``user_x``), each stage of it (``large_cloud_stage_<stage>_x``, ``user_stage_<stage>_x``:
+the prior's prediction, each annealed layer and its likelihood, the final weighing, the recovery, the
+estimate, the resampling and, for the large cloud, the downsampling; :meth:`artrack.filter.Tracker._timings`),
+and a curve of the large cloud's frame against the points kept (``curve_points_<K>_x``, the fused cloud
+subsampled to K points, the default particles) and against the particles (``curve_particles_<N>_x``, the
+cloud downsampled as above).
 """
 
 from __future__ import annotations
@@ -65,12 +74,21 @@ def run() -> dict:
     for stage in ("predict", "weigh", "estimate", "resample"):
         out[f"{stage}_ms"] = round(1e3 * float(np.median([r.timings[stage] for r in records])), 3)
     out["mean_ess"] = round(float(np.mean([r.ess for r in records])), 1)
-    out.update({f"large_cloud_{k}": v for k, v in _large_cloud(path, clip).items()})
-    out.update({f"user_{k}": v for k, v in _user(clip, prior).items()})
+    out.update({f"large_cloud_{k}": v for k, v in _large_cloud(path, clip, ms).items()})
+    out.update({f"user_{k}": v for k, v in _user(clip, prior, ms).items()})
     return out
 
 
-def _user(clip, prior) -> dict:
+def _stage_ratios(records, paper_ms: float) -> dict:
+    """``stage_<name>_x``: the median of each stage of ``records`` (dicts of seconds) over ``paper_ms``."""
+    out = {}
+    for k in records[0]:
+        if k != "total":
+            out[f"stage_{k}_x"] = round(1e3 * float(np.median([r[k] for r in records])) / paper_ms, 4)
+    return out
+
+
+def _user(clip, prior, paper_ms: float) -> dict:
     """``artrack track``'s step: 3 layers, the recovery, the rays and the bundled library's trunk prior
     (``ms``); without the rays (``no_rays_ms``); without the trunk prior (``no_trunk_ms``)."""
     from ..tracking.config import DEFAULT_PARTICLES, user_config
@@ -93,8 +111,11 @@ def _user(clip, prior) -> dict:
 
         tracker().step(clip.points[1])  # warm-up: compiles the kernels
         tr = tracker()
-        total = [tr.step(clip.points[t]).timings["total"] for t in range(1, clip.n_frames)]
-        out[name] = round(1e3 * float(np.median(total)), 2)
+        records = [tr.step(clip.points[t]).timings for t in range(1, clip.n_frames)]
+        out[name] = round(1e3 * float(np.median([r["total"] for r in records])), 2)
+        if name == "ms":
+            out["x"] = round(out[name] / paper_ms, 3)
+            out.update(_stage_ratios(records, paper_ms))
     out["depth_noise_per_m"] = clip.camera.depth_noise
     return {"particles": DEFAULT_PARTICLES, "layers": config.layers, "recovery": config.recovery,
             "trunk_prior": trunk is not None, **out}
@@ -102,9 +123,13 @@ def _user(clip, prior) -> dict:
 
 LARGE_POINTS = 16000
 LARGE_STEPS = 10
+#: the curve's points kept a frame and particles, and the steps timed at each
+CURVE_POINTS = (250, 500, 1000, 2000, 4000)
+CURVE_PARTICLES = (100, 250, 500, 1000)
+CURVE_STEPS = 4
 
 
-def _large_cloud(path, clip) -> dict:
+def _large_cloud(path, clip, paper_ms: float) -> dict:
     import time
 
     from ..tracking.config import DEFAULT_PARTICLES, TrackConfig, user_config
@@ -119,8 +144,8 @@ def _large_cloud(path, clip) -> dict:
     lik = HalfCylinderLikelihood(clip.model, None, sigma=0.10, tau=0.25, skin="full")
     user = user_config(particles=DEFAULT_PARTICLES)
 
-    def tracker(plain):
-        config = TrackConfig.paper(particles=DEFAULT_PARTICLES) if plain else user
+    def tracker(plain, particles=DEFAULT_PARTICLES):
+        config = TrackConfig.paper(particles=particles) if plain else user_config(particles=particles)
         return make_tracker(clip.model, prior, lik, config, np.random.default_rng(0), clip.theta[0],
                             clip.frame_time)
 
@@ -128,14 +153,43 @@ def _large_cloud(path, clip) -> dict:
     for plain in (False, True):
         tracker(plain).step(voxel_downsample(s["clouds"][1], DEFAULT_MAX_POINTS))  # warm-up
         tr = tracker(plain)
-        times, kept = [], []
+        times, kept, records = [], [], []
         for P in s["clouds"][1:]:
             t0 = time.perf_counter()
             small = voxel_downsample(P, DEFAULT_MAX_POINTS)
-            tr.step(small)
+            t1 = time.perf_counter()
+            est = tr.step(small)
             times.append(time.perf_counter() - t0)
             kept.append(len(small))
+            records.append({"downsample": t1 - t0, **est.timings})
         out["plain_ms" if plain else "ms"] = round(1e3 * float(np.median(times)), 2)
+        if not plain:
+            stages = _stage_ratios(records, paper_ms)
+    out["x"] = round(out["ms"] / paper_ms, 3)
+    out["plain_x"] = round(out["plain_ms"] / paper_ms, 3)
+    out.update(stages)
+    out.update(_curves(s["clouds"][1:], tracker, voxel_downsample, DEFAULT_MAX_POINTS, paper_ms))
     return {"input_points": int(np.median([len(P) for P in s["clouds"][1:]])), "kept_points": int(np.median(kept)),
             "particles": DEFAULT_PARTICLES, "skin": "full", "layers": user.layers, "recovery": user.recovery,
             **out, "fps": round(1e3 / out["ms"], 1)}
+
+
+def _curves(clouds, tracker, downsample, max_points: int, paper_ms: float) -> dict:
+    """The default pipeline's frame (median of :data:`CURVE_STEPS` steps, after one warm-up step) over
+    ``paper_ms``: against the points (each fused cloud subsampled at random to K points, a fixed seed) and
+    against the particles (the clouds downsampled to ``max_points``)."""
+    rng = np.random.default_rng(0)
+    frames = clouds[:CURVE_STEPS + 1]
+
+    def timed(tr, pts):
+        tr.step(pts[0])
+        return float(np.median([tr.step(P).timings["total"] for P in pts[1:]]))
+
+    out = {}
+    for k in CURVE_POINTS:
+        pts = [P[rng.choice(len(P), size=min(k, len(P)), replace=False)] for P in frames]
+        out[f"curve_points_{k}_x"] = round(1e3 * timed(tracker(False), pts) / paper_ms, 3)
+    small = [downsample(P, max_points) for P in frames]
+    for n in CURVE_PARTICLES:
+        out[f"curve_particles_{n}_x"] = round(1e3 * timed(tracker(False, n), small) / paper_ms, 3)
+    return out

@@ -37,6 +37,8 @@ def check_clip(clip) -> None:
                             f"got {ft!r}")
     import numpy as np
 
+    if clip.camera_centre is None and getattr(clip, "skin", "half") == "full":
+        return  # the fused clouds of several cameras: no single camera centre
     c = np.asarray(clip.camera_centre, dtype=float).reshape(-1)
     if c.shape != (3,) or not np.all(np.isfinite(c)):
         raise ArgumentError(f"{clip.source or clip.name}: the camera centre must be 3 finite numbers, got "

@@ -30,7 +30,8 @@ def user_errors():
     Bad input is an :class:`~artrack.errors.ArtrackError` (and any other
     ``ValueError``), an ``OSError`` (a missing or unreadable file) or a
     ``KeyError`` (an unknown name). A :class:`~artrack.errors.BVHWarning` (a
-    file's problem, not the code's) prints as a ``warning: FILE:LINE: ...`` line.
+    file's problem, not the code's) prints as a ``warning: FILE:LINE: ...`` line, and every other warning
+    of artrack's own (a lost track, a subject out of view) as ``warning: ...``, without the source line.
     Both are printed through :func:`~artrack.cli._text.safe`: the names and paths they carry cannot
     drive the terminal, and the line stays one line of at most ``MESSAGE_LIMIT`` characters.
     """
@@ -41,9 +42,9 @@ def user_errors():
     original = warnings.showwarning
 
     def show(message, category, filename, lineno, file=None, line=None):
-        if issubclass(category, BVHWarning):  # the file's problem, not the code's: no source line
+        if issubclass(category, BVHWarning) or _ours(category):  # told to the user: no source line
             typer.secho(f"warning: {safe(message, MESSAGE_LIMIT)}", fg=typer.colors.YELLOW, err=True)
-        else:  # the code's warning, with its source line; its text may still carry a name from a file
+        else:  # a library's warning, with its source line; its text may still carry a name from a file
             original(safe(message, MESSAGE_LIMIT), category, filename, lineno, file, line)
 
     try:
@@ -56,6 +57,12 @@ def user_errors():
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         typer.secho(f"error: {one_line(msg)}", fg=typer.colors.RED, err=True)
         raise typer.Exit(2) from None
+
+
+def _ours(category) -> bool:
+    """Whether a warning's class is artrack's own (a lost track, a subject out of view or out of a sensor's
+    range, a frame skipped): a message for the user, printed without the source line that raised it."""
+    return getattr(category, "__module__", "").split(".")[0] == "artrack"
 
 
 def one_line(message) -> str:

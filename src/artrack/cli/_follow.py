@@ -135,7 +135,7 @@ def _progress(quiet: bool):
 
 
 def track_follow(points: Path, out: Path, config, seed: int, *, skin, up, max_points, depth_noise, frames, idle,
-                 fps, crop, quiet: bool):
+                 fps, crop, quiet: bool, person="largest"):
     """``artrack track --points DIR --follow``: follow, save as it goes and at the end; returns the result."""
     from ..io.pointclouds import frame_time_of
     from ..io.rundir import save_run
@@ -155,7 +155,7 @@ def track_follow(points: Path, out: Path, config, seed: int, *, skin, up, max_po
         result, _ = follow_folder(points, config=config, seed=seed, skin=skin, up=up, max_points=max_points,
                                   frame_time=frame_time_of(fps), crop=None if crop is None else parse_crop(crop),
                                   depth_noise=depth_noise, idle=idle, max_frames=frames, stop=interrupts,
-                                  progress=_progress(quiet), save=save, name=Path(str(points)).name)
+                                  progress=_progress(quiet), save=save, name=Path(str(points)).name, person=person)
     if not quiet:
         f = result.metrics["follow"]
         sys.stderr.write(("\n" if sys.stderr.isatty() else "") + f"ended ({f['stopped']}): {f['frames_tracked']} "

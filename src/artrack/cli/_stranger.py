@@ -32,7 +32,7 @@ def camera_centre_of(seq):
 
 def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_points, up, out: Path,
                    quiet: bool, progress_factory, *, fit_from=None, depth_noise: float | None = None, crop=None,
-                   fps: float | None = None):
+                   fps: float | None = None, person="largest"):
     """Load, initialise, track and save; returns the result (its metrics hold the initialisation).
 
     The prior is ``config``'s (by default the bundled two regimes, standing or moving, chosen from the
@@ -70,7 +70,7 @@ def track_stranger(points_path: Path, frames, config, seed: int, skin: str, max_
                                               truth=truth, name=name, source=str(points_path),
                                               frame_time=seq.frame_time, learn_from=learn_from, progress=bar,
                                               depth_noise=sequence_depth_noise(seq) if depth_noise is None
-                                              else depth_noise)
+                                              else depth_noise, person=person)
     from ._config import config_extras
     save_run(out, result, clip, extras=config_extras())
     err = console(stderr=True)

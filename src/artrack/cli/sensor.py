@@ -10,8 +10,27 @@ from . import _checks
 from ._common import read_motion, user_errors
 from ._text import PATH_LIMIT, safe
 from ._options import (INPUT, MAX_FRAMES, SENSOR, Subsample, argument, force_option, frames_option, joint_map_option,
-                       option, out_option, scale_units_option, sensor_seed_option, sim_points_option)
+                       option, out_option, parsed_by, scale_units_option, sensor_seed_option, sim_points_option)
 from ..errors import ArgumentError
+from ..simulation.rig import MAX_CAMERAS, check_cameras
+
+
+def cameras_option():
+    """``--cameras auto|N``: how many simulated cameras film a BVH clip (:func:`artrack.simulation.rig.place_cameras`;
+    the Python API's ``cameras=``, default "auto"); checked as it is parsed, naming the option."""
+    return option("auto", "--cameras", panel=SENSOR, metavar="auto|N",
+                  callback=parsed_by(check_cameras, errors=(ArgumentError,)),
+                  help="Simulated cameras: auto (one when it sees the whole motion within a depth camera's "
+                       f"4.5 m range, else as many along the path as it needs, their clouds fused) or N (1 to "
+                       f"{MAX_CAMERAS}).")
+
+
+def say_cameras(placement) -> None:
+    """One line a simulated camera: where it stands and how far it is from the subject."""
+    from ..simulation.rig import describe_cameras
+
+    for line in describe_cameras(placement or {}):
+        typer.echo(line)
 
 
 def _setup(bvh: Path, joint_map: Path | None = None, scale_units: str | None = None):
@@ -38,22 +57,30 @@ def simulate(bvh: Path = argument(..., help="Motion-capture clip (BVH)."),
                                              "voxel (voxel centroids)."),
              out: Path = out_option(..., "Output .npz (written whole or not at all)."),
              sensor_seed: int = sensor_seed_option("Seed of the simulated camera (the output depends only on it)."),
+             cameras: str = cameras_option(),
              force: bool = force_option()):
-    """Simulate the stereo camera's point clouds of a recording and write them as .npz."""
+    """Simulate the stereo camera's point clouds of a recording and write them as .npz (several cameras' clouds
+    fused, with no single camera, where one cannot film the whole motion)."""
     with user_errors():
         from ..io import save_npz
-        from ..simulation.sensor import simulate_sequence
+        from ..simulation.rig import film, place_cameras
 
         from ..io.outputs import TAG, inputs_of
 
         _checks.check_npz_out(out, inputs_of(**{"the clip": bvh, "--joint-map": joint_map}))
         _checks.check_track_memory(1, sim_points, frames if frames is not None else _checks.bvh_frames(bvh), force)
-        motion, model, truth, camera = _setup(bvh, joint_map, scale_units)
+        motion, model, truth, _ = _setup(bvh, joint_map, scale_units)
         T = len(truth) if frames is None else min(frames, len(truth))
-        clouds = simulate_sequence(model, None, camera, sensor_seed, sim_points, positions=truth[:T], method=method)
-        save_npz(out, clouds, camera=camera, truth=truth[:T], truth_names=model.joint_names,
-                 frame_time=motion.frame_time, source=str(bvh), seed=sensor_seed, generator=TAG)
+        rig, placement = place_cameras(truth[:T], model.joint_names, cameras=check_cameras(cameras))
+        within = placement["sensor_range_m"] if placement["range_limited"] else None
+        clouds = film(model, truth[:T], rig, sensor_seed, sim_points, within=within, method=method)
+        # several cameras: no single camera centre (a reader takes the full skin); where they stand in meta
+        extra = {} if len(rig) == 1 else {"camera_placement": placement, "cameras": [c.to_dict() for c in rig]}
+        save_npz(out, clouds, camera=rig[0] if len(rig) == 1 else None, truth=truth[:T],
+                 truth_names=model.joint_names, frame_time=motion.frame_time, source=str(bvh), seed=sensor_seed,
+                 generator=TAG, **extra)
         typer.echo(f"wrote {T} frames, {sum(len(c) for c in clouds)} points, to {safe(out, PATH_LIMIT)}")
+        say_cameras(placement)
 
 
 def show_frame(bvh: Path = argument(..., help="Motion-capture clip (BVH)."),

@@ -10,7 +10,9 @@ from . import _checks
 from ._common import ProgressBar, debug_enabled, joint_map_option, read_motion, scale_units_option, user_errors
 from ._config import config_extras, config_option
 from ._follow import crop_option, follow_option, fps_option, idle_option
+from ._people import people_line, person_option, person_problem
 from ._text import MESSAGE_LIMIT, PATH_LIMIT, console, markup_safe, safe
+from .sensor import cameras_option
 from ._options import (FILTER, INPUT, MAX_FRAMES, OUTPUT, PRIOR, SENSOR, argument, choice_option, force_option,
                        frames_option, option, out_option, particles_option, quiet_option, seed_option,
                        sensor_seed_option, sim_points_option)
@@ -66,10 +68,15 @@ def _print_summary(metrics: dict, out: Path) -> None:
         rows += [("fit: points within 3 cm", f"{100 * metrics['fit_share']:.1f} %"),
                  ("fit: mean distance", f"{100 * metrics['fit_distance_m']:.1f} cm"),
                  ("lost frames", str(len(metrics.get("lost_frames", []))))]
+    from ..simulation.rig import describe_cameras  # where the simulated cameras stand, one row each
+
+    rows += [tuple(line.split(" at ", 1)) for line in describe_cameras(metrics.get("camera_placement") or {})]
     rows.append(("output", str(out)))
     for k, v in rows:
         t.add_row(k, markup_safe(v, PATH_LIMIT))
     console().print(t)
+    if people_line(metrics) is not None:  # how many people the clouds hold, which one was tracked
+        console().print(markup_safe(people_line(metrics), MESSAGE_LIMIT))
 
 
 def _figures(result, failed: list) -> dict:
@@ -114,6 +121,8 @@ def register(app: typer.Typer) -> None:
         idle: float | None = idle_option(),
         fps: float | None = fps_option(),
         crop: str | None = crop_option(),
+        # which of several people (issue 31 item 7; cli/_people.py)
+        person: str = person_option(),
         init: Path | None = option(None, "--init", panel=INPUT, metavar="BVH",
                                    show_default="the person is found in the clouds",
                                    help="With --points: a BVH giving the model, the start pose (and with "
@@ -136,6 +145,8 @@ def register(app: typer.Typer) -> None:
         sim_points: int = sim_points_option(SIMULATED_POINTS, "Points a frame of the simulated camera (a BVH "
                                                               "clip)."),
         sensor_seed: int = sensor_seed_option(),
+        # the simulated cameras (issue 31 item 5; cli/sensor.py): how many film a BVH clip
+        cameras: str = cameras_option(),
         depth_noise: float | None = option(None, "--depth-noise", min=0.0, max=1.0, panel=SENSOR,
                                            show_default="the file's camera's when it names one, else none",
                                            help="With --points: the sensor's depth-noise constant k (1/m; "
@@ -242,6 +253,10 @@ def register(app: typer.Typer) -> None:
                 raise ArgumentError("--depth-noise is for recorded points (--points FILE); a simulated clip "
                                     "uses its camera's")
             _for_stranger_only(bvh, init, skin, up, max_points)
+            if person_problem(person, points, init) is not None:
+                raise ArgumentError(person_problem(person, points, init))
+            if points is not None and cameras != "auto":  # the simulated cameras film a BVH clip only
+                raise ArgumentError("--cameras is for a BVH clip (the simulated cameras), not with --points")
             from ._follow import parse_crop, sensor_options_problem
 
             problem = sensor_options_problem(points, bvh, init, follow, idle, fps, crop, fit_from, learn_from_clip)
@@ -270,7 +285,7 @@ def register(app: typer.Typer) -> None:
 
                 result = track_follow(points, out, cfg, seed, skin=skin, up=up, max_points=max_points,
                                       depth_noise=depth_noise, frames=frames, idle=idle, fps=fps, crop=crop,
-                                      quiet=quiet)
+                                      quiet=quiet, person=person)
                 if not quiet:
                     _print_summary(result.metrics, out)
                 return
@@ -282,7 +297,7 @@ def register(app: typer.Typer) -> None:
 
                     result = track_stranger(points, frames, cfg, seed, skin, max_points, up, out, quiet,
                                             lambda n, label: ProgressBar(n, label, not quiet), fit_from=fit,
-                                            depth_noise=depth_noise, crop=box, fps=fps)
+                                            depth_noise=depth_noise, crop=box, fps=fps, person=person)
                     if not quiet:
                         _print_summary(result.metrics, out)
                     return
@@ -297,7 +312,7 @@ def register(app: typer.Typer) -> None:
                                                   progress=bar)
             else:
                 clip = clip_for(read_motion(bvh, joint_map, scale_units), frames=frames, start=start,
-                                points=sim_points, sensor_seed=sensor_seed)
+                                points=sim_points, sensor_seed=sensor_seed, cameras=cameras)
                 _checks.before_run(clip, particles, force)  # frame time, camera, memory with the real sizes
                 with ProgressBar(clip.n_frames - 1, f"tracking {clip.name}", not quiet) as bar:
                     result = track_clip(clip, config=cfg, seed=seed, fit_from=fit, progress=bar)

@@ -42,6 +42,7 @@ some particles gives them weight 0.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -111,7 +112,7 @@ def _log_likelihood(likelihood, particles, points) -> np.ndarray:
 
 
 def anneal_layers(prior, likelihood, particles, state, log_weights, points, rng: np.random.Generator,
-                  settings: AnnealSettings, scheme: str = "systematic", partitions=None):
+                  settings: AnnealSettings, scheme: str = "systematic", partitions=None, timings=None):
     """The intermediate layers 1 … K−1 of one frame (see the module docstring).
 
     Parameters
@@ -123,6 +124,8 @@ def anneal_layers(prior, likelihood, particles, state, log_weights, points, rng:
     log_weights : (N,) the filter's normalised log-weights before this frame's evidence
     points : (K, 3) metres, K ≥ 1
     partitions : None (every layer diffuses every DoF) or a list of DoF index arrays (partitioned layers)
+    timings : None, or a dict that receives each layer's seconds: ``layer_m`` (all of it) and ``layer_m_weigh``
+        (its likelihood)
 
     Returns ``(particles, state, log_weights, betas)``: the particles of the final layer, their state,
     their log-weights before the final layer's likelihood (uniform after an intermediate resampling), and
@@ -133,7 +136,9 @@ def anneal_layers(prior, likelihood, particles, state, log_weights, points, rng:
     if settings.layers <= 1 or n <= 1 or len(points) == 0:
         return particles, state, log_weights, betas
     for m in range(1, settings.layers):
+        t0 = time.perf_counter()
         ll = _log_likelihood(likelihood, particles, points)
+        t1 = time.perf_counter()
         total = np.asarray(log_weights, dtype=np.float64)
         usable = np.isfinite(ll) & np.isfinite(total)
         if not usable.any():
@@ -158,4 +163,7 @@ def anneal_layers(prior, likelihood, particles, state, log_weights, points, rng:
         particles, state = np.asarray(moved, dtype=np.float64), moved_state
         log_weights = np.full(n, -np.log(n))
         betas.append(beta)
+        if timings is not None:
+            timings[f"layer_{m}_weigh"] = t1 - t0
+            timings[f"layer_{m}"] = time.perf_counter() - t0
     return particles, state, log_weights, betas

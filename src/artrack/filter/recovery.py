@@ -230,7 +230,8 @@ class BodyPartRecovery:
         return min(self.inject, int(n_particles))
 
     def _search(self, theta, groups, points, rng, ahead=None):
-        """Every group in ``groups`` refitted from ``theta`` side by side: (G, D) winners.
+        """Every group in ``groups`` refitted from ``theta`` side by side: (G, D) winners and their (G,)
+        log-likelihoods.
 
         ``theta`` (D,), or (G, D): each group's own start. ``ahead`` (D,): a second start, the motion
         continued; half of each group's particles start there.
@@ -250,7 +251,8 @@ class BodyPartRecovery:
         else:
             X[:, 1:] += rng.standard_normal((G, self.n - 1, D)) * self.step * mask[:, None, :]
         # the first particle of each group is θ itself: a search never ends worse than it started
-        return grouped_anneal(self.model, self.likelihood, points, X, rng, self.layers, mask)
+        fits, ll = grouped_anneal(self.model, self.likelihood, points, X, rng, self.layers, mask, return_scores=True)
+        return fits, np.asarray(ll, dtype=np.float64)
 
     def _torso(self, theta, score, points, rng, report, ahead=None):
         """The torso group refitted from ``theta``, from its heading turned by each of the turns, from
@@ -280,8 +282,7 @@ class BodyPartRecovery:
 
             starts.append(resplit_trunk(self.model, theta, self.trunk_mean))
         starts = self.model.clip(np.array(starts))
-        fits = self._search(starts, [trunk] * len(starts), points, rng)
-        ll = np.asarray(self.likelihood.log_likelihood(fits, points), dtype=np.float64)
+        fits, ll = self._search(starts, [trunk] * len(starts), points, rng)
         best = int(np.argmax(ll))
         keep = self.penalty * len(trunk)
         out = [(fits[0], float(ll[0])) if ll[0] - score > keep else (theta, score)]
@@ -300,8 +301,7 @@ class BodyPartRecovery:
             return list(candidates)
         groups = [self.groups[k] for k in names]
         starts = np.array([pose for pose, _ in candidates for _ in groups])
-        winners = self._search(starts, groups * len(candidates), points, rng, ahead)
-        ll = np.asarray(self.likelihood.log_likelihood(winners, points), dtype=np.float64)
+        winners, ll = self._search(starts, groups * len(candidates), points, rng, ahead)
         combined = np.array([pose for pose, _ in candidates])
         for c, (_, score) in enumerate(candidates):
             # each winner against the pose it started from; the limbs are independent, so gains add

@@ -57,6 +57,7 @@ from .annealed import ALPHA, SHRINK, AnnealSettings, anneal_layers
 from .resampling import SCHEMES, effective_sample_size, log_normalise, resample
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
+from ..observation.threads import step_threads, using_threads
 
 __all__ = ["PriorLike", "LikelihoodLike", "Estimate", "Tracker", "DegenerateWeightsWarning",
            "ESTIMATORS", "check_options"]
@@ -102,8 +103,9 @@ class Estimate:
     resampled : bool
     degenerate : bool — the weights had to be reset
     n_points : int — points used this frame
-    timings : dict — seconds spent in ``predict`` (with the annealed layers), ``weigh``, ``estimate``,
-        ``resample``
+    timings : dict — seconds spent in ``predict``, ``weigh``, ``estimate``, ``resample`` and ``total``; with
+        annealed layers also ``layers`` and each ``layer_m`` (``layer_m_weigh`` its likelihood), with the
+        recovery ``recovery`` (:meth:`Tracker._timings`)
     betas : tuple — the β of every annealed layer before the final one (empty without layers)
     """
 
@@ -177,13 +179,15 @@ class Tracker:
         weighing, the best particle is searched again part by part and, when the result explains the points
         better, it replaces the M lowest-weighted particles (weighed by the likelihood like the others, each
         with the best particle's state). None (the default) is the filter above, bit for bit.
+    threads : "auto" (default: Numba's whole pool, one thread while the machine is busy) or a number ≥ 1 of
+        threads for the compiled kernels of a step (:mod:`artrack.observation.threads`); it changes no number
     """
 
     def __init__(self, model: Skeleton, prior: PriorLike, likelihood: LikelihoodLike, n_particles: int,
                  rng: np.random.Generator, initial_theta=None, *, initial_spread=0.0,
                  resampling: str = "systematic", ess_threshold: float = 1.0, estimator: str = "angles",
                  keep_history: bool = False, layers: int = 1, anneal_alpha: float = ALPHA,
-                 anneal_shrink: float = SHRINK, anneal_partitions=None, recovery=None):
+                 anneal_shrink: float = SHRINK, anneal_partitions=None, recovery=None, threads="auto"):
         if not isinstance(model, Skeleton):
             raise TypeError(f"model must be a Skeleton, got {type(model).__name__}")
         if not isinstance(prior, PriorLike):
@@ -203,6 +207,10 @@ class Tracker:
                                          callable(getattr(recovery, "n_inject", None))):
             raise TypeError("recovery must have search(theta, points, rng, score, motion) and n_inject(n) methods")
         self.recovery = recovery
+        if threads != "auto" and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
+                                  or threads < 1):
+            raise ArgumentError(f"threads must be 'auto' or a number of threads >= 1, got {threads!r}")
+        self.threads = threads
         self.recovered = 0  # frames at which the recovery's pose was injected
         self.model, self.prior, self.likelihood = model, prior, likelihood
         self.n_particles, self.rng = n, rng
@@ -246,7 +254,14 @@ class Tracker:
 
     # --------------------------------------------------------------------- step
     def step(self, points) -> Estimate:
-        """Advance one frame with the points ``(K, 3)`` of that frame (metres); returns the estimate."""
+        """Advance one frame with the points ``(K, 3)`` of that frame (metres); returns the estimate.
+
+        The compiled kernels use :attr:`threads` (:func:`artrack.observation.threads.step_threads`): the
+        numbers are the same for every count, only the time differs."""
+        with using_threads(step_threads(self.threads)):
+            return self._step(points)
+
+    def _step(self, points) -> Estimate:
         pts = _check_points(points)
         t0 = time.perf_counter()
         if self.state is None:
@@ -258,19 +273,25 @@ class Tracker:
             raise ArgumentError(f"the prior returned shape {predicted.shape}, expected {self.particles.shape}")
         self.particles = predicted
         betas = ()
+        # every frame has the same stages (0 where a stage did not run), so that runs can average them
+        layer_times = {f"layer_{m}{part}": 0.0 for m in range(1, self.anneal.layers) for part in ("", "_weigh")}
+        t_layers = time.perf_counter()
         if self.anneal.layers > 1 and len(pts):  # the layers' search within the frame (annealed.py)
             self.particles, self.state, self.log_weights, betas = anneal_layers(
                 self.prior, self.likelihood, self.particles, self.state, self.log_weights, pts, self.rng,
-                self.anneal, self.resampling, self.anneal_partitions)
+                self.anneal, self.resampling, self.anneal_partitions, timings=layer_times)
             positions = None
         t1 = time.perf_counter()
         degenerate = False
+        t_recovery = 0.0
         if len(pts):
             loglik = np.asarray(self.likelihood.log_likelihood(self.particles, pts) if positions is None
                                 else self.likelihood.log_likelihood_positions(positions, pts), dtype=np.float64)
             log_w = self.log_weights + loglik
             if self.recovery is not None:
+                t_recovery = time.perf_counter()
                 log_w = self._recover(log_w, loglik, pts)
+                t_recovery = time.perf_counter() - t_recovery
         else:
             log_w = self.log_weights
         # a particle whose likelihood is NaN is invalid, not evidence: it gets weight 0
@@ -308,12 +329,27 @@ class Tracker:
         t4 = time.perf_counter()
         est = Estimate(frame=self.frame, theta=theta, positions=positions, ess=ess, log_likelihood=est_ll,
                        resampled=resampled, degenerate=degenerate, n_points=len(pts), betas=tuple(betas),
-                       timings={"predict": t1 - t0, "weigh": t2 - t1, "estimate": t3 - t2,
-                                "resample": t4 - t3, "total": t4 - t0})
+                       timings=self._timings(t0, t_layers, t1, t2, t3, t4, layer_times, t_recovery))
         if self.keep_history:
             self.history.append(est)
         self.frame += 1
         return est
+
+    def _timings(self, t0, t_layers, t1, t2, t3, t4, layer_times, t_recovery) -> dict:
+        """The frame's seconds per stage. The paper's filter (one layer, no recovery) has ``predict``,
+        ``weigh``, ``estimate``, ``resample`` and ``total``; with annealed layers ``predict`` is the prior's
+        draw alone, ``layers`` all intermediate layers and ``layer_m`` / ``layer_m_weigh`` layer m and its
+        likelihood; with the recovery ``recovery`` is its search and ``weigh`` no longer includes it."""
+        out = {"predict": t1 - t0, "weigh": t2 - t1}
+        if self.anneal.layers > 1:
+            out["predict"] = t_layers - t0
+            out["layers"] = t1 - t_layers
+            out.update(layer_times)
+        if self.recovery is not None:
+            out["recovery"] = t_recovery
+            out["weigh"] = t2 - t1 - t_recovery
+        out.update({"estimate": t3 - t2, "resample": t4 - t3, "total": t4 - t0})
+        return out
 
     def _recover(self, log_w, loglik, pts):
         """The recovery's pose in place of the lowest-weighted particles; the new log-weights (N,)."""

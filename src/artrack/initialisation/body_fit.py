@@ -165,7 +165,7 @@ class BodyFit:
 
 
 def fit_body(model: Skeleton, clouds, poses, height: float, *, max_nfev: int = 60,
-             stature_sd: float | None = 0.01) -> BodyFit:
+             stature_sd: float | None = 0.01, poses_free: bool = True) -> BodyFit:
     """Bone parameters and poses fitted jointly to ``clouds`` (see the module docstring).
 
     Parameters
@@ -179,6 +179,9 @@ def fit_body(model: Skeleton, clouds, poses, height: float, *, max_nfev: int = 6
         chain :func:`~.initialisation.stature` measures) is held at ``model``'s: the height search
         scores whole-body sizes over the cloud's extent, while a cloud says little about where the
         pelvis sits between torso and legs; None lets it free
+    poses_free : fit the poses with the bones (True), or hold them at ``poses`` and fit the ten bone
+        parameters alone (a Jacobian of 10 columns instead of ~40: the quick start's, whose poses a local
+        anneal refits on the fitted body afterwards)
     """
     import time
 
@@ -225,11 +228,14 @@ def fit_body(model: Skeleton, clouds, poses, height: float, *, max_nfev: int = 6
     n_res = sum(counts) + len(PARAMETERS) + 1
     P_ = len(PARAMETERS)
 
+    fixed = None if poses_free else start_t
+
     def residuals(x):
         p = x[:P_]
-        th = x[P_:].reshape(F, D)
-        # the rotations do not depend on p; the NumPy path: for 3 poses the compiled kernel's threads cost more
-        pos, R = forward_kinematics(model, th, rotations=True, backend="numpy")
+        th = x[P_:].reshape(F, D) if fixed is None else fixed
+        # the rotations do not depend on p; the compiled kernel (the start runs it on one thread: for 3 poses
+        # more threads cost more than they save)
+        pos, R = forward_kinematics(model, th, rotations=True)
         o = tree.offsets(p)
         r_b = tree.radii(o)
         q = tree.positions(R, pos[:, 0], o)
@@ -256,6 +262,8 @@ def fit_body(model: Skeleton, clouds, poses, height: float, *, max_nfev: int = 6
     x0 = np.concatenate([start_p, start_t.ravel()])
     lo = np.concatenate([lo_p, np.tile(lo_t, F)])
     hi = np.concatenate([hi_p, np.tile(hi_t, F)])
+    if fixed is not None:  # the bone parameters alone
+        x0, lo, hi, sparsity = x0[:P_], lo[:P_], hi[:P_], sparsity[:, :P_]
     f_scale = _TAU / _SIGMA
 
     def cost(x):
@@ -268,7 +276,7 @@ def fit_body(model: Skeleton, clouds, poses, height: float, *, max_nfev: int = 6
                         x_scale="jac", max_nfev=int(max_nfev), method="trf")
     p = res.x[:P_]
     fitted = body_from_parameters(p, height)
-    th = fitted.clip(res.x[P_:].reshape(F, D))
+    th = fitted.clip(res.x[P_:].reshape(F, D) if fixed is None else fixed)
     return BodyFit(model=fitted, poses=th, parameters=dict(zip(PARAMETERS, map(float, p))),
                    factors=dict(zip(PARAMETERS, map(float, p / p0))), cost_before=c0, cost_after=float(res.cost),
                    evaluations=int(res.nfev), seconds=time.perf_counter() - t0)

@@ -25,7 +25,7 @@ from ..core.kinematics import forward_kinematics
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
 
-__all__ = ["hands_forward", "choose_sense", "TIE_PER_POINT"]
+__all__ = ["hands_forward", "choose_sense", "sense_kept", "keep_both_senses", "TIE_PER_POINT"]
 
 #: score difference (log units per point and frame) under which two senses count as a tie: a fraction of
 #: the per-point scores' spread between restarts of the same search (a few hundredths a point)
@@ -61,3 +61,30 @@ def choose_sense(scores, forward, points: int) -> tuple[int, str]:
         return int(order[0]), "score"
     a, b = int(order[0]), int(order[1])
     return (a, "score") if forward[a] >= forward[b] else (b, "hands")
+
+
+def sense_kept(by: str) -> str:
+    """What the start hands the tracker for a :func:`choose_sense` verdict ``by``: ``"decided"`` where the
+    scores decided (one sense), ``"both kept"`` where they tied (the anatomy's pick first, the other sense
+    kept alive as half the filter's particles until the frames decide)."""
+    if by not in ("score", "hands"):
+        raise ArgumentError(f"a sense is chosen by 'score' or 'hands', got {by!r}")
+    return "decided" if by == "score" else "both kept"
+
+
+def keep_both_senses(tracker, theta_other) -> None:
+    """Start the second half of ``tracker``'s particles at ``theta_other`` (D,), the sense the start could not
+    rule out (:attr:`artrack.initialisation.start.Initialisation.theta0_other`); the first half stays at the
+    start's pose. The filter's weights then decide between the two from the frames that follow. None: nothing
+    changes. The particles' dynamic state (a second-order prior's velocities) is drawn again for the new set.
+    """
+    if theta_other is None:
+        return
+    other = np.asarray(theta_other, float)
+    if other.shape != (tracker.model.n_dof,):
+        raise ArgumentError(f"theta_other must be one pose of shape ({tracker.model.n_dof},), got {other.shape}")
+    other = tracker.model.clip(other[None, :])[0]
+    n = len(tracker.particles)
+    tracker.particles[n - n // 2:] = other
+    if getattr(tracker, "state", None) is not None and hasattr(tracker.prior, "init_state"):
+        tracker.state = tracker.prior.init_state(tracker.particles, tracker.rng)

@@ -62,8 +62,8 @@ import numpy as np
 
 from ..errors import PointCloudError
 
-__all__ = ["DEFAULT_MAX_POINTS", "UP_AXES", "Floor", "PersonNotFoundError", "voxel_downsample", "find_floor",
-           "up_rotation", "find_person", "estimate_height", "check_frame"]
+__all__ = ["DEFAULT_MAX_POINTS", "UP_AXES", "Floor", "Person", "PersonNotFoundError", "voxel_downsample",
+           "find_floor", "up_rotation", "find_people", "find_person", "estimate_height", "check_frame"]
 
 #: default points a frame after input downsampling (about 1,000–2,000 keeps the
 #: likelihood fast while leaving a few points per limb segment)
@@ -336,12 +336,31 @@ def _thickness(Q) -> float:
     return float(np.percentile(d, 95) - np.percentile(d, 5))
 
 
-def find_person(points, floor_height: float | None, where: str = "the cloud", *, link: float = 0.10):
-    """The person's points (canonical frame, Y up) and a description of every cluster judged.
+@dataclass(frozen=True, eq=False)
+class Person:
+    """One person-sized cluster of a frame (canonical frame, +Y up).
 
-    Returns ``(points (M, 3), info)``; raises :class:`PersonNotFoundError` when
-    no cluster has a person's size (see the module docstring).
+    points : (M, 3) — its full-resolution points, metres
+    centroid : (3,) — the mean of its points, metres
+    height_m : float — floor (or its lowest points) to the top of its points, metres
+    count : int — its cells in the 3 cm voxel grid the clusters are found on (its size)
     """
+
+    points: np.ndarray
+    centroid: np.ndarray
+    height_m: float
+    count: int
+
+
+def find_people(points, floor_height: float | None, where: str = "the cloud", *, link: float = 0.10):
+    """Every person-sized cluster of a cloud (canonical frame, Y up), largest first, and every cluster judged.
+
+    Returns ``(people, judged)``: a list of :class:`Person` (possibly empty) and the JSON-ready description of
+    each cluster looked at (see the module docstring, step 4); raises :class:`PersonNotFoundError` only when
+    fewer than :data:`MIN_POINTS` points are above the floor.
+    """
+    from scipy.spatial import cKDTree
+
     P = np.asarray(points, float)
     if floor_height is not None:
         P = P[P[:, 1] > floor_height + 0.02]
@@ -350,8 +369,7 @@ def find_person(points, floor_height: float | None, where: str = "the cloud", *,
     Q = voxel_downsample(P, voxel=0.03)
     labels = _components(Q, link)
     counts = np.bincount(labels)
-    judged = []
-    best = None
+    judged, people = [], []
     for lab in np.argsort(-counts):
         if counts[lab] < MIN_POINTS // 2:
             break
@@ -366,20 +384,34 @@ def find_person(points, floor_height: float | None, where: str = "the cloud", *,
         judged.append({"points": int(counts[lab]), "height_m": round(height, 3), "width_m": round(width, 3),
                        "fill": round(fill, 3), "top_width_ratio": round(top, 3),
                        "thickness_m": round(thickness, 3), "person": bool(ok)})
-        if ok and best is None:
-            best = C
-    if best is None:
-        desc = "; ".join(f"{j['points']} pts, {j['height_m']:.2f} m tall, {j['width_m']:.2f} m wide, "
-                         f"fills {100 * j['fill']:.0f}% of its outline, top/middle width {j['top_width_ratio']:.2f}, "
-                         f"{100 * j['thickness_m']:.0f} cm thick" for j in judged[:4]) or "none"
-        raise PersonNotFoundError(
-            f"{where}: no cluster of a person's size ({PERSON_HEIGHT[0]}–{PERSON_HEIGHT[1]} m tall, at most "
-            f"{PERSON_WIDTH} m across, not a filled rectangle like a wall); largest clusters: {desc}")
-    # the full-resolution points of the chosen cluster: those within `link` of its cells
-    from scipy.spatial import cKDTree
+        if ok:
+            # the full-resolution points of the cluster: those within 5 cm of its cells
+            d, _ = cKDTree(C).query(P, distance_upper_bound=0.05)
+            M = P[np.isfinite(d)]
+            people.append(Person(points=M, centroid=M.mean(axis=0), height_m=height, count=int(counts[lab])))
+    return people, judged
 
-    d, _ = cKDTree(best).query(P, distance_upper_bound=0.05)
-    return P[np.isfinite(d)], {"clusters": judged}
+
+def _not_found(where: str, judged) -> PersonNotFoundError:
+    desc = "; ".join(f"{j['points']} pts, {j['height_m']:.2f} m tall, {j['width_m']:.2f} m wide, "
+                     f"fills {100 * j['fill']:.0f}% of its outline, top/middle width {j['top_width_ratio']:.2f}, "
+                     f"{100 * j['thickness_m']:.0f} cm thick" for j in judged[:4]) or "none"
+    return PersonNotFoundError(
+        f"{where}: no cluster of a person's size ({PERSON_HEIGHT[0]}–{PERSON_HEIGHT[1]} m tall, at most "
+        f"{PERSON_WIDTH} m across, not a filled rectangle like a wall); largest clusters: {desc}")
+
+
+def find_person(points, floor_height: float | None, where: str = "the cloud", *, link: float = 0.10):
+    """The largest person's points (canonical frame, Y up) and a description of every cluster judged.
+
+    Returns ``(points (M, 3), info)``; raises :class:`PersonNotFoundError` when
+    no cluster has a person's size (see the module docstring). Every person of
+    the cloud: :func:`find_people`; one of them by a rule: :mod:`artrack.initialisation.people`.
+    """
+    people, judged = find_people(points, floor_height, where, link=link)
+    if not people:
+        raise _not_found(where, judged)
+    return people[0].points, {"clusters": judged}
 
 
 def estimate_height(person_frames, floor_height: float | None) -> float:

@@ -6,70 +6,55 @@ up axis. Steps (the first three are :mod:`artrack.initialisation.person`):
 
 1. every frame is checked (empty, too few points, NaN: a
    :class:`~artrack.errors.PointCloudError` naming the source and frame) and
-   voxel-downsampled to ``search_points`` (default 600) for the search;
+   voxel-downsampled to ``search_points`` (default 300) for the search;
 2. the up axis and floor (RANSAC), the canonical frame (+Y up), the
    person's cluster in every first frame (clutter ignored);
 3. the height ``H`` (floor to the top of the points) gives the first model:
    the built-in human (:func:`artrack.core.humans.default_human`, 1.75 m) with
    every offset and skin radius scaled by ``H / 1.75`` (its anthropometric
    ratios; :func:`scaled_human`);
-4. **the pose: an annealed particle filter** (Deutscher, Blake & Reid, CVPR
-   2000) over all 28 DoFs. ``n_particles`` (default 500) poses are drawn with
-   the heading uniform over 360°, the root on the cluster's centre (x, z) at
-   the leg length above the floor (± 8 cm, ± 4 cm), the arms uniform over the
-   joint limits, the legs over a walking/kicking sub-box and torso and neck
-   near upright. Each of ``layers`` (default 10) layers weighs the particles
-   by ``exp(β_m s(θ))`` with ``β_m`` chosen by bisection so that the
-   effective sample size is half the particles (Deutscher's survival rate
-   α = 0.5), resamples them (systematic) and diffuses them with Gaussian
-   noise of 0.6 × the particles' own spread per DoF (shrinking as they agree,
-   floored at 5 mm and 0.01 rad). The best pose seen is kept. The score
-   ``s`` is the skin likelihood at sensor level (σ = 3 cm, τ = 10 cm) plus a
-   coverage term (the limbs must lie on points), an overlap term (two parts'
-   solids must not share space: :mod:`artrack.search.overlap`) and a weak
-   natural-pose term (see :class:`artrack.search.annealing.SearchScore`);
-5. **the heading**: a cylinder body looks alike from the front and the back
-   and says little about a turn of ±20° (a round torso), so the heading is
-   measured from the cloud — the horizontal principal axis of the points at
-   hip height is the hips' line (:func:`artrack.search.annealing.torso_heading`) — and both of its
-   senses are fitted with the heading held, each by ``restarts`` (default 2)
-   independent searches, the best kept: an anneal (``n_particles / 2``), a
-   limb-by-limb search (each limb's DoFs drawn over their box, the rest held:
-   partitioned sampling), a local anneal, the **per-limb restarts** of
-   :func:`artrack.search.limbs.limb_restarts` (every arm and leg refitted
-   from 24 / 12 canonical configurations — hanging, forward, raised, sideways,
-   bent — the best kept per limb), another limb-by-limb search and a local
-   anneal. Both senses are followed through the first ``frames`` frames (a
-   local anneal a frame). When the hips show no clear axis, four quarter-turn
-   hypotheses around the global anneal's answer are compared instead;
-6. **the body size, refined**: global scale factors ``0.88 … 1.12`` of the
-   height (7 values) are each scored by the same local anneal over three of
-   the first frames and the best kept (bounded: a child of 1.0 m and an adult
-   of 2.0 m are both reachable from the measured height); then **every bone
-   length** (torso, head, shoulder width and height, upper arm, forearm, hip
-   width and drop, thigh, shank; left/right symmetric) is fitted jointly with
-   the poses of those three frames by robust least squares on the points'
-   distances to the skin, the stature held at the height search's
-   (:func:`artrack.initialisation.body_fit.fit_body`, bounds from anthropometric
-   ranges). **Front or back**: the bone fit is made for the two best heading
-   hypotheses (both senses of the hips' line), each from its own poses, and
-   the one whose fitted body scores better over those frames is kept — a tie
-   (under 0.01 log units a point and frame) is settled by the side the hands
-   are on (:mod:`artrack.initialisation.facing`); a sense must not lose only because
-   the built-in proportions fit it worse. The frame-0 pose is then fitted once
-   more on the final model (local anneal, limb search, the per-limb restarts,
-   a heading sweep of ±30° and the hips' heading).
+4. **the heading's curve**: standing poses at :data:`HEADING_STEPS` headings, each with every pair of
+   a few arm configurations, all scored in one batched call of the search score
+   (:func:`artrack.initialisation.quick.heading_scores`). The score ``s`` is the skin likelihood at
+   sensor level (σ = 3 cm, τ = 10 cm) plus a coverage term (the limbs must lie on points), with one
+   camera a free-space term, an overlap term (two parts' solids must not share space:
+   :mod:`artrack.search.overlap`) and a weak natural-pose term (see
+   :class:`artrack.search.annealing.SearchScore`);
+5. **the heading hypotheses**: a cylinder body looks alike from the front and the back and says little
+   about a turn of ±20° (a round torso), so the heading is measured from the cloud — the horizontal
+   principal axis of the points at hip height is the hips' line
+   (:func:`artrack.search.annealing.torso_heading`, its sense nearest the curve's best) — and both of its
+   senses are fitted with the heading held, each by ``restarts`` (default 2) independent refinements from
+   the curve's best pose at that heading, the best kept (:func:`artrack.initialisation.quick.refine_sense`:
+   a local anneal of ``n_particles`` particles and ``layers`` layers, the **per-limb restarts** of
+   :func:`artrack.search.limbs.limb_restarts` — every arm and leg refitted from its canonical
+   configurations in batched calls — and another local anneal). When the hips show no clear axis, the
+   curve's best heading and its other three quarter-turns are the hypotheses. The two best are followed
+   through the first ``frames`` frames (a local anneal a frame). Where the anatomy contradicts the
+   follow-up (the losing sense holds its hands in front, :mod:`artrack.initialisation.facing`), the loser
+   is searched again with one more restart;
+6. **the body size**: factors ``1 ± SIZE_SPAN`` of the measured height (``SIZE_STEPS`` values) are each
+   scored by a local anneal on three of the first frames, the best refined by a parabola through its
+   neighbours; then **every bone length** (torso, head, shoulder width and height, upper arm, forearm,
+   hip width and drop, thigh, shank; left/right symmetric) is fitted jointly with the poses of three of
+   the first frames by robust least squares on the points' distances to the skin, the stature held
+   (:func:`artrack.initialisation.body_fit.fit_body`). **Front or back**: where the follow-up scores of the
+   two senses are within :data:`REFIT_MARGIN` front/back ties, or the anatomy contradicts them, each sense
+   gets its own bone fit (a sense must not lose only because the built-in proportions fit it worse) and
+   the better fitted body wins; otherwise the follow-up decides and one body is fitted. Where the
+   evidence cannot decide — the scores within the tie (:data:`~artrack.initialisation.facing.TIE_PER_POINT`
+   a point, or the spread between one sense's restarts, the search's own noise, whichever is larger) or the
+   score and the anatomy disagreeing — the anatomy's pick is the start's pose and the other sense is kept
+   too (``theta0_other``; the tracker starts half its particles there:
+   :func:`artrack.initialisation.facing.keep_both_senses`), and ``diagnostics["sense"]`` says
+   ``"both kept"`` with the two scores. The frame-0 pose is then fitted once more on the final model (a
+   local anneal, a heading sweep of ±20° and the hips' heading).
 
-Cost, in score evaluations of one pose on ``search_points`` (600) points:
-the global anneal ``n_particles · layers`` (5,000) and the held-heading
-fits ``2 senses · restarts · (n/2 · layers + 2 · 5 limbs · 0.3 n · 6 + 2 · 0.6 n · 6 + 7,000)``
-(≈ 60,000; the per-limb restarts' 7,000 in large batches, cheap per evaluation),
-the follow-up ``2 · frames · 0.4 n · 4`` (8,000), the height search
-``7 · 3 · 0.4 n · 4`` (≈ 17,000), the bone fit's start (3 local anneals, ≈ 2,000)
-and the final fit (≈ 15,000): about 110,000 evaluations; plus two bone-length fits
-(``fit_iterations`` = 20 trust-region steps of ~40 evaluations of the
-least-squares residuals on ``fit_points`` = 400 points a frame). The measured
-times are in docs/benchmarks.md (``artrack bench --section init``). The start is
+Cost: the search works on ``search_points`` (300) points a frame, in few and large batched calls (a call's
+fixed cost — the likelihood's preparation, the KD-trees, the compiled kernels' parallel start-up — is
+what many small calls pay; the start runs the kernels on :data:`START_THREADS` thread). With no floor
+the up axis' sense is a quick fit both ways up (:mod:`artrack.initialisation.upright`). The measured times,
+in steps of the paper's filter, are in docs/benchmarks.md (``artrack bench --section init``). The start is
 a deterministic function of the clouds and the ``rng``.
 
 Shapes and units: clouds (K, 3) metres in the input frame; ``theta0`` (D,)
@@ -88,19 +73,32 @@ from ..core.kinematics import forward_kinematics
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
 from .body_fit import PARAMETERS, builtin_parameters, fit_body
-from ..search.annealing import (SearchScore, anneal, draw_global, follow, heading_sweep, limb_search, local, retarget,
-                        set_heading, torso_heading)
+from ..search.annealing import SearchScore, follow, heading_sweep, local, retarget, set_heading, torso_heading
 from ..observation.likelihood import HalfCylinderLikelihood
-from .facing import choose_sense, hands_forward
-from ..search.limbs import limb_restarts
+from .facing import TIE_PER_POINT, choose_sense, hands_forward, sense_kept
+from .quick import heading_scores, parabola_peak, refine_sense
 from .person import (UP_AXES, PersonNotFoundError, check_frame, estimate_height, find_floor, find_person, principal_up, up_rotation,
                      voxel_downsample)
+from .people import people_in_start
 
 __all__ = ["Initialisation", "initialise", "scaled_human", "stature", "DEFAULT_STATURE"]
 
 #: height of the built-in human, metres
 DEFAULT_STATURE = BUILTIN_STATURE
 _REST_HEAD_ANKLE = None  # the built-in human's rest (head − ankle) height, filled lazily
+#: headings of the heading's curve (initialisation/quick.py), evenly over the full turn
+HEADING_STEPS = 12
+#: the body-size search: factors 1 ± SIZE_SPAN of the measured height, SIZE_STEPS of them
+SIZE_SPAN, SIZE_STEPS = 0.1, 5
+#: threads of the compiled kernels during the start (see :func:`_start_threads`)
+START_THREADS = 1
+#: the second sense gets its own bone fit unless its follow-up scored worse by more than this many times the
+#: front/back tie (:data:`~artrack.initialisation.facing.TIE_PER_POINT`): a fit of other proportions moves a
+#: sense's score by far less than that
+REFIT_MARGIN = 5.0
+#: metres by which the losing sense's hands must lie further forward than the winner's for the anatomy to
+#: contradict the score (:func:`~artrack.initialisation.facing.hands_forward`)
+HANDS_MARGIN = 0.02
 
 
 def _rest(model: Skeleton) -> np.ndarray:
@@ -158,7 +156,11 @@ class Initialisation:
     heading : float — the root's heading about +Y, radians in [0, 2π) (0 faces +Z)
     root : (3,) — the root (pelvis) position in the input frame, metres
     skin : str — the skin the search used ("half" or "full")
-    diagnostics : dict — JSON-ready details (measured height, scores, clusters, seconds)
+    diagnostics : dict — JSON-ready details (measured height, scores, clusters, seconds); ``"sense"``: the
+        front/back choice, ``"decided"`` or ``"both kept"`` (the two senses' fits within
+        :data:`~artrack.initialisation.facing.TIE_PER_POINT` a point), the two scores and the tie's width
+    theta0_other : (D,) or None — where the front/back could not be decided, the other sense's frame-0 pose
+        (the tracker starts half its particles there); None when decided
     """
 
     model: Skeleton
@@ -172,6 +174,7 @@ class Initialisation:
     root: np.ndarray
     skin: str
     diagnostics: dict = field(default_factory=dict)
+    theta0_other: np.ndarray | None = None
 
     def to_canonical(self, points) -> np.ndarray:
         """Points (K, 3) of the input frame in the canonical frame."""
@@ -212,14 +215,40 @@ def _up_from_person(cloud, where) -> str:
 def compare_fits(body, clouds, lik_for, rng, n_loc):
     """A fitted body's summed search score over ``clouds`` (its poses polished by a local anneal each)."""
     lik = lik_for(body.model)
-    return float(sum(local(body.model, lik, P, t, rng, n=n_loc // 2, layers=4)[1] for P, t in zip(clouds, body.poses)))
+    return float(sum(local(body.model, lik, P, t, rng, n=n_loc, layers=3)[1] for P, t in zip(clouds, body.poses)))
+
+
+def _start_threads(fn):
+    """``fn`` run with the compiled kernels on at most :data:`START_THREADS` threads, restored afterwards.
+
+    The start scores many small batches (tens to a few hundred poses on a few hundred points): a parallel
+    region's start-up costs more than its threads save there, and far more on a machine whose cores are
+    busy with other work (every region waits for its slowest thread to be scheduled). The tracker's large
+    batches keep their threads.
+    """
+    import functools
+
+    @functools.wraps(fn)
+    def run(*args, **kwargs):
+        import numba
+
+        before = numba.get_num_threads()
+        numba.set_num_threads(max(1, min(before, START_THREADS)))
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            numba.set_num_threads(before)
+
+    return run
 
 
 # --------------------------------------------------------------------------- entry point
+@_start_threads
 def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", camera_centre=None,
-               up: str | None = None, frames: int = 5, n_particles: int = 500, layers: int = 10,
-               search_points: int = 600, refine: bool = True, source: str | None = None,
-               fit_points: int = 400, fit_iterations: int = 20, restarts: int = 2) -> Initialisation:
+               up: str | None = None, frames: int = 5, n_particles: int = 60, layers: int = 4,
+               search_points: int = 300, refine: bool = True, source: str | None = None,
+               fit_points: int = 150, fit_iterations: int = 6, restarts: int = 2,
+               person="largest") -> Initialisation:
     """Body size, place and pose of the person in the first frames of a sequence.
 
     Parameters
@@ -230,14 +259,16 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     camera_centre : (3,) metres in the input frame (needed by the half skin), or None
     up : None (find it), or "y", "z", "-y", "-z"
     frames : how many first frames to use (≥ 1)
-    n_particles, layers : the global anneal's size (see the module docstring)
+    n_particles, layers : the refining anneals' particles and layers (see the module docstring)
     search_points : points a frame the search works on (voxel-downsampled)
     refine : refine the body size over the frames (else the measured height alone)
     fit_points, fit_iterations : points a frame and solver iterations of the bone-length fit
         (:func:`artrack.initialisation.body_fit.fit_body`)
-    restarts : independent pose searches per heading hypothesis (the best kept); 1 halves the search's
-        largest stage, but then chose the wrong sense on a simulated stranger (docs/strangers.md)
+    restarts : independent refinements per heading hypothesis (the best kept; their spread is the search's
+        noise, below which the two senses count as tied)
     source : the file the clouds came from, for error messages
+    person : which person of several: "largest", "nearest" or an index from the left
+        (:mod:`artrack.initialisation.people`; ``diagnostics["people"]`` says whom the clouds hold)
     """
     import time
 
@@ -277,16 +308,14 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
 
         up_name, up_diag = up_sense(raw, _up_from_person(raw[0], where), copy.deepcopy(rng), model_for=scaled_human,
                                     skin=skin, camera_centre=camera_centre, n_particles=n_particles, layers=layers,
-                                    search_points=search_points)
+                                    search_points=search_points, frames=2)
         up_vec, up_source = np.asarray(UP_AXES[up_name], float), "principal-axis"
     R = up_rotation(floor.normal if floor is not None else up_vec)
     floor_y = None if floor is None else float(floor.offset)  # n·x = d -> canonical y = d
     canon = [P @ R.T for P in raw]
-    persons, info = [], None
-    for t, P in enumerate(canon):
-        C, inf = find_person(P, floor_y, f"{where} (frame {t})")
-        persons.append(voxel_downsample(C, search_points))
-        info = info or inf
+    cam_c = None if camera_centre is None else R @ np.asarray(camera_centre, float).reshape(3)
+    chosen, info = people_in_start(canon, floor_y, where, person=person, camera_centre=cam_c, rotation=R)
+    persons = [voxel_downsample(C, search_points) for C in chosen]
     measured = estimate_height(persons, floor_y)
     height0 = float(np.clip(measured, 0.9, 2.2))
     cam = None if camera_centre is None else R @ np.asarray(camera_centre, float).reshape(3)
@@ -302,121 +331,140 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     base = _rest(model)
     leg = float(base[0, 1] - base[model.index("l_ankle"), 1])
     root_y = ground + leg + 0.02 * height0 / DEFAULT_STATURE
-    # global anneal over all headings, then the opposite half-turn of its answer
-    X = draw_global(model, n_particles, centre, root_y, rng)
-    tick = {"start": time.perf_counter() - t0}
-    # one anneal over all headings, then one in each other quarter-turn of its answer; each hypothesis is
-    # polished (limbs one by one, then a local anneal) and scored on frame 0; the two best are followed
-    # through the first frames and the better sum wins
-    ta, _ = anneal(model, lik, P0, draw_global(model, n_particles, centre, root_y, rng), rng, layers)
     iy = model.dof_index("pelvis.Ry")
-    ya = float(ta[iy])
+    n_loc = max(20, int(n_particles))
+    n_small = max(16, n_loc // 2)
+    tick = {"start": time.perf_counter() - t0}
+    # the heading's curve: standing poses at a grid of headings, each with every pair of grid arm
+    # configurations, scored in one call (initialisation/quick.py); then the hips' line, its two senses
+    grid = np.arange(HEADING_STEPS) * (2 * np.pi / HEADING_STEPS)
+    curve, grid_best = heading_scores(model, lik, P0, centre, root_y, grid)
+    ya = float(grid[int(np.argmax(curve))])
     psi = torso_heading(P0, ground, height0, ya)
-    n_loc = max(60, (3 * n_particles) // 5)  # the polishing anneals' size, in proportion to the search's
-    scored = []
-    held = np.ones(model.n_dof, bool)
-    held[iy] = False
+    hyps = [psi, psi + np.pi] if psi is not None else [ya + q * np.pi / 2 for q in range(4)]
+
+    def start_pose(h):
+        """The grid's best pose at the heading nearest ``h``, turned to ``h``."""
+        k = int(np.argmin(np.abs(np.angle(np.exp(1j * (grid - h))))))
+        t = grid_best[k].copy()
+        t[iy] = h
+        return t
+
+    spreads = []  # the score's spread between independent refinements of one sense: the search's own noise
 
     def search_sense(h, tries):
-        """The best of ``tries`` independent searches with the heading held at ``h``: (frame-0 score, pose)."""
-        out = []
-        for _ in range(max(1, int(tries))):  # independent searches: one that misses a limb or the torso
-            X = draw_global(model, n_particles // 2, centre, root_y, rng, heading=h, heading_spread=0.0)
-            t, _ = anneal(model, lik, P0, X, rng, layers, mask=held)
-            t, _ = limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
-            t, _ = local(model, lik, P0, t, rng, n=n_loc, layers=6, mask=held)
-            t, _, _ = limb_restarts(model, lik, P0, t, rng)
-            t, _ = limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
-            t, ll = local(model, lik, P0, t, rng, n=n_loc, layers=6, mask=held)
-            out.append((ll, t))
+        """The best of ``tries`` refinements with the heading held at ``h``: (frame-0 score, pose)."""
+        out = [refine_sense(model, lik, P0, start_pose(h), rng, n=n_loc, layers=layers)[::-1]
+               for _ in range(max(1, int(tries)))]
+        spreads.append(float(np.ptp([c[0] for c in out])))
         return max(out, key=lambda c: c[0])
 
-    if psi is not None:
-        # the hips' line fixes the heading up to a half-turn: both senses, each fitted with its heading held
-        for h in (psi, psi + np.pi):
-            scored.append(search_sense(h, restarts))
-    else:
-        cands = [ta]
-        for q in (1, 2, 3):
-            X = draw_global(model, n_particles // 2, centre, root_y, rng, heading=ya + q * np.pi / 2,
-                             heading_spread=np.pi / 4)
-            cands.append(anneal(model, lik, P0, X, rng, layers)[0])
-        for t in cands:
-            t, _ = limb_search(model, lik, P0, t, rng, n=n_loc // 2 + 10)
-            t, _, _ = limb_restarts(model, lik, P0, t, rng)
-            t, ll = local(model, lik, P0, t, rng, n=n_loc, layers=6)
-            scored.append((ll, t))
+    scored = [search_sense(h, restarts) for h in hyps]
     scored.sort(key=lambda c: -c[0])
     tick["global"] = time.perf_counter() - t0
-    followed = [follow(model, lik, persons, t, rng, n=(2 * n_loc) // 3) for _, t in scored[:2]]
+    followed = [follow(model, lik, persons, t, rng, n=n_small, layers=3) for _, t in scored[:2]]
     best = int(np.argmax([f[1] for f in followed]))
+
+    def contradicted(best):
+        """Whether the anatomy contradicts the follow-up: the losing sense holds its hands further forward."""
+        fwd = [hands_forward(model, np.array(f[0])) for f in followed]
+        return len(followed) == 2 and fwd[1 - best] > fwd[best] + HANDS_MARGIN
+
+    researched = contradicted(best)
+    if researched:
+        # the pose search is the weak part (a missed limb costs more than the front/back asymmetry gains):
+        # the loser is searched again, more widely, before the senses are compared
+        j = 1 - best
+        t = search_sense(float(followed[j][0][0][iy]), restarts + 1)[1]
+        again = follow(model, lik, persons, t, rng, n=n_small, layers=3)
+        if again[1] > followed[j][1]:
+            followed[j] = again
+        best = int(np.argmax([f[1] for f in followed]))
     poses = followed[best][0]
     tick["hypotheses"] = time.perf_counter() - t0
-    # how far the root travelled over the first frames (m a frame, horizontal, net): walking or standing
-    ixz = [model.dof_index("pelvis.Tx"), model.dof_index("pelvis.Tz")]
-    root_step = (float(np.linalg.norm(poses[-1][ixz] - poses[0][ixz]) / (len(poses) - 1))
-                 if len(poses) > 1 else None)
-    hyp = [{"heading_deg": float(np.rad2deg(t[model.dof_index("pelvis.Ry")])) % 360, "frame0": float(ll),
+    # how far the person travelled over the first frames (m a frame, horizontal, net): walking or standing.
+    # From the person's points (their trimmed mean, priors.state.start.cloud_step), not the followed poses:
+    # a short search's root wanders by a centimetre a frame, a walking threshold's worth
+    from ..priors.state.start import cloud_step
+
+    step = cloud_step(chosen[0], chosen[-1]) if len(chosen) > 1 else None
+    if step is not None:
+        root_step = float(np.linalg.norm(step[0][[0, 2]]) / (len(chosen) - 1))
+    else:
+        ixz = [model.dof_index("pelvis.Tx"), model.dof_index("pelvis.Tz")]
+        root_step = (float(np.linalg.norm(poses[-1][ixz] - poses[0][ixz]) / (len(poses) - 1))
+                     if len(poses) > 1 else None)
+    hyp = [{"heading_deg": float(np.rad2deg(t[iy])) % 360, "frame0": float(ll),
             "frames": float(followed[i][1]) if i < 2 else None} for i, (ll, t) in enumerate(scored)]
-    sizes = {}
+    sizes = {"heading_curve": [round(float(v), 1) for v in curve]}
     height, arms, legs = height0, 1.0, 1.0
     check = sorted({0, len(persons) // 2, len(persons) - 1})
+    # front or back on the follow-up alone (the same model for both senses); the bone fits below revise it
+    n_follow = sum(len(c) for c in persons)
+    gap = abs(followed[0][1] - followed[1][1]) if len(followed) == 2 else np.inf
+    # within noise: under the front/back tie, or under the restarts' spread (per point of frame 0, over the frames)
+    noise = max(spreads) / len(P0) * n_follow if spreads else 0.0
+    tie = max(TIE_PER_POINT * n_follow, noise)
+    tied = bool(gap <= tie)
+    sense = {"sense": "both kept" if tied else "decided", "by": "tie" if tied else "score", "on": "follow-up",
+             "scores": [round(float(f[1]), 1) for f in followed], "tie_below": round(tie, 1)}
+    other = followed[1 - best][0][0] if tied else None
+    sense["searched_again"] = researched
+    follow_sense = sense
     if refine:
         def score(h):
             m = scaled_human(h)
             lk = lik_for(m)
-            return sum(local(m, lk, persons[t], retarget(poses[t], model, m, floor_y), rng, n=(2 * n_loc) // 3)[1]
-                       for t in check)
+            return sum(local(m, lk, persons[t], retarget(poses[t], model, m, floor_y), rng, n=n_small,
+                             layers=4)[1] for t in check)
 
-        grid = [float(np.clip(height0 * f, 0.95, 2.15)) for f in np.linspace(0.88, 1.12, 7)]
-        s = [score(h) for h in grid]
-        height = grid[int(np.argmax(s))]
-        sizes["height"] = dict(zip([round(h, 3) for h in grid], [round(v, 1) for v in s]))
+        factors = np.linspace(1.0 - SIZE_SPAN, 1.0 + SIZE_SPAN, SIZE_STEPS)
+        hgrid = [float(np.clip(height0 * f, 0.95, 2.15)) for f in factors]
+        s = [score(h) for h in hgrid]
+        height = float(np.clip(height0 * parabola_peak(factors, s), 0.95, 2.15))
+        sizes["height"] = dict(zip([round(h, 3) for h in hgrid], [round(v, 1) for v in s]))
     tick["size"] = time.perf_counter() - t0
     final = scaled_human(height)
     start = retarget(poses[0], model, final, floor_y)
     if refine:
-        # every bone length (left/right symmetric) and the poses of three frames, fitted jointly to the clouds
-        # ... for each of the two best heading hypotheses (the front/back ambiguity: with every side of the
-        # body seen, or a pose the built-in proportions fit badly, the search's ranking on the height-scaled
-        # built-in can be wrong): each gets its own body, and the better fit over the frames wins
+        # every bone length (left/right symmetric) and the poses of three frames, fitted jointly to the clouds,
+        # for each of the two best heading hypotheses (the front/back ambiguity): each gets its own body, and
+        # the better fit over the frames wins; a tie keeps both senses for the tracker
         frames_fit = [persons[t] for t in check]
-        lik_start = lik_for(final)
         small_fit = [voxel_downsample(c, fit_points) for c in frames_fit]
         order = [best] + [i for i in range(len(followed)) if i != best]
-        def fit_hypothesis(frame_poses, i):
-            start_poses = np.array([local(final, lik_start, persons[t],
-                                          retarget(frame_poses[t], model, final, floor_y), rng, n=n_loc // 2)[0]
-                                    for t in check])
-            body = fit_body(final, small_fit, start_poses, height, max_nfev=fit_iterations)
-            return compare_fits(body, frames_fit, lik_for, rng, n_loc), i, body
 
-        fits = [fit_hypothesis(followed[i][0], i) for i in order[:2]]
+        def fit_hypothesis(frame_poses, i):
+            start_poses = np.array([retarget(frame_poses[t], model, final, floor_y) for t in check])
+            body = fit_body(final, small_fit, start_poses, height, max_nfev=fit_iterations)
+            return compare_fits(body, frames_fit, lik_for, rng, n_small), i, body
+
+        other = None
+        both = gap <= REFIT_MARGIN * TIE_PER_POINT * n_follow or contradicted(best)
+        fits = [fit_hypothesis(followed[i][0], i) for i in order[: 2 if both else 1]]
         fwd = [hands_forward(b.model, b.poses) for _, _, b in fits]
         n_pts = sum(len(c) for c in frames_fit)
         k, why = choose_sense([f[0] for f in fits], fwd, n_pts)
-        second = None
-        if len(fits) == 2 and why == "score" and fwd[1 - k] > fwd[k] + 0.02:
-            # the score and the anatomy disagree (the losing sense has its hands in front, the winner behind):
-            # the pose search is the weak part (a missed limb or torso costs more than the front/back
-            # asymmetry gains), so the loser is searched again from scratch before the choice is final
-            j = 1 - k
-            h = float(followed[fits[j][1]][0][0][iy])
-            t = search_sense(h, restarts)[1]
-            again = fit_hypothesis(follow(model, lik, persons, t, rng, n=(2 * n_loc) // 3)[0], fits[j][1])
-            second = {"hypothesis": fits[j][1], "score_before": round(fits[j][0], 1), "score": round(again[0], 1)}
-            if again[0] > fits[j][0]:
-                fits[j] = again
-                fwd[j] = hands_forward(again[2].model, again[2].poses)
-                k, why = choose_sense([f[0] for f in fits], fwd, n_pts)
+        # the score and the anatomy disagree (the losing sense has its hands in front, the winner behind): the
+        # evidence does not decide, the anatomy's pick goes first and both senses are kept
+        conflict = len(fits) == 2 and why == "score" and fwd[1 - k] > fwd[k] + HANDS_MARGIN
+        if conflict:
+            k = 1 - k
         sizes["hypotheses"] = [{"hypothesis": i, "heading_deg": round(float(np.rad2deg(b.poses[0][iy])) % 360, 1),
                                 "score": round(sc, 1), "hands_forward_m": round(w, 3)}
                                for (sc, i, b), w in zip(fits, fwd)]
-        sizes["sense"] = {"kept": fits[k][1], "by": why, "searched_again": second}
+        sizes["sense"] = {"kept": fits[k][1], "by": "hands" if conflict else why, "searched_again": None}
+        # undecided: the fitted bodies' scores tie, or they and the anatomy disagree
+        sense = {"sense": "both kept" if conflict else sense_kept(why), "by": "conflict" if conflict else why,
+                 "scores": [round(f[0], 1) for f in fits], "tie_below": round(TIE_PER_POINT * n_pts, 1)}
         _, pick, body = fits[k]
         if pick != best:
             best, poses = pick, followed[pick][0]
         final, start = body.model, body.poses[0]
+        if not both:  # decided on the follow-up by more than REFIT_MARGIN ties: one bone fit
+            sense = {**follow_sense, "sense": "decided", "by": "score"}
+        if sense["sense"] == "both kept":
+            other = retarget(fits[1 - k][2].poses[0], fits[1 - k][2].model, final, floor_y)
         sizes["bones"] = {"factors": {k: round(v, 3) for k, v in body.factors.items()},
                           "cost": [round(body.cost_before, 1), round(body.cost_after, 1)],
                           "evaluations": body.evaluations, "seconds": round(body.seconds, 2)}
@@ -429,14 +477,15 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
         arms, legs = length_factor("upper_arm", "forearm"), length_factor("thigh", "shank")
     tick["bones"] = time.perf_counter() - t0
     lik_final = lik_for(final)
-    theta0, ll0 = local(final, lik_final, P0, start, rng, n=n_loc, layers=6)
-    theta0, ll0 = limb_search(final, lik_final, P0, theta0, rng, n=n_loc // 2 + 10)
-    theta0, ll0, _ = limb_restarts(final, lik_final, P0, theta0, rng)
-    theta0, ll0 = heading_sweep(final, lik_final, P0, theta0, rng, n=n_loc // 2)
+    theta0, ll0 = local(final, lik_final, P0, start, rng, n=n_loc, layers=layers)
+    theta0, ll0 = heading_sweep(final, lik_final, P0, theta0, rng, span=np.deg2rad(20), steps=5, n=n_small)
     psi = torso_heading(P0, ground, stature(final), float(theta0[iy]))
     if psi is not None and abs(psi - theta0[iy]) <= np.deg2rad(45):
-        theta0, ll0 = set_heading(final, lik_final, P0, theta0, psi, rng, n_loc)
+        theta0, ll0 = set_heading(final, lik_final, P0, theta0, psi, rng, n_small)
     theta0 = final.clip(theta0)
+    if other is not None:
+        other = final.clip(local(final, lik_final, P0, final.clip(other), rng, n=n_small, layers=layers)[0])
+    tick["final"] = time.perf_counter() - t0
     heading = float(np.mod(theta0[final.dof_index("pelvis.Ry")], 2 * np.pi))
     root_c = forward_kinematics(final, theta0[None, :])[0, 0]
     diag = {"measured_height_m": measured, "arm_factor": arms, "leg_factor": legs,
@@ -445,7 +494,8 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
             "frames_used": len(persons), "search_points": int(len(P0)),
             "floor_inliers": None if floor is None else floor.inliers,
             "clusters_frame0": info["clusters"] if info else [], "stage_seconds": tick, "up_sense": up_diag,
+            "people": info["people"], "sense": sense,
             "seconds": time.perf_counter() - t0}
     return Initialisation(model=final, theta0=theta0, rotation=R, up_axis=up_name, up_source=up_source,
                           floor_height=floor_y, height=stature(final), heading=heading, root=R.T @ root_c,
-                          skin=skin, diagnostics=diag)
+                          skin=skin, diagnostics=diag, theta0_other=other)

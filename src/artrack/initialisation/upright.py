@@ -8,8 +8,9 @@ own frame (x right, y down, z forward: the RealSense and Kinect SDKs', OpenCV's)
 has its up along −Y, so "+Y" is wrong exactly there. The body decides: the
 tracking model (standing on its feet, its head above its shoulders, its knees
 and elbows bending the way they do) is fitted to the first frames both ways
-up by the start's own global anneal, ``restarts`` independent anneals a frame
-with the best kept (one anneal misses the body now and then), and the sense
+up by the start's own quick search (the heading's curve of
+:mod:`artrack.initialisation.quick`, its best pose refined by a local anneal,
+with ``restarts`` = 2 the opposite heading's too, the better kept), and the sense
 whose fits score better on average per point wins; a tie keeps "+". Upside
 down, the legs must fit the arms and the head the crotch, so the right sense
 scores better per point (tests/tracking/test_frames.py tracks a stranger in a
@@ -30,7 +31,8 @@ def _fit_score(clouds, rng, skin, camera_centre, model_for, n_particles, layers,
     from ..core.humans import BUILTIN_STATURE
     from ..core.kinematics import forward_kinematics
     from ..observation.likelihood import HalfCylinderLikelihood
-    from ..search.annealing import SearchScore, anneal, draw_global
+    from ..search.annealing import SearchScore, local
+    from .quick import heading_scores
 
     try:
         persons = [voxel_downsample(find_person(P, None)[0], search_points) for P in clouds]
@@ -42,11 +44,16 @@ def _fit_score(clouds, rng, skin, camera_centre, model_for, n_particles, layers,
     base = forward_kinematics(model, model.zero_pose()[None, :])[0]
     leg = float(base[0, 1] - base[model.index("l_ankle"), 1])
     out = []
+    headings = np.arange(12) * (np.pi / 6)
     for C in persons:
         centre = np.median(C[:, [0, 2]], axis=0)
         root_y = float(np.percentile(C[:, 1], 0.3)) + leg + 0.02 * height / BUILTIN_STATURE
-        best = max(anneal(model, score, C, draw_global(model, n_particles, centre, root_y, rng), rng, layers)[1]
-                   for _ in range(max(1, int(restarts))))
+        # the quick start's heading curve (initialisation/quick.py), its best pose and the opposite heading's
+        # refined by local anneals: upside down, no heading fits the legs to the arms
+        curve, poses = heading_scores(model, score, C, centre, root_y, headings)
+        k = int(np.argmax(curve))
+        best = max(local(model, score, C, poses[j], rng, n=n_particles, layers=layers)[1]
+                   for j in (k, (k + 6) % 12)[: max(1, int(restarts))])
         out.append(best / len(C))
     return float(np.mean(out))
 

@@ -78,7 +78,8 @@ def _write_run(out: Path, result, clip, extras) -> None:
     arrays = dict(theta=result.theta, positions=result.positions, end_effectors=clip.model.end_effectors,
                   joint_names=np.array(clip.model.joint_names), dof_names=np.array(clip.model.dof_names),
                   bones=clip.model.bones, ess=result.ess, log_likelihood=result.log_likelihood,
-                  points=pts, counts=counts, camera_centre=np.asarray(clip.camera_centre, float),
+                  points=pts, counts=counts,  # fused clouds (no single camera): the origin, as clouds alone
+                  camera_centre=np.zeros(3) if clip.camera_centre is None else np.asarray(clip.camera_centre, float),
                   frame_time=np.array(clip.frame_time), radii=np.asarray(clip.model.radii, float))
     for key in ("fit_share", "fit_distance", "lost"):  # the ground-truth-free fit measure, when the run has it
         if getattr(result, key, None) is not None:

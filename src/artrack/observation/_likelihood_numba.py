@@ -53,7 +53,8 @@ heavier, high-``δ`` end; each task's sequence is padded with far-away dummy
 particles to a multiple of 8, and suffix starts are rounded down to a multiple
 of 8 (evaluating a few more particles is harmless), so the vector loops have
 no scalar remainders. The set-up (shift, sort, parameter fill, candidate
-search) is one compiled, parallel call.
+search) is one compiled call, run on one thread (:mod:`.threads`: it is light, and its parallel loops
+cost more in waiting than in work on a busy machine).
 
 The full-cylinder skin (``full=True``) is the same kernel with every camera
 direction ``v`` set to 0: then ``x = 0`` and the camera-side formula (the
@@ -85,6 +86,8 @@ from __future__ import annotations
 import numpy as np
 import numba
 from numba import njit, prange
+
+from .threads import threads_for, using_threads
 
 _FAR = 1e100     # where a degenerate bone (or a padding slot) is moved (its D² is then ~1e200 >> τ²)
 _MARGIN = 1e-9   # m; slack on the pruning bound for its own rounding
@@ -454,19 +457,22 @@ def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau
     K = points.shape[0]
     if N == 0 or K == 0:
         return np.zeros(N)  # no particles, or no evidence
-    ntask = max(1, min(numba.get_num_threads(), N))
+    threads = threads_for(N * K)  # a small call runs on one thread (.threads); the numbers are the same
+    ntask = max(1, min(numba.get_num_threads() if threads is None else threads, N))
     r = np.ascontiguousarray(radii, dtype=np.float64)
     taus = np.full(K, float(tau)) if gain is None else float(tau) * np.sqrt(1.0 + np.asarray(gain, np.float64))
-    pts, P, order, ncand, cand_bone, cand_first = _prepare(
-        np.ascontiguousarray(starts, dtype=np.float64), np.ascontiguousarray(ends, dtype=np.float64), r,
-        np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(camera_centre, dtype=np.float64),
-        taus, ntask, bool(full))
+    with using_threads(1):  # the set-up is light: three parallel loops would cost more in waiting than in work
+        pts, P, order, ncand, cand_bone, cand_first = _prepare(
+            np.ascontiguousarray(starts, dtype=np.float64), np.ascontiguousarray(ends, dtype=np.float64), r,
+            np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(camera_centre, dtype=np.float64),
+            taus, ntask, bool(full))
     out = np.empty(N)
     scale = -1.0 / (2.0 * sigma * sigma)
-    if gain is None:
-        _kernel(P, r, pts, ncand, cand_bone, cand_first, order, float(tau) * float(tau), scale, out)
-    else:
-        _kernel_ray(P, r, pts, np.ascontiguousarray(rays, dtype=np.float64),
-                    np.ascontiguousarray(gain, dtype=np.float64), ncand, cand_bone, cand_first, order,
-                    float(tau) * float(tau), scale, out)
+    with using_threads(threads):
+        if gain is None:
+            _kernel(P, r, pts, ncand, cand_bone, cand_first, order, float(tau) * float(tau), scale, out)
+        else:
+            _kernel_ray(P, r, pts, np.ascontiguousarray(rays, dtype=np.float64),
+                        np.ascontiguousarray(gain, dtype=np.float64), ncand, cand_bone, cand_first, order,
+                        float(tau) * float(tau), scale, out)
     return out

@@ -134,6 +134,7 @@ import numpy as np
 from ..core.kinematics import forward_kinematics
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
+from .threads import threads_for, using_threads
 from .head import (MAX_HEAD_EXTENSION, check_extension, check_number, head_bones, measure_head_extension,
                    skin_segments)
 
@@ -472,7 +473,8 @@ class HalfCylinderLikelihood:
     def log_likelihood(self, theta, points) -> np.ndarray:
         """(N,) log-likelihoods of poses ``theta`` (N, D) (or (D,) -> (1,)) given points (K, 3)."""
         arr, _ = self.skeleton.check_theta(theta)
-        pos = forward_kinematics(self.skeleton, arr, backend=self.backend)
+        with using_threads(threads_for(len(arr) * len(np.asarray(points).reshape(-1, 3)))):  # .threads
+            pos = forward_kinematics(self.skeleton, arr, backend=self.backend)
         return self.log_likelihood_positions(pos, points)
 
     __call__ = log_likelihood

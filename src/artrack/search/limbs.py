@@ -116,7 +116,7 @@ def limb_restarts(model: Skeleton, lik, clouds, theta, rng: np.random.Generator,
 
 
 def grouped_anneal(model: Skeleton, lik, points, X, rng: np.random.Generator, layers: int, mask=None,
-                   alpha: float = 0.5, noise_scale: float = 0.6) -> np.ndarray:
+                   alpha: float = 0.5, noise_scale: float = 0.6, return_scores: bool = False):
     """G annealed particle filters side by side: ``X`` (G, n, D) -> the best pose of each group (G, D).
 
     The same layers as :func:`artrack.search.annealing.anneal` (β by the survival rate ``alpha``, systematic
@@ -124,6 +124,8 @@ def grouped_anneal(model: Skeleton, lik, points, X, rng: np.random.Generator, la
     the ``mask`` DoFs moved), but every group weighs and resamples its own particles: a group is one start
     refitted, not a competitor. All G·n particles are scored in one call of ``lik.log_likelihood``.
     ``mask``: None (every DoF), (D,) bool (the same DoFs for every group) or (G, D) bool (its own for each).
+    ``return_scores``: also return each best pose's log-likelihood (G,), as ``lik`` gave it, so that a caller
+    need not weigh the winners again.
     """
     G, n, D = X.shape
     if mask is not None:
@@ -155,7 +157,7 @@ def grouped_anneal(model: Skeleton, lik, points, X, rng: np.random.Generator, la
         Y = X[np.arange(G)[:, None], idx]
         step = rng.standard_normal(Y.shape) * np.maximum(noise_scale * sd, floor)[:, None, :]
         X = np.clip(Y + (step if mask is None else step * mask), lower, upper)
-    return best_t
+    return (best_t, best_l) if return_scores else best_t
 
 
 def _group_weights(ll, alpha):

@@ -42,16 +42,20 @@ class Clip:
     truth : (T, L, 3) metres — recorded positions of the model's end-effectors
     fit_residual_m : float — mean distance between the fitted and recorded end-effectors
     points : list of T arrays (K_t, 3) metres — the simulated camera's point clouds
-    camera : the :class:`artrack.simulation.sensor.StereoCamera` that saw them (None for recorded data)
-    camera_centre : (3,) metres — the camera's optical centre (the skin's visible side faces it)
+    camera : the :class:`artrack.simulation.sensor.StereoCamera` that saw them (None for recorded data; the
+        first of ``cameras`` when several did)
+    camera_centre : (3,) metres — the camera's optical centre (the skin's visible side faces it), or None for
+        the fused clouds of several cameras (no single viewpoint: the full skin)
     frame_time : float seconds
     source : path of the BVH file, or None for the built-in motion
     recorded : Motion — the recording itself (its full skeleton and angles), or None
-    placement : where the simulated camera stands (:func:`artrack.simulation.framing.frame_path`), or None
-    visible : (T,) fraction of the recorded points inside the camera's image per frame, or None
+    placement : where the simulated cameras stand (:func:`artrack.simulation.rig.place_cameras`), or None
+    visible : (T,) fraction of the recorded points per frame that a camera sees (inside its image; within
+        the sensor's range for a rig's), or None
     skin : "half" (one camera at ``camera_centre``) or "full" (fused clouds, no single viewpoint)
     depth_noise : the sensor's depth noise κ (1/m, σ_z = κ z²) when it is known without a camera model (a
         recorded cloud's sensor), or None (the camera model's, or unknown)
+    cameras : tuple of every simulated camera (one, or a rig's several; empty for recorded data)
     """
 
     name: str
@@ -69,6 +73,7 @@ class Clip:
     visible: np.ndarray | None = None
     skin: str = "half"
     depth_noise: float | None = None
+    cameras: tuple = ()
 
     @property
     def n_frames(self) -> int:
@@ -85,7 +90,8 @@ def _load_motion(bvh) -> Motion:
 
 def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sensor_seed: int = 0,
                  start: int = 0, camera=None, sensor_options: dict | None = None, fit_options: dict | None = None,
-                 simulate: bool = True, frame_step: int = 1, depth_noise: float = 1.0, occlusion=None) -> Clip:
+                 simulate: bool = True, frame_step: int = 1, depth_noise: float = 1.0, occlusion=None,
+                 cameras="auto") -> Clip:
     """Read, fit and film a clip.
 
     Parameters
@@ -97,6 +103,9 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
     camera : a :class:`artrack.simulation.sensor.StereoCamera`; default 3 m in front of
         the subject at chest height, facing it, or beside the path when that camera would not see
         every frame (:func:`artrack.simulation.framing.frame_path`; ``clip.placement`` says where)
+    cameras : "auto" (that camera when it sees every frame within a depth camera's range, else as many
+        along the path as it needs, their clouds fused: the full skin) or a count 1..8
+        (:func:`artrack.simulation.rig.place_cameras`); not with ``camera``
     sensor_options : keywords for :func:`artrack.simulation.sensor.simulate_sequence`
     fit_options : keywords for :func:`artrack.fit_angles`
     simulate : False skips the camera (a clip to learn variances from only)
@@ -107,7 +116,6 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
     """
     from ..simulation.perturbations import occlude, parse_occlusion
     from ..manifold.fitting import fit_angles, model_for
-    from ..simulation.sensor import simulate_sequence
 
     motion = _load_motion(bvh)
     if frames is not None and int(frames) < 2:
@@ -119,6 +127,11 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
     if not (np.isfinite(depth_noise) and depth_noise >= 0):
         raise ArgumentError(f"depth_noise must be a finite factor >= 0, got {short(depth_noise)}")
     window = parse_occlusion(occlusion)
+    from ..simulation.rig import check_cameras
+
+    cameras = check_cameras(cameras)
+    if camera is not None and cameras != "auto":
+        raise ArgumentError("give either a camera or a number of cameras, not both")
     step = int(frame_step)
     stop = motion.n_frames if frames is None else min(motion.n_frames, start + step * (int(frames) - 1) + 1)
     motion = motion.slice(start, stop, step)
@@ -137,26 +150,31 @@ def prepare_clip(bvh=None, frames: int | None = None, *, points: int = 1000, sen
         # model's points dressed in the sensor's own surface (capsules thicker
         # than the tracker's skin, a head sphere, an ellipsoid torso), so the
         # tracker is never judged against its own skin model.
-        from ..simulation.framing import frame_path, visible_fraction
+        from ..simulation.rig import film, place_cameras, seen_fraction
 
         if camera is None:
-            # in front of the subject, or beside the path when that camera would lose it
-            camera, placement = frame_path(truth_all, model.joint_names)
+            # in front of the subject, beside the path when that camera would lose it, or several along it
+            # when one would stand beyond a depth camera's range
+            rig, placement = place_cameras(truth_all, model.joint_names, cameras=cameras)
         else:
-            placement = {"mode": "given", "position": np.asarray(camera.centre, float).tolist()}
-        visible = visible_fraction(camera, truth_all)
+            rig, placement = (camera,), {"mode": "given", "position": np.asarray(camera.centre, float).tolist()}
+        within = placement["sensor_range_m"] if placement.get("range_limited") else None
+        visible = seen_fraction(rig, truth_all, within)
         if depth_noise != 1.0:
-            camera = camera.replace(sigma_disparity=camera.sigma_disparity * float(depth_noise))
-        clouds = simulate_sequence(model, None, camera, np.random.SeedSequence(sensor_seed), points,
-                                   positions=truth_all, **(sensor_options or {}))
-        clouds = occlude(clouds, camera, truth_all, window)
-        centre = np.asarray(camera.centre, float)
+            rig = tuple(c.replace(sigma_disparity=c.sigma_disparity * float(depth_noise)) for c in rig)
+        clouds = film(model, truth_all, rig, np.random.SeedSequence(sensor_seed), points, within=within,
+                      **(sensor_options or {}))
+        # several cameras: the occluder hides the same half of the body from all (the first camera's right)
+        clouds = occlude(clouds, rig[0], truth_all, window)
+        camera = rig[0]
+        centre = np.asarray(camera.centre, float) if len(rig) == 1 else None
+        skin = "half" if len(rig) == 1 else "full"
     else:
-        clouds, camera, centre, placement, visible = [], None, np.zeros(3), None, None
+        clouds, camera, centre, placement, visible, rig, skin = [], None, np.zeros(3), None, None, (), "half"
     name = "default" if motion.source is None else os.path.splitext(os.path.basename(motion.source))[0]
     return Clip(name=name, model=model, theta=theta, truth=truth, fit_residual_m=residual, points=clouds,
                 camera=camera, camera_centre=centre, frame_time=motion.frame_time, source=motion.source, recorded=motion,
-                placement=placement, visible=visible)
+                placement=placement, visible=visible, skin=skin, cameras=tuple(rig))
 
 
 def recorded_clip(sequence, init, init_frame: int = 0, camera_centre=None, depth_noise: float | None = None) -> tuple:

@@ -177,7 +177,8 @@ def _camera_centre(kind: str | None, intrinsics):
 def follow_folder(folder, *, config: TrackConfig | None = None, seed=0, skin: str = "auto", up: str | None = None,
                   max_points: int | None = None, init_frames: int = 5, frame_time: float = 1.0 / 30.0, crop=None,
                   depth_noise: float | None = None, idle: float | None = None, max_frames: int | None = None,
-                  poll: float = POLL_SECONDS, stop=None, progress=None, save=None, name: str | None = None):
+                  poll: float = POLL_SECONDS, stop=None, progress=None, save=None, name: str | None = None,
+                  person="largest"):
     """Track the frames of ``folder`` as they appear; returns ``(result, clip)`` as :func:`~.points.track_points`.
 
     Parameters
@@ -194,7 +195,10 @@ def follow_folder(folder, *, config: TrackConfig | None = None, seed=0, skin: st
     progress : ``progress(frames, fps, fit_share)`` after each tracked frame (frames tracked so far, frames a
         second over the last ten, the frame's share of points within 3 cm of the skin)
     save : ``save(result, clip)``, called every few seconds and at the end with the run so far
+    person : which person of several (as for :func:`~.points.track_points`): "largest", "nearest" or an
+        index from the left; only that person's points are tracked and measured
     """
+    from ..initialisation.people import parse_person
     from ..errors import ArtrackError
     from ..io.pointclouds import _folder_intrinsics, crop_box, read_frame
 
@@ -212,7 +216,7 @@ def follow_folder(folder, *, config: TrackConfig | None = None, seed=0, skin: st
     first: list = []           # the clouds read before the start
     track = _Track()
     opts = dict(config=config, seed=seed, skin=skin, up=up, max_points=max_points, frame_time=frame_time,
-                source=str(watcher.folder), depth_noise=depth_noise)
+                source=str(watcher.folder), depth_noise=depth_noise, person=parse_person(person))
 
     def start(clouds):
         from .points import PointStream
@@ -315,7 +319,7 @@ def _record_start(stream, track: _Track, cloud) -> None:
 
     model = stream.model
     theta0 = model.clip(stream.initialisation.theta0[None, :])[0]
-    track.inputs.append(cloud)
+    track.inputs.append(stream.select(cloud))  # the tracked person's points (the gate starts at frame 0)
     track.theta.append(theta0)
     track.positions.append(forward_kinematics(model, theta0))
 
@@ -331,6 +335,7 @@ def _push(stream, track: _Track, cloud, progress) -> None:
     if getattr(stream, "frame", "input") != "canonical":
         pos = pos @ stream.rotation.T  # the tracker's canonical frame: the run is turned back at the end
     data = getattr(stream.tracker.likelihood, "data", stream.tracker.likelihood)
+    cloud = stream.last_cloud  # the tracked person's points, as the filter saw them
     canonical = stream.initialisation.canonical_points(cloud)
     share, dist = skin_fit(stream.model, pos[None], [canonical], data.camera_centre, skin=data.skin,
                            head_extension=data.head_extension)
@@ -357,18 +362,17 @@ def _follow_meta(seen: int, track: _Track, stopped, skipped) -> dict:
 
 def _prior_choice(stream, config, frame_time) -> tuple:
     """``(prior source, dynamics, regime or None)`` as :func:`~.points.tracker_from_points` chose them (the
-    regime by the root's speed over the start's frames), for ``metrics.json``."""
+    regime by the library's rule on the start's frames), for ``metrics.json``."""
     from ..priors.library.regimes import RegimeLibrary
-    from .points import _library_and_dynamics, _walks
+    from .points import _library_and_dynamics
 
     library, dynamics = _library_and_dynamics(config, None, None, stream.initialisation, frame_time)
     source, chosen = getattr(library, "source", None), None
     if isinstance(library, RegimeLibrary) and library.choice != "mixture":
-        step = stream.initialisation.diagnostics.get("root_step_m")
-        regime = "moving" if _walks(step, frame_time) else "standing"
-        _, dynamics = library.select(regime, dynamics)
-        source = f"{source}: {regime}"
-        chosen = {"regime": regime, "source": source, "root_step_m": step, "chosen_from": "the start's frames"}
+        chosen = dict(stream.initialisation.diagnostics["regime"])
+        _, dynamics = library.select(chosen["regime"], dynamics)
+        source = f"{source}: {chosen['regime']}"
+        chosen["source"] = source
     return source, dynamics or "random-walk", chosen
 
 
@@ -421,6 +425,8 @@ def _result(stream, track: _Track, config, seed, name, source, frame_time, follo
         metrics["initialisation"]["up_sense"] = d["up_sense"]
     if regime is not None:
         metrics["regime"] = regime
+    if stream.people is not None:
+        metrics["people"] = stream.people
     if stream.tracker.recovery is not None:  # how often the part-by-part search beat the best particle
         metrics["recovered_frames"] = int(stream.tracker.recovered)
     result = TrackResult(config=config, clip_name=name, seed=metrics["seed"], metrics=metrics, theta=theta,

@@ -118,7 +118,7 @@ def track_points(frames, *, config: TrackConfig | None = None, seed=0, skin: str
                  name: str = "points", source: str | None = None, frame_time: float = 1.0 / 30.0,
                  init_options: dict | None = None, initialisation=None, learn_from: Clip | None = None,
                  library=None, dynamics: str | None = None, progress=None, depth_noise: float | None = None,
-                 frame: str | None = None):
+                 frame: str | None = None, person="largest"):
     """Initialise from the clouds alone, then track; returns ``(result, clip, initialisation)``.
 
     The result and the clip are in ``frame`` (default ``config.frame``: "input", the clouds' frame, or
@@ -148,7 +148,12 @@ def track_points(frames, *, config: TrackConfig | None = None, seed=0, skin: str
     depth_noise : the sensor's depth noise κ (1/m, σ_z = κ z²) or None (unknown): with a camera centre (the
         half skin) the likelihood weighs each point along its ray by it (``TrackConfig.rays``)
     frame : "input" or "canonical", or None (``config.frame``)
+    person : which person of several the clouds hold (``artrack track --person``): "largest" (the default),
+        "nearest" (to the camera centre, else the input frame's origin) or an index from the left
+        (:mod:`artrack.initialisation.people`); only that person's points of each frame reach the filter and
+        the fit measure. ``result.metrics["people"]`` says how many there were and which one was tracked.
     """
+    from ..initialisation.people import parse_person, people_report, person_gate
     from ..initialisation.start import initialise
     from .frames import check_frame, in_frame
 
@@ -159,21 +164,26 @@ def track_points(frames, *, config: TrackConfig | None = None, seed=0, skin: str
     if len(frames) < 2:
         raise ArgumentError(f"{source or name}: {len(frames)} frame(s); tracking needs at least 2")
     skin = choose_skin(skin, camera_centre)
+    person = parse_person(person)
     k, small = _downsampled(frames, max_points)
     init_seq, track_seq = np.random.SeedSequence(seed).spawn(2)
     init = initialisation
     if init is None:
         init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre,
-                          up=up, frames=init_frames, source=source or name, **(init_options or {}))
+                          up=up, frames=init_frames, source=source or name, person=person, **(init_options or {}))
+    gate = person_gate(init)  # the tracked person's points of each frame (all of them when alone)
+    small = [gate(f) for f in small]
     R = init.rotation
     tr = None if truth is None else np.asarray(truth, float) @ R.T
     clip = _canonical_clip(init, small, camera_centre, name=name, truth=tr, frame_time=frame_time, source=source,
                            skin=skin, depth_noise=depth_noise)
     if learn_from is not None:
-        result = run_tracking(clip, config, track_seq, learn_from=learn_from, progress=progress)
+        result = run_tracking(clip, config, track_seq, learn_from=learn_from, progress=progress,
+                              initial_other=init.theta0_other)
     else:
         library, dynamics = _library_and_dynamics(config, library, dynamics, init, frame_time)
-        result = run_tracking(clip, config, track_seq, library=library, dynamics=dynamics, progress=progress)
+        result = run_tracking(clip, config, track_seq, library=library, dynamics=dynamics, progress=progress,
+                              initial_other=init.theta0_other)
     d = init.diagnostics
     result.metrics["initialisation"] = {
         "height_m": init.height, "measured_height_m": d["measured_height_m"], "heading_deg":
@@ -181,10 +191,13 @@ def track_points(frames, *, config: TrackConfig | None = None, seed=0, skin: str
         "up_source": init.up_source, "floor_height_m": init.floor_height, "rotation": R.tolist(),
         "arm_factor": d["arm_factor"], "leg_factor": d["leg_factor"], "bone_factors": d.get("bone_factors"),
         "root_step_m": d.get("root_step_m"),
-        "seconds": d["seconds"],
+        "seconds": d["seconds"], "sense": d.get("sense"),
         "max_points": k}
     if d.get("up_sense") is not None:
         result.metrics["initialisation"]["up_sense"] = d["up_sense"]
+    people = people_report(init, gate)
+    if people is not None:
+        result.metrics["people"] = people
     result, clip = in_frame(result, clip, R, frame)
     return result, clip, init
 
@@ -202,7 +215,7 @@ def tracker_from_points(frames, *, config: TrackConfig | None = None, seed=0, sk
                         camera_centre=None, up: str | None = None, max_points: int | None = None,
                         init_frames: int = 5, frame_time: float = 1.0 / 30.0, library=None,
                         dynamics: str | None = None, source: str | None = None, init_options: dict | None = None,
-                        depth_noise: float | None = None):
+                        depth_noise: float | None = None, person="largest"):
     """A particle filter for a person nobody recorded, built from the first frames' clouds alone.
 
     The Python API's counterpart of ``artrack track --points FILE`` without ``--init`` (the
@@ -212,7 +225,9 @@ def tracker_from_points(frames, *, config: TrackConfig | None = None, seed=0, sk
     Returns ``(tracker, initialisation)``. Feed the following frames as
     ``tracker.step(initialisation.canonical_points(voxel_downsample(cloud, max_points)))``
     (:func:`artrack.initialisation.person.voxel_downsample`); estimates are in the canonical frame
-    (``positions @ initialisation.rotation`` is the input frame).
+    (``positions @ initialisation.rotation`` is the input frame). With several people in the clouds,
+    ``person`` chooses whom (as for :func:`track_points`), and the frames fed should be that person's
+    points only: :class:`PointStream` does both (its gate: :func:`artrack.initialisation.people.person_gate`).
 
     ``frames``: at least the first ``init_frames`` clouds (K_t, 3), metres, input frame; the other
     arguments as for :func:`track_points`. The likelihood is :func:`track_points`'s: the skin's head measured
@@ -233,16 +248,25 @@ def tracker_from_points(frames, *, config: TrackConfig | None = None, seed=0, sk
     _, small = _downsampled(frames[:init_frames], max_points)
     init_seq, track_seq = np.random.SeedSequence(seed).spawn(2)
     init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre, up=up,
-                      frames=init_frames, source=source, **(init_options or {}))
+                      frames=init_frames, source=source, person=person, **(init_options or {}))
     library, dynamics = _library_and_dynamics(config, library, dynamics, init, frame_time)
     if isinstance(library, RegimeLibrary) and library.choice != "mixture":
-        # two regimes, for a tracker that sees one frame at a time: by the root's speed over the start's frames
-        regime = "moving" if _walks(init.diagnostics.get("root_step_m"), frame_time) else "standing"
-        library, dynamics = library.select(regime, dynamics)
+        # two regimes, for a tracker that sees one frame at a time: chosen as run_tracking chooses (the
+        # library's rule on the clouds: the person's points), from the start's frames
+        from ..initialisation.people import person_gate
+
+        gate = person_gate(init)
+        chosen = library.choose(init.model, [init.canonical_points(gate(f)) for f in small], frame_time)
+        init.diagnostics["regime"] = {**chosen, "chosen_from": "the start's frames"}  # for metrics.json
+        library, dynamics = library.select(chosen["regime"], dynamics)
     prior = library.make_prior(config.prior, init.model, solver=config.solver, scale=config.scale or None,
                                dynamics=dynamics, frame_time=frame_time)
-    # the clip track_points would track, for its likelihood's choices (the first frame is enough)
-    first = _canonical_clip(init, small[:1], camera_centre, name=source or "points", truth=None,
+    # the clip track_points would track, for its likelihood's choices and the start velocity (its first two
+    # frames, the person's points, are enough)
+    from ..initialisation.people import person_gate
+
+    gate = person_gate(init)
+    first = _canonical_clip(init, [gate(f) for f in small[:2]], camera_centre, name=source or "points", truth=None,
                             frame_time=frame_time, source=source, skin=skin, depth_noise=depth_noise)
     likelihood = make_likelihood(first, config.sigma, config.tau, head_extension(first, config, library),
                                  ray_noise(first, config, library))
@@ -250,6 +274,13 @@ def tracker_from_points(frames, *, config: TrackConfig | None = None, seed=0, sk
     likelihood = weigh_trunk(likelihood, trunk_prior(config, library, start=start, model=init.model), init.model)
     tracker = make_tracker(init.model, prior, likelihood, config, np.random.default_rng(track_seq), start,
                            frame_time)
+    from ..initialisation.facing import keep_both_senses
+
+    keep_both_senses(tracker, init.theta0_other)  # a front/back the start could not decide: both senses
+    if config.start_velocity and tracker.state is not None and len(first.points) > 1:
+        from ..priors.state.start import start_velocity  # as run_tracking: the speed from the first two clouds
+
+        tracker.state = start_velocity(prior, tracker.state, first.points[0], first.points[1])
     return tracker, init
 
 
@@ -288,7 +319,10 @@ class PointStream:
     returns its :class:`~artrack.filter.tracker.Estimate` with ``positions`` (J, 3) in the frame of the
     clouds given (the tracker works in its canonical Y-up frame: :attr:`rotation` maps input to canonical,
     ``p_canonical = rotation @ p_input``); ``frame="canonical"`` (or ``config.frame``) returns them in the
-    canonical frame instead, as ``artrack track --frame canonical`` writes them. The other keywords are
+    canonical frame instead, as ``artrack track --frame canonical`` writes them. With several people in the
+    clouds, ``person`` ("largest", the default, "nearest" or an index from the left, as for
+    :func:`track_points`) is tracked, and each pushed cloud is cut to that person's points first
+    (:meth:`select`; :attr:`people` says whom the start found). The other keywords are
     :func:`tracker_from_points`'s.
 
     >>> stream = PointStream(clouds[:5], seed=0)              # doctest: +SKIP
@@ -296,7 +330,8 @@ class PointStream:
     """
 
     def __init__(self, first_frames, *, config: TrackConfig | None = None, seed=0, max_points: int | None = None,
-                 frame: str | None = None, **options):
+                 frame: str | None = None, person="largest", **options):
+        from ..initialisation.people import parse_person, person_gate
         from .frames import check_frame
 
         self.config = TrackConfig() if config is None else config
@@ -304,8 +339,26 @@ class PointStream:
         self.frame = check_frame(self.config.frame if frame is None else frame)
         self.max_points, _ = _downsampled([], max_points)
         self.tracker, self.initialisation = tracker_from_points(first_frames, config=self.config, seed=seed,
-                                                                max_points=max_points, **options)
+                                                                max_points=max_points, person=parse_person(person),
+                                                                **options)
+        #: the tracked person's points of each cloud, in turn (every point while the person is alone)
+        self.gate = person_gate(self.initialisation)
+        #: the last cloud tracked, downsampled and cut to the person (input frame)
+        self.last_cloud = np.zeros((0, 3))
         self.frames = 0
+
+    @property
+    def people(self) -> dict | None:
+        """How many people the start found and which one is tracked (``metrics.json``'s ``people``)."""
+        from ..initialisation.people import people_report
+
+        return people_report(self.initialisation, self.gate)
+
+    def select(self, cloud) -> np.ndarray:
+        """The tracked person's points of the next cloud (K, 3) (input frame, already downsampled): the
+        gate follows the people from one call to the next, so call it once a frame, in order (:meth:`push`
+        does)."""
+        return self.gate(np.asarray(cloud, dtype=np.float64).reshape(-1, 3))
 
     @property
     def rotation(self) -> np.ndarray:
@@ -336,6 +389,7 @@ class PointStream:
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ArgumentError(f"a cloud must have shape (K, 3), got {pts.shape}")
         small = voxel_downsample(pts, self.max_points) if len(pts) else np.zeros((0, 3))
+        self.last_cloud = small = self.select(small)
         est = self.tracker.step(self.initialisation.canonical_points(small))
         self.frames += 1
         if self.frame == "canonical":

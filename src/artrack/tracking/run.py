@@ -82,7 +82,7 @@ def make_tracker(model: Skeleton, prior, likelihood, config: TrackConfig, rng: n
 
 def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, learn_from: Clip | None = None,
                  library=None, dynamics: str | None = None, progress=None, prior=None,
-                 warm_up: bool = True) -> TrackResult:
+                 warm_up: bool = True, initial_other=None) -> TrackResult:
     """Track ``clip`` with ``config``; ``seed`` (int or SeedSequence) drives the filter alone.
 
     The prior's source is ``config``'s (:func:`~.prior_source.resolve_prior_source`: ``config.library``,
@@ -94,6 +94,8 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
     ``warm_up`` first compiles (or loads) the Numba kernels on a three-frame
     slice (:mod:`artrack.tracking.warmup`), so that no reported speed
     includes the compiler; it changes no result.
+    ``initial_other``: a second start pose (D,), the front/back sense the start could not rule out
+    (:attr:`artrack.initialisation.start.Initialisation.theta0_other`): half the particles start there.
     ``prior``: a prior made elsewhere (the fair protocol's, trained on other clips) used as it is.
     """
     if not isinstance(clip, Clip):
@@ -135,6 +137,10 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
     trunk = trunk_prior(config, library, learn_from, clip, start=initial)
     likelihood = weigh_trunk(data_likelihood, trunk, clip.model)
     tracker = make_tracker(clip.model, prior, likelihood, config, rng, initial, clip.frame_time)
+    if initial_other is not None:  # the start kept both front/back senses: half the particles start at the other
+        from ..initialisation.facing import keep_both_senses
+
+        keep_both_senses(tracker, initial_other)
     T = clip.n_frames
     if config.start_velocity and tracker.state is not None and len(clip.points) > 1:
         from ..priors.state.start import start_velocity  # the subject's speed from the first two clouds
