@@ -26,9 +26,9 @@ def test_parse_regimes():
         st.parse_regimes("baseline,underwater")
 
 
-def test_small_study_end_to_end_on_two_workers_and_resumes(tmp_path, monkeypatch, tiny):
-    # two 'clips' (the built-in motion at two starts) stand for two files; the regimes' sensor
-    # options are the sweep's own (tested there): here the study's machinery is under test
+def _two_clips(tmp_path, monkeypatch, tiny) -> list:
+    """Two 'clips' (the built-in motion at two starts) standing for two files; the regimes' sensor options are
+    the sweep's own (tested there): here the study's machinery is under test. Returns the files' paths."""
     from artrack.core.humans import default_motion
 
     clips = {"arms": tiny, "walk": prepare_clip(default_motion(), 5, points=60, start=50)}
@@ -38,6 +38,11 @@ def test_small_study_end_to_end_on_two_workers_and_resumes(tmp_path, monkeypatch
     for n in clips:
         (tmp_path / f"{n}.bvh").write_text(n)
         files.append(str(tmp_path / f"{n}.bvh"))
+    return files
+
+
+def test_small_study_end_to_end_on_two_workers_and_resumes(tmp_path, monkeypatch, tiny):
+    files = _two_clips(tmp_path, monkeypatch, tiny)
     base = sw.SweepSpec(clips=tuple(files), priors=("angular", "projected"), particles=(4,), trials=1,
                         frames=5, points=60, protocol="fair")
     out = tmp_path / "study"
@@ -69,15 +74,7 @@ def test_small_study_end_to_end_on_two_workers_and_resumes(tmp_path, monkeypatch
 
 def test_arms_with_the_same_training_train_their_libraries_once(tmp_path, monkeypatch, tiny):
     # baseline and points-100 change only the sensor: one training, used by both; 15hz trains its own
-    from artrack.core.humans import default_motion
-
-    clips = {"arms": tiny, "walk": prepare_clip(default_motion(), 5, points=60, start=50)}
-    monkeypatch.setattr(sw_execute, "_prepare",
-                        lambda spec, path: dataclasses.replace(clips[clip_name(path)], name=clip_name(path)))
-    files = []
-    for n in clips:
-        (tmp_path / f"{n}.bvh").write_text(n)
-        files.append(str(tmp_path / f"{n}.bvh"))
+    files = _two_clips(tmp_path, monkeypatch, tiny)
     base = sw.SweepSpec(clips=tuple(files), priors=("angular",), particles=(4,), trials=1, frames=5, points=60,
                         protocol="fair")
     said = []
@@ -89,6 +86,6 @@ def test_arms_with_the_same_training_train_their_libraries_once(tmp_path, monkey
     specs = st.study_specs(base, ("baseline", "points-100", "15hz"))
     assert st.training_key(specs["paper/baseline"]) == st.training_key(specs["paper/points-100"])
     assert st.training_key(specs["paper/baseline"]) != st.training_key(specs["paper/15hz"])
-    for n in clips:
+    for n in ("arms", "walk"):
         a = (out / "paper/baseline" / n / "fair-library.json").read_text()
         assert (out / "paper/points-100" / n / "fair-library.json").read_text() == a

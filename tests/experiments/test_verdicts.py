@@ -78,11 +78,17 @@ def test_the_interval_is_reproducible_for_a_seed_and_changes_with_it():
     assert (d["ci_low"], d["ci_high"]) == (a["ci_low"], a["ci_high"])
 
 
-def test_the_gain_is_a_ratio_of_means_over_the_pairs():
+def test_the_gain_is_one_minus_the_geometric_mean_ratio_every_clip_weighted_equally():
     pairs = {"a": (np.array([1.0, 3.0]), np.array([0.5, 3.0])), "b": (np.array([4.0]), np.array([4.0]))}
     g, lo, hi = vd.bootstrap_gain(pairs, resamples=500, rng=np.random.default_rng(0))
-    assert g == pytest.approx(1 - 7.5 / 8.0)
+    # clip a: mean log ratio (log 0.5 + log 1) / 2; clip b: log 1; the clips' mean, exponentiated
+    assert g == pytest.approx(1 - np.exp((np.log(0.5) / 2 + 0.0) / 2))
     assert lo <= g <= hi
+    # a clip with large errors weighs no more than one with small errors: scale-free
+    big = {"a": (np.array([0.3, 0.3]), np.array([0.6, 0.6])), "b": (np.array([0.03, 0.03]), np.array([0.015, 0.015]))}
+    assert vd.bootstrap_gain(big, resamples=10, rng=np.random.default_rng(0))[0] == pytest.approx(0.0, abs=1e-12)
+    with pytest.raises(ValueError, match="positive"):
+        vd.bootstrap_gain({"a": (np.array([0.0]), np.array([1.0]))}, rng=np.random.default_rng(0))
     # a single pair: a gain, no interval, no verdict
     g1, lo1, hi1 = vd.bootstrap_gain({"a": (np.array([2.0]), np.array([1.0]))}, rng=np.random.default_rng(0))
     assert g1 == 0.5 and np.isnan(lo1) and np.isnan(hi1) and vd.verdict(lo1, hi1) == "no detectable difference"

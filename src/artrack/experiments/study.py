@@ -62,13 +62,7 @@ REGIMES = {
 
 def parse_regimes(text: str | None) -> tuple:
     """``"baseline,points-100"`` -> a tuple of known regime names (all of :data:`REGIMES` for None)."""
-    if not text:
-        return tuple(REGIMES)
-    names = tuple(dict.fromkeys(r.strip() for r in text.split(",") if r.strip()))
-    bad = [r for r in names if r not in REGIMES]
-    if bad or not names:
-        raise ArgumentError(f"unknown regime(s) {', '.join(bad) or 'none'}; choose from {', '.join(REGIMES)}")
-    return names
+    return _parse_list(text, tuple(REGIMES), "regime")
 
 
 def parse_pipelines(text: str | None) -> tuple:
@@ -210,8 +204,9 @@ def when_spatial_helps(doc: dict) -> list[str]:
         return ["No finished runs yet."]
     iv = doc["interval"]
     L = [f"Each spatial prior is compared with the angular prior on its own (no best-of): the gain is "
-         f"1 − ΣE_spatial / ΣE_angular over the runs paired by clip and trial (a ratio of means: the relative "
-         f"change of the mean error; > 0 means the spatial prior's error is lower), with a {iv['level']:.0%} "
+         f"1 − the geometric mean of E_spatial / E_angular over the runs paired by clip and trial, every clip "
+         f"weighted equally (the relative change of the error on a typical clip; > 0 means the spatial "
+         f"prior's error is lower), with a {iv['level']:.0%} "
          f"percentile interval from a clustered bootstrap ({iv['resamples']} resamples of the clips, then of "
          f"the trials within each clip; seed {iv['seed']}). A prior **helps** or **hurts** only where the "
          f"interval excludes 0; otherwise there is no detectable difference. The same for the smoothness S.", ""]
@@ -258,7 +253,8 @@ def ablation_lines(doc: dict) -> list[str]:
     off = {(r["ablate"], r["regime"], r["particles"], r["prior"]): r["verdict"] for r in doc["verdicts"]
            if r["ablate"] is not None and r["metric"] == "error_m"}
     L = ["## What each part of the default pipeline buys", "",
-         "The gain of a part is 1 − ΣE_full / ΣE_part off, the default pipeline's runs paired with the same runs "
+         "The gain of a part is 1 − the geometric mean of E_full / E_part off, the default pipeline's runs "
+         "paired with the same runs "
          "(same clip, prior, particle count, trial and seed) with that part switched off; > 0: the part lowers "
          "the error. The last column: the spatial prior's verdict against the angular one with the part off "
          "(and in the full default pipeline).", "",

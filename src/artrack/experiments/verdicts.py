@@ -5,14 +5,18 @@ cell — a regime, a pipeline (or an ablation of the default one), a particle co
 (projected or tangent; each on its own, never the better of the two, whose minimum of two noisy errors is
 biased low) — the **gain** over the angular prior is
 
-    g = 1 − Σ E_spatial / Σ E_angular,
+    g = 1 − exp( mean over clips of the mean over the clip's paired runs of log(E_spatial / E_angular) ),
 
-the sums over the paired runs: the same clip, the same trial (the same filmed clouds; the filter's seed is
-the run key's, :func:`artrack.experiments.sweep.run_seed`). It is a ratio of means, not a mean of the clips'
-ratios: the relative change in the mean error a user sees over these clips, unbiased by Jensen's
-inequality (a mean of ratios E[1 − X/Y] is pulled by pairs with a small angular error) and defined when a
-clip's angular error is tiny. A clip that is tracked badly (large errors) weighs more in it, as it does in
-the mean error. g > 0: the spatial prior's error is lower. The same for the smoothness S.
+the runs paired by clip and trial (the same filmed clouds; the filter's seed is the run key's,
+:func:`artrack.experiments.sweep.run_seed`): one minus the geometric mean of the paired error ratios, every
+clip weighted equally. g > 0: the spatial prior's error is lower; g = 0.1 says its error is 10 % lower on a
+typical clip. Why this and not the ratio of the summed errors: the errors of a study's clips span more than
+an order of magnitude (a walk the paper's filter loses is 30 cm off, an arm motion 3 cm), and a ratio of
+sums lets the few clips with the largest errors decide the verdict for every motion; a ratio is
+scale-free, so each clip says as much as any other, and a verdict that holds is one that holds across the
+clips — the one to expect on clips of other motions. The log makes the mean of ratios symmetric (a prior
+twice as good and one twice as bad cancel), unlike the arithmetic mean of ratios. The same for the
+smoothness S.
 
 The **95 % interval** is a percentile interval of a two-stage clustered bootstrap (:func:`bootstrap_gain`):
 draw the clips with replacement, then, within each drawn clip, its paired trials with replacement, and
@@ -23,8 +27,8 @@ gain carried by one clip gives a wide interval, not a confident verdict.
 
 The **verdict** (:func:`verdict`): "helps" when the interval's low end is above 0, "hurts" when its high
 end is below 0, otherwise "no detectable difference". The ablation rows (:func:`ablation_verdicts`) use
-the same statistic for what a part of the default pipeline buys: g = 1 − Σ E_full / Σ E_part-off, paired on
-the clip, prior, particle count and trial (the very same seed).
+the same statistic for what a part of the default pipeline buys: g = 1 − the geometric mean of
+E_full / E_part-off, paired on the clip, prior, particle count and trial (the very same seed).
 """
 
 from __future__ import annotations
@@ -93,10 +97,12 @@ def pairs_by_clip(ref_rows, new_rows, metric: str) -> dict:
 
 def bootstrap_gain(pairs: dict, *, resamples: int = BOOTSTRAP, rng: np.random.Generator,
                    level: float = LEVEL) -> tuple[float, float, float]:
-    """``(g, low, high)``: the gain g = 1 − Σ new / Σ ref of ``pairs`` (:func:`pairs_by_clip`) and its
-    percentile interval from the two-stage clustered bootstrap (clips, then trials within each clip).
+    """``(g, low, high)``: the gain g = 1 − exp(mean over clips of the clip's mean log(new / ref)) of
+    ``pairs`` (:func:`pairs_by_clip`) and its percentile interval from the two-stage clustered bootstrap
+    (clips, then trials within each clip).
 
-    ``(g, nan, nan)`` with a single pair (nothing to resample); ``(nan, nan, nan)`` without pairs.
+    ``(g, nan, nan)`` with a single pair (nothing to resample); ``(nan, nan, nan)`` without pairs. Errors must
+    be finite and positive (they are compared as ratios); an :class:`ArgumentError` otherwise.
     """
     if not 0 < level < 1:
         raise ArgumentError(f"level must be in (0, 1), got {level!r}")
@@ -105,22 +111,27 @@ def bootstrap_gain(pairs: dict, *, resamples: int = BOOTSTRAP, rng: np.random.Ge
     clips = list(pairs)
     if not clips:
         return float("nan"), float("nan"), float("nan")
-    k = np.array([len(pairs[c][0]) for c in clips])
-    ref = np.zeros((len(clips), k.max()))
-    new = np.zeros_like(ref)
-    for i, c in enumerate(clips):
-        ref[i, :k[i]], new[i, :k[i]] = pairs[c]
-    g = 1.0 - new.sum() / ref.sum()
+    logs = []
+    for c in clips:
+        ref, new = (np.asarray(v, dtype=np.float64) for v in pairs[c])
+        if not (np.all(np.isfinite(ref)) and np.all(np.isfinite(new)) and np.all(ref > 0) and np.all(new > 0)):
+            raise ArgumentError(f"clip {c!r}: the paired errors must be finite and positive to be compared as "
+                                "ratios")
+        logs.append(np.log(new / ref))
+    k = np.array([len(v) for v in logs])
+    logr = np.zeros((len(clips), k.max()))
+    for i, v in enumerate(logs):
+        logr[i, :k[i]] = v
+    g = 1.0 - np.exp(np.mean([v.mean() for v in logs]))
     if k.sum() < 2:
         return float(g), float("nan"), float("nan")
     B, C, K = int(resamples), len(clips), int(k.max())
     ci = rng.integers(0, C, size=(B, C))                                     # the clips drawn
-    ti = np.floor(rng.random((B, C, K)) * k[ci][:, :, None]).astype(int)     # their trials (< k of the clip)
-    used = np.arange(K)[None, None, :] < k[ci][:, :, None]                   # a clip of k trials draws k
-    rows = ci[:, :, None]
-    num = np.where(used, new[rows, ti], 0.0).sum(axis=(1, 2))
-    den = np.where(used, ref[rows, ti], 0.0).sum(axis=(1, 2))
-    boot = 1.0 - num / den
+    kc = k[ci]                                                               # (B, C) their trials
+    ti = np.floor(rng.random((B, C, K)) * kc[:, :, None]).astype(int)        # the trials drawn (< k of the clip)
+    used = np.arange(K)[None, None, :] < kc[:, :, None]                      # a clip of k trials draws k
+    drawn = np.where(used, logr[ci[:, :, None], ti], 0.0).sum(axis=2) / kc   # (B, C) each drawn clip's mean
+    boot = 1.0 - np.exp(drawn.mean(axis=1))
     alpha = (1.0 - level) / 2.0
     low, high = np.quantile(boot, [alpha, 1.0 - alpha])
     return float(g), float(low), float(high)
@@ -169,9 +180,9 @@ def prior_verdicts(rows, *, resamples: int = BOOTSTRAP, seed: int = 0, level: fl
 def ablation_verdicts(rows, *, resamples: int = BOOTSTRAP, seed: int = 0, level: float = LEVEL,
                       metrics=METRICS) -> list[dict]:
     """What each part of the default pipeline buys: one row (:data:`ABLATION_KEYS`) per ablated part, regime,
-    prior (the angular one included), particle count and metric; ``gain`` = 1 − Σ E_full / Σ E_part-off
-    (> 0: the full default pipeline's error is lower, the part helps), against the full default pipeline's
-    runs of the same regime."""
+    prior (the angular one included), particle count and metric; ``gain`` = 1 − the geometric mean of the
+    paired E_full / E_part-off (> 0: the full default pipeline's error is lower, the part helps), against the
+    full default pipeline's runs of the same regime."""
     cells = _cells(rows)
     out = []
     for (regime, pipeline, ablate, n), by_prior in cells.items():
@@ -192,10 +203,11 @@ def ablation_verdicts(rows, *, resamples: int = BOOTSTRAP, seed: int = 0, level:
 def verdicts_document(rows, *, resamples: int = BOOTSTRAP, seed: int = 0, level: float = LEVEL) -> dict:
     """What ``verdicts.json`` holds: the method, the prior verdicts and the ablation rows."""
     return {"format": "artrack-verdicts", "format_version": 1,
-            "gain": "1 - sum(E_spatial) / sum(E_angular) over runs paired by clip and trial (ratio of means); "
-                    "> 0: the spatial prior's error is lower",
-            "ablation_gain": "1 - sum(E_full default) / sum(E_part off) over runs paired by clip, prior and "
-                             "trial; > 0: the part lowers the error",
+            "gain": "1 - exp(mean over clips of the mean log(E_spatial / E_angular) of the clip's runs paired "
+                    "by trial): one minus the geometric mean ratio, every clip weighted equally; > 0: the "
+                    "spatial prior's error is lower",
+            "ablation_gain": "1 - exp(mean over clips of the mean log(E_full default / E_part off) of the "
+                             "clip's runs paired by prior and trial); > 0: the part lowers the error",
             "interval": {"level": level, "method": "percentile, two-stage clustered bootstrap: clips with "
                                                    "replacement, then trials within each clip",
                          "resamples": int(resamples), "seed": int(seed)},

@@ -1,7 +1,7 @@
 """The study's figure: each spatial prior's gain over the angular prior, with its 95 % interval, by regime.
 
 One panel a particle count; bars grouped by sweep (pipeline and regime), one bar a
-spatial prior: the paired gain 1 − ΣE_prior / ΣE_angular in percent with its
+spatial prior: the paired gain (one minus the geometric mean of E_prior / E_angular) in percent with its
 clustered-bootstrap interval (:mod:`artrack.experiments.verdicts`) — the same
 numbers as the study's ``verdicts.json`` and "When do the spatial priors help?".
 Above zero the spatial prior's error is lower; a bar whose interval crosses zero
