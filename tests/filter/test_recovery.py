@@ -286,7 +286,8 @@ def test_the_torso_is_also_searched_from_its_motion_continued():
     new[h] = 0.5
     pts = _cloud(new)
     lik = _lik()
-    r = BodyPartRecovery(HUMAN, lik, heading_turns=())
+    # every point (max_points=None): the start itself, not the share's noise on this sharp likelihood, is tested
+    r = BodyPartRecovery(HUMAN, lik, heading_turns=(), max_points=None)
     motion = np.zeros(HUMAN.n_dof)
     motion[h] = 0.25
     without, _ = r.search(old, pts, np.random.default_rng(0))
@@ -321,7 +322,7 @@ def test_a_torso_turned_under_limbs_that_stayed_is_found_with_kept_turns():
         pts = _cloud(new, seed)
         off = {}
         for mode in ("rigid", "kept"):
-            r = BodyPartRecovery(HUMAN, _lik(), turn_limbs=mode)
+            r = BodyPartRecovery(HUMAN, _lik(), turn_limbs=mode, max_points=None)  # the modes, on every point
             theta, _ = r.search(old, pts, np.random.default_rng(seed))
             off[mode] = abs(theta[h] - new[h])
             if mode == "kept":  # the turned torso won, and still won once the limbs of both were refitted

@@ -35,6 +35,11 @@ limb is not thrown away because another one drew badly. The diffusion's scale sh
 every partition has had its layer (with two partitions and K = 3: both at 0.5). :func:`body_partitions` gives two: the root's
 and the legs' DoFs first (a walker's swing leg, where the search is needed most), then the rest.
 
+Layers on a share of the points. With ``max_points`` (:class:`AnnealSettings`), the intermediate layers
+weigh at most that many of the frame's points, evenly spread, their sum scaled back to the whole cloud's
+(:class:`artrack.observation.subsample.SubsampledLikelihood`): a layer only selects the survivors, by a
+β chosen for their spread; the final layer, whose weights the filter keeps, weighs every point.
+
 Degenerate layers. A frame without points, or a layer whose likelihood is −inf
 or NaN for every particle, is not annealed (nothing to select by); a NaN for
 some particles gives them weight 0.
@@ -63,11 +68,13 @@ SHRINK = 0.5
 
 @dataclass(frozen=True)
 class AnnealSettings:
-    """``layers`` K ≥ 1 (1: no annealing), ``alpha`` in (0, 1), ``shrink`` c in (0, 1]."""
+    """``layers`` K ≥ 1 (1: no annealing), ``alpha`` in (0, 1), ``shrink`` c in (0, 1], ``max_points``: the
+    most points an intermediate layer weighs (None: every point)."""
 
     layers: int = 1
     alpha: float = ALPHA
     shrink: float = SHRINK
+    max_points: int | None = None
 
     def __post_init__(self):
         if isinstance(self.layers, bool) or int(self.layers) != self.layers or self.layers < 1:
@@ -76,6 +83,9 @@ class AnnealSettings:
             raise ArgumentError(f"the annealing's alpha (surviving share) must lie in (0, 1), got {self.alpha!r}")
         if not (0.0 < float(self.shrink) <= 1.0):
             raise ArgumentError(f"the annealing's shrink factor must lie in (0, 1], got {self.shrink!r}")
+        points = self.max_points
+        if points is not None and (isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 1):
+            raise ArgumentError(f"the layers' max_points must be a number of points >= 1, got {self.max_points!r}")
 
 
 def body_partitions(model) -> list:
@@ -135,6 +145,10 @@ def anneal_layers(prior, likelihood, particles, state, log_weights, points, rng:
     betas = []
     if settings.layers <= 1 or n <= 1 or len(points) == 0:
         return particles, state, log_weights, betas
+    if settings.max_points is not None:
+        from ..observation.subsample import SubsampledLikelihood
+
+        likelihood = SubsampledLikelihood(likelihood, settings.max_points)
     for m in range(1, settings.layers):
         t0 = time.perf_counter()
         ll = _log_likelihood(likelihood, particles, points)

@@ -75,6 +75,13 @@ trade a tracker makes to keep up with motion its prior has not seen
 without its importance correction). The paper's protocol never uses it
 (``TrackConfig.recovery`` is off there).
 
+With ``max_points`` (default :data:`SEARCH_POINTS`: None, every point) the searches rank poses on at most
+that many of the frame's points, evenly spread, their sum scaled back to the whole cloud's
+(:class:`~artrack.observation.subsample.SubsampledLikelihood`): the refits compare poses near each other,
+and the likelihood's cost grows with the points. The choice between the particle's own torso and another
+start, and the recovered pose the filter compares with the best particle and weighs, are scored on every
+point.
+
 Cost: ``(T + 4) · n · layers`` evaluations of the likelihood a frame in two
 batches, ``T`` the torso's starts (1 + 4 turns + the motion continued: 6, and
 the resplit start with the trunk prior: 7; ``n`` = 24, ``layers`` = 3: 720, or
@@ -93,7 +100,8 @@ from ..search.limbs import LIMBS, grouped_anneal
 from ..priors.state.dynamics import root_dofs
 
 __all__ = ["BodyPartRecovery", "TORSO_JOINTS", "LIMB_STEP", "TORSO_STEP", "ROOT_STEP", "HEADING_TURNS",
-           "TURN_MARGIN", "REFERENCE_FRAME_TIME"]
+           "TURN_MARGIN", "REFERENCE_FRAME_TIME", "SEARCH_POINTS",
+           "COMPILED_WEIGHTS"]
 
 #: the joints of the torso group, besides the root (the spine, the neck); absent ones are skipped
 TORSO_JOINTS = ("spine", "neck")
@@ -122,6 +130,13 @@ TURN_MARGIN = 1.0
 #: so limbs fitted to the points stay on them while the torso turns under them) or "both" (two starts a turn)
 TURN_LIMB_MODES = ("rigid", "kept", "both")
 TURN_LIMBS = "kept"
+#: the most points of a frame the searches weigh (evenly spread; the result is scored on all of them); None:
+#: every point (docs/benchmarks.md, "Layers and recovery on a share of the points")
+SEARCH_POINTS = None
+#: whether the searches' per-group weights come from the compiled kernel (:mod:`artrack.search._limbs_numba`,
+#: equal to the NumPy form's to rounding; a track then differs from the NumPy form's in its last bits, and
+#: from there on as any perturbation of a particle filter does)
+COMPILED_WEIGHTS = False
 #: the frame time the steps are given for (30 Hz)
 REFERENCE_FRAME_TIME = 1.0 / 30.0
 
@@ -155,12 +170,13 @@ class BodyPartRecovery:
         (:func:`~artrack.priors.trunk.resplit_trunk`; default True)
     turn_limbs : how a turned start moves the limbs: "kept" (default :data:`TURN_LIMBS`: each keeps its world
         rotation), "rigid" (with the torso) or "both" (two starts a turn); see the module docstring
+    max_points : the most points the searches weigh (default :data:`SEARCH_POINTS`; None: every point)
     """
 
     def __init__(self, model: Skeleton, likelihood, *, frame_time: float = REFERENCE_FRAME_TIME, n: int = 24,
                  layers: int = 3, inject: int = 1, torso: str | None = None, penalty: float | None = None,
                  heading_turns=None, turn_margin: float | None = None, resplit: bool = True,
-                 turn_limbs: str | None = None):
+                 turn_limbs: str | None = None, max_points: int | None = SEARCH_POINTS):
         if not isinstance(model, Skeleton):
             raise TypeError(f"model must be a Skeleton, got {type(model).__name__}")
         if not (np.isfinite(frame_time) and frame_time > 0):
@@ -177,6 +193,11 @@ class BodyPartRecovery:
         self.torso = order
         self.penalty = _nats(PENALTY if penalty is None else penalty, "penalty")
         self.model, self.likelihood = model, likelihood
+        from ..observation.subsample import SubsampledLikelihood
+
+        # what the searches rank poses by; the result is scored by ``likelihood`` on every point
+        self.max_points = None if max_points is None else SubsampledLikelihood(likelihood, max_points).max_points
+        self.search_likelihood = likelihood if max_points is None else SubsampledLikelihood(likelihood, max_points)
         self.n, self.layers, self.inject = int(n), int(layers), int(inject)
         r = float(frame_time) / REFERENCE_FRAME_TIME
         root = int(np.flatnonzero(np.asarray(model.parents) < 0)[0])
@@ -251,7 +272,8 @@ class BodyPartRecovery:
         else:
             X[:, 1:] += rng.standard_normal((G, self.n - 1, D)) * self.step * mask[:, None, :]
         # the first particle of each group is θ itself: a search never ends worse than it started
-        fits, ll = grouped_anneal(self.model, self.likelihood, points, X, rng, self.layers, mask, return_scores=True)
+        fits, ll = grouped_anneal(self.model, self.search_likelihood, points, X, rng, self.layers, mask,
+                                  return_scores=True, fast=COMPILED_WEIGHTS)
         return fits, np.asarray(ll, dtype=np.float64)
 
     def _torso(self, theta, score, points, rng, report, ahead=None):
@@ -311,7 +333,7 @@ class BodyPartRecovery:
                     report[k] = gain
                 if gain > self.penalty * len(dofs):
                     combined[c, dofs] = winners[c * len(groups) + g][dofs]
-        scores = np.asarray(self.likelihood.log_likelihood(combined, points), dtype=np.float64)  # one batch
+        scores = np.asarray(self.search_likelihood.log_likelihood(combined, points), dtype=np.float64)  # one batch
         return [(combined[c], float(s)) if s > score else (pose, score)
                 for c, ((pose, score), s) in enumerate(zip(candidates, scores))]
 
@@ -329,6 +351,9 @@ class BodyPartRecovery:
             ahead = self.model.clip(theta + np.asarray(motion, dtype=np.float64).reshape(-1))
         if score is None:
             score = float(self.likelihood.log_likelihood(theta[None, :], points)[0])
+        start, full = theta, score
+        if self.search_likelihood is not self.likelihood:  # the searches' own score of the start
+            score = float(self.search_likelihood.log_likelihood(theta[None, :], points)[0])
         report = {"start": score, "turned": False}
         candidates = [(theta, score)]
         if self.torso == "before":
@@ -337,13 +362,28 @@ class BodyPartRecovery:
         # limbs of both have been refitted: a torso turned under the limbs (or with them) is otherwise
         # favoured or penalised by limbs that were fitted to the other torso
         results = self._limbs(candidates, points, rng, report, ahead)
+        shared = self.search_likelihood is not self.likelihood  # the searches weighed a share of the points
+        on_all = False  # whether ``score`` is on every point
+        if shared and len(results) > 1:
+            # the choice between the particle's own torso and another start is made on every point
+            full_scores = self.likelihood.log_likelihood(np.array([pose for pose, _ in results]), points)
+            results = [(pose, float(s)) for (pose, _), s in zip(results, np.asarray(full_scores, np.float64))]
+            on_all = True
         theta, score = results[0]
         if len(results) > 1 and results[1][1] - score >= self.turn_margin:
             theta, score = results[1]
             report["turned"] = True
         if self.torso == "after":
+            if on_all:  # back to the searches' score
+                score, on_all = float(self.search_likelihood.log_likelihood(theta[None, :], points)[0]), False
             candidates = self._torso(theta, score, points, rng, report, ahead)
             theta, score = max(candidates, key=lambda c: c[1])
         report["end"] = score
         self.last_report = report
+        if shared:  # the result scored on every point, never worse than the start
+            if not on_all:
+                score = full if theta is start else float(self.likelihood.log_likelihood(theta[None, :], points)[0])
+            if not score >= full:
+                theta, score = start, full
+            report.update(start=full, end=score)  # the groups' gains stay the searches' (on the share)
         return theta, score

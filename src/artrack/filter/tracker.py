@@ -179,6 +179,8 @@ class Tracker:
         weighing, the best particle is searched again part by part and, when the result explains the points
         better, it replaces the M lowest-weighted particles (weighed by the likelihood like the others, each
         with the best particle's state). None (the default) is the filter above, bit for bit.
+    anneal_points : None (default: every point) or the most points an intermediate layer weighs (evenly
+        spread, scaled: :class:`.annealed.AnnealSettings`); the final weights are on every point
     threads : "auto" (default: Numba's whole pool, one thread while the machine is busy) or a number ≥ 1 of
         threads for the compiled kernels of a step (:mod:`artrack.observation.threads`); it changes no number
     """
@@ -187,7 +189,8 @@ class Tracker:
                  rng: np.random.Generator, initial_theta=None, *, initial_spread=0.0,
                  resampling: str = "systematic", ess_threshold: float = 1.0, estimator: str = "angles",
                  keep_history: bool = False, layers: int = 1, anneal_alpha: float = ALPHA,
-                 anneal_shrink: float = SHRINK, anneal_partitions=None, recovery=None, threads="auto"):
+                 anneal_shrink: float = SHRINK, anneal_partitions=None, recovery=None, threads="auto",
+                 anneal_points=None):
         if not isinstance(model, Skeleton):
             raise TypeError(f"model must be a Skeleton, got {type(model).__name__}")
         if not isinstance(prior, PriorLike):
@@ -200,7 +203,7 @@ class Tracker:
         if n != n_particles or n < 1:
             raise ArgumentError(f"n_particles must be a positive integer, got {n_particles!r}")
         check_options(resampling, ess_threshold, estimator)
-        self.anneal = AnnealSettings(layers, anneal_alpha, anneal_shrink)
+        self.anneal = AnnealSettings(layers, anneal_alpha, anneal_shrink, anneal_points)
         self.anneal_partitions = None if anneal_partitions is None else [np.asarray(p, dtype=np.int64)
                                                                          for p in anneal_partitions]
         if recovery is not None and not (callable(getattr(recovery, "search", None)) and

@@ -49,7 +49,9 @@ height).
 
 Speed. The bone parameters do not change the joints' rotations, so the
 forward kinematics runs once per pose and the positions are re-accumulated
-from the offsets (a 16-point tree walk); the Jacobian is by finite differences
+from the offsets (a 16-point tree walk), and each frame's point and coverage
+residuals are one compiled call (:mod:`artrack.initialisation._body_fit_numba`,
+its plain reference :func:`skin_residuals_reference`); the Jacobian is by finite differences
 with the sparsity pattern given (frame f's residuals depend on the bone
 parameters and on frame f's pose only), about 40 evaluations a Jacobian. On
 F = 3 frames of 400 points (the initialisation's setting): ~1,500 residuals,
@@ -70,7 +72,8 @@ from ..core.kinematics import forward_kinematics
 from ..core.skeleton import Skeleton
 from ..errors import ArgumentError
 
-__all__ = ["BodyFit", "fit_body", "body_from_parameters", "PARAMETERS", "builtin_parameters"]
+__all__ = ["BodyFit", "fit_body", "body_from_parameters", "PARAMETERS", "builtin_parameters",
+           "skin_residuals_reference"]
 
 #: the fitted parameters, in the order of the vector ``p`` (metres)
 PARAMETERS = ("torso", "head", "shoulder_x", "shoulder_y", "upper_arm", "forearm", "hip_x", "hip_y", "thigh",
@@ -141,6 +144,17 @@ class _Tree:
         return skin_radii(L, self.s)
 
 
+def skin_residuals_reference(points, a, e, radii, samples):
+    """The plain reference of the compiled :func:`artrack.initialisation._body_fit_numba.skin_residuals`:
+    ``(point (K,), nn (M,))``, every point's distance to the nearest bone's skin (segments ``a`` → ``e``
+    (B, 3), radii (B,)) and every sample's (M, 3) distance to the nearest point."""
+    from scipy.spatial import cKDTree
+
+    point = np.min(_segment_distance(points, a, e) - np.asarray(radii)[None], axis=1)
+    nn, _ = cKDTree(points).query(np.reshape(samples, (-1, 3)))
+    return point, nn
+
+
 def _segment_distance(P, a, b):
     """(K, B) distance of points P (K, 3) to the segments a -> b (B, 3)."""
     ab = b - a
@@ -187,7 +201,8 @@ def fit_body(model: Skeleton, clouds, poses, height: float, *, max_nfev: int = 6
 
     from scipy.optimize import least_squares
     from scipy.sparse import lil_matrix
-    from scipy.spatial import cKDTree
+
+    from ._body_fit_numba import skin_residuals
 
     t0 = time.perf_counter()
     clouds = [np.asarray(c, float) for c in clouds]
@@ -215,7 +230,6 @@ def fit_body(model: Skeleton, clouds, poses, height: float, *, max_nfev: int = 6
     start_t = np.clip(poses, lo_t + margin, hi_t - margin)
     rot = np.array([model.joint_types[j] != "root" for j in model.dof_joint])
     pose_w = np.where(rot, np.sqrt(4.0) / 0.8, 0.0)  # sqrt(2 · 4 / (2 · 0.8²)): the search score's term
-    trees = [cKDTree(c) for c in clouds]
     B = len(model.bones)
     ts = (np.arange(_SAMPLES) + 0.5) / _SAMPLES
     cov_w = [np.sqrt(0.5 * len(c) / (B * _SAMPLES)) for c in clouds]
@@ -242,10 +256,9 @@ def fit_body(model: Skeleton, clouds, poses, height: float, *, max_nfev: int = 6
         out = []
         for f in range(F):
             a, e = q[f, bones[:, 0]], q[f, bones[:, 1]]
-            d = _segment_distance(clouds[f], a, e) - r_b[None]
-            out.append(np.min(d, axis=1) / _SIGMA)
             S = a[:, None, :] + ts[None, :, None] * (e - a)[:, None, :]  # (B, S, 3)
-            nn, _ = trees[f].query(S.reshape(-1, 3))
+            d, nn = skin_residuals(clouds[f], a, e, r_b, S)
+            out.append(d / _SIGMA)
             out.append(cov_w[f] * np.maximum(nn.reshape(B, -1) - r_b[:, None], 0.0).ravel() / _SIGMA)
             out.append(pose_w * th[f])
         out.append((np.log(p) - log_p0) / _PROPORTION_SD)

@@ -31,31 +31,34 @@ up axis. Steps (the first three are :mod:`artrack.initialisation.person`):
    configurations in batched calls — and another local anneal). When the hips show no clear axis, the
    curve's best heading and its other three quarter-turns are the hypotheses. The two best are followed
    through the first ``frames`` frames (a local anneal a frame). Where the anatomy contradicts the
-   follow-up (the losing sense holds its hands in front, :mod:`artrack.initialisation.facing`), the loser
-   is searched again with one more restart;
+   follow-up (the losing sense holds its hands in front, :mod:`artrack.initialisation.facing`), both senses
+   go on to their own bone fits (step 6) instead of the loser being searched again;
 6. **the body size**: factors ``1 ± SIZE_SPAN`` of the measured height (``SIZE_STEPS`` values) are each
    scored by a local anneal on three of the first frames, the best refined by a parabola through its
    neighbours; then **every bone length** (torso, head, shoulder width and height, upper arm, forearm,
    hip width and drop, thigh, shank; left/right symmetric) is fitted jointly with the poses of three of
    the first frames by robust least squares on the points' distances to the skin, the stature held
    (:func:`artrack.initialisation.body_fit.fit_body`). **Front or back**: where the follow-up scores of the
-   two senses are within :data:`REFIT_MARGIN` front/back ties, or the anatomy contradicts them, each sense
-   gets its own bone fit (a sense must not lose only because the built-in proportions fit it worse) and
+   two senses are within :data:`REFIT_MARGIN` front/back ties or :data:`NOISE_MARGIN` times the spread
+   between one sense's restarts (the search's own noise: a missed limb loses by that much), or the anatomy
+   contradicts them, each sense gets its own bone fit (a sense must not lose only because the built-in
+   proportions fit it worse, or because its pose search missed a limb the bone fit's free poses find) and
    the better fitted body wins; otherwise the follow-up decides and one body is fitted. Where the
    evidence cannot decide — the scores within the tie (:data:`~artrack.initialisation.facing.TIE_PER_POINT`
-   a point, or the spread between one sense's restarts, the search's own noise, whichever is larger) or the
-   score and the anatomy disagreeing — the anatomy's pick is the start's pose and the other sense is kept
+   a point, or the spread between one sense's restarts, whichever is larger) or the score and the anatomy
+   disagreeing — the anatomy's pick is the start's pose and the other sense is kept
    too (``theta0_other``; the tracker starts half its particles there:
    :func:`artrack.initialisation.facing.keep_both_senses`), and ``diagnostics["sense"]`` says
    ``"both kept"`` with the two scores. The frame-0 pose is then fitted once more on the final model (a
    local anneal, a heading sweep of ±20° and the hips' heading).
 
 Cost: the search works on ``search_points`` (300) points a frame, in few and large batched calls (a call's
-fixed cost — the likelihood's preparation, the KD-trees, the compiled kernels' parallel start-up — is
-what many small calls pay; the start runs the kernels on :data:`START_THREADS` thread). With no floor
-the up axis' sense is a quick fit both ways up (:mod:`artrack.initialisation.upright`). The measured times,
-in steps of the paper's filter, are in docs/benchmarks.md (``artrack bench --section init``). The start is
-a deterministic function of the clouds and the ``rng``.
+fixed cost — the likelihood's preparation, the compiled kernels' parallel start-up — is what many small
+calls pay; the start runs the kernels on :data:`START_THREADS` thread); the score's coverage and free-space
+terms are one compiled pass over the points (:mod:`artrack.search._coverage_numba`). With no floor the up
+axis' sense is a quick fit both ways up on the first frame (:mod:`artrack.initialisation.upright`). The
+measured times, in steps of the paper's filter, are in docs/benchmarks.md (``artrack bench --section
+init``). The start is a deterministic function of the clouds and the ``rng``.
 
 Shapes and units: clouds (K, 3) metres in the input frame; ``theta0`` (D,)
 in the canonical frame (``points @ rotation.T``, +Y up, the floor, if seen,
@@ -99,6 +102,10 @@ REFIT_MARGIN = 5.0
 #: metres by which the losing sense's hands must lie further forward than the winner's for the anatomy to
 #: contradict the score (:func:`~artrack.initialisation.facing.hands_forward`)
 HANDS_MARGIN = 0.02
+#: the follow-up's gap between the senses counts as the search's own noise while it is within this many
+#: times the spread between one sense's restarts (a range of two draws underestimates the spread of the
+#: search's scores): then both senses get their own bone fit, and the fitted bodies decide
+NOISE_MARGIN = 2.0
 
 
 def _rest(model: Skeleton) -> np.ndarray:
@@ -308,7 +315,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
 
         up_name, up_diag = up_sense(raw, _up_from_person(raw[0], where), copy.deepcopy(rng), model_for=scaled_human,
                                     skin=skin, camera_centre=camera_centre, n_particles=n_particles, layers=layers,
-                                    search_points=search_points, frames=2)
+                                    search_points=search_points, frames=1)
         up_vec, up_source = np.asarray(UP_AXES[up_name], float), "principal-axis"
     R = up_rotation(floor.normal if floor is not None else up_vec)
     floor_y = None if floor is None else float(floor.offset)  # n·x = d -> canonical y = d
@@ -366,20 +373,18 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     best = int(np.argmax([f[1] for f in followed]))
 
     def contradicted(best):
-        """Whether the anatomy contradicts the follow-up: the losing sense holds its hands further forward."""
+        """Whether the anatomy contradicts the follow-up: the losing sense holds its hands further forward.
+        Then both senses get their own bone fit below and, where the fitted scores still disagree with the
+        hands, both are kept for the tracker to decide (rather than a second, wider pose search of the loser:
+        the start's largest cost where the hands disagree, for a verdict the bone fits revise anyway)."""
         fwd = [hands_forward(model, np.array(f[0])) for f in followed]
         return len(followed) == 2 and fwd[1 - best] > fwd[best] + HANDS_MARGIN
 
-    researched = contradicted(best)
-    if researched:
-        # the pose search is the weak part (a missed limb costs more than the front/back asymmetry gains):
-        # the loser is searched again, more widely, before the senses are compared
-        j = 1 - best
-        t = search_sense(float(followed[j][0][0][iy]), restarts + 1)[1]
-        again = follow(model, lik, persons, t, rng, n=n_small, layers=3)
-        if again[1] > followed[j][1]:
-            followed[j] = again
-        best = int(np.argmax([f[1] for f in followed]))
+    n_follow = sum(len(c) for c in persons)
+    gap = abs(followed[0][1] - followed[1][1]) if len(followed) == 2 else np.inf
+    # within noise: under the front/back tie, or under the restarts' spread (per point of frame 0, over the frames)
+    noise = max(spreads) / len(P0) * n_follow if spreads else 0.0
+    tie = max(TIE_PER_POINT * n_follow, noise)
     poses = followed[best][0]
     tick["hypotheses"] = time.perf_counter() - t0
     # how far the person travelled over the first frames (m a frame, horizontal, net): walking or standing.
@@ -400,16 +405,10 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
     height, arms, legs = height0, 1.0, 1.0
     check = sorted({0, len(persons) // 2, len(persons) - 1})
     # front or back on the follow-up alone (the same model for both senses); the bone fits below revise it
-    n_follow = sum(len(c) for c in persons)
-    gap = abs(followed[0][1] - followed[1][1]) if len(followed) == 2 else np.inf
-    # within noise: under the front/back tie, or under the restarts' spread (per point of frame 0, over the frames)
-    noise = max(spreads) / len(P0) * n_follow if spreads else 0.0
-    tie = max(TIE_PER_POINT * n_follow, noise)
     tied = bool(gap <= tie)
     sense = {"sense": "both kept" if tied else "decided", "by": "tie" if tied else "score", "on": "follow-up",
              "scores": [round(float(f[1]), 1) for f in followed], "tie_below": round(tie, 1)}
     other = followed[1 - best][0][0] if tied else None
-    sense["searched_again"] = researched
     follow_sense = sense
     if refine:
         def score(h):
@@ -440,7 +439,9 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
             return compare_fits(body, frames_fit, lik_for, rng, n_small), i, body
 
         other = None
-        both = gap <= REFIT_MARGIN * TIE_PER_POINT * n_follow or contradicted(best)
+        # the search's own noise: a sense whose pose search missed a limb loses by about that much
+        doubtful = len(followed) == 2 and gap <= NOISE_MARGIN * noise
+        both = gap <= REFIT_MARGIN * TIE_PER_POINT * n_follow or contradicted(best) or doubtful
         fits = [fit_hypothesis(followed[i][0], i) for i in order[: 2 if both else 1]]
         fwd = [hands_forward(b.model, b.poses) for _, _, b in fits]
         n_pts = sum(len(c) for c in frames_fit)
@@ -453,7 +454,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
         sizes["hypotheses"] = [{"hypothesis": i, "heading_deg": round(float(np.rad2deg(b.poses[0][iy])) % 360, 1),
                                 "score": round(sc, 1), "hands_forward_m": round(w, 3)}
                                for (sc, i, b), w in zip(fits, fwd)]
-        sizes["sense"] = {"kept": fits[k][1], "by": "hands" if conflict else why, "searched_again": None}
+        sizes["sense"] = {"kept": fits[k][1], "by": "hands" if conflict else why}
         # undecided: the fitted bodies' scores tie, or they and the anatomy disagree
         sense = {"sense": "both kept" if conflict else sense_kept(why), "by": "conflict" if conflict else why,
                  "scores": [round(f[0], 1) for f in fits], "tie_below": round(TIE_PER_POINT * n_pts, 1)}

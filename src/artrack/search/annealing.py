@@ -30,7 +30,9 @@ class SearchScore:
     samples ``S`` points on every bone's axis and charges each, like a cloud
     point, ``min(max(d − r_b, 0), τ)² / (2σ²)`` for its distance ``d`` to the
     nearest cloud point (a KD-tree), weighted so that the model's samples
-    count as much as half the cloud. A limb hidden from a single camera is
+    count as much as half the cloud (with the free-space term below, one compiled pass over the points:
+    :meth:`sample_charges`; the KD-tree version is :meth:`sample_charges_reference`). A limb hidden from a
+    single camera is
     charged too; in the first frames of a track a person's limbs are rarely
     all hidden, and the tracker itself uses the likelihood alone.
 
@@ -68,30 +70,53 @@ class SearchScore:
         self.t = (np.arange(samples) + 0.5) / samples
         self.weight = weight
         self.overlap = None if overlap_sigma is None else Overlap(model, self.t, overlap_sigma, lik.tau)
-        self._tree = (None, None)
         self._rays = (None, None, None)
 
     def log_likelihood(self, theta, points):
-        from scipy.spatial import cKDTree
-
         pos = forward_kinematics(self.model, theta)
         ll = self.lik.log_likelihood_positions(pos, points)
-        if self._tree[0] is not points:
-            self._tree = (points, cKDTree(points))
         b = self.model.bones
         a, e = pos[:, b[:, 0]], pos[:, b[:, 1]]
         S = a[:, :, None, :] + self.t[None, None, :, None] * (e - a)[:, :, None, :]  # (N, B, S, 3)
-        d, _ = self._tree[1].query(S.reshape(-1, 3))
-        d = d.reshape(S.shape[:3]) - self.lik.radii[None, :, None]
-        tau, sig = self.lik.tau, self.lik.sigma
-        c = np.minimum(np.maximum(d, 0.0), tau) ** 2 / (2 * sig * sig)
         w = self.weight * len(points) / (b.shape[0] * len(self.t))
-        if getattr(self.lik, "skin", "full") == "half":
-            c = c + self._free_space(S, points)
-        c = c.sum(axis=(1, 2))
+        c = self.sample_charges(S, points).sum(axis=(1, 2))
         if self.overlap is not None:
             c = c + self.overlap.charge(pos)
         return ll - w * c - (theta * theta) @ self.pose_w
+
+    def sample_charges(self, S, points, k=4):
+        """(N, B, S) coverage (+ free-space with one camera) charges of the bone samples ``S`` (N, B, S, 3),
+        by the compiled one-pass kernel (:mod:`artrack.search._coverage_numba`); the same numbers as
+        :meth:`sample_charges_reference`."""
+        from ._coverage_numba import sample_charges
+
+        half = getattr(self.lik, "skin", "full") == "half"
+        c = self.lik.camera_centre if half else None
+        if not half:  # no camera, no rays
+            rays, depth = np.zeros((0, 3)), np.zeros(0)
+        else:
+            if self._rays[0] is not points:
+                q = points - c
+                depth = np.linalg.norm(q, axis=1)
+                self._rays = (points, q / depth[:, None], depth)
+            _, rays, depth = self._rays
+        r = np.broadcast_to(self.lik.radii[None, :, None], S.shape[:3])
+        out = sample_charges(S, r, points, rays, depth, c, k=k, tau=self.lik.tau, sigma=self.lik.sigma)
+        return out.reshape(S.shape[:3])
+
+    def sample_charges_reference(self, S, points, k=4):
+        """The plain reference of :meth:`sample_charges`: a KD-tree query for the coverage (each sample's
+        ``min(max(d − r_b, 0), τ)² / (2σ²)`` for its distance ``d`` to the nearest point) plus, with one
+        camera, :meth:`_free_space`."""
+        from scipy.spatial import cKDTree
+
+        d, _ = cKDTree(points).query(S.reshape(-1, 3))
+        d = d.reshape(S.shape[:3]) - self.lik.radii[None, :, None]
+        tau, sig = self.lik.tau, self.lik.sigma
+        c = np.minimum(np.maximum(d, 0.0), tau) ** 2 / (2 * sig * sig)
+        if getattr(self.lik, "skin", "full") == "half":
+            c = c + self._free_space(S, points, k=k)
+        return c
 
     def _free_space(self, S, points, k=4):
         """Charges (N, B, S) for bone samples the one camera saw through: every ray of the cloud passing
@@ -105,11 +130,9 @@ class SearchScore:
         from scipy.spatial import cKDTree
 
         c = self.lik.camera_centre
-        if self._rays[0] is not points:
-            q = points - c
-            depth = np.linalg.norm(q, axis=1)
-            self._rays = (points, cKDTree(q / depth[:, None]), depth)
-        _, tree, depth = self._rays
+        q = points - c
+        depth = np.linalg.norm(q, axis=1)
+        tree = cKDTree(q / depth[:, None])
         v = S.reshape(-1, 3) - c
         ds = np.linalg.norm(v, axis=1)
         chord, j = tree.query(v / ds[:, None], k=k)

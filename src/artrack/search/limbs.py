@@ -116,7 +116,7 @@ def limb_restarts(model: Skeleton, lik, clouds, theta, rng: np.random.Generator,
 
 
 def grouped_anneal(model: Skeleton, lik, points, X, rng: np.random.Generator, layers: int, mask=None,
-                   alpha: float = 0.5, noise_scale: float = 0.6, return_scores: bool = False):
+                   alpha: float = 0.5, noise_scale: float = 0.6, return_scores: bool = False, fast: bool = False):
     """G annealed particle filters side by side: ``X`` (G, n, D) -> the best pose of each group (G, D).
 
     The same layers as :func:`artrack.search.annealing.anneal` (β by the survival rate ``alpha``, systematic
@@ -125,7 +125,8 @@ def grouped_anneal(model: Skeleton, lik, points, X, rng: np.random.Generator, la
     refitted, not a competitor. All G·n particles are scored in one call of ``lik.log_likelihood``.
     ``mask``: None (every DoF), (D,) bool (the same DoFs for every group) or (G, D) bool (its own for each).
     ``return_scores``: also return each best pose's log-likelihood (G,), as ``lik`` gave it, so that a caller
-    need not weigh the winners again.
+    need not weigh the winners again. ``fast``: the groups' weights by the compiled kernel
+    (:mod:`artrack.search._limbs_numba`, equal to rounding) instead of the NumPy form.
     """
     G, n, D = X.shape
     if mask is not None:
@@ -147,7 +148,7 @@ def grouped_anneal(model: Skeleton, lik, points, X, rng: np.random.Generator, la
         best_t[better] = X[np.arange(G), i][better]
         if m == layers - 1:
             break
-        W = _group_weights(ll, alpha)  # (G, n)
+        W = _fast_group_weights(ll, alpha) if fast else _group_weights(ll, alpha)  # (G, n)
         mean = np.einsum("gn,gnd->gd", W, X)
         sd = np.sqrt(np.maximum(np.einsum("gn,gnd->gd", W, (X - mean[:, None]) ** 2), 0.0))
         c = np.cumsum(W, axis=1)
@@ -180,3 +181,10 @@ def _group_weights(ll, alpha):
         ok = 1.0 / np.sum(w * w, axis=1) > alpha * n
         lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
     return w_of(lo)
+
+
+def _fast_group_weights(ll, alpha):
+    """:func:`_group_weights` by the compiled kernel (:func:`artrack.search._limbs_numba.group_weights`)."""
+    from ._limbs_numba import group_weights
+
+    return group_weights(np.ascontiguousarray(ll, dtype=np.float64), float(alpha))

@@ -16,7 +16,7 @@ from ..filter import check_options
 from ..filter.annealed import ALPHA, SHRINK
 
 __all__ = ["TrackConfig", "PRIOR_NAMES", "PAPER_PRIORS", "DEFAULT_PARTICLES", "USER_LAYERS", "USER_RECOVERY",
-           "HEADS", "RAYS", "TRUNKS", "STANCES", "LIBRARY_CHOICES", "DYNAMICS_CHOICES", "user_config"]
+           "LAYER_POINTS", "HEADS", "RAYS", "TRUNKS", "STANCES", "LIBRARY_CHOICES", "DYNAMICS_CHOICES", "user_config"]
 
 #: every prior a run can use; a sweep's seeds use the index here, so new priors go at the END
 #: (the seeds of every existing run stay as they were)
@@ -30,6 +30,10 @@ USER_LAYERS = 3
 #: whether :meth:`TrackConfig.default` searches the best particle again part by part every frame
 #: (:class:`artrack.filter.recovery.BodyPartRecovery`); the paper's filter does not
 USER_RECOVERY = True
+#: the most points of a frame each intermediate annealed layer of a run weighs (evenly spread, scaled to the
+#: whole cloud's sum: :class:`artrack.filter.annealed.AnnealSettings`; the final weights weigh every point);
+#: None: every point (docs/benchmarks.md, "Layers and recovery on a share of the points")
+LAYER_POINTS = None
 #: TrackConfig.library: "default" (the bundled prior source), "clip" (learned from the tracked recording: the
 #: paper's protocol) or a prior-library file
 LIBRARY_CHOICES = ("default", "clip")

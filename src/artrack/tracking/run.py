@@ -23,7 +23,7 @@ from ..core.skeleton import Skeleton
 from ..filter import Tracker
 from ..metrics import evaluate, smoothness
 from .clip import Clip, OutOfViewWarning
-from .config import TrackConfig
+from .config import LAYER_POINTS, TrackConfig
 from .fit_measure import fit_measure
 from .frames import coordinates
 from .likelihood_settings import head_extension, ray_noise, trunk_prior, weigh_trunk
@@ -77,7 +77,8 @@ def make_tracker(model: Skeleton, prior, likelihood, config: TrackConfig, rng: n
     return Tracker(model, prior, likelihood, config.particles, rng, initial, resampling=config.resampling,
                    ess_threshold=config.ess_threshold, estimator=config.estimator, layers=config.layers,
                    anneal_alpha=config.anneal_alpha, anneal_shrink=config.anneal_shrink,
-                   anneal_partitions=_partitions(model, config), recovery=recovery)
+                   anneal_partitions=_partitions(model, config), recovery=recovery,
+                   anneal_points=LAYER_POINTS)
 
 
 def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, learn_from: Clip | None = None,
