@@ -133,7 +133,7 @@ def test_the_ablation_specs_switch_off_exactly_their_part(tmp_path):
                             ablate=part)
         cfg = spec.track_config("projected", 100)
         diff = {f: getattr(cfg, f) for f in fields if getattr(cfg, f) != getattr(default, f) and
-                f not in ("particles",)}
+                f not in ("particles", "prior")}  # the run's prior and count are the grid's
         assert diff == changed, part
         assert fair.library_kind(spec) == ("pooled" if part == "regimes" else "regimes")
         assert spec.fingerprint()["ablate"] == part and spec.fingerprint()["pipeline"] == "default"

@@ -13,7 +13,7 @@ A second case, ``large_cloud``, is the real sensors' load: fused clouds of
 16,000 points a frame (eight simulated cameras around the subject, 2,000 points
 each, no camera centre: the full-cylinder skin), voxel-downsampled at input to
 :data:`artrack.initialisation.person.DEFAULT_MAX_POINTS` and tracked as ``artrack track
---points`` does: the default :data:`artrack.tracking.run.DEFAULT_PARTICLES`
+--points`` does: the default prior and :data:`artrack.tracking.run.DEFAULT_PARTICLES`
 particles, :data:`~artrack.tracking.run.USER_LAYERS` annealed layers and the
 body-part recovery (:func:`artrack.tracking.run.user_config`); its time a
 frame includes the downsampling. ``large_cloud_plain_ms`` is the same with the
@@ -21,8 +21,8 @@ paper's filter (one layer, no recovery).
 
 A third case, ``user``, is ``artrack track CLIP.bvh``'s filter on the first clip: the default number of
 particles, annealed layers, the body-part recovery and the likelihood's depth noise along the rays
-(the camera's κ; ``user_no_rays_ms`` without it), the prior still learned from the clip so that only the
-filter differs. Its time a frame is the median over the steps.
+(the camera's κ; ``user_no_rays_ms`` without it), with the default prior (``user_prior``), learned from the
+clip as the reference's is. Its time a frame is the median over the steps.
 
 Every time of the default pipeline is also given as a ratio to the paper's step measured in the same run
 (``_x``: the machine's absolute times swing with its load, the ratios much less): the whole frame
@@ -75,7 +75,10 @@ def run() -> dict:
         out[f"{stage}_ms"] = round(1e3 * float(np.median([r.timings[stage] for r in records])), 3)
     out["mean_ess"] = round(float(np.mean([r.ess for r in records])), 1)
     out.update({f"large_cloud_{k}": v for k, v in _large_cloud(path, clip, ms).items()})
-    out.update({f"user_{k}": v for k, v in _user(clip, prior, ms).items()})
+    # artrack track's step with its own prior (TrackConfig().prior, learned from the clip as the reference's)
+    default = prior if TrackConfig().prior == "projected" else learn_prior(TrackConfig().prior, clip)
+    out.update({f"user_{k}": v for k, v in _user(clip, default, ms).items()})
+    out["user_prior"] = TrackConfig().prior
     return out
 
 
@@ -140,13 +143,15 @@ def _large_cloud(path, clip, paper_ms: float) -> dict:
     from ..initialisation.person import DEFAULT_MAX_POINTS, voxel_downsample
 
     s = simulate_stranger(path, frames=LARGE_STEPS + 1, points=LARGE_POINTS // 8, cameras=8)
-    prior = learn_prior("projected", clip)
-    lik = HalfCylinderLikelihood(clip.model, None, sigma=0.10, tau=0.25, skin="full")
     user = user_config(particles=DEFAULT_PARTICLES)
+    # the paper's filter with the reference's prior; the default pipeline with its own (TrackConfig().prior)
+    priors = {True: learn_prior("projected", clip), False: learn_prior(user.prior, clip)}
+    lik = HalfCylinderLikelihood(clip.model, None, sigma=0.10, tau=0.25, skin="full")
 
     def tracker(plain, particles=DEFAULT_PARTICLES):
-        config = TrackConfig.paper(particles=particles) if plain else user_config(particles=particles)
-        return make_tracker(clip.model, prior, lik, config, np.random.default_rng(0), clip.theta[0],
+        config = TrackConfig.paper(prior="projected", particles=particles) if plain else \
+            user_config(particles=particles)
+        return make_tracker(clip.model, priors[plain], lik, config, np.random.default_rng(0), clip.theta[0],
                             clip.frame_time)
 
     out = {}
@@ -170,7 +175,8 @@ def _large_cloud(path, clip, paper_ms: float) -> dict:
     out.update(stages)
     out.update(_curves(s["clouds"][1:], tracker, voxel_downsample, DEFAULT_MAX_POINTS, paper_ms))
     return {"input_points": int(np.median([len(P) for P in s["clouds"][1:]])), "kept_points": int(np.median(kept)),
-            "particles": DEFAULT_PARTICLES, "skin": "full", "layers": user.layers, "recovery": user.recovery,
+            "particles": DEFAULT_PARTICLES, "prior": user.prior, "skin": "full", "layers": user.layers,
+            "recovery": user.recovery,
             **out, "fps": round(1e3 / out["ms"], 1)}
 
 

@@ -127,7 +127,9 @@ class TrackConfig:
     layer, no recovery, the variances learned from the tracked clip; the sweep's paper protocol).
     """
 
-    prior: str = "projected"
+    # the angular prior: inside the default pipeline neither spatial prior tracks with a detectably lower
+    # error in any regime of the study (docs/study-priors.md), and the angular prior is the cheapest to draw
+    prior: str = "angular"
     particles: int = DEFAULT_PARTICLES
     solver: str | None = "lm-fast"
     resampling: str = "systematic"
