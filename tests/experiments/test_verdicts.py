@@ -4,14 +4,12 @@ rows whose answer is known; the ablation specs' settings; a tiny real study writ
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from artrack.experiments import verdicts as vd
 
-DATA = Path("/work/shared/data/bandai")
 
 
 def _rows(spatial_error, clips=8, seeds=3, noise=0.0, seed=1, regime="baseline", pipeline="default"):
@@ -169,13 +167,12 @@ def test_study_specs_layout(tmp_path):
 
 
 # ----------------------------------------------------------------------------- a tiny real study
-@pytest.mark.skipif(not DATA.is_dir(), reason="the shared clips are absent")
-def test_a_tiny_real_study_writes_verdicts_json(tmp_path):
+def test_a_tiny_real_study_writes_verdicts_json(tmp_path, data_dir):
     from typer.testing import CliRunner
 
     from artrack.cli import app
 
-    clips = [str(DATA / "wave-left-hand_normal_001.bvh"), str(DATA / "punch_normal_001.bvh")]
+    clips = [str(data_dir / "bandai" / n) for n in ("wave-left-hand_normal_001.bvh", "punch_normal_001.bvh")]
     out = tmp_path / "study"
     res = CliRunner().invoke(app, ["study", *clips, "-o", str(out), "--conditions", "baseline", "--trials", "2",
                                    "-t", "4", "-n", "10", "--pipeline", "paper,default", "--ablate", "recovery",
