@@ -53,6 +53,8 @@ nav:
       - Tracking from point clouds alone: strangers.md
       - Several people in the clouds: people.md
       - BVH files from any exporter: bvh-exporters.md
+      - Bad input and safety: safety.md
+      - Layout of the package: layout.md
   - Measurements:
       - The paper's comparison: paper-reproduction.md
       - The fair protocol: fair-protocol.md
