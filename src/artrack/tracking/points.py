@@ -250,32 +250,28 @@ def tracker_from_points(frames, *, config: TrackConfig | None = None, seed=0, sk
     init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre, up=up,
                       frames=init_frames, source=source, person=person, **(init_options or {}))
     library, dynamics = _library_and_dynamics(config, library, dynamics, init, frame_time)
+    from ..initialisation.facing import keep_both_senses
+    from ..initialisation.people import person_gate
+
+    # the clip track_points would track (the start's frames, the person's points, canonical): for the
+    # regime, the likelihood's choices and the start velocity
+    gate = person_gate(init)
+    first = _canonical_clip(init, [gate(f) for f in small], camera_centre, name=source or "points", truth=None,
+                            frame_time=frame_time, source=source, skin=skin, depth_noise=depth_noise)
     if isinstance(library, RegimeLibrary) and library.choice != "mixture":
         # two regimes, for a tracker that sees one frame at a time: chosen as run_tracking chooses (the
-        # library's rule on the clouds: the person's points), from the start's frames
-        from ..initialisation.people import person_gate
-
-        gate = person_gate(init)
-        chosen = library.choose(init.model, [init.canonical_points(gate(f)) for f in small], frame_time)
+        # library's rule on the person's clouds), from the start's frames
+        chosen = library.choose(init.model, first.points, frame_time)
         init.diagnostics["regime"] = {**chosen, "chosen_from": "the start's frames"}  # for metrics.json
         library, dynamics = library.select(chosen["regime"], dynamics)
     prior = library.make_prior(config.prior, init.model, solver=config.solver, scale=config.scale or None,
                                dynamics=dynamics, frame_time=frame_time)
-    # the clip track_points would track, for its likelihood's choices and the start velocity (its first two
-    # frames, the person's points, are enough)
-    from ..initialisation.people import person_gate
-
-    gate = person_gate(init)
-    first = _canonical_clip(init, [gate(f) for f in small[:2]], camera_centre, name=source or "points", truth=None,
-                            frame_time=frame_time, source=source, skin=skin, depth_noise=depth_noise)
     likelihood = make_likelihood(first, config.sigma, config.tau, head_extension(first, config, library),
                                  ray_noise(first, config, library))
     start = init.model.clip(init.theta0)
     likelihood = weigh_trunk(likelihood, trunk_prior(config, library, start=start, model=init.model), init.model)
     tracker = make_tracker(init.model, prior, likelihood, config, np.random.default_rng(track_seq), start,
                            frame_time)
-    from ..initialisation.facing import keep_both_senses
-
     keep_both_senses(tracker, init.theta0_other)  # a front/back the start could not decide: both senses
     if config.start_velocity and tracker.state is not None and len(first.points) > 1:
         from ..priors.state.start import start_velocity  # as run_tracking: the speed from the first two clouds
