@@ -55,3 +55,55 @@ def test_the_score_uses_the_compiled_charges():
     fast = score.log_likelihood(theta, P)
     score.sample_charges = score.sample_charges_reference  # the plain path, on this instance only
     np.testing.assert_allclose(fast, score.log_likelihood(theta, P), rtol=1e-12, atol=1e-9)
+
+
+def _cloud_case(seed, K, M, half):
+    rng = np.random.default_rng(seed)
+    P = rng.normal(0.0, [0.2, 0.5, 0.15], (K, 3)) + [0.0, 1.0, 0.0]
+    S = rng.normal(0.0, [0.3, 0.6, 0.3], (M, 3)) + [0.0, 1.0, 0.0]
+    r = rng.uniform(0.03, 0.15, M)
+    c = np.array([0.3, 1.2, 3.0]) if half else None
+    q = P - (c if half else 0.0)
+    depth = np.linalg.norm(q, axis=1)
+    rays = q / np.maximum(depth, 1e-300)[:, None] if half else np.zeros((0, 3))
+    return S, r, P, rays, depth if half else np.zeros(0), c
+
+
+@pytest.mark.parametrize("half", [True, False])
+@pytest.mark.parametrize("seed,K,M", [(0, 300, 2000), (1, 1, 50), (2, 7, 300), (3, 1000, 500), (4, 40, 1)])
+def test_the_slabs_give_the_brute_force_numbers_exactly(seed, K, M, half):
+    from artrack.search._coverage_numba import sample_charges, sample_charges_brute
+
+    S, r, P, rays, depth, c = _cloud_case(seed, K, M, half)
+    kw = dict(k=4, tau=0.10, sigma=0.03)
+    np.testing.assert_array_equal(sample_charges(S, r, P, rays, depth, c, **kw),
+                                  sample_charges_brute(S, r, P, rays, depth, c, **kw))
+
+
+def test_the_slabs_handle_a_flat_cloud_and_samples_beyond_it():
+    from artrack.search._coverage_numba import sample_charges, sample_charges_brute
+
+    S, r, P, rays, depth, c = _cloud_case(5, 200, 400, True)
+    P[:, :] = P[:1]  # every point the same: no extent on any axis
+    q = P - c
+    depth = np.linalg.norm(q, axis=1)
+    rays = q / depth[:, None]
+    S[:50] += 100.0  # samples far from every point
+    kw = dict(k=4, tau=0.10, sigma=0.03)
+    got = sample_charges(S, r, P, rays, depth, c, **kw)
+    np.testing.assert_array_equal(got, sample_charges_brute(S, r, P, rays, depth, c, **kw))
+    assert np.all(got[:50] == pytest.approx(0.10 ** 2 / (2 * 0.03 ** 2)))
+
+
+def test_the_slabs_give_the_same_numbers_on_every_thread_count():
+    import numba
+
+    from artrack.observation.threads import using_threads
+    from artrack.search._coverage_numba import _charges
+
+    S, r, P, rays, depth, c = _cloud_case(6, 300, 3000, True)
+    args = (S, r, P, rays, depth, c, True, 4, 0.10, 0.03)
+    with using_threads(1):
+        one = _charges(*args)
+    with using_threads(numba.config.NUMBA_NUM_THREADS):
+        np.testing.assert_array_equal(_charges(*args), one)

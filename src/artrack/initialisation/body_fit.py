@@ -49,13 +49,19 @@ height).
 
 Speed. The bone parameters do not change the joints' rotations, so the
 forward kinematics runs once per pose and the positions are re-accumulated
-from the offsets (a 16-point tree walk), and each frame's point and coverage
+from the offsets (a compiled 16-point tree walk,
+:func:`artrack.initialisation._body_fit_numba.tree_positions`, its plain
+reference :meth:`_Tree.positions`), and each frame's point and coverage
 residuals are one compiled call (:mod:`artrack.initialisation._body_fit_numba`,
-its plain reference :func:`skin_residuals_reference`); the Jacobian is by finite differences
-with the sparsity pattern given (frame f's residuals depend on the bone
-parameters and on frame f's pose only), about 40 evaluations a Jacobian. On
-F = 3 frames of 400 points (the initialisation's setting): ~1,500 residuals,
-94 unknowns, 20 iterations (its measured time: docs/benchmarks.md).
+its plain reference :func:`skin_residuals_reference`). The Jacobian is scipy's
+sparse 2-point finite differences (frame f's residuals depend on the bone
+parameters and on frame f's pose only): the same steps, quotients and csr
+layout that ``least_squares`` builds from ``jac_sparsity``, but all ~40
+perturbed points of one Jacobian evaluated in one batch (:class:`_Problem`;
+``fit_body(..., jacobian="scipy")`` keeps scipy's own differencing as the
+reference). On F = 3 frames of 400 points (the initialisation's setting):
+~1,500 residuals, 94 unknowns, 20 iterations (its measured time:
+docs/benchmarks.md).
 
 Shapes: clouds (K_f, 3) metres, canonical frame (+Y up); poses (F, D).
 """
@@ -114,6 +120,7 @@ class _Tree:
         ix = {n: i for i, n in enumerate(model.joint_names)}
         self.ix = ix
         self.sz, self.hz = BUILTIN_SHOULDER[2] * self.s, BUILTIN_HIP[2] * self.s
+        self._eye = None
 
     def offsets(self, p):
         ix, J = self.ix, len(self.parents)
@@ -130,7 +137,8 @@ class _Tree:
         return off
 
     def positions(self, R, root, off):
-        """(F, J, 3) from world rotations R (F, J, 3, 3), root positions (F, 3) and offsets (J, 3)."""
+        """(F, J, 3) from world rotations R (F, J, 3, 3), root positions (F, 3) and offsets (J, 3): the plain
+        reference of :func:`._body_fit_numba.tree_positions`."""
         q = np.empty((R.shape[0], len(self.parents), 3))
         q[:, 0] = root
         for j in range(1, len(self.parents)):
@@ -139,7 +147,19 @@ class _Tree:
         return q
 
     def radii(self, off):
+        """(B,) the skin radii of offsets ``off`` (J, 3): the built-in rule on the rest pose's bone lengths."""
         rest = self.positions(np.broadcast_to(np.eye(3), (1, len(self.parents), 3, 3)), np.zeros((1, 3)), off)[0]
+        return self._radii_of(rest)
+
+    def fast_radii(self, off):
+        """:meth:`radii` with the compiled tree walk (:func:`._body_fit_numba.tree_positions`)."""
+        from ._body_fit_numba import tree_positions
+
+        if self._eye is None:
+            self._eye = np.ascontiguousarray(np.broadcast_to(np.eye(3), (1, len(self.parents), 3, 3)))
+        return self._radii_of(tree_positions(self._eye, np.zeros((1, 3)), off, self.parents)[0])
+
+    def _radii_of(self, rest):
         L = np.linalg.norm(rest[self.bones[:, 1]] - rest[self.bones[:, 0]], axis=1)
         return skin_radii(L, self.s)
 
@@ -179,7 +199,7 @@ class BodyFit:
 
 
 def fit_body(model: Skeleton, clouds, poses, height: float, *, max_nfev: int = 60,
-             stature_sd: float | None = 0.01, poses_free: bool = True) -> BodyFit:
+             stature_sd: float | None = 0.01, poses_free: bool = True, jacobian: str = "batched") -> BodyFit:
     """Bone parameters and poses fitted jointly to ``clouds`` (see the module docstring).
 
     Parameters
@@ -196,100 +216,273 @@ def fit_body(model: Skeleton, clouds, poses, height: float, *, max_nfev: int = 6
     poses_free : fit the poses with the bones (True), or hold them at ``poses`` and fit the ten bone
         parameters alone (a Jacobian of 10 columns instead of ~40: the quick start's, whose poses a local
         anneal refits on the fitted body afterwards)
+    jacobian : "batched" (default): scipy's 2-point finite differences, every perturbed point of one
+        Jacobian evaluated in one batched compiled call (:meth:`_Problem.jacobian`); "scipy": the plain
+        reference, ``least_squares`` differencing the numpy residuals itself (``jac_sparsity``). The two
+        give the same fit to rounding.
     """
     import time
 
     from scipy.optimize import least_squares
-    from scipy.sparse import lil_matrix
-
-    from ._body_fit_numba import skin_residuals
 
     t0 = time.perf_counter()
-    clouds = [np.asarray(c, float) for c in clouds]
-    poses = np.atleast_2d(np.asarray(poses, float))
-    F, D = poses.shape
-    if F != len(clouds) or F == 0:
-        raise ArgumentError(f"fit_body needs one pose a cloud, got {F} poses and {len(clouds)} clouds")
-    if not np.isfinite(height) or height <= 0:
-        raise ArgumentError(f"height must be a positive number of metres, got {height}")
-    tree = _Tree(model, height)
-    p0 = builtin_parameters(height)
-    lo_p = p0 * np.array([_BOUNDS[n][0] for n in PARAMETERS])
-    hi_p = p0 * np.array([_BOUNDS[n][1] for n in PARAMETERS])
-    # the start: the given model's own parameters (its offsets), inside the bounds
-    off = np.asarray(model.offsets)
-    ix = tree.ix
-    start_p = np.array([off[ix["neck"], 1], off[ix["head"], 1], abs(off[ix["l_shoulder"], 0]),
-                        off[ix["l_shoulder"], 1], -off[ix["l_elbow"], 1], -off[ix["l_wrist"], 1],
-                        abs(off[ix["l_hip"], 0]), -off[ix["l_hip"], 1], -off[ix["l_knee"], 1],
-                        -off[ix["l_ankle"], 1]])
-    span = hi_p - lo_p
-    start_p = np.clip(start_p, lo_p + 1e-3 * span, hi_p - 1e-3 * span)
-    lo_t, hi_t = np.asarray(model.lower, float), np.asarray(model.upper, float)
-    margin = np.where(np.isfinite(hi_t - lo_t), 1e-4 * (hi_t - lo_t), 0.0)
-    start_t = np.clip(poses, lo_t + margin, hi_t - margin)
-    rot = np.array([model.joint_types[j] != "root" for j in model.dof_joint])
-    pose_w = np.where(rot, np.sqrt(4.0) / 0.8, 0.0)  # sqrt(2 · 4 / (2 · 0.8²)): the search score's term
-    B = len(model.bones)
-    ts = (np.arange(_SAMPLES) + 0.5) / _SAMPLES
-    cov_w = [np.sqrt(0.5 * len(c) / (B * _SAMPLES)) for c in clouds]
-    bones = tree.bones
-    log_p0 = np.log(p0)
-    counts = [len(c) + B * _SAMPLES + D for c in clouds]
-    chain = np.array([1.0, 1.0, 0, 0, 0, 0, 0, 1.0, 1.0, 1.0])  # torso, head, hip_y, thigh, shank
-    chain0 = float(chain @ start_p)
-    hold = 0.0 if stature_sd is None else np.sqrt(sum(len(c) for c in clouds)) * _SIGMA / float(stature_sd)
-    n_res = sum(counts) + len(PARAMETERS) + 1
-    P_ = len(PARAMETERS)
+    if jacobian not in ("batched", "scipy"):
+        raise ArgumentError(f"jacobian must be 'batched' or 'scipy', got {jacobian!r}")
+    pb = _Problem(model, clouds, poses, height, stature_sd=stature_sd, poses_free=poses_free)
+    F, D, P_ = pb.F, pb.D, len(PARAMETERS)
+    if jacobian == "scipy":
+        fun, jac = pb.residuals_reference, dict(jac_sparsity=pb.sparsity)
+    else:
+        fun, jac = pb.residuals, dict(jac=pb.jacobian)
+    f_scale = _TAU / _SIGMA
 
-    fixed = None if poses_free else start_t
+    def cost(x):
+        r = fun(x)
+        z = (r / f_scale) ** 2
+        return float(f_scale ** 2 * np.sum(2 * (np.sqrt(1 + z) - 1)) / 2)
 
-    def residuals(x):
-        p = x[:P_]
-        th = x[P_:].reshape(F, D) if fixed is None else fixed
+    c0 = cost(pb.x0)
+    res = least_squares(fun, pb.x0, bounds=(pb.lo, pb.hi), loss="soft_l1", f_scale=f_scale, x_scale="jac",
+                        max_nfev=int(max_nfev), method="trf", **jac)
+    p = res.x[:P_]
+    fitted = body_from_parameters(p, height)
+    th = fitted.clip(res.x[P_:].reshape(F, D) if pb.fixed is None else pb.fixed)
+    return BodyFit(model=fitted, poses=th, parameters=dict(zip(PARAMETERS, map(float, p))),
+                   factors=dict(zip(PARAMETERS, map(float, p / pb.p0))), cost_before=c0,
+                   cost_after=float(res.cost), evaluations=int(res.nfev), seconds=time.perf_counter() - t0)
+
+
+class _Problem:
+    """The bone fit's least-squares problem: unknowns ``x`` = (10 bone parameters, F·D pose angles), bounds,
+    residuals (compiled, and the plain numpy reference) and the finite-difference Jacobian.
+
+    The Jacobian (:meth:`jacobian`) is the one ``least_squares`` builds with ``jac_sparsity``
+    (``scipy.optimize._numdiff``, 2-point): the same steps (relative ``√eps · max(1, |x|)``, turned back or
+    shortened at the bounds), the same quotients ``(f(x + h e) − f(x)) / ((x + h) − x)`` on the same sparsity
+    pattern, the same csr layout. Scipy perturbs one group of columns an evaluation (each bone parameter
+    alone, one pose angle of every frame together: a frame's residuals depend on the bones and its own pose
+    only); here all perturbed points are evaluated in one batch: the bone columns share one forward kinematics
+    (the rotations do not depend on the bone parameters), the pose columns one batched forward kinematics of
+    F·D poses, and every frame evaluation one compiled call (:func:`._body_fit_numba.frame_residuals`).
+    """
+
+    def __init__(self, model: Skeleton, clouds, poses, height: float, *, stature_sd, poses_free):
+        clouds = [np.asarray(c, float) for c in clouds]
+        poses = np.atleast_2d(np.asarray(poses, float))
+        F, D = poses.shape
+        if F != len(clouds) or F == 0:
+            raise ArgumentError(f"fit_body needs one pose a cloud, got {F} poses and {len(clouds)} clouds")
+        if not np.isfinite(height) or height <= 0:
+            raise ArgumentError(f"height must be a positive number of metres, got {height}")
+        self.model, self.clouds, self.F, self.D = model, clouds, F, D
+        self.tree = tree = _Tree(model, height)
+        self.p0 = p0 = builtin_parameters(height)
+        lo_p = p0 * np.array([_BOUNDS[n][0] for n in PARAMETERS])
+        hi_p = p0 * np.array([_BOUNDS[n][1] for n in PARAMETERS])
+        # the start: the given model's own parameters (its offsets), inside the bounds
+        off = np.asarray(model.offsets)
+        ix = tree.ix
+        start_p = np.array([off[ix["neck"], 1], off[ix["head"], 1], abs(off[ix["l_shoulder"], 0]),
+                            off[ix["l_shoulder"], 1], -off[ix["l_elbow"], 1], -off[ix["l_wrist"], 1],
+                            abs(off[ix["l_hip"], 0]), -off[ix["l_hip"], 1], -off[ix["l_knee"], 1],
+                            -off[ix["l_ankle"], 1]])
+        span = hi_p - lo_p
+        start_p = np.clip(start_p, lo_p + 1e-3 * span, hi_p - 1e-3 * span)
+        lo_t, hi_t = np.asarray(model.lower, float), np.asarray(model.upper, float)
+        margin = np.where(np.isfinite(hi_t - lo_t), 1e-4 * (hi_t - lo_t), 0.0)
+        start_t = np.clip(poses, lo_t + margin, hi_t - margin)
+        rot = np.array([model.joint_types[j] != "root" for j in model.dof_joint])
+        self.pose_w = np.where(rot, np.sqrt(4.0) / 0.8, 0.0)  # sqrt(2 · 4 / (2 · 0.8²)): the search score's term
+        self.B = B = len(model.bones)
+        self.ts = (np.arange(_SAMPLES) + 0.5) / _SAMPLES
+        self.cov_w = [np.sqrt(0.5 * len(c) / (B * _SAMPLES)) for c in clouds]
+        self.bones = tree.bones
+        self.log_p0 = np.log(p0)
+        self.counts = counts = [len(c) + B * _SAMPLES + D for c in clouds]
+        self.chain = chain = np.array([1.0, 1.0, 0, 0, 0, 0, 0, 1.0, 1.0, 1.0])  # torso, head, hip_y, thigh, shank
+        self.chain0 = float(chain @ start_p)
+        self.hold = 0.0 if stature_sd is None else np.sqrt(sum(len(c) for c in clouds)) * _SIGMA / float(stature_sd)
+        n_res = sum(counts) + len(PARAMETERS) + 1
+        P_ = len(PARAMETERS)
+        self.fixed = None if poses_free else start_t
+        # the sparsity pattern: frame f's rows depend on the bone parameters and frame f's pose only, the last
+        # rows on the bone parameters only
+        mask = np.zeros((n_res, P_ + F * D), bool)
+        row = 0
+        for f in range(F):
+            mask[row:row + counts[f], :P_] = True
+            mask[row:row + counts[f], P_ + f * D:P_ + (f + 1) * D] = True
+            row += counts[f]
+        mask[row:, :P_] = True
+        x0 = np.concatenate([start_p, start_t.ravel()])
+        lo = np.concatenate([lo_p, np.tile(lo_t, F)])
+        hi = np.concatenate([hi_p, np.tile(hi_t, F)])
+        if self.fixed is not None:  # the bone parameters alone
+            x0, lo, hi, mask = x0[:P_], lo[:P_], hi[:P_], mask[:, :P_]
+        self.x0, self.lo, self.hi, self.mask, self.n_res = x0, lo, hi, mask, n_res
+        # the compiled path's layout: the clouds stacked, each frame's rows (points, coverage, pose prior)
+        self.points = np.concatenate(clouds) if clouds else np.zeros((0, 3))
+        self.starts = np.concatenate([[0], np.cumsum([len(c) for c in clouds])]).astype(np.int64)
+        self.row0 = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)  # (F + 1,) each frame's first row
+        self.cov_w_arr = np.asarray(self.cov_w, float)
+        self._last = (None, None)  # the last residuals evaluated: least_squares asks for J where it has f
+        self._layout = None
+
+    # ----------------------------------------------------------------------------------------- residuals
+    def _split(self, x):
+        P_ = len(PARAMETERS)
+        return x[:P_], (x[P_:].reshape(self.F, self.D) if self.fixed is None else self.fixed)
+
+    def _tail(self, p):
+        """The bone-parameter rows: the proportion prior and the stature held."""
+        return np.concatenate([(np.log(p) - self.log_p0) / _PROPORTION_SD,
+                               [self.hold * (self.chain @ p - self.chain0) / _SIGMA]])
+
+    def residuals_reference(self, x):
+        """(n_res,) the residuals in numpy (the tree walk and one frame a call): the plain reference."""
+        from ._body_fit_numba import skin_residuals
+
+        p, th = self._split(x)
+        tree, bones, ts, B = self.tree, self.bones, self.ts, self.B
         # the rotations do not depend on p; the compiled kernel (the start runs it on one thread: for 3 poses
         # more threads cost more than they save)
-        pos, R = forward_kinematics(model, th, rotations=True)
+        pos, R = forward_kinematics(self.model, th, rotations=True)
         o = tree.offsets(p)
         r_b = tree.radii(o)
         q = tree.positions(R, pos[:, 0], o)
         out = []
-        for f in range(F):
+        for f in range(self.F):
             a, e = q[f, bones[:, 0]], q[f, bones[:, 1]]
             S = a[:, None, :] + ts[None, :, None] * (e - a)[:, None, :]  # (B, S, 3)
-            d, nn = skin_residuals(clouds[f], a, e, r_b, S)
+            d, nn = skin_residuals(self.clouds[f], a, e, r_b, S)
             out.append(d / _SIGMA)
-            out.append(cov_w[f] * np.maximum(nn.reshape(B, -1) - r_b[:, None], 0.0).ravel() / _SIGMA)
-            out.append(pose_w * th[f])
-        out.append((np.log(p) - log_p0) / _PROPORTION_SD)
-        out.append([hold * (chain @ p - chain0) / _SIGMA])
+            out.append(self.cov_w[f] * np.maximum(nn.reshape(B, -1) - r_b[:, None], 0.0).ravel() / _SIGMA)
+            out.append(self.pose_w * th[f])
+        out.append((np.log(p) - self.log_p0) / _PROPORTION_SD)
+        out.append([self.hold * (self.chain @ p - self.chain0) / _SIGMA])
         return np.concatenate(out)
 
-    sparsity = lil_matrix((n_res, P_ + F * D), dtype=int)
-    row = 0
-    for f in range(F):
-        sparsity[row:row + counts[f], :P_] = 1
-        sparsity[row:row + counts[f], P_ + f * D:P_ + (f + 1) * D] = 1
-        row += counts[f]
-    sparsity[row:, :P_] = 1
-    x0 = np.concatenate([start_p, start_t.ravel()])
-    lo = np.concatenate([lo_p, np.tile(lo_t, F)])
-    hi = np.concatenate([hi_p, np.tile(hi_t, F)])
-    if fixed is not None:  # the bone parameters alone
-        x0, lo, hi, sparsity = x0[:P_], lo[:P_], hi[:P_], sparsity[:, :P_]
-    f_scale = _TAU / _SIGMA
+    def residuals(self, x):
+        """(n_res,) the residuals, compiled: the reference's numbers to rounding (the tree walk's sums)."""
+        from ._body_fit_numba import frame_residuals, tree_positions
 
-    def cost(x):
-        r = residuals(x)
-        z = (r / f_scale) ** 2
-        return float(f_scale ** 2 * np.sum(2 * (np.sqrt(1 + z) - 1)) / 2)
+        x = np.asarray(x, float)
+        p, th = self._split(x)
+        tree, F = self.tree, self.F
+        pos, R = forward_kinematics(self.model, th, rotations=True)
+        o = tree.offsets(p)
+        r_b = tree.fast_radii(o)
+        q = tree_positions(R, pos[:, 0], o, tree.parents)
+        out = np.empty(self.n_res)
+        frame = np.arange(F)
+        frame_residuals(self.points, self.starts, frame, q, np.broadcast_to(r_b, (F, self.B)), self.bones,
+                        self.ts, self.cov_w_arr, _SIGMA, self.row0[:F], out)
+        for f in range(F):
+            end = self.row0[f + 1]
+            out[end - self.D:end] = self.pose_w * th[f]
+        out[self.row0[F]:] = self._tail(p)
+        self._last = (x.copy(), out.copy())
+        return out
 
-    c0 = cost(x0)
-    res = least_squares(residuals, x0, bounds=(lo, hi), jac_sparsity=sparsity, loss="soft_l1", f_scale=f_scale,
-                        x_scale="jac", max_nfev=int(max_nfev), method="trf")
-    p = res.x[:P_]
-    fitted = body_from_parameters(p, height)
-    th = fitted.clip(res.x[P_:].reshape(F, D) if fixed is None else fixed)
-    return BodyFit(model=fitted, poses=th, parameters=dict(zip(PARAMETERS, map(float, p))),
-                   factors=dict(zip(PARAMETERS, map(float, p / p0))), cost_before=c0, cost_after=float(res.cost),
-                   evaluations=int(res.nfev), seconds=time.perf_counter() - t0)
+    # ----------------------------------------------------------------------------------------- Jacobian
+    def steps(self, x):
+        """(n,) scipy's 2-point steps at ``x`` (``_compute_absolute_step``, ``_adjust_scheme_to_bounds``)."""
+        lb, ub = self.lo, self.hi
+        sign = (x >= 0).astype(float) * 2 - 1
+        h = np.finfo(np.float64).eps ** 0.5 * sign * np.maximum(1.0, np.abs(x))
+        if np.all((lb == -np.inf) & (ub == np.inf)):
+            return h
+        h = h.copy()
+        lower, upper = x - lb, ub - x
+        xh = x + h
+        violated = (xh < lb) | (xh > ub)
+        fitting = np.abs(h) <= np.maximum(lower, upper)
+        h[violated & fitting] *= -1
+        forward = (upper >= lower) & ~fitting
+        h[forward] = upper[forward]
+        backward = (upper < lower) & ~fitting
+        h[backward] = -lower[backward]
+        return h
+
+    @property
+    def sparsity(self):
+        """The pattern as the ``jac_sparsity`` (a lil matrix) the reference path gives ``least_squares``."""
+        from scipy.sparse import lil_matrix
+
+        sp = lil_matrix(self.mask.shape, dtype=int)
+        r, c = np.nonzero(self.mask)
+        sp[r, c] = 1
+        return sp
+
+    def layout(self):
+        """``(rows, cols, indptr)``: the pattern's entries in csr order (row by row, columns ascending), the
+        layout of the csr array scipy's ``_sparse_difference`` builds (its coordinate list summed into
+        canonical form)."""
+        if self._layout is None:
+            rows, cols = np.nonzero(self.mask)
+            indptr = np.concatenate([[0], np.cumsum(np.count_nonzero(self.mask, axis=1))])
+            self._layout = (rows, cols.astype(np.int32), indptr.astype(np.int32))
+        return self._layout
+
+    def jacobian(self, x):
+        """The csr (n_res, n) Jacobian at ``x``, the entries scipy's sparse 2-point differences give."""
+        from scipy.sparse import csr_array
+
+        from ._body_fit_numba import frame_residuals, tree_positions
+
+        x = np.asarray(x, float)
+        last_x, f0 = self._last
+        if last_x is None or not np.array_equal(last_x, x):
+            f0 = self.residuals(x)
+        h = self.steps(x)
+        dx = (x + h) - x
+        P_, F, D, B = len(PARAMETERS), self.F, self.D, self.B
+        tree, row0 = self.tree, self.row0
+        p, th = self._split(x)
+        n_res = self.n_res
+        # the perturbed points: the bone parameters one at a time (every frame, the shared rotations) ...
+        pos, R = forward_kinematics(self.model, th, rotations=True)
+        xs = [x + h * (np.arange(len(x)) == k) for k in range(P_)]
+        o_k = np.array([tree.offsets(xk[:P_]) for xk in xs])  # (P, J, 3)
+        r_k = np.array([tree.fast_radii(o) for o in o_k])  # (P, B)
+        q_bone = tree_positions(R, pos[:, 0], o_k, tree.parents, np.tile(np.arange(F), P_),
+                                np.repeat(np.arange(P_), F))  # (P·F, J, 3)
+        frames = [np.tile(np.arange(F), P_)]
+        qs, rs = [q_bone], [np.repeat(r_k, F, axis=0)]
+        # ... and, the poses free, every pose angle of every frame (its frame alone, the bones at p)
+        poses_free = self.fixed is None
+        if poses_free:
+            th_k = np.repeat(th, D, axis=0)  # (F·D, D): frame f's pose with angle j moved, row f·D + j
+            th_k[np.arange(F * D), np.tile(np.arange(D), F)] = (x + h)[P_:]
+            pos_k, R_k = forward_kinematics(self.model, th_k, rotations=True)
+            o = tree.offsets(p)
+            qs.append(tree_positions(R_k, pos_k[:, 0], o, tree.parents))
+            rs.append(np.broadcast_to(tree.fast_radii(o), (F * D, B)))
+            frames.append(np.repeat(np.arange(F), D))
+        frame = np.concatenate(frames)
+        frame_rows = row0[1:F + 1] - row0[:F] - D  # points and coverage rows a frame
+        size = frame_rows[frame]
+        at = np.concatenate([[0], np.cumsum(size)[:-1]]).astype(np.int64)
+        buf = np.empty(int(size.sum()))
+        frame_residuals(self.points, self.starts, frame, np.concatenate(qs), np.concatenate(rs), self.bones,
+                        self.ts, self.cov_w_arr, _SIGMA, at, buf)
+        # the differences, column by column (a dense (n_res, n) array; the pattern picks its entries)
+        DF = np.zeros((n_res, len(x)))
+        for k in range(P_):
+            col = np.empty(n_res)
+            for f in range(F):
+                n = k * F + f
+                col[row0[f]:row0[f] + frame_rows[f]] = buf[at[n]:at[n] + frame_rows[f]]
+                col[row0[f] + frame_rows[f]:row0[f + 1]] = self.pose_w * th[f]
+            col[row0[F]:] = self._tail(xs[k][:P_])
+            DF[:, k] = col - f0
+        if poses_free:
+            for f in range(F):
+                r0, r1 = row0[f], row0[f] + frame_rows[f]
+                for j in range(D):
+                    n = P_ * F + f * D + j
+                    c = P_ + f * D + j
+                    DF[r0:r1, c] = buf[at[n]:at[n] + frame_rows[f]] - f0[r0:r1]
+                    DF[r1:row0[f + 1], c] = self.pose_w * th_k[f * D + j] - f0[r1:row0[f + 1]]
+        rows, cols, indptr = self.layout()
+        return csr_array((DF[rows, cols] / dx[cols], cols.copy(), indptr.copy()), shape=(n_res, len(x)))

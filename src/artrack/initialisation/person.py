@@ -56,6 +56,7 @@ The first half of a start from the clouds alone (the pose search is
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -108,7 +109,15 @@ def check_frame(points, where: str) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- downsampling
-def _cells(P, h):
+#: the most cells (prod(dims)) of a grid whose occupied cells are stamped in a dense int32 table; a larger
+#: grid (a vast extent against the cell size) is sorted instead (np.unique, the reference's way)
+DENSE_CELLS = 1 << 22
+#: ... and at most this many cells a point (a sparse grid's table costs more memory traffic than a sort)
+DENSE_CELLS_PER_POINT = 64
+
+
+def _cells_reference(P, h):
+    """Each point's cell (N,) int64, 0..M-1 in ascending flat key, of the grid of cell size ``h`` (m)."""
     keys = np.floor((P - P.min(axis=0)) / h).astype(np.int64)
     dims = keys.max(axis=0) + 1
     flat = (keys[:, 0] * dims[1] + keys[:, 1]) * dims[2] + keys[:, 2]
@@ -116,14 +125,15 @@ def _cells(P, h):
     return inv.reshape(-1)
 
 
-def voxel_downsample(points, max_points: int = DEFAULT_MAX_POINTS, voxel: float | None = None) -> np.ndarray:
-    """The centroids (M, 3) of the occupied cells of a voxel grid, M ≈ ``max_points`` (or cell size ``voxel``).
+def _centroids_reference(P, inv):
+    """The centroids (M, 3) of the points (N, 3) of each cell of ``inv`` (N,) (:func:`_cells_reference`)."""
+    n = inv.max() + 1
+    cnt = np.bincount(inv, minlength=n)[:, None]
+    return np.stack([np.bincount(inv, weights=P[:, j], minlength=n) for j in range(3)], axis=1) / cnt
 
-    Deterministic. A cloud of at most ``max_points`` points is returned as it is.
-    The cell size starts from the cloud's extent and is corrected a few times
-    by ``h ← h √(M / max_points)`` (a surface's cells scale as h⁻²); the result
-    is within about 20 % of the target.
-    """
+
+def voxel_downsample_reference(points, max_points: int = DEFAULT_MAX_POINTS, voxel: float | None = None):
+    """The plain reference of :func:`voxel_downsample` (the same arrays): every trial cell size sorted."""
     P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if voxel is None:
         if int(max_points) < 1:
@@ -133,23 +143,131 @@ def voxel_downsample(points, max_points: int = DEFAULT_MAX_POINTS, voxel: float 
         ext = float(np.max(P.max(axis=0) - P.min(axis=0)))
         h = max(ext, 1e-3) / np.sqrt(max_points)
         for _ in range(6):
-            inv = _cells(P, h)
+            inv = _cells_reference(P, h)
             m = inv.max() + 1
             if 0.8 * max_points <= m <= max_points:
                 break
             h *= np.sqrt(m / max_points) * (1.02 if m > max_points else 1.0)
         if m > max_points:  # still over: one more step up
             h *= np.sqrt(m / max_points) * 1.05
-            inv = _cells(P, h)
+            inv = _cells_reference(P, h)
     else:
         if not voxel > 0:
             raise PointCloudError(f"voxel must be a positive size in metres, got {voxel}")
         if len(P) == 0:
             return P
-        inv = _cells(P, voxel)
-    n = inv.max() + 1
-    cnt = np.bincount(inv, minlength=n)[:, None]
-    return np.stack([np.bincount(inv, weights=P[:, j], minlength=n) for j in range(3)], axis=1) / cnt
+        inv = _cells_reference(P, voxel)
+    return _centroids_reference(P, inv)
+
+
+class _Grid:
+    """One cloud's voxel grids at trial cell sizes: occupied-cell counts and centroids.
+
+    The compiled dense-table kernels (:mod:`artrack.initialisation._voxel_numba`) where the grid has at
+    most :data:`DENSE_CELLS` cells (and :data:`DENSE_CELLS_PER_POINT` a point) and the cloud is finite, the
+    reference's sort otherwise; the same numbers either way. The kernels read the points as rows (3, N) (a
+    copy, made once; so are the per-axis bounds, which numpy finds slowly across the short rows of (N, 3)).
+    One int32 stamp table serves every trial (a new epoch each), grown when a trial's grid is larger.
+    """
+
+    def __init__(self, P):
+        self.P = P
+        self.X = np.ascontiguousarray(P.T)
+        # the exact minima and maxima (NaN where a NaN is: then, or with infinities, the reference's way)
+        self.lo, self.hi = self.X.min(axis=1), self.X.max(axis=1)
+        self.finite = bool(np.isfinite(self.lo).all() and np.isfinite(self.hi).all())
+        self.extent = [float(b - a) for a, b in zip(self.lo, self.hi)]  # each axis's (python floats: fast)
+        self.limit = min(DENSE_CELLS, DENSE_CELLS_PER_POINT * max(len(P), 1))
+        self.table, self.epoch = np.zeros(0, np.int32), 0
+        self.keys, self.first = np.empty(len(P), np.int64), np.empty(len(P), np.int64)
+        self.keys_h, self.keys_m = None, 0
+
+    def _dims(self, h):
+        """The grid's cells per axis ``(d0, d1, d2)`` at cell size ``h`` (float), or None: not dense."""
+        if not self.finite:
+            return None
+        top = [math.floor(e / h) if 0 <= e / h < self.limit else -1 for e in self.extent]  # each axis's top key
+        if min(top) < 0:
+            return None
+        d0, d1, d2 = (t + 1 for t in top)
+        return (d0, d1, d2) if d0 * d1 * d2 <= self.limit else None
+
+    def _stamp(self, h, dims):
+        """The occupied cells' count at cell size ``h``, stamped with a new epoch; the points' keys kept."""
+        from ._voxel_numba import occupied_cells  # numba loads on the first downsampling, not on import
+
+        size = dims[0] * dims[1] * dims[2]
+        if len(self.table) < size:
+            self.table, self.epoch = np.zeros(size, np.int32), 0
+        self.epoch += 1
+        self.keys_h = h
+        self.keys_m = occupied_cells(self.X, self.lo, h, dims[1], dims[2], self.table, self.epoch, self.keys,
+                                     self.first)
+        return self.keys_m
+
+    def count(self, h):
+        """The number of occupied cells (np.int64, as the reference's ``inv.max() + 1``) at cell size ``h``."""
+        hf = float(h)
+        dims = self._dims(hf)
+        if dims is None:
+            return _cells_reference(self.P, h).max() + 1
+        return np.int64(self._stamp(hf, dims))
+
+    def centroids(self, h):
+        """The centroids (M, 3) of the occupied cells at cell size ``h``, in ascending flat key."""
+        from ._voxel_numba import cell_centroids
+
+        hf = float(h)
+        dims = self._dims(hf)
+        if dims is None:
+            return _centroids_reference(self.P, _cells_reference(self.P, h))
+        if self.keys_h != hf:
+            self._stamp(hf, dims)
+        return cell_centroids(self.X, self.keys, self.first, self.keys_m, self.table, self.epoch,
+                              dims[0] * dims[1] * dims[2])
+
+
+def _plain_size(voxel) -> bool:
+    """Whether ``voxel`` divides float64 coordinates as its float64 value does (not a long double, say)."""
+    return isinstance(voxel, (int, float, np.integer, np.float64, np.float32, np.float16))
+
+
+def voxel_downsample(points, max_points: int = DEFAULT_MAX_POINTS, voxel: float | None = None) -> np.ndarray:
+    """The centroids (M, 3) of the occupied cells of a voxel grid, M ≈ ``max_points`` (or cell size ``voxel``).
+
+    Deterministic. A cloud of at most ``max_points`` points is returned as it is.
+    The cell size starts from the cloud's extent and is corrected a few times
+    by ``h ← h √(M / max_points)`` (a surface's cells scale as h⁻²); the result
+    is within about 20 % of the target. The cells are counted and averaged by
+    compiled kernels (:class:`_Grid`); the arrays are those of the plain
+    :func:`voxel_downsample_reference`, bit for bit.
+    """
+    P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if voxel is None:
+        if int(max_points) < 1:
+            raise PointCloudError(f"max_points must be a positive number of points, got {max_points}")
+        if len(P) <= max_points:
+            return P
+        grid = _Grid(P)
+        ext = float(np.max(grid.hi - grid.lo))
+        h = max(ext, 1e-3) / np.sqrt(max_points)
+        for _ in range(6):
+            used = h  # the cells are those of the last size counted
+            m = grid.count(h)
+            if 0.8 * max_points <= m <= max_points:
+                break
+            h *= np.sqrt(m / max_points) * (1.02 if m > max_points else 1.0)
+        if m > max_points:  # still over: one more step up
+            h *= np.sqrt(m / max_points) * 1.05
+            used = h
+        return grid.centroids(used)
+    if not voxel > 0:
+        raise PointCloudError(f"voxel must be a positive size in metres, got {voxel}")
+    if len(P) == 0:
+        return P
+    if not _plain_size(voxel):
+        return _centroids_reference(P, _cells_reference(P, voxel))
+    return _Grid(P).centroids(voxel)
 
 
 # --------------------------------------------------------------------------- floor and up axis

@@ -42,6 +42,7 @@ import numpy as np
 
 from ..core.kinematics import forward_kinematics
 from ..core.skeleton import Skeleton
+from ..errors import ArgumentError
 
 __all__ = ["overlap_pairs", "Overlap"]
 
@@ -75,18 +76,24 @@ def overlap_pairs(model: Skeleton) -> tuple[np.ndarray, np.ndarray]:
 
 
 class Overlap:
-    """The overlap charge of poses (see the module docstring): ``charge(positions)`` -> (N,)."""
+    """The overlap charge of poses (see the module docstring): ``charge(positions)`` -> (N,).
+
+    :meth:`depth` and :meth:`charge` are compiled (:mod:`artrack.search._overlap_numba`, serial);
+    :meth:`depth_reference` and :meth:`charge_reference` are their plain NumPy forms, equal to rounding.
+    """
 
     def __init__(self, model: Skeleton, t, sigma: float, tau: float):
         self.model = model
         self.movers, self.others = overlap_pairs(model)
         self.t = np.asarray(t, float)
         self.sigma, self.tau = float(sigma), float(tau)
+        self._bones = np.ascontiguousarray(model.bones, np.int64)
+        self._r = np.ascontiguousarray(model.radii[self.others] + model.radii[self.movers], np.float64)
         rest = forward_kinematics(model, model.zero_pose()[None, :])
-        self.rest_depth = np.maximum(self.depth(rest)[0], 0.0)  # (P, S)
+        self.rest_depth = np.maximum(self.depth_reference(rest)[0], 0.0)  # (P, S)
 
-    def depth(self, positions) -> np.ndarray:
-        """(N, P, S): by how much (m) the two solids overlap at each mover sample (< 0: apart)."""
+    def depth_reference(self, positions) -> np.ndarray:
+        """(N, P, S): by how much (m) the two solids overlap at each mover sample (< 0: apart); NumPy."""
         pos = np.asarray(positions, float)
         b = self.model.bones
         if len(self.movers) == 0:
@@ -102,7 +109,26 @@ class Overlap:
         r = self.model.radii[self.others] + self.model.radii[self.movers]
         return r[None, :, None] - d
 
+    def charge_reference(self, positions) -> np.ndarray:
+        """(N,): Σ over pairs and samples of ``min(max(p − p_rest, 0), τ)² / (2σ²)``; NumPy."""
+        p = np.maximum(self.depth_reference(positions) - self.rest_depth[None], 0.0)
+        return (np.minimum(p, self.tau) ** 2).sum(axis=(1, 2)) / (2 * self.sigma ** 2)
+
+    def _positions(self, positions):
+        pos = np.ascontiguousarray(positions, np.float64)
+        if pos.ndim != 3 or pos.shape[1:] != (self.model.n_joints, 3):
+            raise ArgumentError(f"positions must be (N, {self.model.n_joints}, 3), got shape {pos.shape}")
+        return pos
+
+    def depth(self, positions) -> np.ndarray:
+        """(N, P, S): by how much (m) the two solids overlap at each mover sample (< 0: apart)."""
+        from ._overlap_numba import overlap_depth
+
+        return overlap_depth(self._positions(positions), self._bones, self.movers, self.others, self._r, self.t)
+
     def charge(self, positions) -> np.ndarray:
         """(N,): Σ over pairs and samples of ``min(max(p − p_rest, 0), τ)² / (2σ²)``."""
-        p = np.maximum(self.depth(positions) - self.rest_depth[None], 0.0)
-        return (np.minimum(p, self.tau) ** 2).sum(axis=(1, 2)) / (2 * self.sigma ** 2)
+        from ._overlap_numba import overlap_charge
+
+        return overlap_charge(self._positions(positions), self._bones, self.movers, self.others, self._r, self.t,
+                              np.ascontiguousarray(self.rest_depth), self.tau, self.sigma)
