@@ -15,6 +15,7 @@ from scipy import special
 
 from ..io.bvh import Motion
 from ..core.skeleton import Skeleton
+from ._truncnorm_numba import truncnorm_kernel
 from .base import FirstOrderPrior, check_rng, check_skeleton, check_theta_prev, check_variances
 from .learning import ANGLE_FLOOR, difference_variances, dof_scales
 from ..errors import ArgumentError
@@ -23,7 +24,31 @@ __all__ = ["AngularPrior"]
 
 
 def truncated_normal(mu, sd, lower, upper, rng: np.random.Generator) -> np.ndarray:
-    """Exact draws of N(mu, sd²) restricted to [lower, upper], by inverting the CDF.
+    """Exact draws of N(mu, sd²) restricted to [lower, upper], by inverting the CDF (see the reference below).
+
+    Bit-identical to :func:`truncated_normal_reference` for the same ``rng`` state: the same uniforms
+    ``rng.random(mu.shape)``, then the compiled kernel of :mod:`._truncnorm_numba`, which does the same
+    float64 arithmetic per element and skips the Φ evaluations the result does not use. Arguments broadcast
+    as in NumPy (mu (N, D), sd (D,) or (N, D), lower/upper (D,) with ±inf allowed). Inputs that are not all
+    C-contiguous float64, and all-scalar calls, take the reference: NumPy's final clip resolves ties between
+    ±0 by its loop, which follows the operands' layout, so the kernel path keeps the layout the reference has.
+    """
+    arrays = [np.asarray(v) for v in (mu, sd, lower, upper)]
+    shape = np.broadcast_shapes(*(v.shape for v in arrays))
+    if shape == () or any(v.dtype != np.float64 or not v.flags.c_contiguous for v in arrays):
+        return truncated_normal_reference(mu, sd, lower, upper, rng)
+    u = rng.random(np.shape(mu))
+    x = np.empty(shape)
+    if x.size:
+        rows = (1, shape[0]) if len(shape) == 1 else (-1, shape[-1])
+        flat = [np.broadcast_to(v, shape).reshape(rows) for v in (*arrays, u)]
+        truncnorm_kernel(*flat, x.reshape(rows))
+    # NumPy's own clip on the same operands and layout as the reference (its ±0 tie rule depends on its loop)
+    return np.clip(x, lower, upper, out=x)
+
+
+def truncated_normal_reference(mu, sd, lower, upper, rng: np.random.Generator) -> np.ndarray:
+    """Exact draws of N(mu, sd²) restricted to [lower, upper], by inverting the CDF: the plain NumPy form.
 
     ``u ~ U(Φ(a), Φ(b))`` and ``x = mu + sd Φ⁻¹(u)`` with ``a, b`` the
     standardised bounds. The mean always lies inside the box here (θ_{t-1} is
