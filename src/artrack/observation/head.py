@@ -57,7 +57,8 @@ def skin_segments(skeleton: Skeleton, positions, head_extension: float = 0.0):
     if pos.ndim != 3 or pos.shape[1:] != (J, 3):
         raise ArgumentError(f"positions must have shape (N, {J}, 3), got {np.shape(positions)}")
     bones = skeleton.bones
-    a, e = pos[:, bones[:, 0]], pos[:, bones[:, 1]]
+    # np.take: the same values as pos[:, bones[:, 0]], faster and C-contiguous (the kernel's layout: no copy there)
+    a, e = np.take(pos, bones[:, 0], axis=1), np.take(pos, bones[:, 1], axis=1)
     ext = check_extension(head_extension)
     hb = head_bones(skeleton) if ext > 0 else ()  # the paper's skin (0) on the filter's hot path: no search
     if len(hb):

@@ -202,17 +202,17 @@ def _check_inputs(starts, ends, radii, points, camera_centre, sigma, tau):
     radii = np.asarray(radii, dtype=np.float64).reshape(-1)
     if radii.shape != (B,):
         raise ArgumentError(f"radii must have shape ({B},) (one per bone), got {radii.shape}")
-    if np.any(~np.isfinite(radii)) or np.any(radii < 0):
+    if not (np.isfinite(radii).all() and (radii >= 0).all()):  # (the array methods: cheaper than np.all)
         raise ArgumentError("radii must be finite and non-negative")
     points = np.asarray(points, dtype=np.float64)
     if points.ndim != 2 or points.shape[1] != 3:
         raise ArgumentError(f"points must have shape (K, 3), got {points.shape}")
-    if not np.all(np.isfinite(points)):
+    if not np.isfinite(points).all():
         raise ArgumentError("points contain non-finite values (drop NaN points before weighing)")
-    if not (np.all(np.isfinite(starts)) and np.all(np.isfinite(ends))):
+    if not (np.isfinite(starts).all() and np.isfinite(ends).all()):
         raise ArgumentError("bone end points contain non-finite values")
     c = np.asarray(camera_centre, dtype=np.float64).reshape(-1)
-    if c.shape != (3,) or not np.all(np.isfinite(c)):
+    if c.shape != (3,) or not np.isfinite(c).all():
         raise ArgumentError(f"camera_centre must be 3 finite numbers, got {camera_centre!r}")
     # σ = 1e-300 squares to 0: the kernel's 1/(2σ²) would divide by zero
     if not (np.isfinite(sigma) and sigma > 0 and float(sigma) ** 2 > 0 and np.isfinite(0.5 / float(sigma) ** 2)):
