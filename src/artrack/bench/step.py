@@ -25,7 +25,10 @@ particles, annealed layers, the body-part recovery and the likelihood's depth no
 clip as the reference's is. Its time a frame is the median over the steps.
 
 Every time of the default pipeline is also given as a ratio to the paper's step measured in the same run
-(``_x``: the machine's absolute times swing with its load, the ratios much less): the whole frame
+(``_x``: the machine's absolute times swing with its load, the ratios much less): a paper step is timed
+right before each frame of the pipeline (:class:`Interleaved`), so that the two share the machine's load
+of the moment, and the ratio is the median frame over the median of those paper steps
+(``large_cloud_paper_ms``, ``user_paper_ms``): the whole frame
 (``large_cloud_x``, ``user_x``), each stage of it (``large_cloud_stage_<stage>_x``, ``user_stage_<stage>_x``:
 the prior's prediction, each annealed layer and its likelihood, the final weighing, the recovery, the
 estimate, the resampling and, for the large cloud, the downsampling; :meth:`artrack.filter.Tracker._timings`),
@@ -43,6 +46,34 @@ from .data import bench_clip_or_builtin
 N_PARTICLES = 1500
 N_POINTS = 1000
 N_STEPS = 40
+
+
+class Interleaved:
+    """The paper's step, taken between the frames of the run it is the reference of.
+
+    ``make()`` gives a fresh paper filter and ``points`` its frames (the first is its start); :meth:`step`
+    takes the next step and returns its seconds, starting a fresh filter when the frames run out.
+    :meth:`timed` runs ``frame()`` (returning its seconds, or a dict of stage seconds with ``"total"``)
+    right after a paper step, ``n`` times: ``(frames, paper seconds)``.
+    """
+
+    def __init__(self, make, points):
+        self.make, self.points = make, points
+        self.tracker, self.t = make(), 1
+
+    def step(self) -> float:
+        if self.t >= len(self.points):
+            self.tracker, self.t = self.make(), 1
+        s = self.tracker.step(self.points[self.t]).timings["total"]
+        self.t += 1
+        return s
+
+    def timed(self, frame, n: int):
+        frames, paper = [], []
+        for _ in range(n):
+            paper.append(self.step())
+            frames.append(frame())
+        return frames, paper
 
 
 def run() -> dict:
@@ -74,10 +105,11 @@ def run() -> dict:
     for stage in ("predict", "weigh", "estimate", "resample"):
         out[f"{stage}_ms"] = round(1e3 * float(np.median([r.timings[stage] for r in records])), 3)
     out["mean_ess"] = round(float(np.mean([r.ess for r in records])), 1)
-    out.update({f"large_cloud_{k}": v for k, v in _large_cloud(path, clip, ms).items()})
+    paper = Interleaved(tracker, clip.points)
+    out.update({f"large_cloud_{k}": v for k, v in _large_cloud(path, clip, paper).items()})
     # artrack track's step with its own prior (TrackConfig().prior, learned from the clip as the reference's)
     default = prior if TrackConfig().prior == "projected" else learn_prior(TrackConfig().prior, clip)
-    out.update({f"user_{k}": v for k, v in _user(clip, default, ms).items()})
+    out.update({f"user_{k}": v for k, v in _user(clip, default, paper).items()})
     out["user_prior"] = TrackConfig().prior
     return out
 
@@ -91,7 +123,7 @@ def _stage_ratios(records, paper_ms: float) -> dict:
     return out
 
 
-def _user(clip, prior, paper_ms: float) -> dict:
+def _user(clip, prior, paper: Interleaved) -> dict:
     """``artrack track``'s step: 3 layers, the recovery, the rays and the bundled library's trunk prior
     (``ms``); without the rays (``no_rays_ms``); without the trunk prior (``no_trunk_ms``)."""
     from ..tracking.config import DEFAULT_PARTICLES, user_config
@@ -114,9 +146,12 @@ def _user(clip, prior, paper_ms: float) -> dict:
 
         tracker().step(clip.points[1])  # warm-up: compiles the kernels
         tr = tracker()
-        records = [tr.step(clip.points[t]).timings for t in range(1, clip.n_frames)]
+        frames = iter(range(1, clip.n_frames))
+        records, steps = paper.timed(lambda: tr.step(clip.points[next(frames)]).timings, clip.n_frames - 1)
         out[name] = round(1e3 * float(np.median([r["total"] for r in records])), 2)
         if name == "ms":
+            paper_ms = 1e3 * float(np.median(steps))
+            out["paper_ms"] = round(paper_ms, 3)
             out["x"] = round(out[name] / paper_ms, 3)
             out.update(_stage_ratios(records, paper_ms))
     out["depth_noise_per_m"] = clip.camera.depth_noise
@@ -125,14 +160,14 @@ def _user(clip, prior, paper_ms: float) -> dict:
 
 
 LARGE_POINTS = 16000
-LARGE_STEPS = 10
+LARGE_STEPS = 20
 #: the curve's points kept a frame and particles, and the steps timed at each
 CURVE_POINTS = (250, 500, 1000, 2000, 4000)
 CURVE_PARTICLES = (100, 250, 500, 1000)
 CURVE_STEPS = 4
 
 
-def _large_cloud(path, clip, paper_ms: float) -> dict:
+def _large_cloud(path, clip, paper: Interleaved) -> dict:
     import time
 
     from ..tracking.config import DEFAULT_PARTICLES, TrackConfig, user_config
@@ -158,44 +193,52 @@ def _large_cloud(path, clip, paper_ms: float) -> dict:
     for plain in (False, True):
         tracker(plain).step(voxel_downsample(s["clouds"][1], DEFAULT_MAX_POINTS))  # warm-up
         tr = tracker(plain)
-        times, kept, records = [], [], []
-        for P in s["clouds"][1:]:
+        kept = []
+        frames = iter(s["clouds"][1:])
+
+        def frame():
+            P = next(frames)
             t0 = time.perf_counter()
             small = voxel_downsample(P, DEFAULT_MAX_POINTS)
             t1 = time.perf_counter()
             est = tr.step(small)
-            times.append(time.perf_counter() - t0)
             kept.append(len(small))
-            records.append({"downsample": t1 - t0, **est.timings})
-        out["plain_ms" if plain else "ms"] = round(1e3 * float(np.median(times)), 2)
+            return {"downsample": t1 - t0, **est.timings, "total": time.perf_counter() - t0}
+
+        records, steps = paper.timed(frame, len(s["clouds"]) - 1)
+        paper_ms = 1e3 * float(np.median(steps))
+        ms = round(1e3 * float(np.median([r["total"] for r in records])), 2)
+        out["plain_ms" if plain else "ms"] = ms
+        out["plain_x" if plain else "x"] = round(ms / paper_ms, 3)
         if not plain:
+            out["paper_ms"] = round(paper_ms, 3)
             stages = _stage_ratios(records, paper_ms)
-    out["x"] = round(out["ms"] / paper_ms, 3)
-    out["plain_x"] = round(out["plain_ms"] / paper_ms, 3)
     out.update(stages)
-    out.update(_curves(s["clouds"][1:], tracker, voxel_downsample, DEFAULT_MAX_POINTS, paper_ms))
+    out.update(_curves(s["clouds"][1:], tracker, voxel_downsample, DEFAULT_MAX_POINTS, paper))
     return {"input_points": int(np.median([len(P) for P in s["clouds"][1:]])), "kept_points": int(np.median(kept)),
             "particles": DEFAULT_PARTICLES, "prior": user.prior, "skin": "full", "layers": user.layers,
             "recovery": user.recovery,
             **out, "fps": round(1e3 / out["ms"], 1)}
 
 
-def _curves(clouds, tracker, downsample, max_points: int, paper_ms: float) -> dict:
-    """The default pipeline's frame (median of :data:`CURVE_STEPS` steps, after one warm-up step) over
-    ``paper_ms``: against the points (each fused cloud subsampled at random to K points, a fixed seed) and
-    against the particles (the clouds downsampled to ``max_points``)."""
+def _curves(clouds, tracker, downsample, max_points: int, paper: Interleaved) -> dict:
+    """The default pipeline's frame (median of :data:`CURVE_STEPS` steps, after one warm-up step) over the
+    median of the paper steps taken between them: against the points (each fused cloud subsampled at random
+    to K points, a fixed seed) and against the particles (the clouds downsampled to ``max_points``)."""
     rng = np.random.default_rng(0)
     frames = clouds[:CURVE_STEPS + 1]
 
-    def timed(tr, pts):
+    def ratio(tr, pts):
         tr.step(pts[0])
-        return float(np.median([tr.step(P).timings["total"] for P in pts[1:]]))
+        it = iter(pts[1:])
+        times, steps = paper.timed(lambda: tr.step(next(it)).timings["total"], len(pts) - 1)
+        return round(float(np.median(times)) / float(np.median(steps)), 3)
 
     out = {}
     for k in CURVE_POINTS:
         pts = [P[rng.choice(len(P), size=min(k, len(P)), replace=False)] for P in frames]
-        out[f"curve_points_{k}_x"] = round(1e3 * timed(tracker(False), pts) / paper_ms, 3)
+        out[f"curve_points_{k}_x"] = ratio(tracker(False), pts)
     small = [downsample(P, max_points) for P in frames]
     for n in CURVE_PARTICLES:
-        out[f"curve_particles_{n}_x"] = round(1e3 * timed(tracker(False, n), small) / paper_ms, 3)
+        out[f"curve_particles_{n}_x"] = ratio(tracker(False, n), small)
     return out

@@ -25,17 +25,13 @@ def joint_axes(model: Skeleton, j: int) -> tuple[np.ndarray, str, np.ndarray]:
 
     An :class:`ArgumentError` when a DoF turns about an axis that is not ±x, ±y or ±z.
     """
-    idx = np.array([n for n in range(model.n_dof) if model.dof_joint[n] == j and model.dof_kind[n] == ROTATION],
-                   dtype=np.int64)
-    letters, signs = "", []
-    for n in idx:
-        a = np.asarray(model.dof_axis[n], dtype=np.float64)
-        k = int(np.argmax(np.abs(a)))
-        if not np.isclose(abs(a[k]), 1.0):
-            raise ArgumentError(f"joint {short(model.joint_names[j])} turns about an axis that is not x, y or z")
-        letters += "XYZ"[k]
-        signs.append(float(np.sign(a[k])))
-    return idx, letters, np.array(signs)
+    idx = np.flatnonzero((np.asarray(model.dof_joint) == j) & (np.asarray(model.dof_kind) == ROTATION))
+    axes = np.asarray(model.dof_axis, dtype=np.float64).reshape(-1, 3)[idx]
+    k = np.argmax(np.abs(axes), axis=1)
+    top = axes[np.arange(idx.size), k]
+    if not np.all(np.abs(np.abs(top) - 1.0) <= 1e-8 + 1e-5):  # np.isclose's tolerances, at 1
+        raise ArgumentError(f"joint {short(model.joint_names[j])} turns about an axis that is not x, y or z")
+    return idx.astype(np.int64), "".join("XYZ"[i] for i in k), np.sign(top)
 
 
 def joint_rotation(model: Skeleton, theta, j: int) -> np.ndarray:

@@ -53,7 +53,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ArgumentError
-from ..search.annealing import beta_for_ess
 from ..priors.diffusion import diffuse
 from .resampling import resample
 
@@ -114,6 +113,15 @@ def _keep_outside(prior, part, before, after, state_before, state_after):
     return out, st
 
 
+def _beta(ll, alpha) -> float:
+    """β of :func:`~artrack.search.annealing.beta_for_ess` (capped at 1) by its compiled form
+    (:func:`artrack.search._limbs_numba.ess_beta`: one loop instead of some hundred small array calls; equal to
+    rounding)."""
+    from ..search._limbs_numba import ess_beta
+
+    return float(ess_beta(np.ascontiguousarray(ll, dtype=np.float64), float(alpha), 1.0))
+
+
 def _log_likelihood(likelihood, particles, points) -> np.ndarray:
     ll = np.asarray(likelihood.log_likelihood(particles, points), dtype=np.float64)
     if np.any(ll == np.inf):
@@ -160,7 +168,7 @@ def anneal_layers(prior, likelihood, particles, state, log_weights, points, rng:
         # β from the likelihood's spread over the particles that still have weight; the previous
         # frame's weights (when it did not resample) multiply in, so the ESS is α N exactly when they
         # are uniform (the default: resampling every frame)
-        beta, _ = beta_for_ess(np.where(usable, ll, -np.inf), settings.alpha, max_beta=1.0)
+        beta = _beta(np.where(usable, ll, -np.inf), settings.alpha)
         lw = total + beta * ll
         w = np.exp(lw - lw.max())
         w /= w.sum()

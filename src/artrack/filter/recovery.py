@@ -101,7 +101,7 @@ from ..priors.state.dynamics import root_dofs
 
 __all__ = ["BodyPartRecovery", "TORSO_JOINTS", "LIMB_STEP", "TORSO_STEP", "ROOT_STEP", "HEADING_TURNS",
            "TURN_MARGIN", "REFERENCE_FRAME_TIME", "SEARCH_POINTS",
-           "COMPILED_WEIGHTS"]
+           "COMPILED_SEARCH"]
 
 #: the joints of the torso group, besides the root (the spine, the neck); absent ones are skipped
 TORSO_JOINTS = ("spine", "neck")
@@ -133,10 +133,11 @@ TURN_LIMBS = "kept"
 #: the most points of a frame the searches weigh (evenly spread; the result is scored on all of them); None:
 #: every point (docs/benchmarks.md, "Layers and recovery on a share of the points")
 SEARCH_POINTS = None
-#: whether the searches' per-group weights come from the compiled kernel (:mod:`artrack.search._limbs_numba`,
-#: equal to the NumPy form's to rounding; a track then differs from the NumPy form's in its last bits, and
-#: from there on as any perturbation of a particle filter does)
-COMPILED_WEIGHTS = False
+#: whether the searches' per-group weights and moves come from the compiled kernels (:mod:`artrack.search._limbs_numba`:
+#: the same random draws, the numbers equal to the NumPy form's to rounding; a track then differs from the NumPy
+#: form's in its last bits, and from there on as any perturbation of a particle filter does). The NumPy form's
+#: small array calls, a few dozen a layer, cost more than the searches' own arithmetic
+COMPILED_SEARCH = True
 #: the frame time the steps are given for (30 Hz)
 REFERENCE_FRAME_TIME = 1.0 / 30.0
 
@@ -273,7 +274,7 @@ class BodyPartRecovery:
             X[:, 1:] += rng.standard_normal((G, self.n - 1, D)) * self.step * mask[:, None, :]
         # the first particle of each group is θ itself: a search never ends worse than it started
         fits, ll = grouped_anneal(self.model, self.search_likelihood, points, X, rng, self.layers, mask,
-                                  return_scores=True, fast=COMPILED_WEIGHTS)
+                                  return_scores=True, fast=COMPILED_SEARCH)
         return fits, np.asarray(ll, dtype=np.float64)
 
     def _torso(self, theta, score, points, rng, report, ahead=None):

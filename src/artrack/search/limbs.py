@@ -125,15 +125,16 @@ def grouped_anneal(model: Skeleton, lik, points, X, rng: np.random.Generator, la
     refitted, not a competitor. All G·n particles are scored in one call of ``lik.log_likelihood``.
     ``mask``: None (every DoF), (D,) bool (the same DoFs for every group) or (G, D) bool (its own for each).
     ``return_scores``: also return each best pose's log-likelihood (G,), as ``lik`` gave it, so that a caller
-    need not weigh the winners again. ``fast``: the groups' weights by the compiled kernel
-    (:mod:`artrack.search._limbs_numba`, equal to rounding) instead of the NumPy form.
+    need not weigh the winners again. ``fast``: the groups' weights and each layer's resampling and diffusion by the
+    compiled kernels (:mod:`artrack.search._limbs_numba`: the same random draws, the numbers equal to rounding)
+    instead of the NumPy form.
     """
     G, n, D = X.shape
     if mask is not None:
         mask = np.asarray(mask, dtype=float)
         if mask.shape not in ((D,), (G, D)):
             raise ValueError(f"mask must have shape ({D},) or ({G}, {D}), got {mask.shape}")
-        mask = mask if mask.ndim == 1 else mask[:, None, :]
+    held = np.ones((G, D)) if mask is None else np.broadcast_to(mask.reshape(-1, D), (G, D))  # 1: moved
     lower = np.where(np.isfinite(model.lower), model.lower, -np.inf)
     upper = np.where(np.isfinite(model.upper), model.upper, np.inf)
     floor = np.where(model.dof_kind == 1, 0.005, 0.01)
@@ -149,16 +150,35 @@ def grouped_anneal(model: Skeleton, lik, points, X, rng: np.random.Generator, la
         if m == layers - 1:
             break
         W = _fast_group_weights(ll, alpha) if fast else _group_weights(ll, alpha)  # (G, n)
-        mean = np.einsum("gn,gnd->gd", W, X)
-        sd = np.sqrt(np.maximum(np.einsum("gn,gnd->gd", W, (X - mean[:, None]) ** 2), 0.0))
-        c = np.cumsum(W, axis=1)
-        c[:, -1] = 1.0
-        u = (rng.random((G, 1)) + np.arange(n)[None, :]) / n  # systematic resampling, per group
-        idx = np.minimum(np.array([np.searchsorted(c[g], u[g]) for g in range(G)]), n - 1)
-        Y = X[np.arange(G)[:, None], idx]
-        step = rng.standard_normal(Y.shape) * np.maximum(noise_scale * sd, floor)[:, None, :]
-        X = np.clip(Y + (step if mask is None else step * mask), lower, upper)
+        u = rng.random((G, 1))[:, 0]  # systematic resampling, per group
+        z = rng.standard_normal(X.shape)
+        X = (_fast_move if fast else _move)(X, W, u, z, noise_scale, floor, held, lower, upper)
     return (best_t, best_l) if return_scores else best_t
+
+
+def _move(X, W, u, z, noise_scale, floor, mask, lower, upper):
+    """One layer's move of :func:`grouped_anneal` (G, n, D): each group's particles ``X`` resampled
+    systematically by ``W`` (G, n) at ``(u[g] + i) / n`` and moved by ``z`` (G, n, D) standard normal draws
+    times ``max(noise_scale`` × the group's weighted spread``, floor)`` on the DoFs of ``mask`` (G, D), clipped
+    into [lower, upper]."""
+    G, n, _ = X.shape
+    mean = np.einsum("gn,gnd->gd", W, X)
+    sd = np.sqrt(np.maximum(np.einsum("gn,gnd->gd", W, (X - mean[:, None]) ** 2), 0.0))
+    c = np.cumsum(W, axis=1)
+    c[:, -1] = 1.0
+    t = (u[:, None] + np.arange(n)[None, :]) / n
+    idx = np.minimum(np.array([np.searchsorted(c[g], t[g]) for g in range(G)]), n - 1)
+    Y = X[np.arange(G)[:, None], idx]
+    step = z * np.maximum(noise_scale * sd, floor)[:, None, :]
+    return np.clip(Y + step * mask[:, None, :], lower, upper)
+
+
+def _fast_move(X, W, u, z, noise_scale, floor, mask, lower, upper):
+    """:func:`_move` by the compiled kernel (:func:`artrack.search._limbs_numba.resample_diffuse`)."""
+    from ._limbs_numba import resample_diffuse
+
+    return resample_diffuse(np.ascontiguousarray(X, dtype=np.float64), W, np.ascontiguousarray(u, dtype=np.float64),
+                            z, float(noise_scale), floor, np.ascontiguousarray(mask, dtype=np.float64), lower, upper)
 
 
 def _group_weights(ll, alpha):
