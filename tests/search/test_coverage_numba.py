@@ -107,3 +107,27 @@ def test_the_slabs_give_the_same_numbers_on_every_thread_count():
         one = _charges(*args)
     with using_threads(numba.config.NUMBA_NUM_THREADS):
         np.testing.assert_array_equal(_charges(*args), one)
+
+
+def test_bones_still_in_every_pose_are_charged_once_with_the_same_numbers():
+    m = scaled_human(1.7)
+    cam = StereoCamera.from_look_at((0.4, 1.4, 3.0), (0.0, 1.0, 0.0))
+    truth = m.zero_pose()
+    truth[m.dof_index("pelvis.Ty")] = 0.95
+    P = simulate_points(m, truth, cam, np.random.default_rng(0), 300)
+    score = SearchScore(m, HalfCylinderLikelihood(m, cam.centre, sigma=0.03, tau=0.10, skin="half"))
+    rng = np.random.default_rng(1)
+    theta = np.repeat(truth[None], 30, axis=0)
+    arm = m.joint_dofs(("l_shoulder", "l_elbow"))
+    theta[:, arm] += rng.normal(0, 0.5, (30, len(arm)))  # one limb moves, the rest sits still
+    S = _samples(score, m.clip(theta))
+    every = score.sample_charges(S, P)
+    np.testing.assert_array_equal(score._charges(S, P), every)
+    calls = []
+    plain = score.sample_charges
+    score.sample_charges = lambda S, P, **kw: calls.append(S.shape) or plain(S, P, **kw)
+    np.testing.assert_array_equal(score._charges(S, P), every)
+    assert calls[0][0] == 1 and calls[1][1] < S.shape[1] / 3  # the still bones once, the moving ones per pose
+    moved = np.repeat(truth[None], 4, axis=0) + rng.normal(0, 0.1, (4, m.n_dof))  # everything moves
+    S = _samples(score, m.clip(moved))
+    np.testing.assert_array_equal(score._charges(S, P), plain(S, P))

@@ -79,15 +79,29 @@ class SearchScore:
         a, e = pos[:, b[:, 0]], pos[:, b[:, 1]]
         S = a[:, :, None, :] + self.t[None, None, :, None] * (e - a)[:, :, None, :]  # (N, B, S, 3)
         w = self.weight * len(points) / (b.shape[0] * len(self.t))
-        c = self.sample_charges(S, points).sum(axis=(1, 2))
+        c = self._charges(S, points).sum(axis=(1, 2))
         if self.overlap is not None:
             c = c + self.overlap.charge(pos)
         return ll - w * c - (theta * theta) @ self.pose_w
 
-    def sample_charges(self, S, points, k=4):
+    def _charges(self, S, points):
+        """(N, B, S) :meth:`sample_charges` of ``S`` (N, B, S, 3), each bone that sits where it does in every pose
+        (a limb's restarts move one limb) charged once: the same numbers, for a fraction of the samples."""
+        if len(S) < 2:
+            return self.sample_charges(S, points)
+        static = np.all(S == S[:1], axis=(0, 2, 3))  # (B,)
+        if not static.any():
+            return self.sample_charges(S, points)
+        out = np.empty(S.shape[:3])
+        out[:, static] = self.sample_charges(S[:1, static], points, bones=np.flatnonzero(static))
+        if not static.all():
+            out[:, ~static] = self.sample_charges(S[:, ~static], points, bones=np.flatnonzero(~static))
+        return out
+
+    def sample_charges(self, S, points, k=4, bones=None):
         """(N, B, S) coverage (+ free-space with one camera) charges of the bone samples ``S`` (N, B, S, 3),
         by the compiled one-pass kernel (:mod:`artrack.search._coverage_numba`); the same numbers as
-        :meth:`sample_charges_reference`."""
+        :meth:`sample_charges_reference`. ``bones``: which of the model's bones the B are (default all)."""
         from ._coverage_numba import sample_charges
 
         half = getattr(self.lik, "skin", "full") == "half"
@@ -100,7 +114,8 @@ class SearchScore:
                 depth = np.linalg.norm(q, axis=1)
                 self._rays = (points, q / depth[:, None], depth)
             _, rays, depth = self._rays
-        r = np.broadcast_to(self.lik.radii[None, :, None], S.shape[:3])
+        radii = self.lik.radii if bones is None else self.lik.radii[bones]
+        r = np.broadcast_to(radii[None, :, None], S.shape[:3])
         out = sample_charges(S, r, points, rays, depth, c, k=k, tau=self.lik.tau, sigma=self.lik.sigma)
         return out.reshape(S.shape[:3])
 
