@@ -17,7 +17,8 @@ each, no camera centre: the full-cylinder skin), voxel-downsampled at input to
 particles, :data:`~artrack.tracking.run.USER_LAYERS` annealed layers and the
 body-part recovery (:func:`artrack.tracking.run.user_config`); its time a
 frame includes the downsampling. ``large_cloud_plain_ms`` is the same with the
-paper's filter (one layer, no recovery).
+paper's filter (one layer, no recovery, the double-precision kernel; the default pipeline's is
+:func:`artrack.tracking.likelihood_settings.kernel_precision`'s for a library prior, as ``artrack track``'s).
 
 A third case, ``user``, is ``artrack track CLIP.bvh``'s filter on the first clip: the default number of
 particles, annealed layers, the body-part recovery and the likelihood's depth noise along the rays
@@ -128,7 +129,7 @@ def _user(clip, prior, paper: Interleaved) -> dict:
     (``ms``); without the rays (``no_rays_ms``); without the trunk prior (``no_trunk_ms``)."""
     from ..tracking.config import DEFAULT_PARTICLES, user_config
     from ..tracking.run import make_likelihood, make_tracker
-    from ..tracking.likelihood_settings import weigh_trunk
+    from ..tracking.likelihood_settings import kernel_precision, weigh_trunk
     from ..priors.library.regimes import default_regimes
 
     config = user_config(particles=DEFAULT_PARTICLES)
@@ -136,7 +137,7 @@ def _user(clip, prior, paper: Interleaved) -> dict:
     out = {}
     for name, rays, weigh in (("ms", True, True), ("no_rays_ms", False, True), ("no_trunk_ms", True, False)):
         kappa = clip.camera.depth_noise if rays else 0.0
-        lik = make_likelihood(clip, config.sigma, config.tau, 0.0, kappa)
+        lik = make_likelihood(clip, config.sigma, config.tau, 0.0, kappa, kernel_precision(config, "default"))
         if weigh:
             lik = weigh_trunk(lik, trunk, clip.model)
 
@@ -176,18 +177,22 @@ def _large_cloud(path, clip, paper: Interleaved) -> dict:
     from ..experiments.strangers import simulate_stranger
     from ..observation.likelihood import HalfCylinderLikelihood
     from ..initialisation.person import DEFAULT_MAX_POINTS, voxel_downsample
+    from ..tracking.likelihood_settings import kernel_precision
 
     s = simulate_stranger(path, frames=LARGE_STEPS + 1, points=LARGE_POINTS // 8, cameras=8)
     user = user_config(particles=DEFAULT_PARTICLES)
     # the paper's filter with the reference's prior; the default pipeline with its own (TrackConfig().prior)
     priors = {True: learn_prior("projected", clip), False: learn_prior(user.prior, clip)}
-    lik = HalfCylinderLikelihood(clip.model, None, sigma=0.10, tau=0.25, skin="full")
+    # the kernel's arithmetic as each would run it: the paper's double, artrack track's (a library prior) its own
+    liks = {plain: HalfCylinderLikelihood(clip.model, None, sigma=0.10, tau=0.25, skin="full",
+                                          precision="double" if plain else kernel_precision(user, "default"))
+            for plain in (True, False)}
 
     def tracker(plain, particles=DEFAULT_PARTICLES):
         config = TrackConfig.paper(prior="projected", particles=particles) if plain else \
             user_config(particles=particles)
-        return make_tracker(clip.model, priors[plain], lik, config, np.random.default_rng(0), clip.theta[0],
-                            clip.frame_time)
+        return make_tracker(clip.model, priors[plain], liks[plain], config, np.random.default_rng(0),
+                            clip.theta[0], clip.frame_time)
 
     out = {}
     for plain in (False, True):

@@ -17,7 +17,7 @@ from ._options import (FILTER, INPUT, MAX_FRAMES, OUTPUT, PRIOR, SENSOR, argumen
                        frames_option, option, out_option, particles_option, quiet_option, seed_option,
                        sensor_seed_option, sim_points_option)
 from ..errors import ArgumentError
-from ..tracking.config import DYNAMICS_CHOICES, HEADS, PRIOR_NAMES, RAYS, STANCES, TRUNKS, TrackConfig
+from ..tracking.config import DYNAMICS_CHOICES, HEADS, PRECISIONS, PRIOR_NAMES, RAYS, STANCES, TRUNKS, TrackConfig
 from ..tracking.frames import FRAMES
 from ..initialisation.person import DEFAULT_MAX_POINTS
 from ..tracking.pipeline import SIMULATED_POINTS
@@ -214,6 +214,10 @@ def register(app: typer.Typer) -> None:
                                                     "depth noise: auto (with a library prior), camera (always, "
                                                     "when the noise is known) or off (the paper's distance).",
                             FILTER),
+        precision: str = _choice(PRECISIONS, D.precision, "--precision",
+                                 "The likelihood kernel's arithmetic: auto (single with a library prior, double "
+                                 "when learned from the clip: the paper's), single (float32 distances, about twice "
+                                 "as fast) or double.", FILTER),
         head: str = _choice(HEADS, D.head, "--head", "The skin's head: auto (measured from the first cloud with "
                                                      "a library prior), joint (the paper's: ends at the head "
                                                      "point) or measured.", FILTER),
@@ -268,7 +272,7 @@ def register(app: typer.Typer) -> None:
             cfg = TrackConfig(prior=prior, particles=particles, solver=solver, resampling=resampling,
                               ess_threshold=ess_threshold, estimator=estimator, scale=parse_scales(scale),
                               sigma=sigma, tau=tau, layers=layers, start_velocity=start_velocity,
-                              anneal_partitioned=partitioned, recovery=recovery, rays=rays, head=head,
+                              anneal_partitioned=partitioned, recovery=recovery, rays=rays, precision=precision, head=head,
                               trunk=trunk, stance=stance,
                               library="clip" if learn_from_clip else (str(library) if library else "default"),
                               dynamics=None if dynamics == "auto" else dynamics,

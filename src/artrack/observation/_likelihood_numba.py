@@ -74,14 +74,18 @@ Degenerate bones (length < 1e-12 m) carry no skin: their midpoint is moved to
 above τ², without a branch. When the camera centre is on a bone's axis line,
 ``v = 0``, so ``x = 0`` and the camera-side formula applies, as in the reference.
 
-Precision: float64 throughout; ``fastmath`` is limited to contracting
+Precision: float64 by default; ``fastmath`` is limited to contracting
 multiply–adds into FMAs (no reassociation, no NaN/inf assumptions), which
 changes results only at the rounding level (~1e-13 relative against the
 reference). Coordinates are shifted to the points' centroid first, which costs
 nothing and keeps the subtractions small. The per-particle sums are over the
-points in input order, as in the reference. (float32 was tried in an earlier,
-scalar kernel: its error on a few near-skin points exceeds the 1e-5 relative
-agreement the tests demand, so it is not used.)
+points in input order, as in the reference.
+
+Single precision (``single_precision=True``, the default pipeline's choice: ``TrackConfig.precision``) runs
+the same kernel on float32 bone parameters, points and radii (:func:`single`), twice the lanes a vector: the
+pruning and every sum stay float64, and the distances' rounding (about 1e-7 m, against centimetres of sensor
+noise) moves a log-likelihood by about 1e-5 nats, not by the 1e-13 relative the float64 kernel keeps to the
+reference (``tests/observation/test_likelihood_single.py``). The depth noise's kernel is float64 either way.
 """
 
 from __future__ import annotations
@@ -569,6 +573,22 @@ def _prepare(starts, ends, radii, points, camera_centre, taus, ntask, full):
     return pts, P, order, ncand, cand_bone, cand_first
 
 
+#: where :func:`single` moves the far-away dummies and skinless bones (:data:`_FAR` overflows float32; the
+#: squared distances from here, ~1e36, still fit in it and stay far above any τ²)
+_FAR_SINGLE = 1e18
+
+
+@njit(cache=True, boundscheck=False)
+def single(P):
+    """The bone parameters ``P`` of :func:`_prepare` in float32, the dummies moved to :data:`_FAR_SINGLE`."""
+    out = np.empty(P.shape, np.float32)
+    flat, of = P.reshape(-1), out.reshape(-1)
+    for i in range(flat.shape[0]):
+        v = flat[i]
+        of[i] = _FAR_SINGLE if v > 1e30 else (-_FAR_SINGLE if v < -1e30 else v)
+    return out
+
+
 @njit(cache=True, inline="always")
 def _first_slot(f, tk, ntask):
     """The first slot of task ``tk`` at sorted position >= ``f``, rounded down to a multiple of
@@ -589,13 +609,15 @@ def _scatter(acc, order, tk, ntask, scale, out):
 
 @njit(cache=True, parallel=True, fastmath=_FASTMATH, boundscheck=False)
 def _kernel(P, radii, pts, ncand, cand_bone, cand_first, order, tau2, scale, out):
-    """``out[n] = scale · Σ_k min(D², τ²)`` for every particle ``n``."""
+    """``out[n] = scale · Σ_k min(D², τ²)`` for every particle ``n``. Generic in the precision of ``P``, ``radii``,
+    ``pts`` and ``tau2`` (all float64, or all float32: :func:`single`); the sums are float64 either way."""
     ntask = P.shape[0]
+    zero = tau2 - tau2  # 0 in the inputs' precision (a float64 literal would promote float32 work)
     Nt = P.shape[3]
     K = pts.shape[0]
     for tk in prange(ntask):
         acc = np.zeros(Nt)
-        tmp = np.empty(Nt)
+        tmp = np.empty(Nt, dtype=pts.dtype)
         for k in range(K):
             zx = pts[k, 0]
             zy = pts[k, 1]
@@ -628,12 +650,12 @@ def _kernel(P, radii, pts, ncand, cand_bone, cand_first, order, tau2, scale, out
                     x = dx * Vx[i] + dy * Vy[i] + dz * Vz[i]
                     # camera side (x >= 0): xn = 0, t = ρ − r; hidden side: xn = x,
                     # t = y − r with y² = ρ² − x² (clamped at 0 as in the reference)
-                    xn = min(x, 0.0)
+                    xn = min(x, zero)
                     xx = xn * xn
-                    t = np.sqrt(max(q2 - xx, 0.0)) - r
-                    tp = max(t, 0.0)
+                    t = np.sqrt(max(q2 - xx, zero)) - r
+                    tp = max(t, zero)
                     g = abs(h) - Hh[i]        # −d_cap inside [0, L], e_ax beyond an end
-                    ep = max(g, 0.0)
+                    ep = max(g, zero)
                     d2 = xx + min(ep * ep + t * t, g * g + tp * tp)
                     tm[i] = min(tm[i], d2)
             for i in range(Nt):
@@ -744,12 +766,14 @@ def _kernel_ray(P, radii, pts, rays, gain, ncand, cand_bone, cand_first, order, 
 
 
 def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau, full=False, gain=None,
-                          rays=None):
+                          rays=None, single_precision=False):
     """(N,) log-likelihoods; inputs already validated (see :func:`artrack.observation.likelihood.log_likelihood_segments`).
 
     ``gain`` (K,): the depth noise's variance along each point's ray over σ² (the ray-weighted distance;
     :func:`artrack.observation.likelihood.ray_gains`), or None for the paper's distance; then ``rays`` (K, 3) are
-    the points' unit rays from the camera centre (:func:`artrack.observation.likelihood.unit_rays`)."""
+    the points' unit rays from the camera centre (:func:`artrack.observation.likelihood.unit_rays`).
+    ``single_precision``: the distances in float32 (the pruning and the sums stay float64; the depth noise's
+    kernel is float64 either way)."""
     N = starts.shape[0]
     K = points.shape[0]
     if N == 0 or K == 0:
@@ -765,7 +789,10 @@ def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau
     out = np.empty(N)
     scale = -1.0 / (2.0 * sigma * sigma)
     with using_threads(threads):
-        if gain is None:
+        if gain is None and single_precision:
+            _kernel(single(P), r.astype(np.float32), pts.astype(np.float32), ncand, cand_bone, cand_first, order,
+                    np.float32(float(tau) * float(tau)), scale, out)
+        elif gain is None:
             _kernel(P, r, pts, ncand, cand_bone, cand_first, order, float(tau) * float(tau), scale, out)
         else:
             _kernel_ray(P, r, pts, np.ascontiguousarray(rays, dtype=np.float64),

@@ -360,7 +360,7 @@ def _reference(starts, ends, radii, points, c, sigma, tau, skin="half", gain=Non
 # --------------------------------------------------------------------------- functional core
 def log_likelihood_segments(starts, ends, radii, points, camera_centre, sigma: float = DEFAULT_SIGMA,
                             tau: float = DEFAULT_TAU, backend: str = "numba", skin: str = "half",
-                            depth_noise: float = 0.0) -> np.ndarray:
+                            depth_noise: float = 0.0, precision: str = "double") -> np.ndarray:
     """log p(Z | θ) of N skins given as bone segments.
 
     Parameters
@@ -374,12 +374,15 @@ def log_likelihood_segments(starts, ends, radii, points, camera_centre, sigma: f
     skin : "half" (default, the paper's) or "full" (closed cylinders; the camera centre is ignored)
     depth_noise : κ (1/m), the camera's depth noise σ_z = κ R² at range R; > 0 weighs every point's residual
         along its ray by it ("Depth noise along the ray" above; the half skin only). 0: the paper's distance.
+    precision : "double" (default) or "single": the compiled kernel's distances in float32 (the sums stay
+        float64; about 1e-5 nats from the double kernel; :mod:`._likelihood_numba`). The reference is double.
 
     Returns
     -------
     (N,) float64 log-likelihoods ``Σ_k −min(D, τ)² / (2σ²)``; zeros when K = 0.
     """
     _check_skin(skin)
+    _check_precision(precision, backend)
     if camera_centre is None and skin == "full":
         camera_centre = np.zeros(3)
     depth_noise = check_depth_noise(depth_noise, skin)
@@ -394,8 +397,20 @@ def log_likelihood_segments(starts, ends, radii, points, camera_centre, sigma: f
         from ._likelihood_numba import log_likelihood_pruned
         rays = None if gain is None else unit_rays(points, c)
         return log_likelihood_pruned(starts, ends, radii, points, c, float(sigma), float(tau), full=skin == "full",
-                                     gain=gain, rays=rays)
+                                     gain=gain, rays=rays, single_precision=precision == "single")
     raise ArgumentError(f"backend must be 'numba' or 'numpy', got {backend!r}")
+
+
+#: the compiled kernel's precisions (:func:`log_likelihood_segments`)
+PRECISIONS = ("double", "single")
+
+
+def _check_precision(precision, backend) -> None:
+    if precision not in PRECISIONS:
+        raise ArgumentError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
+    if precision == "single" and backend != "numba":
+        raise ArgumentError("precision='single' is the compiled kernel's (backend='numba'); the numpy reference "
+                            "is double")
 
 
 def check_depth_noise(depth_noise, skin: str = "half") -> float:
@@ -426,17 +441,21 @@ class HalfCylinderLikelihood:
         multi-camera cloud; then ``camera_centre`` may be None (it is ignored)
     head_extension : metres the head bone's skin reaches beyond the head point (0: the paper's skin; see
         :func:`measure_head_extension`)
+    precision : "double" (default) or "single" (the compiled kernel's distances in float32:
+        :func:`log_likelihood_segments`)
     """
 
     def __init__(self, skeleton: Skeleton, camera_centre, sigma: float = DEFAULT_SIGMA,
                  tau: float = DEFAULT_TAU, radii=None, backend: str = "numba", skin: str = "half",
-                 head_extension: float = 0.0, depth_noise: float = 0.0):
+                 head_extension: float = 0.0, depth_noise: float = 0.0, precision: str = "double"):
         if not isinstance(skeleton, Skeleton):
             raise TypeError(f"expected a Skeleton, got {type(skeleton).__name__}")
         if backend not in ("numba", "numpy"):
             raise ArgumentError(f"backend must be 'numba' or 'numpy', got {backend!r}")
         _check_skin(skin)
+        _check_precision(precision, backend)
         self.skin = skin
+        self.precision = precision
         if camera_centre is None:
             if skin != "full":
                 raise ArgumentError("the half-cylinder skin needs the camera centre (or use skin='full')")
@@ -458,7 +477,7 @@ class HalfCylinderLikelihood:
     def __repr__(self):
         return (f"HalfCylinderLikelihood({self.skeleton.name!r}, camera_centre={self.camera_centre.tolist()}, "
                 f"sigma={self.sigma}, tau={self.tau}, backend={self.backend!r}, skin={self.skin!r}, "
-                f"head_extension={self.head_extension}, depth_noise={self.depth_noise})")
+                f"head_extension={self.head_extension}, depth_noise={self.depth_noise}, precision={getattr(self, 'precision', 'double')!r})")
 
     def segments(self, positions):
         """Skin segment starts and ends (N, B, 3) from point positions (N, J, 3) (:func:`skin_segments`)."""
@@ -468,7 +487,8 @@ class HalfCylinderLikelihood:
         """(N,) log-likelihoods from positions (N, J, 3) already computed, metres."""
         a, e = self.segments(positions)
         return log_likelihood_segments(a, e, self.radii, points, self.camera_centre, self.sigma, self.tau,
-                                       backend=self.backend, skin=self.skin, depth_noise=self.depth_noise)
+                                       backend=self.backend, skin=self.skin, depth_noise=self.depth_noise,
+                                       precision=getattr(self, "precision", "double"))  # (older pickles)
 
     def log_likelihood(self, theta, points) -> np.ndarray:
         """(N,) log-likelihoods of poses ``theta`` (N, D) (or (D,) -> (1,)) given points (K, 3)."""

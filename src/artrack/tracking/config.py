@@ -16,7 +16,7 @@ from ..filter import check_options
 from ..filter.annealed import ALPHA, SHRINK
 
 __all__ = ["TrackConfig", "PRIOR_NAMES", "PAPER_PRIORS", "DEFAULT_PARTICLES", "USER_LAYERS", "USER_RECOVERY",
-           "LAYER_POINTS", "HEADS", "RAYS", "TRUNKS", "STANCES", "LIBRARY_CHOICES", "DYNAMICS_CHOICES", "user_config"]
+           "LAYER_POINTS", "HEADS", "RAYS", "PRECISIONS", "TRUNKS", "STANCES", "LIBRARY_CHOICES", "DYNAMICS_CHOICES", "user_config"]
 
 #: every prior a run can use; a sweep's seeds use the index here, so new priors go at the END
 #: (the seeds of every existing run stay as they were)
@@ -51,6 +51,10 @@ RAYS = ("auto", "camera", "off")
 #: twist) in the filter's weights
 #: ("off": the paper's weights; "on": the library's or the learned-from clip's; "auto")
 TRUNKS = ("auto", "on", "off")
+#: TrackConfig.precision: the likelihood kernel's arithmetic ("double": float64, the paper's protocol;
+#: "single": float32 distances, float64 sums; "auto": single with a library prior, double when learned from the
+#: clip)
+PRECISIONS = ("auto", "single", "double")
 #: TrackConfig.stance: where the trunk prior's hip means come from ("library": the recordings'; "start": the
 #: start pose's, the subject's own stance)
 STANCES = ("library", "start")
@@ -97,6 +101,11 @@ class TrackConfig:
     camera, :attr:`artrack.simulation.sensor.StereoCamera.depth_noise`): "off" (the paper's Euclidean distance),
     "camera" (always, when the clip has a camera model) or "auto" (as "camera" when the prior comes from a
     library, "off" when it is learned from the clip: the paper's protocol unchanged).
+
+    ``precision``: the likelihood kernel's arithmetic: "double" (float64, the paper's protocol), "single"
+    (the distances in float32 with float64 sums: about twice as fast, each log-likelihood within about 1e-5 nats
+    of the double one; :mod:`artrack.observation._likelihood_numba`) or "auto" (single when the prior comes
+    from a library, double when it is learned from the clip: the paper's protocol unchanged).
 
     ``trunk``: whether the filter weighs particles by the likelihood times a static Gaussian on the torso's
     angles against the pelvis and the hips' abduction and twist, learned from the recordings
@@ -146,6 +155,7 @@ class TrackConfig:
     recovery: bool = USER_RECOVERY
     head: str = "auto"
     rays: str = "auto"
+    precision: str = "auto"
     trunk: str = "auto"
     stance: str = "library"
     library: str = "default"
@@ -165,6 +175,8 @@ class TrackConfig:
             raise ArgumentError(f"stance must be one of {', '.join(STANCES)}, got {short(self.stance)}")
         if self.rays not in RAYS:
             raise ArgumentError(f"rays must be one of {', '.join(RAYS)}, got {short(self.rays)}")
+        if self.precision not in PRECISIONS:
+            raise ArgumentError(f"precision must be one of {', '.join(PRECISIONS)}, got {short(self.precision)}")
         if not isinstance(self.library, str) or not self.library:
             raise ArgumentError(f"library must be 'default', 'clip' or a prior-library path, got {short(self.library)}")
         if self.dynamics is not None and self.dynamics not in DYNAMICS_CHOICES:

@@ -5,6 +5,7 @@
 * :func:`ray_noise`: the depth noise κ (1/m, σ_z = κ z²) the likelihood weighs each point's ray by
   (``TrackConfig.rays``; "Depth noise along the ray" in :mod:`artrack.observation.likelihood`), from the clip's
   own value or its camera model;
+* :func:`kernel_precision`: the likelihood kernel's arithmetic (``TrackConfig.precision``);
 * :func:`sequence_depth_noise` and :func:`check_depth_noise`: κ from a point-cloud file's stereo camera, and
   a user's κ checked;
 * :func:`trunk_prior` and :func:`weigh_trunk`: the static prior on the torso's angles against the pelvis
@@ -21,7 +22,7 @@ import numpy as np
 from ..core.kinematics import forward_kinematics
 from ..errors import ArgumentError
 
-__all__ = ["head_extension", "ray_noise", "sequence_depth_noise", "check_depth_noise", "trunk_prior",
+__all__ = ["head_extension", "ray_noise", "kernel_precision", "sequence_depth_noise", "check_depth_noise", "trunk_prior",
            "weigh_trunk"]
 
 
@@ -48,6 +49,14 @@ def ray_noise(clip, config, library) -> float:
         return float(known)
     camera = getattr(clip, "camera", None)
     return 0.0 if camera is None else camera.depth_noise
+
+
+def kernel_precision(config, library) -> str:
+    """"single" or "double": the likelihood kernel's arithmetic per ``config.precision`` ("auto": single with a
+    library prior, double when the variances are learned from a clip: the paper's protocol unchanged)."""
+    if config.precision == "auto":
+        return "double" if library is None else "single"
+    return config.precision
 
 
 def sequence_depth_noise(sequence) -> float | None:

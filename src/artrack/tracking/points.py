@@ -236,7 +236,7 @@ def tracker_from_points(frames, *, config: TrackConfig | None = None, seed=0, sk
     """
     from ..initialisation.start import initialise
     from ..priors.library.regimes import RegimeLibrary
-    from .likelihood_settings import head_extension, ray_noise, trunk_prior, weigh_trunk
+    from .likelihood_settings import head_extension, kernel_precision, ray_noise, trunk_prior, weigh_trunk
     from .run import make_likelihood, make_tracker
 
     config = TrackConfig() if config is None else config
@@ -267,7 +267,7 @@ def tracker_from_points(frames, *, config: TrackConfig | None = None, seed=0, sk
     prior = library.make_prior(config.prior, init.model, solver=config.solver, scale=config.scale or None,
                                dynamics=dynamics, frame_time=frame_time)
     likelihood = make_likelihood(first, config.sigma, config.tau, head_extension(first, config, library),
-                                 ray_noise(first, config, library))
+                                 ray_noise(first, config, library), kernel_precision(config, library))
     start = init.model.clip(init.theta0)
     likelihood = weigh_trunk(likelihood, trunk_prior(config, library, start=start, model=init.model), init.model)
     tracker = make_tracker(init.model, prior, likelihood, config, np.random.default_rng(track_seq), start,

@@ -26,7 +26,7 @@ from .clip import Clip, OutOfViewWarning
 from .config import LAYER_POINTS, TrackConfig
 from .fit_measure import fit_measure
 from .frames import coordinates
-from .likelihood_settings import head_extension, ray_noise, trunk_prior, weigh_trunk
+from .likelihood_settings import head_extension, kernel_precision, ray_noise, trunk_prior, weigh_trunk
 from .prior_source import learn_prior, resolve_library, resolve_prior_source
 
 __all__ = ["TrackResult", "run_tracking", "make_tracker", "make_likelihood"]
@@ -54,14 +54,15 @@ class TrackResult:
 
 
 def make_likelihood(clip: Clip, sigma: float = TrackConfig.sigma, tau: float = TrackConfig.tau,
-                    head_extension: float = 0.0, depth_noise: float = 0.0):
+                    head_extension: float = 0.0, depth_noise: float = 0.0, precision: str = "double"):
     """The filter's likelihood for ``clip``: half-cylinders facing its camera, tempered σ and τ (metres),
-    the head's extension (m) and the depth noise κ (1/m) along the rays (0: the paper's distance)."""
+    the head's extension (m), the depth noise κ (1/m) along the rays (0: the paper's distance) and the
+    kernel's ``precision`` ("double" or "single": :func:`~.likelihood_settings.kernel_precision`)."""
     from ..observation.likelihood import HalfCylinderLikelihood
 
     return HalfCylinderLikelihood(clip.model, clip.camera_centre, sigma=sigma, tau=tau,
                                   skin=getattr(clip, "skin", "half"), head_extension=head_extension,
-                                  depth_noise=depth_noise)
+                                  depth_noise=depth_noise, precision=precision)
 
 
 def make_tracker(model: Skeleton, prior, likelihood, config: TrackConfig, rng: np.random.Generator, initial,
@@ -133,7 +134,7 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
             prior_source = "clip:" + (src.source or src.name)
     head = head_extension(clip, config, library)
     kappa = ray_noise(clip, config, library)
-    data_likelihood = make_likelihood(clip, config.sigma, config.tau, head, kappa)
+    data_likelihood = make_likelihood(clip, config.sigma, config.tau, head, kappa, kernel_precision(config, library))
     initial = clip.model.clip(clip.theta[0])
     trunk = trunk_prior(config, library, learn_from, clip, start=initial)
     likelihood = weigh_trunk(data_likelihood, trunk, clip.model)
@@ -179,7 +180,7 @@ def run_tracking(clip: Clip, config: TrackConfig = TrackConfig(), seed=0, *, lea
                      for k, v in m["per_limb"].items()},
         "config": asdict(config),
         "prior_source": prior_source, "dynamics": dynamics, "head_extension_m": head,
-        "depth_noise_per_m": kappa,
+        "depth_noise_per_m": kappa, "kernel_precision": data_likelihood.precision,
         "trunk_prior": trunk.describe() if likelihood is not data_likelihood else None,
         # the clip's frame is the tracker's: the identity (clouds turned by a start say otherwise: .frames)
         "coordinates": coordinates(config.frame),
