@@ -52,11 +52,15 @@ def test_far_dummies_and_skinless_bones_stay_far_in_single_precision():
                                np.full(5, -len(P) * 0.10 ** 2 / (2 * 0.05 ** 2)), rtol=1e-7, atol=0)
 
 
-def test_the_depth_noise_kernel_stays_double():
-    m, cam, P, theta = _scene(3, n=20, k=300)
-    kw = dict(depth_noise=0.002)
-    a = HalfCylinderLikelihood(m, cam.centre, 0.1, 0.25, precision="single", **kw).log_likelihood(theta, P)
-    np.testing.assert_array_equal(a, HalfCylinderLikelihood(m, cam.centre, 0.1, 0.25, **kw).log_likelihood(theta, P))
+@pytest.mark.parametrize("seed", range(3))
+def test_the_depth_noise_kernel_in_single_precision_is_within_rounding(seed):
+    m, cam, P, theta = _scene(seed, n=200, k=1000)
+    sigma, tau, kw = 0.10, 0.25, dict(depth_noise=0.002)
+    d = HalfCylinderLikelihood(m, cam.centre, sigma, tau, **kw).log_likelihood(theta, P)
+    s = HalfCylinderLikelihood(m, cam.centre, sigma, tau, precision="single", **kw).log_likelihood(theta, P)
+    assert 0 < np.max(np.abs(s - d)) <= len(P) * 2 * tau * 1e-6 / (2 * sigma ** 2)
+    far = HalfCylinderLikelihood(m, cam.centre, sigma, tau, precision="single", **kw).log_likelihood(theta, P + 1e6)
+    assert np.all(np.isfinite(far)) and np.all(far < 0)
 
 
 def test_precision_is_checked():

@@ -54,7 +54,7 @@ def _check(starts, ends, radii, points, cam, gain=None, ntask=1, full=False):
             lk._kernel(P, radii, pts, nc, cb, cf, order, TAU * TAU, -0.5 / SIGMA ** 2, out)
         else:
             rays = unit_rays(points, cam)
-            lk._kernel_ray(P, radii, pts, rays, gain, nc, cb, cf, order, TAU * TAU, -0.5 / SIGMA ** 2, out)
+            lk._kernel_ray(P, radii, pts, rays, gain, nc, cb, cf, order, TAU * TAU, -0.5 / SIGMA ** 2, out, lk._RAY_CONSTS)
         outs.append(out)
     assert _same(outs[0], outs[1])
     return ref

@@ -85,7 +85,7 @@ Single precision (``single_precision=True``, the default pipeline's choice: ``Tr
 the same kernel on float32 bone parameters, points and radii (:func:`single`), twice the lanes a vector: the
 pruning and every sum stay float64, and the distances' rounding (about 1e-7 m, against centimetres of sensor
 noise) moves a log-likelihood by about 1e-5 nats, not by the 1e-13 relative the float64 kernel keeps to the
-reference (``tests/observation/test_likelihood_single.py``). The depth noise's kernel is float64 either way.
+reference (``tests/observation/test_likelihood_single.py``); the depth noise's kernel likewise.
 """
 
 from __future__ import annotations
@@ -664,16 +664,22 @@ def _kernel(P, radii, pts, ncand, cand_bone, cand_first, order, tau2, scale, out
 
 
 @njit(cache=True, parallel=True, fastmath=_FASTMATH, boundscheck=False)
-def _kernel_ray(P, radii, pts, rays, gain, ncand, cand_bone, cand_first, order, tau2, scale, out):
+def _kernel_ray(P, radii, pts, rays, gain, ncand, cand_bone, cand_first, order, tau2, scale, out, consts):
     """:func:`_kernel` with the depth noise along each point's ray (``rays`` (K, 3) unit, ``gain`` (K,)): the
     reference's ray-weighted distance (:func:`artrack.observation.likelihood.skin_distance_squared`), rearranged
     from the bone's midpoint as in :func:`_kernel` (``s = h + L/2``)."""
+    # the constants in the inputs' precision (float64 literals would promote float32 work); ``consts`` gives the
+    # guards (1e-12, the smallest denominator, 1e-6, inf) in that precision: :func:`log_likelihood_pruned`
+    zero = tau2 - tau2
+    one = zero + 1
+    two = one + one
+    eps_side, tiny, eps_m, inf = consts[0], consts[1], consts[2], consts[3]
     ntask = P.shape[0]
     Nt = P.shape[3]
     K = pts.shape[0]
     for tk in prange(ntask):
         acc = np.zeros(Nt)
-        tmp = np.empty(Nt)
+        tmp = np.empty(Nt, dtype=pts.dtype)
         for k in range(K):
             zx = pts[k, 0]
             zy = pts[k, 1]
@@ -682,8 +688,8 @@ def _kernel_ray(P, radii, pts, rays, gain, ncand, cand_bone, cand_first, order, 
             wy = rays[k, 1]
             wz = rays[k, 2]
             gk = gain[k]
-            beta = gk / (1.0 + gk)
-            inv1g = 1.0 / (1.0 + gk)
+            beta = gk / (one + gk)
+            inv1g = one / (one + gk)
             for i in range(Nt):
                 tmp[i] = tau2
             for c in range(ncand[k]):
@@ -714,55 +720,61 @@ def _kernel_ray(P, radii, pts, rays, gain, ncand, cand_bone, cand_first, order, 
                     dw = dx * wx + dy * wy + dz * wz            # from the midpoint
                     qw = dw - h * uw
                     # branch-free (selects, safe denominators), so that the loop vectorises
-                    fr = 1.0 if x >= 0.0 else 0.0             # camera side
-                    xn = min(x, 0.0)
+                    fr = one if x >= zero else zero             # camera side
+                    xn = min(x, zero)
                     xx = xn * xn
-                    side2 = max(q2 - xx, 0.0)
+                    side2 = max(q2 - xx, zero)
                     side = np.sqrt(side2)                       # ρ on the camera side, y on the hidden side
                     t = side - r
-                    tp = max(t, 0.0)
+                    tp = max(t, zero)
                     g = abs(h) - H
-                    ep = max(g, 0.0)
-                    sg = 1.0 if h >= 0.0 else -1.0
-                    has_side = 1.0 if side > 1e-12 else 0.0
-                    inv_side = has_side / max(side, 1e-12)
+                    ep = max(g, zero)
+                    sg = one if h >= zero else -one
+                    has_side = one if side > eps_side else zero
+                    inv_side = has_side / max(side, eps_side)
                     pw = (qw - xn * vw) * inv_side
                     wall = xx + ep * ep + t * t
                     cap = xx + g * g + tp * tp
                     rw_wall = sg * ep * uw + xn * vw + t * pw
                     rw_cap = sg * g * uw + xn * vw + tp * pw
                     den = cap + gk * rw_cap * rw_cap
-                    cap_w = cap * cap / max(den, 1e-300) if den > 0.0 else 0.0
+                    cap_w = cap * cap / max(den, tiny) if den > zero else zero
                     den = wall + gk * rw_wall * rw_wall
-                    wall_f = wall * wall / max(den, 1e-300) if den > 0.0 else 0.0
+                    wall_f = wall * wall / max(den, tiny) if den > zero else zero
                     # the hidden side: the nearer silhouette line, in the noise's metric (the reference's formula)
                     s = h + H
                     ow = r * (qw - x * vw) * inv_side
                     e0w = dw + H * uw - ow
                     e0e0 = s * s + x * x + t * t
-                    uMu = 1.0 - beta * uw * uw
+                    uMu = one - beta * uw * uw
                     uMe = s - beta * uw * e0w
-                    sl = min(max(uMe / uMu, 0.0), 2.0 * H)
-                    wall_b = max(e0e0 - beta * e0w * e0w - 2.0 * sl * uMe + sl * sl * uMu, 0.0)
+                    sl = min(max(uMe / uMu, zero), two * H)
+                    wall_b = max(e0e0 - beta * e0w * e0w - two * sl * uMe + sl * sl * uMu, zero)
                     wall_w = wall_f if fr > 0.0 else wall_b
                     d2 = min(wall_w, cap_w)
                     # the entry of the point's ray into the wall
-                    m2 = max(1.0 - uw * uw, 0.0)
+                    m2 = max(one - uw * uw, zero)
                     m = np.sqrt(m2)
-                    ok = m > 1e-6
-                    inv_m = 1.0 / max(m, 1e-6)
+                    ok = m > eps_m
+                    inv_m = one / max(m, eps_m)
                     along = qw * inv_m
                     lat2 = q2 - along * along
-                    delta = (along + np.sqrt(max(r * r - lat2, 0.0))) * inv_m
+                    delta = (along + np.sqrt(max(r * r - lat2, zero))) * inv_m
                     sh = s - delta * uw
-                    hit = ok and lat2 <= r * r and sh >= 0.0 and sh <= 2.0 * H
+                    hit = ok and lat2 <= r * r and sh >= zero and sh <= two * H
                     entry = delta * delta * inv1g
-                    kept = d2 if fr > 0.0 else np.inf
+                    kept = d2 if fr > zero else inf
                     d2 = min(kept, entry) if hit else d2
                     tm[i] = min(tm[i], d2)
             for i in range(Nt):
                 acc[i] += tmp[i]
         _scatter(acc, order, tk, ntask, scale, out)
+
+
+#: :func:`_kernel_ray`'s guards (a side length, the smallest denominator, a ray's sine, infinity) in float64 and
+#: in float32 (whose smallest normal number is about 1.2e-38)
+_RAY_CONSTS = np.array([1e-12, 1e-300, 1e-6, np.inf])
+_RAY_CONSTS_SINGLE = np.array([1e-12, 1e-37, 1e-6, np.inf], dtype=np.float32)
 
 
 def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau, full=False, gain=None,
@@ -772,8 +784,7 @@ def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau
     ``gain`` (K,): the depth noise's variance along each point's ray over σ² (the ray-weighted distance;
     :func:`artrack.observation.likelihood.ray_gains`), or None for the paper's distance; then ``rays`` (K, 3) are
     the points' unit rays from the camera centre (:func:`artrack.observation.likelihood.unit_rays`).
-    ``single_precision``: the distances in float32 (the pruning and the sums stay float64; the depth noise's
-    kernel is float64 either way)."""
+    ``single_precision``: the distances in float32 (the pruning and the sums stay float64)."""
     N = starts.shape[0]
     K = points.shape[0]
     if N == 0 or K == 0:
@@ -794,8 +805,13 @@ def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau
                     np.float32(float(tau) * float(tau)), scale, out)
         elif gain is None:
             _kernel(P, r, pts, ncand, cand_bone, cand_first, order, float(tau) * float(tau), scale, out)
+        elif single_precision:
+            _kernel_ray(single(P), r.astype(np.float32), pts.astype(np.float32),
+                        np.ascontiguousarray(rays, dtype=np.float32), np.ascontiguousarray(gain, dtype=np.float32),
+                        ncand, cand_bone, cand_first, order, np.float32(float(tau) * float(tau)), scale, out,
+                        _RAY_CONSTS_SINGLE)
         else:
             _kernel_ray(P, r, pts, np.ascontiguousarray(rays, dtype=np.float64),
                         np.ascontiguousarray(gain, dtype=np.float64), ncand, cand_bone, cand_first, order,
-                        float(tau) * float(tau), scale, out)
+                        float(tau) * float(tau), scale, out, _RAY_CONSTS)
     return out
