@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from artrack.errors import ArgumentError
-from artrack.initialisation.facing import TIE_PER_POINT, choose_sense, hands_forward
+from artrack.initialisation.facing import TIE_PER_POINT, choose_sense, hands_forward, sense_kept
 from artrack.initialisation.start import initialise, scaled_human
 from artrack.simulation.sensor import StereoCamera, simulate_points
 
@@ -63,3 +63,15 @@ def test_the_start_tells_front_from_back_in_a_fused_cloud(heading):
     assert sense["by"] in ("score", "hands")
     kept = [h for h in init.diagnostics["size_scores"]["hypotheses"] if h["hypothesis"] == sense["kept"]][0]
     assert kept["hands_forward_m"] > 0.1  # the kept fit has the forearms in front
+
+
+def test_a_fused_cloud_ties_on_a_wider_gap():
+    from artrack.initialisation.facing import FULL_SKIN_TIE, TIE_PER_POINT, tie_for
+
+    assert tie_for("half") == TIE_PER_POINT and tie_for("full") == FULL_SKIN_TIE * TIE_PER_POINT
+    # 800 points: the score's winner leads by 0.024 a point, the other sense holds its hands in front
+    scores, forward = [-232.7, -252.5], [-0.05, 0.10]
+    assert choose_sense(scores, forward, 800, tie_for("half")) == (0, "score")  # one camera: the score decides
+    assert choose_sense(scores, forward, 800, tie_for("full")) == (1, "hands")  # fused: a tie, both kept
+    assert sense_kept(choose_sense(scores, forward, 800, tie_for("full"))[1]) == "both kept"
+    assert choose_sense([-200.0, -260.0], forward, 800, tie_for("full")) == (0, "score")  # clearly better wins

@@ -78,7 +78,7 @@ from ..errors import ArgumentError
 from .body_fit import PARAMETERS, builtin_parameters, fit_body
 from ..search.annealing import SearchScore, follow, heading_sweep, local, retarget, set_heading, torso_heading
 from ..observation.likelihood import HalfCylinderLikelihood
-from .facing import TIE_PER_POINT, choose_sense, hands_forward, sense_kept
+from .facing import TIE_PER_POINT, choose_sense, hands_forward, sense_kept, tie_for
 from .quick import heading_scores, parabola_peak, refine_sense
 from .person import (UP_AXES, PersonNotFoundError, check_frame, estimate_height, find_floor, find_person, principal_up, up_rotation,
                      voxel_downsample)
@@ -445,7 +445,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
         fits = [fit_hypothesis(followed[i][0], i) for i in order[: 2 if both else 1]]
         fwd = [hands_forward(b.model, b.poses) for _, _, b in fits]
         n_pts = sum(len(c) for c in frames_fit)
-        k, why = choose_sense([f[0] for f in fits], fwd, n_pts)
+        k, why = choose_sense([f[0] for f in fits], fwd, n_pts, tie_for(skin))
         # the score and the anatomy disagree (the losing sense has its hands in front, the winner behind): the
         # evidence does not decide, the anatomy's pick goes first and both senses are kept
         conflict = len(fits) == 2 and why == "score" and fwd[1 - k] > fwd[k] + HANDS_MARGIN
@@ -457,7 +457,7 @@ def initialise(points_frames, *, rng: np.random.Generator, skin: str = "full", c
         sizes["sense"] = {"kept": fits[k][1], "by": "hands" if conflict else why}
         # undecided: the fitted bodies' scores tie, or they and the anatomy disagree
         sense = {"sense": "both kept" if conflict else sense_kept(why), "by": "conflict" if conflict else why,
-                 "scores": [round(f[0], 1) for f in fits], "tie_below": round(TIE_PER_POINT * n_pts, 1)}
+                 "scores": [round(f[0], 1) for f in fits], "tie_below": round(tie_for(skin) * n_pts, 1)}
         _, pick, body = fits[k]
         if pick != best:
             best, poses = pick, followed[pick][0]
