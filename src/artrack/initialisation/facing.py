@@ -7,9 +7,9 @@ are not — elbows and knees bend one way only. The start therefore fits both
 senses (each its own pose search and its own bone lengths,
 :func:`artrack.initialisation.start.initialise`) and compares their search
 scores summed over the first frames. Where the two are within
-:data:`TIE_PER_POINT` log units a point and frame of each other (:data:`FULL_SKIN_TIE` times that for a fused
-cloud, which has no camera to see free space) the cloud cannot tell them apart, and the anatomy decides (:func:`hands_forward`):
-because the elbows bend forward, a person's hands hang or are held in front of
+:data:`TIE_PER_POINT` log units a point and frame of each other (:data:`FULL_SKIN_TIE`
+times that for a fused cloud, which has no camera to see free space) the cloud
+cannot tell them apart, and the anatomy decides (:func:`hands_forward`): because the elbows bend forward, a person's hands hang or are held in front of
 the shoulders' plane far more often than behind it (the shared recordings:
 in front in every frame of 6 of 10 clips, 0.02–0.26 m on average; the
 exception is running, arms swung back, −0.02 m), while the mirrored fit of

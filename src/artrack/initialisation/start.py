@@ -45,7 +45,8 @@ up axis. Steps (the first three are :mod:`artrack.initialisation.person`):
    proportions fit it worse, or because its pose search missed a limb the bone fit's free poses find) and
    the better fitted body wins; otherwise the follow-up decides and one body is fitted. Where the
    evidence cannot decide — the scores within the tie (:data:`~artrack.initialisation.facing.TIE_PER_POINT`
-   a point, or the spread between one sense's restarts, whichever is larger) or the score and the anatomy
+   a point, :data:`~artrack.initialisation.facing.FULL_SKIN_TIE` times that for fused clouds, or the spread
+   between one sense's restarts, whichever is larger) or the score and the anatomy
    disagreeing — the anatomy's pick is the start's pose and the other sense is kept
    too (``theta0_other``; the tracker starts half its particles there:
    :func:`artrack.initialisation.facing.keep_both_senses`), and ``diagnostics["sense"]`` says

@@ -134,7 +134,7 @@ def grouped_anneal(model: Skeleton, lik, points, X, rng: np.random.Generator, la
         mask = np.asarray(mask, dtype=float)
         if mask.shape not in ((D,), (G, D)):
             raise ValueError(f"mask must have shape ({D},) or ({G}, {D}), got {mask.shape}")
-    held = np.ones((G, D)) if mask is None else np.broadcast_to(mask.reshape(-1, D), (G, D))  # 1: moved
+    moved = np.ones((G, D)) if mask is None else np.broadcast_to(mask.reshape(-1, D), (G, D))  # 1: the DoF moves
     lower = np.where(np.isfinite(model.lower), model.lower, -np.inf)
     upper = np.where(np.isfinite(model.upper), model.upper, np.inf)
     floor = np.where(model.dof_kind == 1, 0.005, 0.01)
@@ -152,7 +152,7 @@ def grouped_anneal(model: Skeleton, lik, points, X, rng: np.random.Generator, la
         W = _fast_group_weights(ll, alpha) if fast else _group_weights(ll, alpha)  # (G, n)
         u = rng.random((G, 1))[:, 0]  # systematic resampling, per group
         z = rng.standard_normal(X.shape)
-        X = (_fast_move if fast else _move)(X, W, u, z, noise_scale, floor, held, lower, upper)
+        X = (_fast_move if fast else _move)(X, W, u, z, noise_scale, floor, moved, lower, upper)
     return (best_t, best_l) if return_scores else best_t
 
 
