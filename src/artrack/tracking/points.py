@@ -49,6 +49,7 @@ from .config import TrackConfig
 from .likelihood_settings import check_depth_noise
 from .prior_source import resolve_library, resolve_prior_source
 from .run import run_tracking
+from .warmup import announcing_compilation
 
 __all__ = ["track_points", "track_recorded", "tracker_from_points", "PointStream", "choose_skin", "stranger_dynamics",
            "WALKING_SPEED"]
@@ -169,8 +170,10 @@ def track_points(frames, *, config: TrackConfig | None = None, seed=0, skin: str
     init_seq, track_seq = np.random.SeedSequence(seed).spawn(2)
     init = initialisation
     if init is None:
-        init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre,
-                          up=up, frames=init_frames, source=source or name, person=person, **(init_options or {}))
+        with announcing_compilation("the start"):
+            init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre,
+                              up=up, frames=init_frames, source=source or name, person=person,
+                              **(init_options or {}))
     gate = person_gate(init)  # the tracked person's points of each frame (all of them when alone)
     small = [gate(f) for f in small]
     R = init.rotation
@@ -247,8 +250,9 @@ def tracker_from_points(frames, *, config: TrackConfig | None = None, seed=0, sk
     skin = choose_skin(skin, camera_centre)
     _, small = _downsampled(frames[:init_frames], max_points)
     init_seq, track_seq = np.random.SeedSequence(seed).spawn(2)
-    init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre, up=up,
-                      frames=init_frames, source=source, person=person, **(init_options or {}))
+    with announcing_compilation("the start"):
+        init = initialise(small, rng=np.random.default_rng(init_seq), skin=skin, camera_centre=camera_centre, up=up,
+                          frames=init_frames, source=source, person=person, **(init_options or {}))
     library, dynamics = _library_and_dynamics(config, library, dynamics, init, frame_time)
     from ..initialisation.facing import keep_both_senses
     from ..initialisation.people import person_gate

@@ -26,9 +26,10 @@ from __future__ import annotations
 import sys
 import threading
 import time
+from contextlib import contextmanager
 from dataclasses import replace
 
-__all__ = ["warm_up", "NOTICE_AFTER_S"]
+__all__ = ["warm_up", "announcing_compilation", "NOTICE_AFTER_S"]
 
 #: a warm-up still running after this many seconds is compiling, not loading the cache
 NOTICE_AFTER_S = 3.0
@@ -50,12 +51,44 @@ def _compilations() -> int:
     for name, mod in list(sys.modules.items()):
         if not (name.startswith("artrack.") and name.endswith("_numba")):
             continue
-        for obj in vars(mod).values():
+        for obj in list(vars(mod).values()):
             stats = getattr(obj, "stats", None)
             misses = getattr(stats, "cache_misses", None)
             if misses is not None and hasattr(obj, "py_func"):
-                n += sum(misses.values())
+                n += sum(list(misses.values()))
     return n
+
+
+@contextmanager
+def announcing_compilation(what: str):
+    """Run the block, saying on the terminal when it compiles artrack's Numba kernels: a note when it is still
+    running after :data:`NOTICE_AFTER_S` seconds and has compiled a kernel by then (a slow block that only
+    loads cached kernels says nothing), and another with the seconds it took. ``what``: e.g. "the start"."""
+    done = threading.Event()
+    noticed = []
+    before = _compilations()
+
+    def notice():
+        if not done.wait(NOTICE_AFTER_S):
+            try:
+                compiling = _compilations() > before
+            except RuntimeError:  # a module's namespace changed while it was read: a kernel is being made
+                compiling = True
+            if compiling:
+                noticed.append(True)
+                _say(f"compiling the Numba kernels of {what} (first run on this machine only; later runs load "
+                     f"them from the cache)...")
+
+    watcher = threading.Thread(target=notice, daemon=True)
+    t0 = time.perf_counter()
+    watcher.start()
+    try:
+        yield
+    finally:
+        done.set()
+        watcher.join()
+        if noticed:
+            _say(f"kernels of {what} compiled in {time.perf_counter() - t0:.0f} s")
 
 
 def warm_up(clip, config, learn_from=None, track=None, *, library=None, dynamics: str = "random-walk",
