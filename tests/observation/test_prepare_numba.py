@@ -12,6 +12,7 @@ from hypothesis import given, settings, strategies as st
 from artrack.core.humans import default_human
 from artrack.core.kinematics import forward_kinematics
 from artrack.observation import _likelihood_numba as lk
+from artrack.observation import _pruning_numba as pr
 from artrack.observation.head import skin_segments
 from artrack.errors import ArgumentError
 from artrack.observation.likelihood import _check_inputs, ray_gains, unit_rays
@@ -39,8 +40,8 @@ def _check(starts, ends, radii, points, cam, gain=None, ntask=1, full=False):
     starts, ends, radii, points, cam = _contiguous(starts, ends, radii, points, cam)
     K = len(points)
     taus = np.full(K, TAU) if gain is None else TAU * np.sqrt(1.0 + gain)
-    ref = lk._prepare_reference(starts, ends, radii, points, cam, taus, ntask, full)
-    new = lk._prepare(starts, ends, radii, points, cam, taus, ntask, full)
+    ref = pr._prepare_reference(starts, ends, radii, points, cam, taus, ntask, full)
+    new = pr._prepare(starts, ends, radii, points, cam, taus, ntask, full)
     for name, x, y in zip(("pts", "P", "order", "ncand"), ref[:4], new[:4]):
         assert _same(x, y), name
     ncand = ref[3]
@@ -192,7 +193,7 @@ def _search_reference(thr, runmax):
 
 
 @settings(max_examples=50, deadline=None)
-@given(seed=st.integers(0, 2 ** 31), n=st.one_of(st.integers(1, 40), st.integers(lk._BUCKETS_FROM - 2, 400)),
+@given(seed=st.integers(0, 2 ** 31), n=st.one_of(st.integers(1, 40), st.integers(pr._BUCKETS_FROM - 2, 400)),
        b=st.integers(1, 5), k=st.integers(1, 30), digits=st.sampled_from([1, 3, 12]))
 def test_candidate_search_matches_the_reference_search(seed, n, b, k, digits):
     """Thresholds at runmax's values (ties), below, above, NaN (coordinates whose squares overflow) and ±inf;
@@ -211,7 +212,7 @@ def test_candidate_search_matches_the_reference_search(seed, n, b, k, digits):
     thr[rng.random((b, k)) < 0.1] = np.nan
     thr[rng.random((b, k)) < 0.05] = np.inf
     thr[rng.random((b, k)) < 0.05] = -np.inf
-    ncand, cand_bone, cand_first = lk._candidates(thr, runmax)
+    ncand, cand_bone, cand_first = pr._candidates(thr, runmax)
     for kk, (bones, firsts) in enumerate(_search_reference(thr, runmax)):
         assert ncand[kk] == len(bones)
         assert cand_bone[kk, :ncand[kk]].tolist() == bones
