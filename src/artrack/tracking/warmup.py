@@ -60,24 +60,24 @@ def _compilations() -> int:
 
 
 @contextmanager
-def announcing_compilation(what: str):
-    """Run the block, saying on the terminal when it compiles artrack's Numba kernels: a note when it is still
-    running after :data:`NOTICE_AFTER_S` seconds and has compiled a kernel by then (a slow block that only
-    loads cached kernels says nothing), and another with the seconds it took. ``what``: e.g. "the start"."""
+def _announced(start: str, end, *, only_if_compiling: bool):
+    """Run the block; when it is still running after :data:`NOTICE_AFTER_S` seconds (and, with
+    ``only_if_compiling``, has compiled a kernel by then) say ``start``, and when it ends ``end(seconds,
+    compiled)``: whether it compiled, from the dispatchers' own statistics."""
     done = threading.Event()
     noticed = []
     before = _compilations()
 
+    def compiled() -> bool:
+        try:
+            return _compilations() > before
+        except RuntimeError:  # a module's namespace changed while it was read: a kernel is being made
+            return True
+
     def notice():
-        if not done.wait(NOTICE_AFTER_S):
-            try:
-                compiling = _compilations() > before
-            except RuntimeError:  # a module's namespace changed while it was read: a kernel is being made
-                compiling = True
-            if compiling:
-                noticed.append(True)
-                _say(f"compiling the Numba kernels of {what} (first run on this machine only; later runs load "
-                     f"them from the cache)...")
+        if not done.wait(NOTICE_AFTER_S) and (not only_if_compiling or compiled()):
+            noticed.append(True)
+            _say(start)
 
     watcher = threading.Thread(target=notice, daemon=True)
     t0 = time.perf_counter()
@@ -88,7 +88,17 @@ def announcing_compilation(what: str):
         done.set()
         watcher.join()
         if noticed:
-            _say(f"kernels of {what} compiled in {time.perf_counter() - t0:.0f} s")
+            _say(end(time.perf_counter() - t0, compiled()))
+
+
+def announcing_compilation(what: str):
+    """A context that runs its block, saying on the terminal when it compiles artrack's Numba kernels: a note
+    when it is still running after :data:`NOTICE_AFTER_S` seconds and has compiled a kernel by then (a slow
+    block that only loads cached kernels says nothing), and another with the seconds it took. ``what``: e.g.
+    "the start"."""
+    return _announced(f"compiling the Numba kernels of {what} (first run on this machine only; later runs load "
+                      f"them from the cache)...", lambda seconds, _: f"kernels of {what} compiled in {seconds:.0f} s",
+                      only_if_compiling=True)
 
 
 def warm_up(clip, config, learn_from=None, track=None, *, library=None, dynamics: str = "random-walk",
@@ -100,7 +110,7 @@ def warm_up(clip, config, learn_from=None, track=None, *, library=None, dynamics
     own prior source (``library`` / ``dynamics`` / ``prior``, else ``learn_from``
     or the clip), so that a clip without a recording (a stranger's clouds) warms up too.
     """
-    key = (config.prior, config.solver, config.estimator, config.resampling)
+    key = (config.prior, config.solver, config.estimator, config.resampling, config.precision)
     with _LOCK:
         if key in _WARM:
             return 0.0
@@ -110,30 +120,18 @@ def warm_up(clip, config, learn_from=None, track=None, *, library=None, dynamics
         short = replace(clip, theta=clip.theta[:n], points=list(clip.points[:n]),
                         truth=None if clip.truth is None else clip.truth[:n])
         small = replace(config, particles=min(4, config.particles))
-        done = threading.Event()
-        noticed = []
 
-        def notice():
-            if not done.wait(NOTICE_AFTER_S):
-                noticed.append(True)
-                _say(f"compiling the Numba kernels for the {config.prior} prior (first run on this machine "
-                     f"only, about a minute; later runs load them from the cache)...")
+        def end(seconds, compiled):
+            return f"kernels {'compiled' if compiled else 'loaded from the cache'} in {seconds:.0f} s; the speeds " \
+                   "reported exclude it"
 
-        watcher = threading.Thread(target=notice, daemon=True)
-        before = _compilations()
         t0 = time.perf_counter()
-        watcher.start()
-        try:
+        with _announced(f"compiling the Numba kernels for the {config.prior} prior (first run on this machine only, "
+                        f"about a minute; later runs load them from the cache)...", end, only_if_compiling=False):
             if library is not None or prior is not None:
                 track(short, small, 0, library=library, dynamics=dynamics, prior=prior, warm_up=False)
             else:  # variances from the whole clip (or the given one): three frames would not make a prior
                 track(short, small, 0, learn_from=clip if learn_from is None else learn_from, warm_up=False)
-        finally:
-            done.set()
-            watcher.join()
         seconds = time.perf_counter() - t0
-        if noticed:
-            what = "compiled" if _compilations() > before else "loaded from the cache"
-            _say(f"kernels {what} in {seconds:.0f} s; the speeds reported exclude it")
         _WARM.add(key)
         return seconds
