@@ -135,29 +135,40 @@ def _centroids_reference(P, inv):
 def voxel_downsample_reference(points, max_points: int = DEFAULT_MAX_POINTS, voxel: float | None = None):
     """The plain reference of :func:`voxel_downsample` (the same arrays): every trial cell size sorted."""
     P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if _as_it_is(P, max_points, voxel):
+        return P
+    if voxel is None:
+        ext = float(np.max(P.max(axis=0) - P.min(axis=0)))
+        voxel = _cell_size(lambda h: _cells_reference(P, h).max() + 1, ext, max_points)
+    return _centroids_reference(P, _cells_reference(P, voxel))
+
+
+def _as_it_is(P, max_points, voxel) -> bool:
+    """Whether the cloud ``P`` (N, 3) is downsampled to itself: at most ``max_points`` points (no ``voxel``), or
+    none; a :class:`PointCloudError` for a size that is not positive."""
     if voxel is None:
         if int(max_points) < 1:
             raise PointCloudError(f"max_points must be a positive number of points, got {max_points}")
-        if len(P) <= max_points:
-            return P
-        ext = float(np.max(P.max(axis=0) - P.min(axis=0)))
-        h = max(ext, 1e-3) / np.sqrt(max_points)
-        for _ in range(6):
-            inv = _cells_reference(P, h)
-            m = inv.max() + 1
-            if 0.8 * max_points <= m <= max_points:
-                break
-            h *= np.sqrt(m / max_points) * (1.02 if m > max_points else 1.0)
-        if m > max_points:  # still over: one more step up
-            h *= np.sqrt(m / max_points) * 1.05
-            inv = _cells_reference(P, h)
-    else:
-        if not voxel > 0:
-            raise PointCloudError(f"voxel must be a positive size in metres, got {voxel}")
-        if len(P) == 0:
-            return P
-        inv = _cells_reference(P, voxel)
-    return _centroids_reference(P, inv)
+        return len(P) <= max_points
+    if not voxel > 0:
+        raise PointCloudError(f"voxel must be a positive size in metres, got {voxel}")
+    return len(P) == 0
+
+
+def _cell_size(count, ext: float, max_points: int):
+    """The cell size (m) whose grid has about ``max_points`` occupied cells (``count(h)`` of them at size h):
+    from the extent ``ext`` (m), corrected a few times by ``h ← h √(M / max_points)``; the size last counted,
+    or one more step up when that one was still over."""
+    h = max(ext, 1e-3) / np.sqrt(max_points)
+    for _ in range(6):
+        used = h
+        m = count(h)
+        if 0.8 * max_points <= m <= max_points:
+            return used
+        h *= np.sqrt(m / max_points) * (1.02 if m > max_points else 1.0)
+    if m > max_points:  # still over: one more step up
+        return h * np.sqrt(m / max_points) * 1.05
+    return used
 
 
 class _Grid:
@@ -243,28 +254,11 @@ def voxel_downsample(points, max_points: int = DEFAULT_MAX_POINTS, voxel: float 
     :func:`voxel_downsample_reference`, bit for bit.
     """
     P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    if voxel is None:
-        if int(max_points) < 1:
-            raise PointCloudError(f"max_points must be a positive number of points, got {max_points}")
-        if len(P) <= max_points:
-            return P
-        grid = _Grid(P)
-        ext = float(np.max(grid.hi - grid.lo))
-        h = max(ext, 1e-3) / np.sqrt(max_points)
-        for _ in range(6):
-            used = h  # the cells are those of the last size counted
-            m = grid.count(h)
-            if 0.8 * max_points <= m <= max_points:
-                break
-            h *= np.sqrt(m / max_points) * (1.02 if m > max_points else 1.0)
-        if m > max_points:  # still over: one more step up
-            h *= np.sqrt(m / max_points) * 1.05
-            used = h
-        return grid.centroids(used)
-    if not voxel > 0:
-        raise PointCloudError(f"voxel must be a positive size in metres, got {voxel}")
-    if len(P) == 0:
+    if _as_it_is(P, max_points, voxel):
         return P
+    if voxel is None:
+        grid = _Grid(P)
+        return grid.centroids(_cell_size(grid.count, float(np.max(grid.hi - grid.lo)), max_points))
     if not _plain_size(voxel):
         return _centroids_reference(P, _cells_reference(P, voxel))
     return _Grid(P).centroids(voxel)
