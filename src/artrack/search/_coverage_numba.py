@@ -44,6 +44,42 @@ __all__ = ["sample_charges", "sample_charges_brute"]
 _FAR = 1e300
 
 
+@njit(cache=True, boundscheck=False, fastmath=True, inline="always")
+def _nearest_rays(c2, lo, hi, bound, best_c, best_j, k):  # pragma: no cover - compiled
+    """The ``k`` smallest squared chords ``c2[lo:hi]`` at most ``bound`` into ``best_c`` (ascending) and their
+    indices into ``best_j`` (-1: none), by insertion: only rays passing within r of the sample can count, and
+    they rank before every other ray, so the k nearest of those are the near ones among the k nearest of all."""
+    for q in range(k):
+        best_c[q] = bound
+        best_j[q] = -1
+    for j in range(lo, hi):
+        x = c2[j]
+        if x <= best_c[k - 1]:
+            q = k - 1
+            while q > 0 and best_c[q - 1] > x:
+                best_c[q] = best_c[q - 1]
+                best_j[q] = best_j[q - 1]
+                q -= 1
+            best_c[q] = x
+            best_j[q] = j
+
+
+@njit(cache=True, boundscheck=False, fastmath=True, inline="always")
+def _free_space(best_c, best_j, depth, ds, rm, k, tau, sigma, inv):  # pragma: no cover - compiled
+    """The free-space charge of a sample ``ds`` from the camera, radius ``rm``: the nearest end, behind it, of
+    the rays :func:`_nearest_rays` kept that pass within ``rm`` (0 when none does)."""
+    behind = _FAR
+    for q in range(k):
+        if best_j[q] >= 0 and np.sqrt(best_c[q]) * ds <= rm:
+            b = depth[best_j[q]] - ds
+            if b < behind:
+                behind = b
+    if behind < _FAR:
+        g = min(max(behind - rm - 2.0 * sigma, 0.0), tau)
+        return g * g * inv
+    return 0.0
+
+
 @njit(cache=True, boundscheck=False, fastmath=True)
 def _charges_brute(S, r, P, rays, depth, c, half, k, tau, sigma):  # pragma: no cover - compiled
     M, K = S.shape[0], P.shape[0]
@@ -71,34 +107,11 @@ def _charges_brute(S, r, P, rays, depth, c, half, k, tau, sigma):  # pragma: no 
             for j in range(K):
                 ex, ey, ez = qx[j] - ux, qy[j] - uy, qz[j] - uz
                 c2[j] = ex * ex + ey * ey + ez * ez
-            # only rays passing within r of the sample can count, and they rank before every other ray: the
-            # k nearest of those are the near ones among the k nearest of all
-            bound = (r[m] / ds) ** 2
-            for q in range(k):
-                best_c[q] = bound
-                best_j[q] = -1
-            for j in range(K):
-                x = c2[j]
-                if x <= best_c[k - 1]:
-                    q = k - 1
-                    while q > 0 and best_c[q - 1] > x:
-                        best_c[q] = best_c[q - 1]
-                        best_j[q] = best_j[q - 1]
-                        q -= 1
-                    best_c[q] = x
-                    best_j[q] = j
+            _nearest_rays(c2, 0, K, (r[m] / ds) ** 2, best_c, best_j, k)
         g = min(max(np.sqrt(dmin) - r[m], 0.0), tau)
         charge = g * g * inv
         if half:
-            behind = _FAR
-            for q in range(k):
-                if best_j[q] >= 0 and np.sqrt(best_c[q]) * ds <= r[m]:
-                    b = depth[best_j[q]] - ds
-                    if b < behind:
-                        behind = b
-            if behind < _FAR:
-                g = min(max(behind - r[m] - 2.0 * sigma, 0.0), tau)
-                charge += g * g * inv
+            charge += _free_space(best_c, best_j, depth, ds, r[m], k, tau, sigma, inv)
         out[m] = charge
     return out
 
@@ -215,34 +228,13 @@ def _one(sx, sy, sz, s_a, rm, px, py, pz, k0, ks, kstart, qx, qy, qz, dep, r0, r
         ds = np.sqrt(vx * vx + vy * vy + vz * vz)
         ux, uy, uz = vx / ds, vy / ds, vz / ds
         u_a = ux if ra == 0 else (uy if ra == 1 else uz)
-        bound = (rm / ds) ** 2
         width = rm / ds + _SLACK
         lo, hi = _run(r0, rs, rstart, u_a - width, u_a + width)
         for j in range(lo, hi):
             ex, ey, ez = qx[j] - ux, qy[j] - uy, qz[j] - uz
             c2[j] = ex * ex + ey * ey + ez * ez
-        for q in range(k):
-            best_c[q] = bound
-            best_j[q] = -1
-        for j in range(lo, hi):
-            x = c2[j]
-            if x <= best_c[k - 1]:
-                q = k - 1
-                while q > 0 and best_c[q - 1] > x:
-                    best_c[q] = best_c[q - 1]
-                    best_j[q] = best_j[q - 1]
-                    q -= 1
-                best_c[q] = x
-                best_j[q] = j
-        behind = _FAR
-        for q in range(k):
-            if best_j[q] >= 0 and np.sqrt(best_c[q]) * ds <= rm:
-                b = dep[best_j[q]] - ds
-                if b < behind:
-                    behind = b
-        if behind < _FAR:
-            g = min(max(behind - rm - 2.0 * sigma, 0.0), tau)
-            charge += g * g * inv
+        _nearest_rays(c2, lo, hi, (rm / ds) ** 2, best_c, best_j, k)
+        charge += _free_space(best_c, best_j, dep, ds, rm, k, tau, sigma, inv)
     return charge
 
 
