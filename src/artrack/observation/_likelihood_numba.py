@@ -322,19 +322,16 @@ def log_likelihood_pruned(starts, ends, radii, points, camera_centre, sigma, tau
         taus, ntask, bool(full))
     out = np.empty(N)
     scale = -1.0 / (2.0 * sigma * sigma)
+    # the kernels' inputs in the chosen precision (the set-up, the pruning and the sums stay float64)
+    dt = np.float32 if single_precision else np.float64
+    if single_precision:
+        P, r, pts = single(P), r.astype(dt), pts.astype(dt)
+    tau2 = dt(float(tau) * float(tau))
     with using_threads(threads):
-        if gain is None and single_precision:
-            _kernel(single(P), r.astype(np.float32), pts.astype(np.float32), ncand, cand_bone, cand_first, order,
-                    np.float32(float(tau) * float(tau)), scale, out)
-        elif gain is None:
-            _kernel(P, r, pts, ncand, cand_bone, cand_first, order, float(tau) * float(tau), scale, out)
-        elif single_precision:
-            _kernel_ray(single(P), r.astype(np.float32), pts.astype(np.float32),
-                        np.ascontiguousarray(rays, dtype=np.float32), np.ascontiguousarray(gain, dtype=np.float32),
-                        ncand, cand_bone, cand_first, order, np.float32(float(tau) * float(tau)), scale, out,
-                        _RAY_CONSTS_SINGLE)
+        if gain is None:
+            _kernel(P, r, pts, ncand, cand_bone, cand_first, order, tau2, scale, out)
         else:
-            _kernel_ray(P, r, pts, np.ascontiguousarray(rays, dtype=np.float64),
-                        np.ascontiguousarray(gain, dtype=np.float64), ncand, cand_bone, cand_first, order,
-                        float(tau) * float(tau), scale, out, _RAY_CONSTS)
+            _kernel_ray(P, r, pts, np.ascontiguousarray(rays, dtype=dt), np.ascontiguousarray(gain, dtype=dt),
+                        ncand, cand_bone, cand_first, order, tau2, scale, out,
+                        _RAY_CONSTS_SINGLE if single_precision else _RAY_CONSTS)
     return out

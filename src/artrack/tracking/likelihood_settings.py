@@ -53,7 +53,8 @@ def ray_noise(clip, config, library) -> float:
 
 def kernel_precision(config, library) -> str:
     """"single" or "double": the likelihood kernel's arithmetic per ``config.precision`` ("auto": single with a
-    library prior, double when the variances are learned from a clip: the paper's protocol unchanged)."""
+    library prior, double when the variances are learned from a clip: the paper's protocol unchanged).
+    ``library``: the run's prior library, or anything standing for one (a name); None when learned from a clip."""
     if config.precision == "auto":
         return "double" if library is None else "single"
     return config.precision
