@@ -344,9 +344,7 @@ class _Problem:
 
         p, th = self._split(x)
         tree, bones, ts, B = self.tree, self.bones, self.ts, self.B
-        # the rotations do not depend on p; the compiled kernel (the start runs it on one thread: for 3 poses
-        # more threads cost more than they save)
-        pos, R = forward_kinematics(self.model, th, rotations=True)
+        pos, R = forward_kinematics(self.model, th, rotations=True)  # the rotations do not depend on p
         o = tree.offsets(p)
         r_b = tree.radii(o)
         q = tree.positions(R, pos[:, 0], o)
@@ -358,8 +356,7 @@ class _Problem:
             out.append(d / _SIGMA)
             out.append(self.cov_w[f] * np.maximum(nn.reshape(B, -1) - r_b[:, None], 0.0).ravel() / _SIGMA)
             out.append(self.pose_w * th[f])
-        out.append((np.log(p) - self.log_p0) / _PROPORTION_SD)
-        out.append([self.hold * (self.chain @ p - self.chain0) / _SIGMA])
+        out.append(self._tail(p))
         return np.concatenate(out)
 
     def residuals(self, x):
